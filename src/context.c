@@ -1,0 +1,90 @@
+/*
+ * context.c: status names, the error-message discipline and checked
+ * allocation. Whoever detects a failure writes one sentence; everyone else
+ * propagates the status.
+ */
+#include "util_private.h"
+
+#include <stdarg.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+const char *cog_status_string(cog_status s)
+{
+    switch (s) {
+    case COG_OK: return "ok";
+    case COG_PARTIAL: return "partial";
+    case COG_ERR_NOMEM: return "out of memory";
+    case COG_ERR_IO: return "input/output error";
+    case COG_ERR_FORMAT: return "bad format";
+    case COG_ERR_ARG: return "bad argument";
+    case COG_ERR_LIMIT: return "limit exceeded";
+    case COG_ERR_INTERNAL: return "internal error";
+    }
+    return "unknown status";
+}
+
+void cog_context_init(cog_context *ctx)
+{
+    memset(ctx, 0, sizeof *ctx);
+}
+
+cog_status cog_fail(cog_context *ctx, cog_status s, const char *fmt, ...)
+{
+    if (ctx) {
+        va_list ap;
+        va_start(ap, fmt);
+        vsnprintf(ctx->message, sizeof ctx->message, fmt, ap);
+        va_end(ap);
+    }
+    return s;
+}
+
+void *cog_alloc_array(cog_context *ctx, size_t n, size_t sz, bool zero, const char *what,
+                      cog_status *st)
+{
+    size_t bytes;
+    if (!cog_mul_size(n, sz, &bytes)) {
+        *st = cog_fail(ctx, COG_ERR_LIMIT, "%s: %zu elements of %zu bytes overflow the address space",
+                       what, n, sz);
+        return NULL;
+    }
+    if (ctx && ctx->memory_limit && bytes > ctx->memory_limit) {
+        *st = cog_fail(ctx, COG_ERR_LIMIT, "%s: needs %zu bytes, more than the memory cap of %zu bytes",
+                       what, bytes, ctx->memory_limit);
+        return NULL;
+    }
+    void *p = zero ? calloc(n ? n : 1, sz ? sz : 1) : malloc(bytes ? bytes : 1);
+    if (!p) {
+        *st = cog_fail(ctx, COG_ERR_NOMEM, "%s: cannot allocate %zu bytes", what, bytes);
+        return NULL;
+    }
+    *st = COG_OK;
+    return p;
+}
+
+cog_status cog_grow(cog_context *ctx, void **p, size_t *cap, size_t need, size_t sz,
+                    const char *what)
+{
+    if (need <= *cap)
+        return COG_OK;
+    size_t ncap = *cap ? *cap : 16;
+    while (ncap < need) {
+        if (!cog_mul_size(ncap, 2, &ncap))
+            return cog_fail(ctx, COG_ERR_LIMIT, "%s: %zu elements overflow the address space", what, need);
+    }
+    size_t bytes;
+    if (!cog_mul_size(ncap, sz, &bytes))
+        return cog_fail(ctx, COG_ERR_LIMIT, "%s: %zu elements of %zu bytes overflow the address space",
+                        what, ncap, sz);
+    if (ctx && ctx->memory_limit && bytes > ctx->memory_limit)
+        return cog_fail(ctx, COG_ERR_LIMIT, "%s: needs %zu bytes, more than the memory cap of %zu bytes",
+                        what, bytes, ctx->memory_limit);
+    void *q = realloc(*p, bytes);
+    if (!q)
+        return cog_fail(ctx, COG_ERR_NOMEM, "%s: cannot allocate %zu bytes", what, bytes);
+    *p = q;
+    *cap = ncap;
+    return COG_OK;
+}

@@ -1,0 +1,47 @@
+/*
+ * util_private.h: helpers shared by the core's files and by io/: error
+ * messages, overflow-checked sizes, allocation under the memory cap.
+ * Not part of the public interface.
+ */
+#ifndef COG_UTIL_PRIVATE_H
+#define COG_UTIL_PRIVATE_H
+
+#include "cogmesh.h"
+
+#include <stdbool.h>
+#include <stddef.h>
+#include <stdint.h>
+
+#if defined(__GNUC__)
+#define COG_PRINTF(a, b) __attribute__((format(printf, a, b)))
+#else
+#define COG_PRINTF(a, b)
+#endif
+
+/* Writes the sentence into ctx->message (if ctx) and returns s. Use at the
+ * place that detects a failure; callers propagate the status only. */
+cog_status cog_fail(cog_context *ctx, cog_status s, const char *fmt, ...) COG_PRINTF(3, 4);
+
+/* a*b into *out; false on overflow. */
+static inline bool cog_mul_size(size_t a, size_t b, size_t *out)
+{
+    return !__builtin_mul_overflow(a, b, out);
+}
+
+static inline bool cog_add_size(size_t a, size_t b, size_t *out)
+{
+    return !__builtin_add_overflow(a, b, out);
+}
+
+/* malloc/calloc of n elements of size sz with overflow and memory-cap
+ * checks. what names the object in the message ("label grid"). On failure
+ * returns NULL with the message written and *st set. */
+void *cog_alloc_array(cog_context *ctx, size_t n, size_t sz, bool zero, const char *what,
+                      cog_status *st);
+
+/* Grows *p (holding *cap elements of size sz) to at least need elements by
+ * doubling; COG_OK or COG_ERR_NOMEM/COG_ERR_LIMIT with a message. */
+cog_status cog_grow(cog_context *ctx, void **p, size_t *cap, size_t need, size_t sz,
+                    const char *what);
+
+#endif
