@@ -25,6 +25,8 @@ set(COG_WARNINGS -Wall -Wextra -Wpedantic -Wshadow -Wstrict-prototypes
     -Wmissing-prototypes -Wvla -Wformat=2)
 set(COG_CXX_WARNINGS -Wall -Wextra -Wpedantic)
 add_compile_options(-ffp-contract=off -fno-fast-math)
+# POSIX.1-2008 + XSI (strdup, glob, M_PI) on top of strict C17.
+add_compile_definitions($<$<COMPILE_LANGUAGE:C>:_XOPEN_SOURCE=700>)
 if(COG_WERROR)
   list(APPEND COG_WARNINGS -Werror)
   list(APPEND COG_CXX_WARNINGS -Werror)

@@ -1,6 +1,8 @@
 # The cogmesh executable.
 file(GLOB COG_CLI_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.c)
-add_executable(cogmesh-cli ${COG_CLI_SOURCES})
-set_target_properties(cogmesh-cli PROPERTIES OUTPUT_NAME cogmesh)
-target_compile_options(cogmesh-cli PRIVATE ${COG_WARNINGS})
-target_link_libraries(cogmesh-cli PRIVATE cogmesh-io cogmesh)
+if(COG_CLI_SOURCES)
+  add_executable(cogmesh-cli ${COG_CLI_SOURCES})
+  set_target_properties(cogmesh-cli PROPERTIES OUTPUT_NAME cogmesh)
+  target_compile_options(cogmesh-cli PRIVATE ${COG_WARNINGS})
+  target_link_libraries(cogmesh-cli PRIVATE cogmesh-io cogmesh)
+endif()

@@ -1,0 +1,524 @@
+/*
+ * read_labels.c: the one entry point that turns an input path into a label
+ * grid: it recognises TIFF stacks, slice folders and globs, raw volumes and
+ * other 2D images, checks every header before any pixel, applies spacing and
+ * origin (file, then command-line override) and analyses the labels.
+ */
+#include "io_private.h"
+#include "util_private.h"
+
+#include <ctype.h>
+#include <dirent.h>
+#include <errno.h>
+#include <glob.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <strings.h>
+#include <sys/stat.h>
+
+void cog_read_options_init(cog_read_options *o)
+{
+    memset(o, 0, sizeof *o);
+    o->raw_type = COG_SAMPLE_U8;
+}
+
+static const char *extension(const char *path)
+{
+    const char *slash = strrchr(path, '/');
+    const char *dot = strrchr(slash ? slash : path, '.');
+    return dot ? dot + 1 : "";
+}
+
+static bool is_tiff_name(const char *path)
+{
+    const char *e = extension(path);
+    return strcasecmp(e, "tif") == 0 || strcasecmp(e, "tiff") == 0 || strcasecmp(e, "btf") == 0 ||
+           strcasecmp(e, "tf8") == 0;
+}
+
+static bool is_slice_name(const char *name)
+{
+    static const char *const exts[] = {"tif", "tiff", "png", "jpg", "jpeg", "bmp", "gif",
+                                       "pgm", "ppm", "pnm", "tga", "webp"};
+    if (name[0] == '.')
+        return false;
+    const char *e = extension(name);
+    for (size_t i = 0; i < sizeof exts / sizeof exts[0]; i++)
+        if (strcasecmp(e, exts[i]) == 0)
+            return true;
+    return false;
+}
+
+int cog_natural_compare(const char *a, const char *b)
+{
+    const char *p = a, *q = b;
+    while (*p && *q) {
+        if (isdigit((unsigned char)*p) && isdigit((unsigned char)*q)) {
+            while (*p == '0' && isdigit((unsigned char)p[1]))
+                p++;
+            while (*q == '0' && isdigit((unsigned char)q[1]))
+                q++;
+            size_t lp = 0, lq = 0;
+            while (isdigit((unsigned char)p[lp]))
+                lp++;
+            while (isdigit((unsigned char)q[lq]))
+                lq++;
+            if (lp != lq)
+                return lp < lq ? -1 : 1;
+            int c = strncmp(p, q, lp);
+            if (c)
+                return c < 0 ? -1 : 1;
+            p += lp;
+            q += lq;
+        } else {
+            if (*p != *q)
+                return (unsigned char)*p < (unsigned char)*q ? -1 : 1;
+            p++;
+            q++;
+        }
+    }
+    if (*p || *q)
+        return *p ? 1 : -1;
+    int c = strcmp(a, b);
+    return (c > 0) - (c < 0);
+}
+
+static int cmp_natural_ptr(const void *x, const void *y)
+{
+    return cog_natural_compare(*(char *const *)x, *(char *const *)y);
+}
+
+static cog_status image_info(cog_context *ctx, const char *path, cog_image_info *info)
+{
+    return is_tiff_name(path) ? cog_tiff_info(ctx, path, info) : cog_oiio_info(ctx, path, info);
+}
+
+/* Reads a 2D grey image (TIFF or other) into dst. */
+static cog_status read_grey(cog_context *ctx, const char *path, const cog_image_info *info, int threads,
+                            int32_t *dst)
+{
+    return is_tiff_name(path) ? cog_tiff_read_pages(ctx, path, info, threads, dst)
+                              : cog_oiio_read_grey(ctx, path, info, dst);
+}
+
+static bool all_grey(const uint8_t *rgb, size_t n)
+{
+    for (size_t i = 0; i < n; i++)
+        if (rgb[3 * i] != rgb[3 * i + 1] || rgb[3 * i] != rgb[3 * i + 2])
+            return false;
+    return true;
+}
+
+/* Colour pixels (rgb[3*n]) to labels: palette, or grey values, or the
+ * enumeration of colours present. */
+static cog_status colour_labels(cog_context *ctx, const char *what, const cog_read_options *opt,
+                                const uint8_t *rgb, size_t n, cog_labelgrid *g)
+{
+    cog_status st;
+    if (opt->palette_path) {
+        cog_palette pal = {0};
+        st = cog_palette_read(ctx, opt->palette_path, &pal);
+        if (st != COG_OK)
+            return st;
+        st = cog_palette_map(ctx, &pal, opt->palette_nearest, rgb, n, 3, g->labels, NULL, what);
+        int32_t lo = 0, hi = 0;
+        for (int32_t i = 0; i < pal.n; i++) {
+            lo = i == 0 || pal.entry[i].label < lo ? pal.entry[i].label : lo;
+            hi = i == 0 || pal.entry[i].label > hi ? pal.entry[i].label : hi;
+        }
+        g->type = lo >= 0 ? (hi <= 255 ? COG_SAMPLE_U8 : hi <= 65535 ? COG_SAMPLE_U16 : COG_SAMPLE_U32)
+                          : COG_SAMPLE_I32;
+        cog_palette_free(&pal);
+        return st;
+    }
+    if (all_grey(rgb, n)) {
+        for (size_t i = 0; i < n; i++)
+            g->labels[i] = rgb[3 * i];
+        g->type = COG_SAMPLE_U8;
+        return COG_OK;
+    }
+    g->type = COG_SAMPLE_U32;
+    return cog_palette_map(ctx, NULL, 0, rgb, n, 3, g->labels, NULL, what);
+}
+
+static cog_status new_grid(cog_context *ctx, const char *what, int64_t nx, int64_t ny, int64_t nz,
+                           cog_labelgrid **g)
+{
+    if (nx > INT32_MAX || ny > INT32_MAX || nz > INT32_MAX)
+        return cog_fail(ctx, COG_ERR_LIMIT, "%s: %lld x %lld x %lld voxels exceed the index range", what,
+                        (long long)nx, (long long)ny, (long long)nz);
+    cog_status st = cog_labelgrid_create(ctx, (int32_t)nx, (int32_t)ny, (int32_t)nz, g);
+    if (st != COG_OK && ctx) {
+        /* Name the input in the sentence written by the grid. */
+        char inner[COG_MESSAGE_SIZE];
+        memcpy(inner, ctx->message, sizeof inner);
+        cog_fail(ctx, st, "%s: %s", what, inner);
+    }
+    return st;
+}
+
+static void apply_file_spacing(cog_labelgrid *g, const cog_image_info *info)
+{
+    for (int d = 0; d < 3; d++)
+        if (info->have_spacing[d])
+            g->spacing[d] = info->spacing[d];
+    memcpy(g->unit, info->unit, sizeof g->unit);
+}
+
+static cog_status read_tiff_stack(cog_context *ctx, const char *path, const cog_read_options *opt,
+                                  cog_labelgrid **out)
+{
+    cog_image_info info;
+    cog_status st = cog_tiff_info(ctx, path, &info);
+    if (st != COG_OK)
+        return st;
+    cog_labelgrid *g = NULL;
+    if (info.channels >= 3) {
+        if (info.pages != 1)
+            return cog_fail(ctx, COG_ERR_FORMAT,
+                            "%s: expected a grey or indexed label stack, found %d pages of %d-channel colour",
+                            path, (int)info.pages, info.channels);
+        /* A colour profile saved as TIFF: read it as a colour image. */
+        st = cog_oiio_info(ctx, path, &info);
+        if (st != COG_OK)
+            return st;
+        st = new_grid(ctx, path, info.w, info.h, 1, &g);
+        if (st != COG_OK)
+            return st;
+        size_t n = cog_labelgrid_voxels(g);
+        uint8_t *rgb = cog_alloc_array(ctx, n, 3, false, "colour pixels", &st);
+        if (rgb) {
+            st = cog_oiio_read_rgb(ctx, path, &info, rgb);
+            if (st == COG_OK)
+                st = colour_labels(ctx, path, opt, rgb, n, g);
+            free(rgb);
+        }
+    } else if (info.channels != 1) {
+        return cog_fail(ctx, COG_ERR_FORMAT,
+                        "%s: expected one sample per pixel (a grey or indexed label image), found %d", path,
+                        info.channels);
+    } else {
+        st = new_grid(ctx, path, info.w, info.h, info.pages, &g);
+        if (st != COG_OK)
+            return st;
+        g->type = info.type;
+        st = cog_tiff_read_pages(ctx, path, &info, opt->threads, g->labels);
+    }
+    if (st != COG_OK) {
+        cog_labelgrid_free(g);
+        return st;
+    }
+    apply_file_spacing(g, &info);
+    *out = g;
+    return COG_OK;
+}
+
+static cog_status read_single_image(cog_context *ctx, const char *path, const cog_read_options *opt,
+                                    cog_labelgrid **out)
+{
+    cog_image_info info;
+    cog_status st = cog_oiio_info(ctx, path, &info);
+    if (st != COG_OK)
+        return st;
+    cog_labelgrid *g = NULL;
+    st = new_grid(ctx, path, info.w, info.h, 1, &g);
+    if (st != COG_OK)
+        return st;
+    size_t n = cog_labelgrid_voxels(g);
+    if (info.channels >= 3) {
+        uint8_t *rgb = cog_alloc_array(ctx, n, 3, false, "colour pixels", &st);
+        if (rgb) {
+            st = cog_oiio_read_rgb(ctx, path, &info, rgb);
+            if (st == COG_OK)
+                st = colour_labels(ctx, path, opt, rgb, n, g);
+            free(rgb);
+        }
+    } else {
+        g->type = info.type;
+        st = cog_oiio_read_grey(ctx, path, &info, g->labels);
+    }
+    if (st != COG_OK) {
+        cog_labelgrid_free(g);
+        return st;
+    }
+    apply_file_spacing(g, &info);
+    *out = g;
+    return COG_OK;
+}
+
+static void free_names(char **names, size_t n)
+{
+    for (size_t i = 0; i < n; i++)
+        free(names[i]);
+    free(names);
+}
+
+/* Lists the image files of a folder, or the matches of a pattern. */
+static cog_status list_slices(cog_context *ctx, const char *input, bool is_dir, char ***names_out,
+                              size_t *n_out)
+{
+    char **names = NULL;
+    size_t n = 0, cap = 0;
+    cog_status st = COG_OK;
+    if (is_dir) {
+        DIR *d = opendir(input);
+        if (!d)
+            return cog_fail(ctx, COG_ERR_IO, "%s: cannot open the folder: %s", input, strerror(errno));
+        struct dirent *e;
+        while ((e = readdir(d)) != NULL) {
+            if (!is_slice_name(e->d_name))
+                continue;
+            st = cog_grow(ctx, (void **)&names, &cap, n + 1, sizeof *names, "slice list");
+            if (st != COG_OK)
+                break;
+            size_t len = strlen(input) + strlen(e->d_name) + 2;
+            names[n] = malloc(len);
+            if (!names[n]) {
+                st = cog_fail(ctx, COG_ERR_NOMEM, "%s: cannot allocate the slice list", input);
+                break;
+            }
+            snprintf(names[n], len, "%s/%s", input, e->d_name);
+            n++;
+        }
+        closedir(d);
+    } else {
+        glob_t gl;
+        int r = glob(input, 0, NULL, &gl);
+        if (r == GLOB_NOMATCH) {
+            return cog_fail(ctx, COG_ERR_IO, "%s: expected the pattern to match image files, found none", input);
+        } else if (r != 0) {
+            return cog_fail(ctx, COG_ERR_IO, "%s: cannot expand the pattern", input);
+        }
+        for (size_t i = 0; i < gl.gl_pathc && st == COG_OK; i++) {
+            st = cog_grow(ctx, (void **)&names, &cap, n + 1, sizeof *names, "slice list");
+            if (st == COG_OK && !(names[n] = strdup(gl.gl_pathv[i])))
+                st = cog_fail(ctx, COG_ERR_NOMEM, "%s: cannot allocate the slice list", input);
+            if (st == COG_OK)
+                n++;
+        }
+        globfree(&gl);
+    }
+    if (st == COG_OK && n == 0)
+        st = cog_fail(ctx, COG_ERR_FORMAT, "%s: expected image slices (.tif, .png, ...), found none", input);
+    if (st != COG_OK) {
+        free_names(names, n);
+        return st;
+    }
+    qsort(names, n, sizeof *names, cmp_natural_ptr);
+    *names_out = names;
+    *n_out = n;
+    return COG_OK;
+}
+
+static cog_status read_slices(cog_context *ctx, const char *input, bool is_dir, const cog_read_options *opt,
+                              cog_labelgrid **out)
+{
+    char **names = NULL;
+    size_t n = 0;
+    cog_status st = list_slices(ctx, input, is_dir, &names, &n);
+    if (st != COG_OK)
+        return st;
+    cog_image_info first, info;
+    cog_labelgrid *g = NULL;
+    uint8_t *rgb = NULL;
+    const char *ext0 = extension(names[0]);
+    for (size_t k = 0; k < n && st == COG_OK; k++) {
+        if (strcasecmp(extension(names[k]), ext0) != 0) {
+            st = cog_fail(ctx, COG_ERR_FORMAT, "%s: expected slices of one format (.%s like %s), found %s",
+                          input, ext0, names[0], names[k]);
+            break;
+        }
+        st = image_info(ctx, names[k], k == 0 ? &first : &info);
+        if (st != COG_OK)
+            break;
+        const cog_image_info *p = k == 0 ? &first : &info;
+        if (p->pages != 1)
+            st = cog_fail(ctx, COG_ERR_FORMAT, "%s: expected a single-page slice, found %d pages", names[k],
+                          (int)p->pages);
+        else if (k > 0 && (info.w != first.w || info.h != first.h))
+            st = cog_fail(ctx, COG_ERR_FORMAT, "%s: slice is %d x %d, expected %d x %d like %s", names[k],
+                          (int)info.w, (int)info.h, (int)first.w, (int)first.h, names[0]);
+        else if (k > 0 && (info.channels != first.channels || info.kind != first.kind || info.type != first.type))
+            st = cog_fail(ctx, COG_ERR_FORMAT,
+                          "%s: slice has %d channel(s) of %s samples, expected %d of %s like %s", names[k],
+                          info.channels, cog_sample_type_name(info.type), first.channels,
+                          cog_sample_type_name(first.type), names[0]);
+    }
+    if (st == COG_OK)
+        st = new_grid(ctx, input, first.w, first.h, (int64_t)n, &g);
+    size_t plane = (size_t)first.w * (size_t)first.h;
+    if (st == COG_OK && first.channels >= 3)
+        rgb = cog_alloc_array(ctx, cog_labelgrid_voxels(g), 3, false, "colour pixels", &st);
+    for (size_t k = 0; k < n && st == COG_OK; k++) {
+        /* Each slice is checked against the first again as it is decoded. */
+        st = image_info(ctx, names[k], &info);
+        if (st == COG_OK && (info.w != first.w || info.h != first.h))
+            st = cog_fail(ctx, COG_ERR_FORMAT, "%s: changed while being read", names[k]);
+        if (st != COG_OK)
+            break;
+        if (rgb) {
+            st = is_tiff_name(names[k]) ? cog_oiio_info(ctx, names[k], &info) : COG_OK;
+            if (st == COG_OK)
+                st = cog_oiio_read_rgb(ctx, names[k], &info, rgb + 3 * plane * k);
+        } else {
+            st = read_grey(ctx, names[k], &info, 1, g->labels + plane * k);
+        }
+    }
+    if (st == COG_OK) {
+        if (rgb)
+            st = colour_labels(ctx, input, opt, rgb, cog_labelgrid_voxels(g), g);
+        else
+            g->type = first.type;
+    }
+    free(rgb);
+    free_names(names, n);
+    if (st != COG_OK) {
+        cog_labelgrid_free(g);
+        return st;
+    }
+    apply_file_spacing(g, &first);
+    *out = g;
+    return COG_OK;
+}
+
+static size_t sample_bytes(cog_sample_type t)
+{
+    switch (t) {
+    case COG_SAMPLE_U8:
+    case COG_SAMPLE_I8: return 1;
+    case COG_SAMPLE_U16:
+    case COG_SAMPLE_I16: return 2;
+    case COG_SAMPLE_U32:
+    case COG_SAMPLE_I32: return 4;
+    }
+    return 1;
+}
+
+static cog_status read_raw(cog_context *ctx, const char *path, const cog_read_options *opt, cog_labelgrid **out)
+{
+    const int32_t *d = opt->raw_dims;
+    struct stat sb;
+    if (stat(path, &sb) != 0)
+        return cog_fail(ctx, COG_ERR_IO, "%s: cannot open the file: %s", path, strerror(errno));
+    if (!S_ISREG(sb.st_mode))
+        return cog_fail(ctx, COG_ERR_IO, "%s: expected a raw volume file, found a directory or special file", path);
+    size_t bs = sample_bytes(opt->raw_type), n, bytes, total;
+    if (!cog_mul_size((size_t)d[0], (size_t)d[1], &n) || !cog_mul_size(n, (size_t)d[2], &n) ||
+        !cog_mul_size(n, bs, &bytes) || !cog_add_size(bytes, opt->raw_header, &total))
+        return cog_fail(ctx, COG_ERR_LIMIT, "%s: %d x %d x %d samples overflow the address space", path,
+                        (int)d[0], (int)d[1], (int)d[2]);
+    if ((uint64_t)sb.st_size != (uint64_t)total)
+        return cog_fail(ctx, COG_ERR_FORMAT,
+                        "%s: expected %zu bytes for %d x %d x %d %s samples after a %zu-byte header, found %lld",
+                        path, total, (int)d[0], (int)d[1], (int)d[2], cog_sample_type_name(opt->raw_type),
+                        opt->raw_header, (long long)sb.st_size);
+    cog_labelgrid *g = NULL;
+    cog_status st = new_grid(ctx, path, d[0], d[1], d[2], &g);
+    if (st != COG_OK)
+        return st;
+    g->type = opt->raw_type;
+    FILE *f = fopen(path, "rb");
+    if (!f) {
+        cog_labelgrid_free(g);
+        return cog_fail(ctx, COG_ERR_IO, "%s: cannot open the file: %s", path, strerror(errno));
+    }
+    if (opt->raw_header && fseek(f, (long)opt->raw_header, SEEK_SET) != 0)
+        st = cog_fail(ctx, COG_ERR_IO, "%s: cannot skip the %zu-byte header", path, opt->raw_header);
+    enum { CHUNK = 1 << 16 };
+    uint8_t buf[CHUNK * 4];
+    for (size_t at = 0; st == COG_OK && at < n;) {
+        size_t m = n - at < CHUNK ? n - at : CHUNK;
+        if (fread(buf, bs, m, f) != m) {
+            st = cog_fail(ctx, COG_ERR_IO, "%s: expected %zu bytes, the file ended early", path, total);
+            break;
+        }
+        for (size_t i = 0; i < m; i++) {
+            const uint8_t *s = buf + i * bs;
+            uint32_t u = 0;
+            for (size_t b = 0; b < bs; b++)
+                u |= (uint32_t)s[opt->raw_big_endian ? bs - 1 - b : b] << (8 * b);
+            int32_t v;
+            switch (opt->raw_type) {
+            case COG_SAMPLE_I8: v = (int8_t)u; break;
+            case COG_SAMPLE_I16: v = (int16_t)u; break;
+            case COG_SAMPLE_I32: v = (int32_t)u; break;
+            case COG_SAMPLE_U32:
+                if (u > INT32_MAX) {
+                    st = cog_fail(ctx, COG_ERR_LIMIT, "%s: expected labels up to %d, found %u at sample %zu",
+                                  path, INT32_MAX, (unsigned)u, at + i);
+                    v = 0;
+                    break;
+                }
+                v = (int32_t)u;
+                break;
+            default: v = (int32_t)u; break;
+            }
+            if (st != COG_OK)
+                break;
+            g->labels[at + i] = v;
+        }
+        at += m;
+    }
+    fclose(f);
+    if (st != COG_OK) {
+        cog_labelgrid_free(g);
+        return st;
+    }
+    *out = g;
+    return COG_OK;
+}
+
+cog_status cog_read_labels(cog_context *ctx, const char *input, const cog_read_options *opt,
+                           cog_labelgrid **out)
+{
+    *out = NULL;
+    cog_read_options defaults;
+    if (!opt) {
+        cog_read_options_init(&defaults);
+        opt = &defaults;
+    }
+    if (ctx)
+        ctx->message[0] = 0;
+    cog_labelgrid *g = NULL;
+    cog_status st;
+    bool raw = opt->raw_dims[0] != 0 || opt->raw_dims[1] != 0 || opt->raw_dims[2] != 0;
+    struct stat sb;
+    bool exists = stat(input, &sb) == 0;
+    if (raw) {
+        if (opt->raw_dims[0] <= 0 || opt->raw_dims[1] <= 0 || opt->raw_dims[2] <= 0)
+            return cog_fail(ctx, COG_ERR_ARG, "%s: expected positive raw dimensions, found %d x %d x %d", input,
+                            (int)opt->raw_dims[0], (int)opt->raw_dims[1], (int)opt->raw_dims[2]);
+        st = read_raw(ctx, input, opt, &g);
+    } else if (exists && S_ISDIR(sb.st_mode)) {
+        st = read_slices(ctx, input, true, opt, &g);
+    } else if (!exists && strpbrk(input, "*?[")) {
+        st = read_slices(ctx, input, false, opt, &g);
+    } else if (!exists) {
+        return cog_fail(ctx, COG_ERR_IO, "%s: cannot open the file: %s", input, strerror(ENOENT));
+    } else if (strcasecmp(extension(input), "raw") == 0) {
+        return cog_fail(ctx, COG_ERR_ARG,
+                        "%s: a raw volume needs its dimensions and sample type (--dims NX,NY,NZ --type T)", input);
+    } else if (is_tiff_name(input)) {
+        st = read_tiff_stack(ctx, input, opt, &g);
+    } else {
+        st = read_single_image(ctx, input, opt, &g);
+    }
+    if (st != COG_OK)
+        return st;
+    if (opt->have_spacing)
+        memcpy(g->spacing, opt->spacing, sizeof g->spacing);
+    if (opt->have_origin)
+        memcpy(g->origin, opt->origin, sizeof g->origin);
+    if (g->nz == 1 && !opt->have_spacing)
+        g->spacing[2] = 1.0;
+    st = cog_labelgrid_check(ctx, g);
+    if (st == COG_OK)
+        st = cog_labelgrid_analyze(ctx, g);
+    if (st != COG_OK) {
+        cog_labelgrid_free(g);
+        return st;
+    }
+    *out = g;
+    return COG_OK;
+}
