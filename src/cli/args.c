@@ -1,0 +1,148 @@
+/*
+ * args.c: strict parsing of the command line's numbers and of the options
+ * shared by every command that reads an input. A bad value is one sentence
+ * naming the option, what was expected and what was found.
+ */
+#include "cli_private.h"
+
+#include <errno.h>
+#include <math.h>
+#include <stdarg.h>
+#include <stdlib.h>
+#include <string.h>
+
+void cli_error(const char *fmt, ...)
+{
+    va_list ap;
+    va_start(ap, fmt);
+    fputs("cogmesh: ", stderr);
+    vfprintf(stderr, fmt, ap);
+    fputc('\n', stderr);
+    va_end(ap);
+}
+
+void cli_input_options_init(cli_input_options *o)
+{
+    memset(o, 0, sizeof *o);
+    cog_read_options_init(&o->read);
+}
+
+bool cli_parse_doubles(const char *opt, const char *s, int n, bool allow_one, bool positive, double *v)
+{
+    const char *p = s;
+    int k = 0;
+    while (k < n) {
+        char *end;
+        errno = 0;
+        double x = strtod(p, &end);
+        if (end == p || errno == ERANGE || !isfinite(x) || (positive && !(x > 0)))
+            break;
+        v[k++] = x;
+        p = end;
+        if (*p == ',' && k < n) {
+            p++;
+            continue;
+        }
+        break;
+    }
+    if (*p == 0 && k == 1 && allow_one) {
+        for (int i = 1; i < n; i++)
+            v[i] = v[0];
+        return true;
+    }
+    if (*p == 0 && k == n)
+        return true;
+    cli_error("%s: expected %d %s%s separated by commas%s, found \"%s\"", opt, n,
+              positive ? "positive finite " : "finite ", n == 1 ? "number" : "numbers",
+              allow_one ? " (or one for all)" : "", s);
+    return false;
+}
+
+bool cli_parse_ints(const char *opt, const char *s, int n, int32_t *v)
+{
+    const char *p = s;
+    int k = 0;
+    while (k < n) {
+        char *end;
+        errno = 0;
+        long x = strtol(p, &end, 10);
+        if (end == p || errno || x <= 0 || x > INT32_MAX)
+            break;
+        v[k++] = (int32_t)x;
+        p = end;
+        if (*p == ',' && k < n) {
+            p++;
+            continue;
+        }
+        break;
+    }
+    if (*p == 0 && k == n)
+        return true;
+    cli_error("%s: expected %d positive integers separated by commas, found \"%s\"", opt, n, s);
+    return false;
+}
+
+static const char *value_of(int argc, char **argv, int *i)
+{
+    if (*i + 1 >= argc) {
+        cli_error("%s: expected a value after it, found the end of the command line", argv[*i]);
+        return NULL;
+    }
+    return argv[++*i];
+}
+
+int cli_parse_input_option(cli_input_options *o, int argc, char **argv, int *i)
+{
+    const char *a = argv[*i];
+    const char *v;
+    cog_read_options *r = &o->read;
+    if (strcmp(a, "--spacing") == 0) {
+        if (!(v = value_of(argc, argv, i)) || !cli_parse_doubles(a, v, 3, true, true, r->spacing))
+            return -1;
+        r->have_spacing = 1;
+    } else if (strcmp(a, "--origin") == 0) {
+        if (!(v = value_of(argc, argv, i)) || !cli_parse_doubles(a, v, 3, false, false, r->origin))
+            return -1;
+        r->have_origin = 1;
+    } else if (strcmp(a, "--palette") == 0) {
+        if (!(v = value_of(argc, argv, i)))
+            return -1;
+        r->palette_path = v;
+    } else if (strcmp(a, "--palette-nearest") == 0) {
+        r->palette_nearest = 1;
+    } else if (strcmp(a, "--dims") == 0) {
+        if (!(v = value_of(argc, argv, i)) || !cli_parse_ints(a, v, 3, r->raw_dims))
+            return -1;
+    } else if (strcmp(a, "--type") == 0) {
+        if (!(v = value_of(argc, argv, i)))
+            return -1;
+        if (cog_sample_type_parse(v, &r->raw_type) != 0) {
+            cli_error("--type: expected uint8, int8, uint16, int16, uint32 or int32, found \"%s\"", v);
+            return -1;
+        }
+    } else if (strcmp(a, "--big-endian") == 0) {
+        r->raw_big_endian = 1;
+    } else if (strcmp(a, "--header-bytes") == 0) {
+        int32_t h[1];
+        if (!(v = value_of(argc, argv, i)))
+            return -1;
+        if (strcmp(v, "0") == 0)
+            h[0] = 0;
+        else if (!cli_parse_ints(a, v, 1, h))
+            return -1;
+        r->raw_header = (size_t)h[0];
+    } else if (strcmp(a, "--threads") == 0) {
+        int32_t t[1];
+        if (!(v = value_of(argc, argv, i)) || !cli_parse_ints(a, v, 1, t))
+            return -1;
+        r->threads = t[0];
+    } else if (strcmp(a, "--memory-limit") == 0) {
+        double mb[1];
+        if (!(v = value_of(argc, argv, i)) || !cli_parse_doubles(a, v, 1, false, true, mb))
+            return -1;
+        o->memory_limit = (size_t)(mb[0] * 1048576.0);
+    } else {
+        return 0;
+    }
+    return 1;
+}

@@ -1,0 +1,42 @@
+/*
+ * cli_private.h: what the files of the cogmesh executable share: parsing of
+ * the options common to every command, and the exit codes.
+ */
+#ifndef COG_CLI_PRIVATE_H
+#define COG_CLI_PRIVATE_H
+
+#include "cogmesh.h"
+#include "cogmesh_io.h"
+
+#include <stdbool.h>
+#include <stdio.h>
+
+enum {
+    COG_EXIT_OK = 0,
+    COG_EXIT_FAILED = 1,   /* an input could not be converted */
+    COG_EXIT_USAGE = 2     /* bad command line */
+};
+
+/* Options every command that reads an input accepts. */
+typedef struct cli_input_options {
+    cog_read_options read;
+    size_t memory_limit;
+} cli_input_options;
+
+void cli_input_options_init(cli_input_options *o);
+
+/* If argv[*i] is an input option, consumes it (and its value) and returns
+ * 1; returns 0 if it is not one; -1 after printing a usage error. */
+int cli_parse_input_option(cli_input_options *o, int argc, char **argv, int *i);
+
+/* Prints "cogmesh: <sentence>" on stderr. */
+void cli_error(const char *fmt, ...) __attribute__((format(printf, 1, 2)));
+
+/* Parses "A,B,C" (n numbers, or one number for all when allow_one) into
+ * v[n]; positive requires > 0. Prints the error naming opt. */
+bool cli_parse_doubles(const char *opt, const char *s, int n, bool allow_one, bool positive, double *v);
+bool cli_parse_ints(const char *opt, const char *s, int n, int32_t *v);
+
+int cli_info(int argc, char **argv);
+
+#endif

@@ -1,0 +1,127 @@
+/*
+ * info.c: `cogmesh info INPUT [--json]`: what a label image holds before it
+ * is meshed: size, spacing, origin, sample type, every label with its voxel
+ * count and physical volume (area in 2D), and the pairs of labels that touch
+ * (the face table, with the ids every output uses).
+ */
+#include "cli_private.h"
+
+#include <stdlib.h>
+#include <string.h>
+
+static void usage(FILE *f)
+{
+    fputs("usage: cogmesh info INPUT [--json] [--spacing SX,SY,SZ] [--origin X,Y,Z]\n"
+          "                     [--palette FILE] [--palette-nearest]\n"
+          "                     [--dims NX,NY,NZ --type T [--big-endian] [--header-bytes N]]\n",
+          f);
+}
+
+static void print_json_string(const char *s)
+{
+    putchar('"');
+    for (; *s; s++) {
+        unsigned char c = (unsigned char)*s;
+        if (c == '"' || c == '\\')
+            printf("\\%c", c);
+        else if (c < 0x20)
+            printf("\\u%04x", c);
+        else
+            putchar(c);
+    }
+    putchar('"');
+}
+
+static void print_json(const char *input, const cog_labelgrid *g, double cell)
+{
+    printf("{\n  \"input\": ");
+    print_json_string(input);
+    printf(",\n  \"dims\": [%d, %d, %d],\n", (int)g->nx, (int)g->ny, (int)g->nz);
+    printf("  \"dimension\": %d,\n", g->nz == 1 ? 2 : 3);
+    printf("  \"spacing\": [%.17g, %.17g, %.17g],\n", g->spacing[0], g->spacing[1], g->spacing[2]);
+    printf("  \"origin\": [%.17g, %.17g, %.17g],\n", g->origin[0], g->origin[1], g->origin[2]);
+    printf("  \"unit\": ");
+    print_json_string(g->unit);
+    printf(",\n  \"type\": \"%s\",\n  \"voxels\": %zu,\n", cog_sample_type_name(g->type), cog_labelgrid_voxels(g));
+    printf("  \"labels\": [");
+    for (int32_t i = 0; i < g->nlabel; i++)
+        printf("%s\n    {\"label\": %d, \"voxels\": %lld, \"volume\": %.17g}", i ? "," : "",
+               (int)g->label_value[i], (long long)g->label_voxels[i], (double)g->label_voxels[i] * cell);
+    printf("\n  ],\n  \"faces\": [");
+    for (int32_t f = 0; f < g->nface; f++)
+        printf("%s\n    {\"id\": %d, \"labels\": [%d, %d]}", f ? "," : "", (int)f, (int)g->face_label[2 * f],
+               (int)g->face_label[2 * f + 1]);
+    printf("\n  ]\n}\n");
+}
+
+static void print_text(const char *input, const cog_labelgrid *g, double cell)
+{
+    const char *u = g->unit[0] ? g->unit : "(unit unknown)";
+    printf("input     %s\n", input);
+    if (g->nz == 1)
+        printf("dims      %d x %d (2D, %zu pixels)\n", (int)g->nx, (int)g->ny, cog_labelgrid_voxels(g));
+    else
+        printf("dims      %d x %d x %d (%zu voxels)\n", (int)g->nx, (int)g->ny, (int)g->nz,
+               cog_labelgrid_voxels(g));
+    printf("spacing   %g %g %g %s\n", g->spacing[0], g->spacing[1], g->spacing[2], u);
+    printf("origin    %g %g %g\n", g->origin[0], g->origin[1], g->origin[2]);
+    printf("type      %s\n", cog_sample_type_name(g->type));
+    printf("labels    %d\n", (int)g->nlabel);
+    printf("  %12s %14s %16s\n", "label", g->nz == 1 ? "pixels" : "voxels", g->nz == 1 ? "area" : "volume");
+    for (int32_t i = 0; i < g->nlabel; i++)
+        printf("  %12d %14lld %16.6g\n", (int)g->label_value[i], (long long)g->label_voxels[i],
+               (double)g->label_voxels[i] * cell);
+    printf("faces     %d\n", (int)g->nface);
+    for (int32_t f = 0; f < g->nface; f++)
+        printf("  %6d  %d | %d\n", (int)f, (int)g->face_label[2 * f], (int)g->face_label[2 * f + 1]);
+}
+
+int cli_info(int argc, char **argv)
+{
+    cli_input_options in;
+    cli_input_options_init(&in);
+    const char *input = NULL;
+    bool json = false;
+    for (int i = 1; i < argc; i++) {
+        int r = cli_parse_input_option(&in, argc, argv, &i);
+        if (r < 0)
+            return COG_EXIT_USAGE;
+        if (r > 0)
+            continue;
+        if (strcmp(argv[i], "--json") == 0) {
+            json = true;
+        } else if (strcmp(argv[i], "-h") == 0 || strcmp(argv[i], "--help") == 0) {
+            usage(stdout);
+            return COG_EXIT_OK;
+        } else if (argv[i][0] == '-' && argv[i][1]) {
+            cli_error("info: unknown option \"%s\" (see cogmesh info --help)", argv[i]);
+            return COG_EXIT_USAGE;
+        } else if (input) {
+            cli_error("info: expected one input, found a second one, \"%s\"", argv[i]);
+            return COG_EXIT_USAGE;
+        } else {
+            input = argv[i];
+        }
+    }
+    if (!input) {
+        cli_error("info: expected an input image, stack or folder, found none");
+        usage(stderr);
+        return COG_EXIT_USAGE;
+    }
+    cog_context ctx;
+    cog_context_init(&ctx);
+    ctx.memory_limit = in.memory_limit;
+    cog_labelgrid *g = NULL;
+    cog_status st = cog_read_labels(&ctx, input, &in.read, &g);
+    if (st != COG_OK) {
+        cli_error("%s", ctx.message);
+        return COG_EXIT_FAILED;
+    }
+    double cell = g->spacing[0] * g->spacing[1] * (g->nz == 1 ? 1.0 : g->spacing[2]);
+    if (json)
+        print_json(input, g, cell);
+    else
+        print_text(input, g, cell);
+    cog_labelgrid_free(g);
+    return COG_EXIT_OK;
+}

@@ -1,0 +1,39 @@
+/*
+ * main.c: the cogmesh executable's entry: dispatches to the commands.
+ */
+#include "cli_private.h"
+
+#include <string.h>
+
+static void usage(FILE *f)
+{
+    fputs("usage: cogmesh COMMAND ...\n"
+          "commands:\n"
+          "  info INPUT [--json]   describe a label image: size, spacing, labels, touching pairs\n"
+          "  --version             print the version\n"
+          "INPUT is a (multi-page) TIFF stack, a folder or pattern of slices, a 2D image\n"
+          "(PNG, JPEG, BMP, ...; colours map to labels with --palette FILE), or a raw\n"
+          "volume with --dims NX,NY,NZ --type T. Run 'cogmesh COMMAND --help' for details.\n",
+          f);
+}
+
+int main(int argc, char **argv)
+{
+    if (argc < 2) {
+        usage(stderr);
+        return COG_EXIT_USAGE;
+    }
+    const char *cmd = argv[1];
+    if (strcmp(cmd, "info") == 0)
+        return cli_info(argc - 1, argv + 1);
+    if (strcmp(cmd, "--version") == 0) {
+        printf("cogmesh %s\n", COG_VERSION_STRING);
+        return COG_EXIT_OK;
+    }
+    if (strcmp(cmd, "-h") == 0 || strcmp(cmd, "--help") == 0) {
+        usage(stdout);
+        return COG_EXIT_OK;
+    }
+    cli_error("unknown command \"%s\" (see cogmesh --help)", cmd);
+    return COG_EXIT_USAGE;
+}
