@@ -36,6 +36,8 @@ typedef struct cog_read_options {
     int raw_big_endian;
     size_t raw_header;          /* bytes to skip at the start of a raw file */
     int threads;                /* decoder threads for TIFF stacks; 0 = auto */
+    int skip_analysis;          /* 1: leave the summary empty (callers that
+                                   call cog_labelgrid_analyze themselves) */
 } cog_read_options;
 
 void cog_read_options_init(cog_read_options *o);

@@ -142,6 +142,17 @@ static cog_status colour_labels(cog_context *ctx, const char *what, const cog_re
     return cog_palette_map(ctx, NULL, 0, rgb, n, 3, g->labels, NULL, what);
 }
 
+/* Names the input in a sentence written by a lower layer ("label grid: ..."). */
+static cog_status prefix_message(cog_context *ctx, cog_status st, const char *what)
+{
+    if (ctx) {
+        char inner[COG_MESSAGE_SIZE];
+        memcpy(inner, ctx->message, sizeof inner);
+        cog_fail(ctx, st, "%s: %s", what, inner);
+    }
+    return st;
+}
+
 static cog_status new_grid(cog_context *ctx, const char *what, int64_t nx, int64_t ny, int64_t nz,
                            cog_labelgrid **g)
 {
@@ -149,13 +160,7 @@ static cog_status new_grid(cog_context *ctx, const char *what, int64_t nx, int64
         return cog_fail(ctx, COG_ERR_LIMIT, "%s: %lld x %lld x %lld voxels exceed the index range", what,
                         (long long)nx, (long long)ny, (long long)nz);
     cog_status st = cog_labelgrid_create(ctx, (int32_t)nx, (int32_t)ny, (int32_t)nz, g);
-    if (st != COG_OK && ctx) {
-        /* Name the input in the sentence written by the grid. */
-        char inner[COG_MESSAGE_SIZE];
-        memcpy(inner, ctx->message, sizeof inner);
-        cog_fail(ctx, st, "%s: %s", what, inner);
-    }
-    return st;
+    return st == COG_OK ? st : prefix_message(ctx, st, what);
 }
 
 static void apply_file_spacing(cog_labelgrid *g, const cog_image_info *info)
@@ -513,7 +518,9 @@ cog_status cog_read_labels(cog_context *ctx, const char *input, const cog_read_o
     if (g->nz == 1 && !opt->have_spacing)
         g->spacing[2] = 1.0;
     st = cog_labelgrid_check(ctx, g);
-    if (st == COG_OK)
+    if (st != COG_OK)
+        st = prefix_message(ctx, st, input);
+    if (st == COG_OK && !opt->skip_analysis)
         st = cog_labelgrid_analyze(ctx, g);
     if (st != COG_OK) {
         cog_labelgrid_free(g);
