@@ -9,7 +9,7 @@ target_include_directories(cogmesh-testlib PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}
   ${CMOCKA_INCLUDE_DIR} ${CMAKE_SOURCE_DIR}/src)
 target_compile_options(cogmesh-testlib PRIVATE ${COG_WARNINGS})
 target_link_libraries(cogmesh-testlib PUBLIC cogmesh-synthlib cogmesh-io cogmesh
-  ${CMOCKA_LIBRARY} m)
+  TIFF::TIFF ${CMOCKA_LIBRARY} m)
 
 file(GLOB COG_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/test_*.c)
 foreach(src ${COG_TEST_SOURCES})
