@@ -42,11 +42,12 @@ typedef struct cog_tiff_write_options {
     int resolution;             /* imagej == 0: X/YResolution in pixels per cm from the
                                    spacing (unit "mm", "micron"/"um" or "" = mm),
                                    ResolutionUnit CENTIMETER */
-    int predictor;              /* 1 = horizontal differencing for deflate and LZW */
+    int predictor;              /* 1 = horizontal differencing (deflate and LZW only) */
+    int big_endian;             /* 1 = big-endian ("MM") file, 0 = little-endian ("II") */
 } cog_tiff_write_options;
 
-/* Grid's type, deflate, strips of libtiff's default height, classic TIFF,
- * ImageJ description, no predictor. */
+/* Grid's type, deflate, strips of libtiff's default height, classic
+ * little-endian TIFF, ImageJ description, no predictor. */
 void cog_tiff_write_options_init(cog_tiff_write_options *o);
 
 /* Writes one page per slice k (page k holds labels[nx*ny*k ...]). The
