@@ -152,6 +152,257 @@ cog_status cog_palette_map(cog_context *ctx, const cog_palette *pal, int nearest
                            const uint8_t *pixels, size_t npix, int channels,
                            int32_t *labels, cog_palette *found, const char *what);
 
+/* ------------------------------------------------------------------------ */
+/* Geometry: the cogeometry interface (Schmelzer, "3D anisotropic grid
+ * generation with intersection-based geometry interface" §3-4; "Grid
+ * generation and geometry description with COG" §2).
+ *
+ * A geometry is known to the mesher only through calls: the region of a
+ * point, the first boundary crossing on a segment (face), the continuation
+ * of a boundary across a triangle (line) and across a tetrahedron (vertex),
+ * and coincidence tests. Only `region` is mandatory; cog_geometry_face,
+ * _line and _vertex fall back to default algorithms built on the lower
+ * calls, so any region function is a complete geometry.
+ *
+ * Thread safety: every call is re-entrant; the calls of one geometry may be
+ * made from several threads at once (they write only into their node
+ * arguments). */
+
+/* Ids of faces, lines and vertices. 64 bits so that the default ids, which
+ * encode region pairs (§3.7), are exact for every pair of int32 regions.
+ * "none" is COG_NONE (-1). */
+typedef int64_t cog_id;
+
+/* The node record passed to every geometry call.
+ *
+ * Contract: a cog_node is a transient call record, not the mesher's storage.
+ * The mesher keeps its nodes as flat arrays (coordinates, region, hint, ...)
+ * and fills a cog_node on the stack for each call. The geometry reads x and
+ * hint of its inputs and writes every field of its outputs except `value`
+ * and `nvalue`, which describe caller storage: if value != NULL the geometry
+ * writes min(nvalue, geometry->nvalue) geometry-based function values
+ * (second paper §2.5, e.g. an intensity sampled at the node) into value[].
+ * 2D geometries use x[2] = 0. */
+typedef struct cog_node {
+    double x[3];
+    int64_t hint;        /* search hint written by the geometry (cell, voxel); -1 = none */
+    cog_id face;         /* boundary face of an intersection node, else COG_NONE */
+    cog_id line;         /* boundary line (triple line) of a line point, else COG_NONE */
+    cog_id vertex;       /* boundary vertex of a vertex point, else COG_NONE */
+    int32_t region;      /* region id of x; for a face intersection the region
+                            just beyond the crossing (on the n2 side) */
+    int32_t nvalue;      /* capacity of value[] (caller's) */
+    double *value;       /* caller storage for function values, or NULL */
+} cog_node;
+
+/* Sets x, clears ids (COG_NONE), hint (-1), region (0) and the value storage. */
+void cog_node_init(cog_node *n, double x, double y, double z);
+
+/* Object kinds named by cog_geometry.test. */
+typedef enum cog_kind {
+    COG_KIND_REGION = 0,
+    COG_KIND_FACE,
+    COG_KIND_LINE,
+    COG_KIND_VERTEX
+} cog_kind;
+
+/* Answers of cog_geometry.test (§3.7). */
+#define COG_TEST_NO 0
+#define COG_TEST_YES 1
+#define COG_TEST_UNKNOWN 2
+
+/* Results of the continuation calls line and vertex. */
+typedef enum cog_hit {
+    COG_HIT_NONE = 0,    /* nothing found (the input was not an intersection) */
+    COG_HIT_BORDER,      /* the boundary leaves the simplex: nint is on its border
+                            with nint->face (line) or nint->line (vertex) set */
+    COG_HIT_INNER        /* the boundary ends inside: nint is a line point
+                            (line, nint->line set) or a vertex (vertex, nint->vertex set) */
+} cog_hit;
+
+/* Accuracy of the default algorithms. Zero fields mean "auto". */
+typedef struct cog_geometry_accuracy {
+    double tolerance;    /* length to which defaults locate boundaries;
+                            0 = 1e-9 of the bounding-box diagonal */
+    int32_t face_steps;  /* bisection steps of the default face; 0 = from tolerance */
+    int32_t face_samples;/* the default face probes the segment at this many
+                            equal sub-segments before bisecting (finds thin
+                            layers between equal ends); 0 = 1 */
+    int32_t walk_limit;  /* loop bound of the line/vertex walks (§3.4); 0 = 64 */
+    double line_tolerance; /* size of the smallest triangle/tetrahedron of the
+                            default line/vertex; 0 = 1e-4 of the diagonal */
+} cog_geometry_accuracy;
+
+typedef struct cog_geometry cog_geometry;
+
+/* The table of calls. `user` is passed first to each (§3.8). Every call
+ * except region may be NULL; the cog_geometry_* wrappers then use the
+ * defaults. Coordinates outside [lo, hi] may be answered by clamping (the
+ * label grid does) and should be avoided by callers. */
+struct cog_geometry {
+    int32_t dim;         /* 2 or 3 */
+    int32_t nvalue;      /* number of function values the calls write (may be 0) */
+    double lo[3], hi[3]; /* bounding box of the domain (2D: lo[2] = hi[2] = 0) */
+    void *user;
+    cog_geometry_accuracy accuracy;
+
+    /* Region id of nnew->x; writes nnew->region and nnew->hint and returns
+     * the region. nold is an earlier node close to nnew, or NULL; a
+     * searching realization may start from nold->hint. */
+    int32_t (*region)(void *user, cog_node *nnew, const cog_node *nold);
+    /* First boundary crossing on the segment n1 -> n2 (§3.3): returns 1 and
+     * fills nint (x, face, region beyond the crossing, hint), or 0 if the
+     * segment crosses none. §3.6: if region(n1) != region(n2), it returns 1. */
+    int (*face)(void *user, cog_node *nint, const cog_node *n1, const cog_node *n2);
+    /* Continuation across triangle n1 n2 n3 of the face intersection nface
+     * found on edge n1 -> n2 (§3.4). Returns a cog_hit. */
+    int (*line)(void *user, cog_node *nint, const cog_node *nface, const cog_node *n1,
+                const cog_node *n2, const cog_node *n3);
+    /* Continuation across tetrahedron n1..n4 of the line point nline found on
+     * its side n1 n2 n3 (§3.5). Returns a cog_hit. */
+    int (*vertex)(void *user, cog_node *nint, const cog_node *nline, const cog_node *n1,
+                  const cog_node *n2, const cog_node *n3, const cog_node *n4);
+    /* Coincidence test of §3.7: COG_TEST_NO / _YES / _UNKNOWN. For objects of
+     * different kinds: does the lower-dimensional one lie in the closure of
+     * the other (a face on the border of a region, a line on a face, ...)?
+     * For equal kinds: do both ids name the same object? */
+    int (*test)(void *user, cog_kind kind_a, cog_id id_a, cog_kind kind_b, cog_id id_b);
+    /* Which regions occur in the closed box [lo, hi]? Writes up to max region
+     * ids, ascending, into out and their total number into *count (which may
+     * exceed max). A superset is allowed, a missing region is not. Optional. */
+    cog_status (*labels_in_box)(void *user, const double lo[3], const double hi[3],
+                                int32_t *out, int32_t max, int32_t *count);
+    /* Releases user (and what it owns). May be NULL. */
+    void (*free)(void *user);
+};
+
+/* Copies a caller-filled table into a new geometry (region must be set;
+ * dim 2 or 3; lo <= hi). The geometry owns nothing but the copy unless the
+ * table's free call releases user. */
+cog_status cog_geometry_create(cog_context *ctx, const cog_geometry *table, cog_geometry **out);
+/* Calls g->free(g->user) and releases g. NULL is allowed. */
+void cog_geometry_free(cog_geometry *g);
+
+/* Wrappers: call the geometry's own function, or the default if it is NULL.
+ * Inputs are read-only; outputs as described at the table above. */
+int32_t cog_geometry_region(const cog_geometry *g, cog_node *nnew, const cog_node *nold);
+int cog_geometry_face(const cog_geometry *g, cog_node *nint, const cog_node *n1,
+                      const cog_node *n2);
+int cog_geometry_line(const cog_geometry *g, cog_node *nint, const cog_node *nface,
+                      const cog_node *n1, const cog_node *n2, const cog_node *n3);
+int cog_geometry_vertex(const cog_geometry *g, cog_node *nint, const cog_node *nline,
+                        const cog_node *n1, const cog_node *n2, const cog_node *n3,
+                        const cog_node *n4);
+int cog_geometry_test(const cog_geometry *g, cog_kind kind_a, cog_id id_a, cog_kind kind_b,
+                      cog_id id_b);
+/* Without a labels_in_box call the answer is unknown: returns COG_ERR_ARG
+ * with *count = -1 and no message (callers then refine by other criteria). */
+cog_status cog_geometry_labels_in_box(const cog_geometry *g, const double lo[3],
+                                      const double hi[3], int32_t *out, int32_t max,
+                                      int32_t *count);
+
+/* The default algorithms, callable directly (e.g. to compare with exact
+ * calls): bisection on region (§3.3), the triangle walk with subdivision
+ * (§3.4), the tetrahedron walk (§3.5) and the test from default ids. */
+int cog_default_face(const cog_geometry *g, cog_node *nint, const cog_node *n1,
+                     const cog_node *n2);
+int cog_default_line(const cog_geometry *g, cog_node *nint, const cog_node *nface,
+                     const cog_node *n1, const cog_node *n2, const cog_node *n3);
+int cog_default_vertex(const cog_geometry *g, cog_node *nint, const cog_node *nline,
+                       const cog_node *n1, const cog_node *n2, const cog_node *n3,
+                       const cog_node *n4);
+int cog_default_test(cog_kind kind_a, cog_id id_a, cog_kind kind_b, cog_id id_b);
+
+/* Default ids (§3.7): a deterministic, injective id per unordered set of
+ * distinct regions. Faces: every pair of int32 regions. Lines (triples):
+ * regions in [-2^20, 2^20). Vertices (quadruples): regions in [-2^14, 2^14).
+ * Returns COG_NONE for equal regions or values out of range. Decoding
+ * writes the regions ascending and returns their number (0 if id is not a
+ * default id of that kind). */
+cog_id cog_default_face_id(int32_t a, int32_t b);
+cog_id cog_default_line_id(int32_t a, int32_t b, int32_t c);
+cog_id cog_default_vertex_id(int32_t a, int32_t b, int32_t c, int32_t d);
+int cog_default_id_regions(cog_kind kind, cog_id id, int32_t regions[4]);
+
+/* Label-grid geometry, trilinear (2D: bilinear) classification: in the cell
+ * of the voxel lattice around x each label present at its 8 (4) corners
+ * gets the sum of the trilinear weights of its corners; the region is the
+ * label VALUE with the largest sum, ties to the smaller value. Points
+ * outside the box of voxel centres are clamped to it. Faces, lines and
+ * vertices are the label pairs, triples and quadruples that co-occur in a
+ * cell; face ids are those of cog_labelgrid_face_id, line and vertex ids are
+ * dense and sorted by label values (cog_voxel_geometry_line_labels). face is
+ * exact (root of the per-cell cubic, refined to 1e-12 in the segment
+ * parameter); test and labels_in_box are exact and fast. labels_in_box
+ * returns the labels of all voxels whose trilinear hat function is non-zero
+ * somewhere in the closed box: in each axis the voxel indices
+ * floor(u_lo) .. ceil(u_hi) of the box in voxel coordinates u, clamped.
+ *
+ * The grid must be analyzed (cog_labelgrid_analyze), have nx, ny >= 2 and
+ * nz == 1 or >= 2, and stay alive and unchanged while the geometry lives:
+ * the geometry borrows it. Building costs O(voxels) time and about
+ * voxels/64 + label-list bytes of memory. */
+cog_status cog_voxel_geometry_create(cog_context *ctx, const cog_labelgrid *grid,
+                                     cog_geometry **out);
+/* Number of line (triple) and vertex (quadruple) ids of a voxel geometry. */
+cog_index cog_voxel_geometry_nline(const cog_geometry *g);
+cog_index cog_voxel_geometry_nvertex(const cog_geometry *g);
+/* Labels of line id / vertex id, ascending; COG_ERR_ARG for a bad id or a
+ * geometry that is not a voxel geometry. */
+cog_status cog_voxel_geometry_line_labels(const cog_geometry *g, cog_id line, int32_t labels[3]);
+cog_status cog_voxel_geometry_vertex_labels(const cog_geometry *g, cog_id vertex,
+                                            int32_t labels[4]);
+
+/* Pixmap geometry: a 2D label grid made from width*height pixels of
+ * `channels` 8-bit samples (row 0 at y = origin_y) through cog_palette_map
+ * (pal may be NULL: colours enumerated; nearest: nearest palette colour).
+ * The geometry owns the label grid it builds; spacing/origin are per pixel
+ * (NULL = 1 and 0). Classification and calls as for the voxel geometry. */
+cog_status cog_pixmap_geometry_create(cog_context *ctx, const uint8_t *pixels, int32_t width,
+                                      int32_t height, int channels, const cog_palette *pal,
+                                      int nearest, const double spacing[2],
+                                      const double origin[2], cog_geometry **out);
+
+/* Implicit geometry: region `inside` where f(x) < 0, `outside` elsewhere,
+ * in the box [lo, hi]. f is a user callback, pure and thread-safe; fuser is
+ * passed to it and released by ffree (may be NULL) when the geometry is
+ * freed. face: linear interpolation of f then secant steps (§3.3), with a
+ * bisection safeguard; the face id is cog_default_face_id(inside, outside).
+ * Nodes get value[0] = f(x) (nvalue = 1). */
+typedef double (*cog_implicit_fn)(void *fuser, const double x[3]);
+cog_status cog_implicit_geometry_create(cog_context *ctx, int32_t dim, const double lo[3],
+                                        const double hi[3], cog_implicit_fn f, void *fuser,
+                                        void (*ffree)(void *), int32_t inside, int32_t outside,
+                                        cog_geometry **out);
+
+/* Trivial geometry: one region everywhere in the box [lo, hi] (§4); a start
+ * for overrides. */
+cog_status cog_trivial_geometry_create(cog_context *ctx, int32_t dim, const double lo[3],
+                                       const double hi[3], int32_t region, cog_geometry **out);
+
+/* Boolean compositions (§4) of geometries a and b of the same dimension.
+ * Each operand has an "outside" region value; the result's regions are
+ * operand region values (keeping them distinct is the caller's choice):
+ *   UNION         a's region where a is inside, else b's region, else outside_a;
+ *   INTERSECTION  a's region where both are inside, else outside_a;
+ *   DIFFERENCE    a's region where a is inside and b is not, else outside_a;
+ *   OVERRIDE      b pasted over a inside a's region `where` (outside_a is
+ *                 used as `where`, outside_b is ignored): b's region where a
+ *                 has region `where`, else a's region.
+ * The box is a's. The result TAKES OWNERSHIP of a and b (also on failure:
+ * they are freed then); free only the result. Face ids are the default ids
+ * of the region pairs of the result; face walks the operands' own face
+ * calls, so exact operands give an exact result. */
+typedef enum cog_boolean_op {
+    COG_BOOL_UNION = 0,
+    COG_BOOL_INTERSECTION,
+    COG_BOOL_DIFFERENCE,
+    COG_BOOL_OVERRIDE
+} cog_boolean_op;
+cog_status cog_boolean_geometry_create(cog_context *ctx, cog_boolean_op op, cog_geometry *a,
+                                       int32_t outside_a, cog_geometry *b, int32_t outside_b,
+                                       cog_geometry **out);
+
 #ifdef __cplusplus
 }
 #endif

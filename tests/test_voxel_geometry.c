@@ -1,0 +1,694 @@
+/*
+ * test_voxel_geometry.c: the label-grid geometry (DESIGN.md "Label grid,
+ * trilinear classification"; Schmelzer §3.3-3.7) on hand-built grids with
+ * known answers: classification against a brute-force reference, the exact
+ * face against closed-form roots and dense bisection, the §3.6 rule on many
+ * random segments, the line and vertex tables, test, the triple line of two
+ * touching balls, and labels_in_box against brute force.
+ */
+#include <setjmp.h>
+#include <stdarg.h>
+#include <stddef.h>
+#include <stdint.h>
+#include <cmocka.h>
+
+#include <math.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "cogmesh.h"
+#include "testlib_geometry.h"
+
+/* ------------------------------------------------------------------------ */
+/* Grids.                                                                    */
+
+typedef struct balls {
+    int n;
+    double c[8][3], r[8];
+    int32_t lab[8];
+    int32_t background;
+} balls;
+
+static int32_t balls_fn(void *user, int32_t i, int32_t j, int32_t k)
+{
+    const balls *b = user;
+    for (int q = 0; q < b->n; q++) {
+        double dx = i - b->c[q][0], dy = j - b->c[q][1], dz = k - b->c[q][2];
+        if (dx * dx + dy * dy + dz * dz <= b->r[q] * b->r[q])
+            return b->lab[q];
+    }
+    return b->background;
+}
+
+/* Two balls of labels 1 and 2 in background 0, overlapping slightly: ball 1
+ * wins the overlap, so they share a flat-ish interface and a triple line. */
+static balls touching_balls(void)
+{
+    balls b = {2, {{10, 12, 12}, {19, 12, 12}}, {5.5, 5.5}, {1, 2}, 0};
+    return b;
+}
+
+static balls many_balls(void)
+{
+    balls b = {6,
+               {{8, 8, 8}, {16, 9, 10}, {11, 17, 12}, {18, 18, 16}, {7, 14, 18}, {15, 12, 15}},
+               {5, 4.2, 4.5, 4, 3.6, 3},
+               {3, -7, 12, 5, 40000, 9},
+               1};
+    return b;
+}
+
+static int32_t single_voxel_fn(void *user, int32_t i, int32_t j, int32_t k)
+{
+    (void)user;
+    return (i == 2 && j == 2 && k == 2) ? 2 : 1;
+}
+
+static int32_t random_fn(void *user, int32_t i, int32_t j, int32_t k)
+{
+    tg_rng r = {(uint64_t)(i * 73856093) ^ (uint64_t)(j * 19349663) ^ (uint64_t)(k * 83492791) ^
+                *(uint64_t *)user};
+    return (int32_t)(tg_next(&r) % 5);
+}
+
+static cog_geometry *voxel(const cog_labelgrid *grid)
+{
+    cog_geometry *g = NULL;
+    cog_context ctx;
+    cog_context_init(&ctx);
+    assert_int_equal(cog_voxel_geometry_create(&ctx, grid, &g), COG_OK);
+    assert_non_null(g);
+    return g;
+}
+
+static int32_t region_at(const cog_geometry *g, const double x[3])
+{
+    cog_node n;
+    cog_node_init(&n, x[0], x[1], x[2]);
+    return cog_geometry_region(g, &n, NULL);
+}
+
+/* Trilinear weight sum of label l at voxel coordinates u (reference). */
+static double weight_of(const cog_labelgrid *g, const double uin[3], int32_t l)
+{
+    int32_t n[3] = {g->nx, g->ny, g->nz}, c[3];
+    double f[3], s = 0;
+    for (int d = 0; d < 3; d++) {
+        double u = uin[d] < 0 ? 0 : (uin[d] > n[d] - 1 ? n[d] - 1 : uin[d]);
+        c[d] = (int32_t)floor(u);
+        if (c[d] > n[d] - 2)
+            c[d] = n[d] - 2 < 0 ? 0 : n[d] - 2;
+        f[d] = u - c[d];
+    }
+    for (int q = 0; q < 8; q++) {
+        double w = 1;
+        int32_t idx[3];
+        for (int d = 0; d < 3; d++) {
+            int bit = (q >> d) & 1;
+            idx[d] = c[d] + bit > n[d] - 1 ? n[d] - 1 : c[d] + bit;
+            w *= bit ? f[d] : 1 - f[d];
+        }
+        if (g->labels[idx[0] + (size_t)g->nx * (idx[1] + (size_t)g->ny * idx[2])] == l)
+            s += w;
+    }
+    return s;
+}
+
+/* ------------------------------------------------------------------------ */
+
+static void test_region_matches_reference(void **state)
+{
+    (void)state;
+    balls b = many_balls();
+    cog_labelgrid *grid = tg_grid(24, 26, 25, balls_fn, &b);
+    assert_non_null(grid);
+    /* Powers of two keep physical -> voxel coordinates exact. */
+    grid->spacing[0] = 0.5;
+    grid->spacing[1] = 2;
+    grid->spacing[2] = 4;
+    grid->origin[0] = -3;
+    grid->origin[1] = 8;
+    grid->origin[2] = 1;
+    cog_geometry *g = voxel(grid);
+    assert_int_equal(g->dim, 3);
+    assert_true(fabs(g->hi[0] - (-3 + 23 * 0.5)) < 1e-12);
+    tg_rng r = {1};
+    int mismatch = 0;
+    for (int it = 0; it < 100000; it++) {
+        double u[3] = {tg_range(&r, 0, 23), tg_range(&r, 0, 25), tg_range(&r, 0, 24)};
+        if (it % 10 == 0)
+            u[it % 3] = floor(u[it % 3]); /* on cell walls too */
+        double x[3];
+        for (int d = 0; d < 3; d++)
+            x[d] = grid->origin[d] + u[d] * grid->spacing[d];
+        mismatch += region_at(g, x) != tg_classify(grid, u);
+    }
+    assert_int_equal(mismatch, 0);
+    /* Voxel centres have their own label; outside points are clamped. */
+    for (int it = 0; it < 1000; it++) {
+        int32_t i = (int32_t)(tg_next(&r) % 24), j = (int32_t)(tg_next(&r) % 26),
+                k = (int32_t)(tg_next(&r) % 25);
+        double x[3] = {-3 + i * 0.5, 8 + j * 2.0, 1 + k * 4.0};
+        assert_int_equal(region_at(g, x), grid->labels[i + 24 * (j + 26 * (size_t)k)]);
+    }
+    double far[3] = {-100, 8, 1};
+    assert_int_equal(region_at(g, far), grid->labels[0]);
+    cog_geometry_free(g);
+    cog_labelgrid_free(grid);
+}
+
+/* A single voxel of label 2 in label 1: along u_y = 2 + a, u_z = 2 + b the
+ * weight of label 2 is (1-|u_x-2|)(1-|a|)(1-|b|), so the crossings are at
+ * |u_x - 2| = 1 - 0.5 / ((1-|a|)(1-|b|)). */
+static void test_face_closed_form(void **state)
+{
+    (void)state;
+    cog_labelgrid *grid = tg_grid(5, 5, 5, single_voxel_fn, NULL);
+    assert_non_null(grid);
+    cog_geometry *g = voxel(grid);
+    cog_index f12 = cog_labelgrid_face_id(grid, 1, 2);
+    assert_true(f12 >= 0);
+    tg_rng r = {7};
+    for (int it = 0; it < 2000; it++) {
+        double a = tg_range(&r, -0.25, 0.25), b = tg_range(&r, -0.25, 0.25);
+        double root = 1 - 0.5 / ((1 - fabs(a)) * (1 - fabs(b)));
+        double x0 = tg_range(&r, 0, 1.4), x1 = tg_range(&r, 2.6, 4);
+        int rev = it & 1;
+        cog_node n1, n2, ni;
+        cog_node_init(&n1, rev ? x1 : x0, 2 + a, 2 + b);
+        cog_node_init(&n2, 2 + (rev ? -0.01 : 0.01) * tg_uniform(&r), 2 + a, 2 + b);
+        cog_node_init(&ni, 0, 0, 0);
+        assert_int_equal(cog_geometry_face(g, &ni, &n1, &n2), 1);
+        double expect = rev ? 2 + root : 2 - root;
+        assert_true(fabs(ni.x[0] - expect) < 1e-9);
+        assert_true(fabs(ni.x[1] - (2 + a)) < 1e-12);
+        assert_int_equal(ni.face, f12);
+        assert_int_equal(ni.region, 2);
+        /* And out again: from inside, the first crossing is on the far side. */
+        cog_node_init(&n1, 2 + 0.1 * (tg_uniform(&r) - 0.5) * root, 2 + a, 2 + b);
+        cog_node_init(&n2, rev ? x0 : x1, 2 + a, 2 + b);
+        assert_int_equal(cog_geometry_face(g, &ni, &n1, &n2), 1);
+        expect = rev ? 2 - root : 2 + root;
+        assert_true(fabs(ni.x[0] - expect) < 1e-9);
+        assert_int_equal(ni.region, 1);
+    }
+    /* A segment that stays in label 1 between its ends finds nothing. */
+    cog_node n1, n2, ni;
+    cog_node_init(&n1, 0.2, 0.5, 0.5);
+    cog_node_init(&n2, 3.8, 0.5, 3.9);
+    cog_node_init(&ni, 0, 0, 0);
+    assert_int_equal(cog_geometry_face(g, &ni, &n1, &n2), 0);
+    cog_geometry_free(g);
+    cog_labelgrid_free(grid);
+}
+
+/* First crossing by dense sampling and 80 bisection steps. Returns -1 if
+ * the samples see no change. */
+static double reference_root(const cog_geometry *g, const double a[3], const double b[3])
+{
+    int32_t r0 = region_at(g, a);
+    const int ns = 400;
+    for (int k = 1; k <= ns; k++) {
+        double x[3], t = (double)k / ns;
+        for (int d = 0; d < 3; d++)
+            x[d] = a[d] + t * (b[d] - a[d]);
+        if (region_at(g, x) == r0)
+            continue;
+        double lo = (double)(k - 1) / ns, hi = t;
+        for (int s = 0; s < 80; s++) {
+            double m = 0.5 * (lo + hi);
+            for (int d = 0; d < 3; d++)
+                x[d] = a[d] + m * (b[d] - a[d]);
+            if (region_at(g, x) == r0)
+                lo = m;
+            else
+                hi = m;
+        }
+        return hi;
+    }
+    return -1;
+}
+
+static void random_segment(tg_rng *r, const cog_labelgrid *grid, double len, double a[3],
+                           double b[3])
+{
+    int32_t n[3] = {grid->nx, grid->ny, grid->nz};
+    for (;;) {
+        double dir[3], nn = 0;
+        for (int d = 0; d < 3; d++) {
+            a[d] = tg_range(r, 0, n[d] - 1);
+            dir[d] = tg_range(r, -1, 1);
+            nn += dir[d] * dir[d];
+        }
+        if (n[2] == 1) {
+            a[2] = 0;
+            nn -= dir[2] * dir[2];
+            dir[2] = 0;
+        }
+        nn = sqrt(nn);
+        if (nn < 0.1)
+            continue;
+        int ok = 1;
+        for (int d = 0; d < 3; d++) {
+            b[d] = a[d] + dir[d] / nn * len;
+            ok &= b[d] >= 0 && b[d] <= n[d] - 1;
+        }
+        if (ok)
+            return;
+    }
+}
+
+static void test_face_matches_dense_bisection(void **state)
+{
+    (void)state;
+    balls b = many_balls();
+    cog_labelgrid *grid = tg_grid(24, 26, 25, balls_fn, &b);
+    cog_geometry *g = voxel(grid);
+    tg_rng r = {11};
+    int compared = 0;
+    for (int it = 0; it < 3000; it++) {
+        double a[3], e[3];
+        random_segment(&r, grid, tg_range(&r, 1, 8), a, e);
+        double tr = reference_root(g, a, e);
+        cog_node n1, n2, ni;
+        cog_node_init(&n1, a[0], a[1], a[2]);
+        cog_node_init(&n2, e[0], e[1], e[2]);
+        cog_node_init(&ni, 0, 0, 0);
+        int hit = cog_geometry_face(g, &ni, &n1, &n2);
+        if (tr < 0)
+            continue; /* the samples may miss a thin sliver the exact walk sees */
+        assert_int_equal(hit, 1);
+        double len = sqrt((e[0] - a[0]) * (e[0] - a[0]) + (e[1] - a[1]) * (e[1] - a[1]) +
+                          (e[2] - a[2]) * (e[2] - a[2]));
+        double x[3];
+        for (int d = 0; d < 3; d++)
+            x[d] = a[d] + tr * (e[d] - a[d]);
+        double dist = sqrt((x[0] - ni.x[0]) * (x[0] - ni.x[0]) + (x[1] - ni.x[1]) * (x[1] - ni.x[1]) +
+                           (x[2] - ni.x[2]) * (x[2] - ni.x[2]));
+        /* The exact walk may find an earlier crossing that the samples
+         * skipped; it never finds a later one. */
+        double tn = 0;
+        for (int d = 0; d < 3; d++)
+            if (fabs(e[d] - a[d]) > 1e-12) {
+                tn = (ni.x[d] - a[d]) / (e[d] - a[d]);
+                break;
+            }
+        assert_true(tn <= tr + 1e-9 / len);
+        if (dist < 1e-6 || tr - tn > 1.0 / 400) {
+            if (dist < 1e-6)
+                assert_true(dist < 1e-9);
+            compared += dist < 1e-6;
+        } else {
+            fail_msg("exact face at t=%.15g, dense bisection at t=%.15g", tn, tr);
+        }
+    }
+    if (compared <= 600)
+        fail_msg("only %d segments compared", compared);
+    cog_geometry_free(g);
+    cog_labelgrid_free(grid);
+}
+
+/* §3.6 on many random segments of a noisy five-label grid and of balls:
+ * different end regions imply a crossing whose face names a pair with the
+ * start region, and whose far side is another region. */
+static void check_rule_36(const cog_labelgrid *grid, int nseg, double maxlen, uint64_t seed)
+{
+    cog_geometry *g = voxel(grid);
+    tg_rng r = {seed};
+    int differing = 0;
+    for (int it = 0; it < nseg; it++) {
+        double a[3], e[3];
+        random_segment(&r, grid, tg_range(&r, 0.01, maxlen), a, e);
+        cog_node n1, n2, ni;
+        cog_node_init(&n1, a[0], a[1], a[2]);
+        cog_node_init(&n2, e[0], e[1], e[2]);
+        int32_t ra = cog_geometry_region(g, &n1, NULL), rb = cog_geometry_region(g, &n2, &n1);
+        cog_node_init(&ni, 0, 0, 0);
+        int hit = cog_geometry_face(g, &ni, &n1, &n2);
+        if (ra != rb) {
+            differing++;
+            assert_int_equal(hit, 1);
+        }
+        if (hit) {
+            assert_true(ni.face >= 0 && ni.face < grid->nface);
+            int32_t fa = grid->face_label[2 * ni.face], fb = grid->face_label[2 * ni.face + 1];
+            assert_true(fa == ra || fb == ra);
+            assert_true(ni.region == (fa == ra ? fb : fa));
+            assert_int_equal(cog_geometry_test(g, COG_KIND_REGION, ra, COG_KIND_FACE, ni.face),
+                             COG_TEST_YES);
+        }
+    }
+    assert_true(differing > nseg / 10);
+    cog_geometry_free(g);
+}
+
+static void test_rule_36_random_segments(void **state)
+{
+    (void)state;
+    uint64_t seed = 5;
+    cog_labelgrid *noisy = tg_grid(20, 20, 20, random_fn, &seed);
+    check_rule_36(noisy, 100000, 4, 3);
+    cog_labelgrid_free(noisy);
+    balls b = many_balls();
+    cog_labelgrid *grid = tg_grid(24, 26, 25, balls_fn, &b);
+    check_rule_36(grid, 50000, 6, 4);
+    cog_labelgrid_free(grid);
+}
+
+/* Line and vertex tables equal the brute-force triples and quadruples of
+ * cell corner labels; test answers from them. */
+static void test_tables_and_test(void **state)
+{
+    (void)state;
+    uint64_t seed = 9;
+    cog_labelgrid *grid = tg_grid(9, 8, 7, random_fn, &seed);
+    cog_geometry *g = voxel(grid);
+    int tri[5][5][5], quad[5][5][5][5];
+    memset(tri, 0, sizeof tri);
+    memset(quad, 0, sizeof quad);
+    for (int k = 0; k < 6; k++)
+        for (int j = 0; j < 7; j++)
+            for (int i = 0; i < 8; i++) {
+                int has[5] = {0};
+                for (int q = 0; q < 8; q++)
+                    has[grid->labels[(i + (q & 1)) + 9 * ((j + ((q >> 1) & 1)) + 8 * (size_t)(k + (q >> 2)))]] = 1;
+                for (int a = 0; a < 5; a++)
+                    for (int b = a + 1; b < 5; b++)
+                        for (int c = b + 1; c < 5; c++) {
+                            tri[a][b][c] |= has[a] && has[b] && has[c];
+                            for (int d = c + 1; d < 5; d++)
+                                quad[a][b][c][d] |= has[a] && has[b] && has[c] && has[d];
+                        }
+            }
+    int ntri = 0, nquad = 0;
+    for (int a = 0; a < 5; a++)
+        for (int b = a + 1; b < 5; b++)
+            for (int c = b + 1; c < 5; c++) {
+                ntri += tri[a][b][c];
+                for (int d = c + 1; d < 5; d++)
+                    nquad += quad[a][b][c][d];
+            }
+    assert_int_equal(cog_voxel_geometry_nline(g), ntri);
+    assert_int_equal(cog_voxel_geometry_nvertex(g), nquad);
+    int32_t prev[3] = {-1, -1, -1};
+    for (cog_index l = 0; l < ntri; l++) {
+        int32_t lab[3];
+        assert_int_equal(cog_voxel_geometry_line_labels(g, l, lab), COG_OK);
+        assert_true(lab[0] < lab[1] && lab[1] < lab[2]);
+        assert_true(tri[lab[0]][lab[1]][lab[2]]);
+        assert_true(memcmp(prev, lab, sizeof lab) < 0 || prev[0] < lab[0] ||
+                    (prev[0] == lab[0] && (prev[1] < lab[1] || (prev[1] == lab[1] && prev[2] < lab[2]))));
+        memcpy(prev, lab, sizeof lab);
+        for (int32_t reg = 0; reg < 5; reg++) {
+            int in = reg == lab[0] || reg == lab[1] || reg == lab[2];
+            assert_int_equal(cog_geometry_test(g, COG_KIND_REGION, reg, COG_KIND_LINE, l),
+                             in ? COG_TEST_YES : COG_TEST_NO);
+            assert_int_equal(cog_geometry_test(g, COG_KIND_LINE, l, COG_KIND_REGION, reg),
+                             in ? COG_TEST_YES : COG_TEST_NO);
+        }
+        for (cog_index f = 0; f < grid->nface; f++) {
+            int32_t a = grid->face_label[2 * f], b = grid->face_label[2 * f + 1];
+            int ina = a == lab[0] || a == lab[1] || a == lab[2];
+            int inb = b == lab[0] || b == lab[1] || b == lab[2];
+            assert_int_equal(cog_geometry_test(g, COG_KIND_FACE, f, COG_KIND_LINE, l),
+                             ina && inb ? COG_TEST_YES : COG_TEST_NO);
+        }
+    }
+    for (cog_index v = 0; v < nquad; v++) {
+        int32_t lab[4];
+        assert_int_equal(cog_voxel_geometry_vertex_labels(g, v, lab), COG_OK);
+        assert_true(quad[lab[0]][lab[1]][lab[2]][lab[3]]);
+        assert_int_equal(cog_geometry_test(g, COG_KIND_VERTEX, v, COG_KIND_VERTEX, v), COG_TEST_YES);
+    }
+    assert_int_equal(cog_geometry_test(g, COG_KIND_FACE, 0, COG_KIND_FACE, 1), COG_TEST_NO);
+    assert_int_equal(cog_geometry_test(g, COG_KIND_FACE, 0, COG_KIND_FACE, 0), COG_TEST_YES);
+    assert_int_equal(cog_geometry_test(g, COG_KIND_REGION, 77, COG_KIND_FACE, 0), COG_TEST_UNKNOWN);
+    assert_int_equal(cog_geometry_test(g, COG_KIND_LINE, ntri, COG_KIND_FACE, 0), COG_TEST_UNKNOWN);
+    cog_geometry_free(g);
+    cog_labelgrid_free(grid);
+}
+
+/* Solves S0 = S1 = S2 on the plane of the triangle near p by Newton steps in
+ * the plane (finite differences): the true trilinear triple line point. */
+static int triple_point(const cog_labelgrid *grid, const double tri[3][3], const double p[3],
+                        double out[3])
+{
+    double e1[3], e2[3], x[3];
+    for (int d = 0; d < 3; d++) {
+        e1[d] = tri[1][d] - tri[0][d];
+        e2[d] = tri[2][d] - tri[0][d];
+        x[d] = p[d];
+    }
+    double n1 = sqrt(e1[0] * e1[0] + e1[1] * e1[1] + e1[2] * e1[2]);
+    for (int d = 0; d < 3; d++)
+        e1[d] /= n1;
+    double dot = e1[0] * e2[0] + e1[1] * e2[1] + e1[2] * e2[2];
+    for (int d = 0; d < 3; d++)
+        e2[d] -= dot * e1[d];
+    double n2 = sqrt(e2[0] * e2[0] + e2[1] * e2[1] + e2[2] * e2[2]);
+    for (int d = 0; d < 3; d++)
+        e2[d] /= n2;
+    for (int it = 0; it < 50; it++) {
+        double F[2], J[2][2], h = 1e-7;
+        double s0 = weight_of(grid, x, 0), s1 = weight_of(grid, x, 1), s2 = weight_of(grid, x, 2);
+        F[0] = s0 - s1;
+        F[1] = s1 - s2;
+        for (int c = 0; c < 2; c++) {
+            double y[3];
+            for (int d = 0; d < 3; d++)
+                y[d] = x[d] + h * (c ? e2[d] : e1[d]);
+            double t0 = weight_of(grid, y, 0), t1 = weight_of(grid, y, 1), t2 = weight_of(grid, y, 2);
+            J[0][c] = ((t0 - t1) - F[0]) / h;
+            J[1][c] = ((t1 - t2) - F[1]) / h;
+        }
+        double det = J[0][0] * J[1][1] - J[0][1] * J[1][0];
+        if (fabs(det) < 1e-14)
+            return 0;
+        double da = (F[0] * J[1][1] - F[1] * J[0][1]) / det;
+        double db = (J[0][0] * F[1] - J[1][0] * F[0]) / det;
+        for (int d = 0; d < 3; d++)
+            x[d] -= da * e1[d] + db * e2[d];
+        if (fabs(da) + fabs(db) < 1e-13)
+            break;
+    }
+    memcpy(out, x, sizeof x);
+    return fabs(weight_of(grid, x, 0) - weight_of(grid, x, 1)) < 1e-9 &&
+           fabs(weight_of(grid, x, 1) - weight_of(grid, x, 2)) < 1e-9;
+}
+
+static void test_triple_line_of_touching_balls(void **state)
+{
+    (void)state;
+    balls b = touching_balls();
+    cog_labelgrid *grid = tg_grid(30, 25, 25, balls_fn, &b);
+    cog_geometry *g = voxel(grid);
+    g->accuracy.line_tolerance = 1e-4;
+    /* The interface between the balls is near x = 14.5; its rim, the triple
+     * line, is a circle of radius about 3.3 around the x axis there. */
+    tg_rng r = {21};
+    int found = 0;
+    for (int it = 0; it < 40; it++) {
+        double ang = tg_range(&r, 0, 6.283185307179586);
+        double rad = 3.3 + tg_range(&r, -0.3, 0.3);
+        double cy = 12 + rad * cos(ang), cz = 12 + rad * sin(ang);
+        double oy = cos(ang), oz = sin(ang);
+        /* A triangle in the plane holding the axis direction and the radial
+         * direction: edge 0 runs from ball 1 into ball 2 inside the balls. */
+        double tri[3][3] = {{13.2, cy - 1.2 * oy, cz - 1.2 * oz},
+                            {16.0, cy - 1.0 * oy, cz - 1.0 * oz},
+                            {14.6, cy + 1.6 * oy, cz + 1.6 * oz}};
+        cog_node n1, n2, n3, nf, nl;
+        cog_node_init(&n1, tri[0][0], tri[0][1], tri[0][2]);
+        cog_node_init(&n2, tri[1][0], tri[1][1], tri[1][2]);
+        cog_node_init(&n3, tri[2][0], tri[2][1], tri[2][2]);
+        cog_node_init(&nf, 0, 0, 0);
+        if (cog_geometry_region(g, &n1, NULL) != 1 || cog_geometry_region(g, &n2, NULL) != 2 ||
+            cog_geometry_region(g, &n3, NULL) != 0)
+            continue;
+        assert_int_equal(cog_geometry_face(g, &nf, &n1, &n2), 1);
+        assert_int_equal(nf.face, cog_labelgrid_face_id(grid, 1, 2));
+        cog_node_init(&nl, 0, 0, 0);
+        int h = cog_geometry_line(g, &nl, &nf, &n1, &n2, &n3);
+        assert_int_equal(h, COG_HIT_INNER);
+        int32_t lab[3];
+        assert_int_equal(cog_voxel_geometry_line_labels(g, nl.line, lab), COG_OK);
+        assert_int_equal(lab[0], 0);
+        assert_int_equal(lab[1], 1);
+        assert_int_equal(lab[2], 2);
+        double q[3] = {0, 0, 0};
+        assert_true(triple_point(grid, (const double (*)[3])tri, nl.x, q));
+        double dist = sqrt((q[0] - nl.x[0]) * (q[0] - nl.x[0]) + (q[1] - nl.x[1]) * (q[1] - nl.x[1]) +
+                           (q[2] - nl.x[2]) * (q[2] - nl.x[2]));
+        assert_true(dist < 1e-3);
+        found++;
+    }
+    assert_true(found >= 20);
+    cog_geometry_free(g);
+    cog_labelgrid_free(grid);
+}
+
+static void brute_labels(const cog_labelgrid *grid, const double lo[3], const double hi[3],
+                         int *has)
+{
+    int32_t n[3] = {grid->nx, grid->ny, grid->nz}, a[3], b[3];
+    for (int d = 0; d < 3; d++) {
+        double ul = (lo[d] - grid->origin[d]) / grid->spacing[d];
+        double uh = (hi[d] - grid->origin[d]) / grid->spacing[d];
+        a[d] = (int32_t)fmax(0, fmin(n[d] - 1, floor(ul)));
+        b[d] = (int32_t)fmax(0, fmin(n[d] - 1, ceil(uh)));
+    }
+    for (int32_t k = a[2]; k <= b[2]; k++)
+        for (int32_t j = a[1]; j <= b[1]; j++)
+            for (int32_t i = a[0]; i <= b[0]; i++)
+                has[cog_labelgrid_label_index(grid, grid->labels[i + (size_t)n[0] * (j + (size_t)n[1] * k)])] = 1;
+}
+
+static int32_t many_labels_fn(void *user, int32_t i, int32_t j, int32_t k)
+{
+    (void)user;
+    /* 5000 distinct labels (more than 64 bitset words), in runs. */
+    return ((i / 2) + 35 * (j / 2) + 35 * 21 * k) * 3 - 2000;
+}
+
+static void check_box_queries(const cog_labelgrid *grid, int nq, uint64_t seed)
+{
+    cog_geometry *g = voxel(grid);
+    tg_rng r = {seed};
+    int *has = calloc((size_t)grid->nlabel, sizeof *has);
+    int32_t *out = calloc((size_t)grid->nlabel, sizeof *out);
+    int32_t n[3] = {grid->nx, grid->ny, grid->nz};
+    for (int it = 0; it < nq; it++) {
+        double lo[3], hi[3];
+        for (int d = 0; d < 3; d++) {
+            double ext = n[d] - 1;
+            double s = tg_range(&r, -2, ext + 1), w = tg_range(&r, 0, it % 4 == 0 ? ext : 6);
+            if (it % 7 == 0)
+                s = floor(s); /* exactly on voxel centres */
+            lo[d] = grid->origin[d] + s * grid->spacing[d];
+            hi[d] = grid->origin[d] + (s + (it % 9 == 0 ? 0 : w)) * grid->spacing[d];
+        }
+        if (n[2] == 1)
+            lo[2] = hi[2] = 0;
+        memset(has, 0, (size_t)grid->nlabel * sizeof *has);
+        brute_labels(grid, lo, hi, has);
+        int32_t count = -5;
+        assert_int_equal(cog_geometry_labels_in_box(g, lo, hi, out, grid->nlabel, &count), COG_OK);
+        int expect = 0;
+        for (int32_t l = 0; l < grid->nlabel; l++)
+            expect += has[l];
+        assert_int_equal(count, expect);
+        for (int32_t q = 0; q < count; q++) {
+            assert_true(has[cog_labelgrid_label_index(grid, out[q])]);
+            if (q)
+                assert_true(out[q - 1] < out[q]);
+        }
+        /* A short output array still reports the total. */
+        int32_t small[2];
+        assert_int_equal(cog_geometry_labels_in_box(g, lo, hi, small, 2, &count), COG_OK);
+        assert_int_equal(count, expect);
+        if (expect >= 1)
+            assert_int_equal(small[0], out[0]);
+    }
+    free(has);
+    free(out);
+    cog_geometry_free(g);
+}
+
+static void test_labels_in_box(void **state)
+{
+    (void)state;
+    balls b = many_balls();
+    cog_labelgrid *grid = tg_grid(27, 26, 25, balls_fn, &b);
+    grid->spacing[0] = 0.7;
+    grid->spacing[2] = 1.9;
+    grid->origin[1] = -4.25;
+    check_box_queries(grid, 3000, 31);
+    cog_labelgrid_free(grid);
+    cog_labelgrid *many = tg_grid(70, 41, 9, many_labels_fn, NULL);
+    assert_true(many->nlabel > 4096);
+    check_box_queries(many, 300, 32);
+    cog_labelgrid_free(many);
+    uint64_t seed = 13;
+    cog_labelgrid *flat = tg_grid(37, 29, 1, random_fn, &seed);
+    check_box_queries(flat, 2000, 33);
+    cog_labelgrid_free(flat);
+}
+
+static int32_t half_plane_fn(void *user, int32_t i, int32_t j, int32_t k)
+{
+    (void)user;
+    (void)k;
+    return j >= 6 ? 8 : (i >= 5 ? 3 : 1);
+}
+
+/* 2D (nz == 1): bilinear classification and face; three labels meeting. */
+static void test_2d_grid(void **state)
+{
+    (void)state;
+    cog_labelgrid *grid = tg_grid(11, 12, 1, half_plane_fn, NULL);
+    cog_geometry *g = voxel(grid);
+    assert_int_equal(g->dim, 2);
+    assert_null(g->vertex);
+    /* Far from the other labels the boundary between 1 and 3 is x = 4.5
+     * (label 1 wins the tie there as the smaller value). */
+    cog_node n1, n2, ni;
+    cog_node_init(&n1, 1.3, 2.2, 0);
+    cog_node_init(&n2, 8.1, 2.9, 0);
+    cog_node_init(&ni, 0, 0, 0);
+    assert_int_equal(cog_geometry_face(g, &ni, &n1, &n2), 1);
+    assert_true(fabs(ni.x[0] - 4.5) < 1e-12);
+    assert_true(ni.x[2] == 0);
+    assert_int_equal(ni.region, 3);
+    assert_int_equal(ni.face, cog_labelgrid_face_id(grid, 1, 3));
+    assert_int_equal(cog_voxel_geometry_nline(g), 1);
+    assert_int_equal(cog_voxel_geometry_nvertex(g), 0);
+    /* Bilinear in the cell [4,5]x[5,6] around the triple point: label 8 has
+     * weight fy, 1 has (1-fx)(1-fy), 3 has fx(1-fy); the triple point is
+     * where all three equal 1/3: fy = 1/3, fx = 1/2. */
+    double tri[3][3] = {{3.6, 5.0, 0}, {5.4, 5.1, 0}, {4.5, 6.0, 0}};
+    cog_node a, b, c, nl;
+    cog_node_init(&a, tri[0][0], tri[0][1], 0);
+    cog_node_init(&b, tri[1][0], tri[1][1], 0);
+    cog_node_init(&c, tri[2][0], tri[2][1], 0);
+    assert_int_equal(cog_geometry_face(g, &ni, &a, &b), 1);
+    g->accuracy.line_tolerance = 1e-5;
+    cog_node_init(&nl, 0, 0, 0);
+    assert_int_equal(cog_geometry_line(g, &nl, &ni, &a, &b, &c), COG_HIT_INNER);
+    assert_int_equal(nl.line, 0);
+    assert_true(fabs(nl.x[0] - 4.5) < 1e-4);
+    assert_true(fabs(nl.x[1] - (5 + 1.0 / 3)) < 1e-4);
+    check_rule_36(grid, 20000, 5, 41);
+    cog_geometry_free(g);
+    cog_labelgrid_free(grid);
+}
+
+static void test_bad_input(void **state)
+{
+    (void)state;
+    cog_labelgrid *grid = NULL;
+    assert_int_equal(cog_labelgrid_create(NULL, 4, 4, 4, &grid), COG_OK);
+    cog_context ctx;
+    cog_context_init(&ctx);
+    cog_geometry *g = (cog_geometry *)&ctx;
+    assert_int_equal(cog_voxel_geometry_create(&ctx, grid, &g), COG_ERR_ARG);
+    assert_null(g);
+    assert_true(strstr(ctx.message, "analyzed") != NULL);
+    assert_int_equal(cog_voxel_geometry_create(&ctx, NULL, &g), COG_ERR_ARG);
+    cog_labelgrid_free(grid);
+}
+
+int main(void)
+{
+    const struct CMUnitTest tests[] = {
+        cmocka_unit_test(test_region_matches_reference),
+        cmocka_unit_test(test_face_closed_form),
+        cmocka_unit_test(test_face_matches_dense_bisection),
+        cmocka_unit_test(test_rule_36_random_segments),
+        cmocka_unit_test(test_tables_and_test),
+        cmocka_unit_test(test_triple_line_of_touching_balls),
+        cmocka_unit_test(test_labels_in_box),
+        cmocka_unit_test(test_2d_grid),
+        cmocka_unit_test(test_bad_input),
+    };
+    return cmocka_run_group_tests(tests, NULL, NULL);
+}
