@@ -118,22 +118,41 @@ extern "C" cog_status cog_oiio_read_grey(cog_context *ctx, const char *path, con
         if (spec.width != info->w || spec.height != info->h)
             return fail(ctx, COG_ERR_FORMAT, std::string(path) + ": changed while being read");
         size_t n = (size_t)info->w * (size_t)info->h;
-        // Doubles hold every integer sample type exactly.
-        std::vector<double> buf(n);
-        if (!in->read_image(0, 0, 0, 1, OIIO::TypeDesc::DOUBLE, buf.data()))
-            return fail(ctx, COG_ERR_FORMAT, std::string(path) + ": expected readable pixels, found: " + in->geterror());
-        for (size_t i = 0; i < n; i++) {
-            double v = buf[i];
-            if (info->kind == COG_PIXEL_FLOAT) {
-                st = cog_float_label(ctx, path, v, i, &dst[i]);
+        if (info->kind == COG_PIXEL_FLOAT) {
+            // Float to double is not normalised: values arrive as stored.
+            std::vector<double> buf(n);
+            if (!in->read_image(0, 0, 0, 1, OIIO::TypeDesc::DOUBLE, buf.data()))
+                return fail(ctx, COG_ERR_FORMAT, std::string(path) + ": expected readable pixels, found: " + in->geterror());
+            for (size_t i = 0; i < n; i++) {
+                st = cog_float_label(ctx, path, buf[i], i, &dst[i]);
                 if (st != COG_OK)
                     return st;
-            } else if (v > 2147483647.0) {
-                return fail(ctx, COG_ERR_LIMIT, std::string(path) + ": expected labels up to 2147483647, found " +
-                            std::to_string((unsigned long long)v) + " at pixel " + std::to_string(i));
-            } else {
-                dst[i] = (int32_t)v;
             }
+            return COG_OK;
+        }
+        // Integer samples are read in their own type: a conversion would
+        // normalise them to [0, 1].
+        OIIO::TypeDesc t = spec.format;
+        std::vector<unsigned char> buf(n * t.size());
+        if (!in->read_image(0, 0, 0, 1, t, buf.data()))
+            return fail(ctx, COG_ERR_FORMAT, std::string(path) + ": expected readable pixels, found: " + in->geterror());
+        const unsigned char *b = buf.data();
+        for (size_t i = 0; i < n; i++) {
+            int64_t v = 0;
+            switch (t.basetype) {
+            case OIIO::TypeDesc::UINT8: v = b[i]; break;
+            case OIIO::TypeDesc::INT8: v = (int8_t)b[i]; break;
+            case OIIO::TypeDesc::UINT16: { uint16_t x; std::memcpy(&x, b + 2 * i, 2); v = x; break; }
+            case OIIO::TypeDesc::INT16: { int16_t x; std::memcpy(&x, b + 2 * i, 2); v = x; break; }
+            case OIIO::TypeDesc::UINT32: { uint32_t x; std::memcpy(&x, b + 4 * i, 4); v = x; break; }
+            case OIIO::TypeDesc::INT32: { int32_t x; std::memcpy(&x, b + 4 * i, 4); v = x; break; }
+            default:
+                return fail(ctx, COG_ERR_FORMAT, std::string(path) + ": expected integer samples, found " + t.c_str());
+            }
+            if (v > 2147483647)
+                return fail(ctx, COG_ERR_LIMIT, std::string(path) + ": expected labels up to 2147483647, found " +
+                            std::to_string(v) + " at pixel " + std::to_string(i));
+            dst[i] = (int32_t)v;
         }
         return COG_OK;
     } catch (const std::bad_alloc &) {

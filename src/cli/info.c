@@ -104,8 +104,7 @@ int cli_info(int argc, char **argv)
         }
     }
     if (!input) {
-        cli_error("info: expected an input image, stack or folder, found none");
-        usage(stderr);
+        cli_error("info: expected an input image, stack or folder, found none (see cogmesh info --help)");
         return COG_EXIT_USAGE;
     }
     cog_context ctx;
