@@ -294,7 +294,8 @@ cog_status cog_float_label(cog_context *ctx, const char *path, double v, size_t 
 
 /* Converts n samples of one row (already in host byte order) to labels. */
 static cog_status convert_row(cog_context *ctx, const char *path, const cog_image_info *info,
-                              const uint8_t *src, int32_t *dst, size_t n, size_t first_index)
+                              const uint8_t *restrict src, int32_t *restrict dst, size_t n,
+                              size_t first_index)
 {
     switch (info->bits) {
     case 1:

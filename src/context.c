@@ -3,12 +3,15 @@
  * allocation. Whoever detects a failure writes one sentence; everyone else
  * propagates the status.
  */
+/* MADV_HUGEPAGE is a Linux extension. */
+#define _DEFAULT_SOURCE
 #include "util_private.h"
 
 #include <stdarg.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/mman.h>
 
 const char *cog_status_string(cog_status s)
 {
@@ -62,6 +65,22 @@ void *cog_alloc_array(cog_context *ctx, size_t n, size_t sz, bool zero, const ch
     }
     *st = COG_OK;
     return p;
+}
+
+void cog_advise_huge(void *p, size_t bytes)
+{
+#ifdef MADV_HUGEPAGE
+    const uintptr_t huge = (uintptr_t)1 << 21;
+    if (bytes < 8 * huge)
+        return;
+    uintptr_t lo = ((uintptr_t)p + huge - 1) & ~(huge - 1);
+    uintptr_t hi = ((uintptr_t)p + bytes) & ~(huge - 1);
+    if (hi > lo)
+        madvise((void *)lo, hi - lo, MADV_HUGEPAGE);
+#else
+    (void)p;
+    (void)bytes;
+#endif
 }
 
 cog_status cog_grow(cog_context *ctx, void **p, size_t *cap, size_t need, size_t sz,

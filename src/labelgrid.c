@@ -55,6 +55,7 @@ cog_status cog_labelgrid_create(cog_context *ctx, int32_t nx, int32_t ny, int32_
         free(g);
         return st;
     }
+    cog_advise_huge(g->labels, n * sizeof(int32_t));
     g->nx = nx;
     g->ny = ny;
     g->nz = nz;

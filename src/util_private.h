@@ -56,6 +56,11 @@ static inline bool cog_add_size(size_t a, size_t b, size_t *out)
 void *cog_alloc_array(cog_context *ctx, size_t n, size_t sz, bool zero, const char *what,
                       cog_status *st);
 
+/* Asks the kernel to back a large array with huge pages (where it can):
+ * filling a fresh multi-hundred-megabyte array is otherwise dominated by
+ * page faults. A hint only; harmless on small arrays and other systems. */
+void cog_advise_huge(void *p, size_t bytes);
+
 /* Grows *p (holding *cap elements of size sz) to at least need elements by
  * doubling; COG_OK or COG_ERR_NOMEM/COG_ERR_LIMIT with a message. */
 cog_status cog_grow(cog_context *ctx, void **p, size_t *cap, size_t need, size_t sz,
