@@ -1,0 +1,793 @@
+/*
+ * delaunay3.c: incremental Delaunay tetrahedralization (Bowyer-Watson),
+ * the Delaunay step of Schmelzer §7.3, and the spatial insertion order
+ * shared with delaunay2.c.
+ *
+ * Each point is located by a visibility walk from a cell incident to a hint
+ * vertex (the mesher's father node, or the previously inserted point of a
+ * spatially sorted batch). The cavity of cells whose circumsphere contains
+ * the point is grown breadth-first from the located cell with the perturbed
+ * in-sphere test, so it is always connected and star-shaped from the point;
+ * its boundary facets are re-coned to the point, and the new cells are
+ * linked to each other through a small hash on the boundary edges.
+ * An infinite cell conflicts with the point if the point lies strictly
+ * beyond its hull facet; if the point lies in the facet's plane, it
+ * conflicts exactly when the finite cell across that facet does, which
+ * keeps hull facets and their neighbours consistent on exact ties.
+ *
+ * Cells live in flat arrays (4 vertices, 4 neighbour links, one stamp per
+ * cell, 36 bytes); freed cells are reused through a free list threaded in
+ * the neighbour array. The insertion loop allocates nothing once the
+ * arrays have grown.
+ */
+#include "delaunay_private.h"
+#include "predicates_private.h"
+#include "util_private.h"
+
+#include <math.h>
+#include <stdlib.h>
+#include <string.h>
+
+/* Facet j of a cell: the other three vertices, ordered so that vertex j is
+ * on their positive side. */
+static const int facet3[4][3] = {{1, 3, 2}, {0, 2, 3}, {0, 3, 1}, {0, 1, 2}};
+
+static inline uint64_t rng_next(uint64_t *s)
+{
+    uint64_t x = *s;
+    x ^= x << 13;
+    x ^= x >> 7;
+    x ^= x << 17;
+    *s = x;
+    return x;
+}
+
+/* ------------------------------------------------------------------------ */
+/* Scratch shared with delaunay2.c (declared there as extern helpers).        */
+
+void cog_dt_scratch_free(cog_dt_scratch *s)
+{
+    free(s->queue);
+    free(s->bface);
+    free(s->hkey);
+    free(s->hval);
+    free(s->hgen);
+    memset(s, 0, sizeof *s);
+}
+
+/* ------------------------------------------------------------------------ */
+/* Spatial order: Hilbert keys, LSD radix sort, multiscale rounds.           */
+
+static uint64_t hilbert_key(uint32_t *x, int dim, int bits)
+{
+    uint32_t m = 1u << (bits - 1);
+    /* Skilling's transform of the axes into the transposed Hilbert index. */
+    for (uint32_t q = m; q > 1; q >>= 1) {
+        uint32_t p = q - 1;
+        for (int i = 0; i < dim; i++) {
+            if (x[i] & q) {
+                x[0] ^= p;
+            } else {
+                uint32_t t = (x[0] ^ x[i]) & p;
+                x[0] ^= t;
+                x[i] ^= t;
+            }
+        }
+    }
+    for (int i = 1; i < dim; i++)
+        x[i] ^= x[i - 1];
+    uint32_t t = 0;
+    for (uint32_t q = m; q > 1; q >>= 1)
+        if (x[dim - 1] & q)
+            t ^= q - 1;
+    for (int i = 0; i < dim; i++)
+        x[i] ^= t;
+    uint64_t key = 0;
+    for (int b = bits - 1; b >= 0; b--)
+        for (int i = 0; i < dim; i++)
+            key = (key << 1) | ((x[i] >> b) & 1u);
+    return key;
+}
+
+/* Sorts order[0..n) by keys[order[i]], using kb/kt (n keys) and ot (n). */
+static void radix_sort(const uint64_t *keys, cog_index *order, size_t n, uint64_t *kb,
+                       uint64_t *kt, cog_index *ot, int keybits)
+{
+    if (n < 2)
+        return;
+    if (n <= 32) {
+        for (size_t i = 1; i < n; i++) {
+            cog_index o = order[i];
+            uint64_t k = keys[o];
+            size_t j = i;
+            while (j > 0 && keys[order[j - 1]] > k) {
+                order[j] = order[j - 1];
+                j--;
+            }
+            order[j] = o;
+        }
+        return;
+    }
+    for (size_t i = 0; i < n; i++)
+        kb[i] = keys[order[i]];
+    uint64_t *ka = kb, *kc = kt;
+    cog_index *oa = order, *oc = ot;
+    for (int shift = 0; shift < keybits; shift += 8) {
+        size_t count[256] = {0};
+        for (size_t i = 0; i < n; i++)
+            count[(ka[i] >> shift) & 255u]++;
+        if (count[(ka[0] >> shift) & 255u] == n)
+            continue;
+        size_t pos = 0;
+        for (int d = 0; d < 256; d++) {
+            size_t c = count[d];
+            count[d] = pos;
+            pos += c;
+        }
+        for (size_t i = 0; i < n; i++) {
+            size_t d = (ka[i] >> shift) & 255u;
+            size_t w = count[d]++;
+            kc[w] = ka[i];
+            oc[w] = oa[i];
+        }
+        uint64_t *tk = ka;
+        ka = kc;
+        kc = tk;
+        cog_index *to = oa;
+        oa = oc;
+        oc = to;
+    }
+    if (oa != order)
+        memcpy(order, oa, n * sizeof *order);
+}
+
+cog_status cog_dt_spatial_order(cog_context *ctx, const double *pts, int dim, size_t n,
+                                cog_index *order)
+{
+    if (n == 0)
+        return COG_OK;
+    const int bits = dim == 3 ? 16 : 24;
+    double lo[3] = {INFINITY, INFINITY, INFINITY}, hi[3] = {-INFINITY, -INFINITY, -INFINITY};
+    for (size_t i = 0; i < n; i++)
+        for (int k = 0; k < dim; k++) {
+            double x = pts[(size_t)dim * i + k];
+            lo[k] = x < lo[k] ? x : lo[k];
+            hi[k] = x > hi[k] ? x : hi[k];
+        }
+    double ext = 0.0;
+    for (int k = 0; k < dim; k++)
+        ext = hi[k] - lo[k] > ext ? hi[k] - lo[k] : ext;
+    double scale = ext > 0.0 ? ((double)(1u << bits) - 1.0) / ext : 0.0;
+
+    cog_status st;
+    uint64_t *keys = cog_alloc_array(ctx, n, 3 * sizeof(uint64_t), false, "spatial sort keys", &st);
+    if (!keys)
+        return st;
+    cog_index *ot = cog_alloc_array(ctx, n, sizeof(cog_index), false, "spatial sort order", &st);
+    if (!ot) {
+        free(keys);
+        return st;
+    }
+    for (size_t i = 0; i < n; i++) {
+        uint32_t q[3] = {0, 0, 0};
+        for (int k = 0; k < dim; k++) {
+            double t = (pts[(size_t)dim * i + k] - lo[k]) * scale;
+            q[k] = t > 0.0 ? (uint32_t)t : 0u;
+        }
+        keys[i] = hilbert_key(q, dim, bits);
+    }
+    /* A deterministic shuffle, then rounds: the last 3/4 of every prefix is
+     * one round; rounds are inserted from the smallest. */
+    uint64_t seed = 0x9e3779b97f4a7c15ull ^ (uint64_t)n;
+    for (size_t i = 0; i < n; i++)
+        order[i] = (cog_index)i;
+    for (size_t i = n - 1; i > 0; i--) {
+        size_t j = (size_t)(rng_next(&seed) % (i + 1));
+        cog_index t = order[i];
+        order[i] = order[j];
+        order[j] = t;
+    }
+    uint64_t *kb = keys + n, *kt = keys + 2 * n;
+    size_t end = n;
+    while (end > 0) {
+        size_t begin = end > 1024 ? end / 4 : 0;
+        radix_sort(keys, order + begin, end - begin, kb, kt, ot, bits * dim);
+        end = begin;
+    }
+    free(ot);
+    free(keys);
+    return COG_OK;
+}
+
+/* ------------------------------------------------------------------------ */
+/* Storage.                                                                 */
+
+cog_status cog_dt3_create(cog_context *ctx, cog_dt3 **out)
+{
+    cog_status st;
+    *out = NULL;
+    cog_dt3 *dt = cog_alloc_array(ctx, 1, sizeof *dt, true, "3D Delaunay triangulation", &st);
+    if (!dt)
+        return st;
+    dt->free_head = COG_NONE;
+    dt->last = COG_NONE;
+    dt->epoch = 2;
+    dt->rng = 0x2545f4914f6cdd1dull;
+    *out = dt;
+    return COG_OK;
+}
+
+void cog_dt3_destroy(cog_dt3 *dt)
+{
+    if (!dt)
+        return;
+    free(dt->xyz);
+    free(dt->vcell);
+    free(dt->vdup);
+    free(dt->cv);
+    free(dt->cn);
+    free(dt->stamp);
+    cog_dt_scratch_free(&dt->s);
+    free(dt);
+}
+
+static cog_status resize(cog_context *ctx, void **p, size_t n, size_t sz, const char *what)
+{
+    size_t bytes;
+    if (!cog_mul_size(n, sz, &bytes))
+        return cog_fail(ctx, COG_ERR_LIMIT, "%s: %zu elements overflow the address space", what, n);
+    if (ctx && ctx->memory_limit && bytes > ctx->memory_limit)
+        return cog_fail(ctx, COG_ERR_LIMIT,
+                        "%s: needs %zu bytes, more than the memory cap of %zu bytes", what, bytes,
+                        ctx->memory_limit);
+    void *q = realloc(*p, bytes ? bytes : 1);
+    if (!q)
+        return cog_fail(ctx, COG_ERR_NOMEM, "%s: cannot allocate %zu bytes", what, bytes);
+    *p = q;
+    return COG_OK;
+}
+
+static cog_status grow_vertices(cog_context *ctx, cog_dt3 *dt, size_t need)
+{
+    if (need <= dt->vcap)
+        return COG_OK;
+    if (need > (size_t)COG_INDEX_MAX)
+        return cog_fail(ctx, COG_ERR_LIMIT,
+                        "3D Delaunay triangulation: %zu vertices exceed the index range of %d",
+                        need, (int)COG_INDEX_MAX);
+    size_t cap = dt->vcap + dt->vcap / 2;
+    cap = cap < need ? need : cap;
+    cap = cap > (size_t)COG_INDEX_MAX ? (size_t)COG_INDEX_MAX : cap;
+    cog_status st;
+    if ((st = resize(ctx, (void **)&dt->xyz, cap, 3 * sizeof(double), "Delaunay vertex coordinates")) ||
+        (st = resize(ctx, (void **)&dt->vcell, cap, sizeof(cog_index), "Delaunay vertex cells")) ||
+        (st = resize(ctx, (void **)&dt->vdup, cap, sizeof(cog_index), "Delaunay vertex duplicates")))
+        return st;
+    dt->vcap = cap;
+    return COG_OK;
+}
+
+static cog_status grow_cells(cog_context *ctx, cog_dt3 *dt, size_t need)
+{
+    if (need <= dt->ccap)
+        return COG_OK;
+    if (need > (size_t)COG_INDEX_MAX / 4)
+        return cog_fail(ctx, COG_ERR_LIMIT,
+                        "3D Delaunay triangulation: %zu cells exceed the index range", need);
+    size_t cap = dt->ccap + dt->ccap / 2;
+    cap = cap < need ? need : cap;
+    cap = cap > (size_t)COG_INDEX_MAX / 4 ? (size_t)COG_INDEX_MAX / 4 : cap;
+    cog_status st;
+    if ((st = resize(ctx, (void **)&dt->cv, cap, 4 * sizeof(cog_index), "Delaunay cell vertices")) ||
+        (st = resize(ctx, (void **)&dt->cn, cap, 4 * sizeof(cog_index), "Delaunay cell neighbours")) ||
+        (st = resize(ctx, (void **)&dt->stamp, cap, sizeof(uint32_t), "Delaunay cell marks")))
+        return st;
+    memset(dt->stamp + dt->ccap, 0, (cap - dt->ccap) * sizeof(uint32_t));
+    dt->ccap = cap;
+    return COG_OK;
+}
+
+cog_status cog_dt3_reserve(cog_context *ctx, cog_dt3 *dt, size_t n)
+{
+    size_t nv, nc;
+    if (!cog_add_size((size_t)dt->nv, n, &nv) || !cog_mul_size(n, 7, &nc) ||
+        !cog_add_size(nc, (size_t)dt->nslot + 64, &nc))
+        return cog_fail(ctx, COG_ERR_LIMIT, "3D Delaunay triangulation: %zu points overflow", n);
+    cog_status st = grow_vertices(ctx, dt, nv);
+    if (st)
+        return st;
+    return grow_cells(ctx, dt, nc);
+}
+
+static cog_index new_cell(cog_dt3 *dt)
+{
+    cog_index c = dt->free_head;
+    if (c != COG_NONE) {
+        dt->free_head = dt->cn[4 * (size_t)c];
+        return c;
+    }
+    return dt->nslot++;
+}
+
+static void free_cell(cog_dt3 *dt, cog_index c)
+{
+    cog_index *v = dt->cv + 4 * (size_t)c;
+    v[0] = v[1] = v[2] = v[3] = COG_NONE;
+    dt->cn[4 * (size_t)c] = dt->free_head;
+    dt->free_head = c;
+}
+
+static cog_status grow_hash(cog_context *ctx, cog_dt_scratch *s, size_t entries)
+{
+    size_t need = 16;
+    while (need < 2 * entries)
+        need *= 2;
+    if (need <= s->hcap)
+        return COG_OK;
+    cog_status st;
+    free(s->hkey);
+    free(s->hval);
+    free(s->hgen);
+    s->hval = NULL;
+    s->hgen = NULL;
+    s->hcap = 0;
+    if (!(s->hkey = cog_alloc_array(ctx, need, sizeof(uint64_t), false, "Delaunay edge hash", &st)) ||
+        !(s->hval = cog_alloc_array(ctx, need, sizeof(cog_index), false, "Delaunay edge hash", &st)) ||
+        !(s->hgen = cog_alloc_array(ctx, need, sizeof(uint32_t), true, "Delaunay edge hash", &st)))
+        return st;
+    s->hcap = need;
+    s->gen = 0;
+    return COG_OK;
+}
+
+/* Links facet link `me` to the facet stored under `key`, or stores it. */
+static inline void hash_link(cog_dt_scratch *s, cog_index *cn, uint64_t key, cog_index me)
+{
+    size_t mask = s->hcap - 1;
+    size_t h = (size_t)((key * 0x9e3779b97f4a7c15ull) >> 32) & mask;
+    for (;;) {
+        if (s->hgen[h] != s->gen) {
+            s->hgen[h] = s->gen;
+            s->hkey[h] = key;
+            s->hval[h] = me;
+            return;
+        }
+        if (s->hkey[h] == key) {
+            cog_index other = s->hval[h];
+            cn[me] = other;
+            cn[other] = me;
+            return;
+        }
+        h = (h + 1) & mask;
+    }
+}
+
+static inline uint64_t edge_key(cog_index a, cog_index b)
+{
+    uint32_t x = (uint32_t)a, y = (uint32_t)b;
+    return x < y ? ((uint64_t)x << 32) | y : ((uint64_t)y << 32) | x;
+}
+
+static cog_status next_gen(cog_context *ctx, cog_dt_scratch *s, size_t entries)
+{
+    cog_status st = grow_hash(ctx, s, entries);
+    if (st)
+        return st;
+    if (++s->gen == 0) {
+        memset(s->hgen, 0, s->hcap * sizeof(uint32_t));
+        s->gen = 1;
+    }
+    return COG_OK;
+}
+
+/* ------------------------------------------------------------------------ */
+/* Predicates on cells.                                                     */
+
+static inline const double *P(const cog_dt3 *dt, cog_index v)
+{
+    return dt->xyz + 3 * (size_t)v;
+}
+
+static inline bool is_infinite(const cog_index *v)
+{
+    return v[0] == COG_DT_INFINITE || v[1] == COG_DT_INFINITE || v[2] == COG_DT_INFINITE ||
+           v[3] == COG_DT_INFINITE;
+}
+
+static bool in_conflict(const cog_dt3 *dt, cog_index c, const double *p, cog_index pv)
+{
+    const cog_index *v = dt->cv + 4 * (size_t)c;
+    int k = -1;
+    for (int i = 0; i < 4; i++)
+        if (v[i] == COG_DT_INFINITE)
+            k = i;
+    if (k < 0)
+        return cog_insphere_sos(P(dt, v[0]), P(dt, v[1]), P(dt, v[2]), P(dt, v[3]), p, v[0], v[1],
+                                v[2], v[3], pv) > 0;
+    const double *q[4];
+    for (int i = 0; i < 4; i++)
+        q[i] = i == k ? p : P(dt, v[i]);
+    int o = cog_orient3d(q[0], q[1], q[2], q[3]);
+    if (o != 0)
+        return o > 0;
+    cog_index m = dt->cn[4 * (size_t)c + k] >> 2;
+    const cog_index *w = dt->cv + 4 * (size_t)m;
+    return cog_insphere_sos(P(dt, w[0]), P(dt, w[1]), P(dt, w[2]), P(dt, w[3]), p, w[0], w[1],
+                            w[2], w[3], pv) > 0;
+}
+
+/* A finite cell incident to live vertex v. */
+static cog_index finite_cell_of(const cog_dt3 *dt, cog_index v)
+{
+    cog_index c = dt->vcell[v];
+    const cog_index *cv = dt->cv + 4 * (size_t)c;
+    for (int i = 0; i < 4; i++)
+        if (cv[i] == COG_DT_INFINITE)
+            return dt->cn[4 * (size_t)c + i] >> 2;
+    return c;
+}
+
+cog_index cog_dt3_vertex_cell(const cog_dt3 *dt, cog_index v)
+{
+    if (v < 0 || v >= dt->nv)
+        return COG_NONE;
+    v = dt->vdup[v];
+    if (dt->vcell[v] == COG_NONE)
+        return COG_NONE;
+    return finite_cell_of(dt, v);
+}
+
+/* Visibility walk from finite cell c: returns a finite cell whose closure
+ * holds p, or an infinite cell whose hull facet p lies strictly beyond. */
+static cog_index locate(cog_dt3 *dt, const double *p, cog_index c)
+{
+    cog_index prev = COG_NONE;
+    for (;;) {
+        const cog_index *v = dt->cv + 4 * (size_t)c;
+        if (is_infinite(v))
+            return c;
+        unsigned r = (unsigned)(rng_next(&dt->rng) >> 40);
+        bool moved = false;
+        for (unsigned t = 0; t < 4; t++) {
+            unsigned j = (r + t) & 3u;
+            cog_index n = dt->cn[4 * (size_t)c + j] >> 2;
+            if (n == prev)
+                continue;
+            const int *f = facet3[j];
+            if (cog_orient3d(P(dt, v[f[0]]), P(dt, v[f[1]]), P(dt, v[f[2]]), p) < 0) {
+                prev = c;
+                c = n;
+                moved = true;
+                break;
+            }
+        }
+        if (!moved)
+            return c;
+    }
+}
+
+/* ------------------------------------------------------------------------ */
+/* Insertion.                                                               */
+
+static cog_status insert_point(cog_context *ctx, cog_dt3 *dt, cog_index pv, cog_index start)
+{
+    const double *p = P(dt, pv);
+    cog_index c0 = locate(dt, p, start);
+    const cog_index *v0 = dt->cv + 4 * (size_t)c0;
+    for (int i = 0; i < 4; i++) {
+        if (v0[i] < 0)
+            continue;
+        const double *q = P(dt, v0[i]);
+        if (q[0] == p[0] && q[1] == p[1] && q[2] == p[2]) {
+            dt->vdup[pv] = v0[i];
+            dt->vcell[pv] = COG_NONE;
+            dt->nduplicate++;
+            return COG_OK;
+        }
+    }
+
+    cog_dt_scratch *s = &dt->s;
+    if (dt->epoch >= UINT32_MAX - 4) {
+        memset(dt->stamp, 0, dt->ccap * sizeof(uint32_t));
+        dt->epoch = 2;
+    }
+    dt->epoch += 2;
+    const uint32_t in = dt->epoch, out = dt->epoch + 1;
+    uint32_t *stamp = dt->stamp;
+    cog_index *cn = dt->cn, *cvv = dt->cv;
+    size_t nq = 0, nb = 0;
+    cog_status st;
+    if (s->queue_cap < 64 &&
+        (st = cog_grow(ctx, (void **)&s->queue, &s->queue_cap, 64, sizeof(cog_index),
+                       "Delaunay cavity")))
+        return st;
+    if (s->bface_cap < 64 &&
+        (st = cog_grow(ctx, (void **)&s->bface, &s->bface_cap, 64, 4 * sizeof(cog_index),
+                       "Delaunay cavity boundary")))
+        return st;
+    s->queue[nq++] = c0;
+    stamp[c0] = in;
+    cog_index ninf_removed = 0, ninf_added = 0;
+    for (size_t qi = 0; qi < nq; qi++) {
+        cog_index c = s->queue[qi];
+        const cog_index *v = cvv + 4 * (size_t)c;
+        if (is_infinite(v))
+            ninf_removed++;
+        for (int j = 0; j < 4; j++) {
+            cog_index link = cn[4 * (size_t)c + j];
+            cog_index n = link >> 2;
+            if (stamp[n] == in)
+                continue;
+            if (stamp[n] != out) {
+                if (in_conflict(dt, n, p, pv)) {
+                    stamp[n] = in;
+                    if (nq == s->queue_cap &&
+                        (st = cog_grow(ctx, (void **)&s->queue, &s->queue_cap, nq + 1,
+                                       sizeof(cog_index), "Delaunay cavity")))
+                        return st;
+                    s->queue[nq++] = n;
+                    continue;
+                }
+                stamp[n] = out;
+            }
+            if (nb == s->bface_cap &&
+                (st = cog_grow(ctx, (void **)&s->bface, &s->bface_cap, nb + 1,
+                               4 * sizeof(cog_index), "Delaunay cavity boundary")))
+                return st;
+            cog_index *b = s->bface + 4 * nb++;
+            const int *f = facet3[j];
+            b[0] = v[f[0]];
+            b[1] = v[f[1]];
+            b[2] = v[f[2]];
+            b[3] = link;
+        }
+    }
+
+    /* Room for the new cells beyond the recycled ones, and for the hash. */
+    if (nb > nq) {
+        size_t need;
+        if (!cog_add_size((size_t)dt->nslot, nb - nq, &need))
+            return cog_fail(ctx, COG_ERR_LIMIT, "3D Delaunay triangulation: cell count overflows");
+        if ((st = grow_cells(ctx, dt, need)))
+            return st;
+        stamp = dt->stamp;
+        cn = dt->cn;
+        cvv = dt->cv;
+    }
+    if ((st = next_gen(ctx, s, 3 * nb / 2 + 1)))
+        return st;
+
+    for (size_t i = 0; i < nb; i++) {
+        const cog_index *b = s->bface + 4 * i;
+        cog_index c = i < nq ? s->queue[i] : new_cell(dt);
+        cog_index *v = cvv + 4 * (size_t)c;
+        v[0] = b[0];
+        v[1] = b[1];
+        v[2] = b[2];
+        v[3] = pv;
+        stamp[c] = 0;
+        cog_index me = 4 * c;
+        cn[me + 3] = b[3];
+        cn[b[3]] = me + 3;
+        hash_link(s, cn, edge_key(b[1], b[2]), me + 0);
+        hash_link(s, cn, edge_key(b[2], b[0]), me + 1);
+        hash_link(s, cn, edge_key(b[0], b[1]), me + 2);
+        bool inf = false;
+        for (int k = 0; k < 3; k++) {
+            if (b[k] >= 0)
+                dt->vcell[b[k]] = c;
+            else
+                inf = true;
+        }
+        ninf_added += inf;
+        dt->vcell[pv] = c;
+    }
+    for (size_t i = nb; i < nq; i++)
+        free_cell(dt, s->queue[i]);
+    dt->nlive += (cog_index)nb - (cog_index)nq;
+    dt->ninf += ninf_added - ninf_removed;
+    dt->last = pv;
+    return COG_OK;
+}
+
+/* The first tetrahedron and its four infinite neighbours. */
+static cog_status make_first(cog_context *ctx, cog_dt3 *dt, cog_index a, cog_index b, cog_index c,
+                             cog_index d)
+{
+    if (cog_orient3d(P(dt, a), P(dt, b), P(dt, c), P(dt, d)) < 0) {
+        cog_index t = c;
+        c = d;
+        d = t;
+    }
+    cog_status st = grow_cells(ctx, dt, 5);
+    if (st)
+        return st;
+    if ((st = next_gen(ctx, &dt->s, 8)))
+        return st;
+    cog_index t0 = new_cell(dt);
+    cog_index *v = dt->cv + 4 * (size_t)t0;
+    v[0] = a;
+    v[1] = b;
+    v[2] = c;
+    v[3] = d;
+    dt->stamp[t0] = 0;
+    for (int j = 0; j < 4; j++) {
+        const int *f = facet3[j];
+        cog_index fv[3] = {dt->cv[4 * (size_t)t0 + f[0]], dt->cv[4 * (size_t)t0 + f[1]],
+                           dt->cv[4 * (size_t)t0 + f[2]]};
+        cog_index ic = new_cell(dt);
+        cog_index *w = dt->cv + 4 * (size_t)ic;
+        /* The finite vertex lies on the positive side of fv: reverse it so
+         * that the infinite vertex is on the positive side. */
+        w[0] = fv[0];
+        w[1] = fv[2];
+        w[2] = fv[1];
+        w[3] = COG_DT_INFINITE;
+        dt->stamp[ic] = 0;
+        cog_index me = 4 * ic;
+        dt->cn[me + 3] = 4 * t0 + j;
+        dt->cn[4 * t0 + j] = me + 3;
+        hash_link(&dt->s, dt->cn, edge_key(w[1], w[2]), me + 0);
+        hash_link(&dt->s, dt->cn, edge_key(w[2], w[0]), me + 1);
+        hash_link(&dt->s, dt->cn, edge_key(w[0], w[1]), me + 2);
+    }
+    dt->vcell[a] = dt->vcell[b] = dt->vcell[c] = dt->vcell[d] = t0;
+    dt->nlive = 5;
+    dt->ninf = 4;
+    dt->last = d;
+    return COG_OK;
+}
+
+static bool same_point(const double *p, const double *q)
+{
+    return p[0] == q[0] && p[1] == q[1] && p[2] == q[2];
+}
+
+static bool collinear3(const double *a, const double *b, const double *c)
+{
+    double ax[2] = {a[0], a[1]}, bx[2] = {b[0], b[1]}, cx[2] = {c[0], c[1]};
+    double ay[2] = {a[1], a[2]}, by[2] = {b[1], b[2]}, cy[2] = {c[1], c[2]};
+    double az[2] = {a[2], a[0]}, bz[2] = {b[2], b[0]}, cz[2] = {c[2], c[0]};
+    return cog_orient2d(ax, bx, cx) == 0 && cog_orient2d(ay, by, cy) == 0 &&
+           cog_orient2d(az, bz, cz) == 0;
+}
+
+/* Finds four affinely independent points among the new vertices, in the
+ * order given; returns their positions in order[] or reports why not. */
+static cog_status find_first(cog_context *ctx, const cog_dt3 *dt, const cog_index *order, size_t n,
+                             size_t pos[4])
+{
+    size_t i = 0;
+    pos[0] = 0;
+    for (i = 1; i < n && same_point(P(dt, order[0]), P(dt, order[i])); i++)
+        ;
+    if (i == n)
+        return cog_fail(ctx, COG_ERR_ARG,
+                        "3D Delaunay triangulation: needs 4 points not in one plane, but all %zu "
+                        "points coincide", n);
+    pos[1] = i;
+    const double *a = P(dt, order[0]), *b = P(dt, order[i]);
+    for (i = i + 1; i < n && collinear3(a, b, P(dt, order[i])); i++)
+        ;
+    if (i == n)
+        return cog_fail(ctx, COG_ERR_ARG,
+                        "3D Delaunay triangulation: needs 4 points not in one plane, but the %zu "
+                        "points are all collinear", n);
+    pos[2] = i;
+    const double *c = P(dt, order[i]);
+    for (i = i + 1; i < n && cog_orient3d(a, b, c, P(dt, order[i])) == 0; i++)
+        ;
+    if (i == n)
+        return cog_fail(ctx, COG_ERR_ARG,
+                        "3D Delaunay triangulation: needs 4 points not in one plane, but the %zu "
+                        "points are all coplanar", n);
+    pos[3] = i;
+    return COG_OK;
+}
+
+cog_status cog_dt3_insert(cog_context *ctx, cog_dt3 *dt, size_t n, const double *xyz,
+                          const cog_index *hint, size_t *nduplicate)
+{
+    if (nduplicate)
+        *nduplicate = 0;
+    if (n == 0)
+        return COG_OK;
+    for (size_t i = 0; i < 3 * n; i++)
+        if (!isfinite(xyz[i]) || fabs(xyz[i]) > 0x1p150)
+            return cog_fail(ctx, COG_ERR_ARG,
+                            "3D Delaunay triangulation: point %zu has coordinate %g, expected a "
+                            "finite value below 2^150 in magnitude", i / 3, xyz[i]);
+    size_t first = (size_t)dt->nv;
+    cog_status st = cog_dt3_reserve(ctx, dt, n);
+    if (st)
+        return st;
+    memcpy(dt->xyz + 3 * first, xyz, 3 * n * sizeof(double));
+    for (size_t i = 0; i < n; i++) {
+        dt->vcell[first + i] = COG_NONE;
+        dt->vdup[first + i] = (cog_index)(first + i);
+    }
+    cog_index *order = cog_alloc_array(ctx, n, sizeof(cog_index), false, "Delaunay insertion order", &st);
+    if (!order)
+        return st;
+    if (hint) {
+        for (size_t i = 0; i < n; i++)
+            order[i] = (cog_index)(first + i);
+    } else {
+        if ((st = cog_dt_spatial_order(ctx, xyz, 3, n, order))) {
+            free(order);
+            return st;
+        }
+        for (size_t i = 0; i < n; i++)
+            order[i] += (cog_index)first;
+    }
+    cog_index dup0 = dt->nduplicate;
+    size_t skip[4] = {n, n, n, n};
+    if (dt->nlive == 0) {
+        if ((st = find_first(ctx, dt, order, n, skip)) ||
+            (st = make_first(ctx, dt, order[skip[0]], order[skip[1]], order[skip[2]],
+                             order[skip[3]]))) {
+            free(order);
+            return st;
+        }
+    }
+    dt->nv = (cog_index)(first + n);
+    for (size_t i = 0; i < n; i++) {
+        if (i == skip[0] || i == skip[1] || i == skip[2] || i == skip[3])
+            continue;
+        cog_index pv = order[i];
+        cog_index h = hint ? hint[pv - (cog_index)first] : COG_NONE;
+        if (h < 0 || h >= dt->nv || dt->vcell[dt->vdup[h]] == COG_NONE)
+            h = dt->last;
+        else
+            h = dt->vdup[h];
+        if ((st = insert_point(ctx, dt, pv, finite_cell_of(dt, h)))) {
+            free(order);
+            return st;
+        }
+    }
+    free(order);
+    if (nduplicate)
+        *nduplicate = (size_t)(dt->nduplicate - dup0);
+    return COG_OK;
+}
+
+cog_index cog_dt3_ntet(const cog_dt3 *dt)
+{
+    return dt->nlive - dt->ninf;
+}
+
+cog_status cog_dt3_export(cog_context *ctx, const cog_dt3 *dt, cog_index *tet, cog_index *neigh)
+{
+    cog_status st;
+    cog_index *map = NULL;
+    if (neigh) {
+        map = cog_alloc_array(ctx, dt->nslot ? (size_t)dt->nslot : 1, sizeof(cog_index), false,
+                              "Delaunay export map", &st);
+        if (!map)
+            return st;
+    }
+    cog_index t = 0;
+    for (cog_index c = 0; c < dt->nslot; c++) {
+        if (!cog_dt3_cell_finite(dt, c)) {
+            if (map)
+                map[c] = COG_NONE;
+            continue;
+        }
+        if (map)
+            map[c] = t;
+        memcpy(tet + 4 * (size_t)t, dt->cv + 4 * (size_t)c, 4 * sizeof(cog_index));
+        t++;
+    }
+    if (neigh) {
+        t = 0;
+        for (cog_index c = 0; c < dt->nslot; c++) {
+            if (map[c] == COG_NONE)
+                continue;
+            for (int j = 0; j < 4; j++)
+                neigh[4 * (size_t)t + j] = map[dt->cn[4 * (size_t)c + j] >> 2];
+            t++;
+        }
+        free(map);
+    }
+    return COG_OK;
+}

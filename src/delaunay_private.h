@@ -1,0 +1,184 @@
+/*
+ * delaunay_private.h: the internal interface of the 2D and 3D Delaunay
+ * triangulations (Schmelzer §7.3: Watson's algorithm on the final point
+ * set, each point located by a walk from the simplex of its father node).
+ *
+ * Both kernels are incremental Bowyer-Watson with an infinite vertex, so the
+ * hull of the triangulation is exactly the convex hull of the points. Every
+ * decision uses exact predicates with symbolic perturbation
+ * (predicates_private.h): cospherical (cocircular) points are resolved as
+ * if each point's lift |p|^2 had been raised by an infinitesimal growing
+ * with its vertex index. The triangulation is therefore a function of the
+ * point set and the vertex numbering only, never of the insertion order.
+ *
+ * Storage is flat and index based (struct of arrays, cog_index = int32):
+ *   cv[K*c + j]  vertex j of cell c (K = 4 in 3D, 3 in 2D), or
+ *                COG_DT_INFINITE; cv[K*c] == COG_NONE marks a free slot;
+ *   cn[K*c + j]  K*n + i: cell n is the neighbour across the facet
+ *                opposite vertex j, and that facet is opposite vertex i in n.
+ * Finite cells are positively oriented (cog_orient3d / cog_orient2d > 0).
+ * An infinite cell is oriented as if the infinite vertex were a point far
+ * beyond its finite facet. Slots 0 .. nslot-1 are live or free; iterate
+ * over them with cog_dt3_cell_finite (cog_dt2_cell_finite).
+ *
+ * Vertices are numbered in the order the points were passed to the insert
+ * calls (0, 1, 2, ... over all calls) whatever order the kernel inserts them
+ * in; later insertions never renumber earlier vertices. A point equal to
+ * another one (all coordinates equal) becomes a duplicate vertex: vdup[v] is
+ * the vertex of that position that is in the triangulation (one from an
+ * earlier call, or within one call the one inserted first), vcell[v] is
+ * COG_NONE, and v belongs to no cell.
+ *
+ * Degenerate input: the first insert call on an empty triangulation must
+ * contain 4 points not in one plane (2D: 3 points not on one line); if it
+ * does not, it fails with COG_ERR_ARG ("points are all coplanar", ...) and
+ * leaves the triangulation empty. After that, any points may be added.
+ *
+ * Coordinates must be finite with magnitudes below 2^150 (exactness of the
+ * predicates). A failure other than COG_ERR_ARG (out of memory, limit)
+ * leaves the triangulation in an unspecified state: destroy it.
+ * Distinct objects may be used from different threads at the same time.
+ */
+#ifndef COG_DELAUNAY_PRIVATE_H
+#define COG_DELAUNAY_PRIVATE_H
+
+#include "cogmesh.h"
+
+#include <stdbool.h>
+#include <stddef.h>
+#include <stdint.h>
+
+/* The vertex index that stands for the infinite vertex in cv[]. */
+#define COG_DT_INFINITE ((cog_index)-2)
+
+/* Scratch of the cavity computation; internal. */
+typedef struct cog_dt_scratch {
+    cog_index *queue;         /* conflict cells of the current insertion */
+    size_t queue_cap;
+    cog_index *bface;         /* boundary facets: K-1 vertices + outer link each */
+    size_t bface_cap;         /* in records */
+    uint64_t *hkey;           /* edge (3D) / vertex (2D) hash for linking new cells */
+    cog_index *hval;
+    uint32_t *hgen;
+    size_t hcap;              /* power of two */
+    uint32_t gen;
+} cog_dt_scratch;
+
+/* ------------------------------------------------------------------------ */
+/* 3D                                                                        */
+
+typedef struct cog_dt3 {
+    /* Read-only for users. */
+    cog_index nv;             /* vertices, duplicates included */
+    double *xyz;              /* [3*nv] coordinates */
+    cog_index *vcell;         /* [nv] a live cell incident to v; COG_NONE for duplicates */
+    cog_index *vdup;          /* [nv] v, or the vertex in the triangulation v duplicates */
+    cog_index nslot;          /* cell slots 0..nslot-1 (live or free) */
+    cog_index *cv;            /* [4*nslot] cell vertices */
+    cog_index *cn;            /* [4*nslot] neighbour links 4*cell + facet */
+    cog_index nduplicate;     /* duplicate vertices so far */
+
+    /* Internal. */
+    size_t vcap, ccap;
+    uint32_t *stamp;          /* [ccap] cavity marks */
+    uint32_t epoch;
+    cog_index free_head;      /* free slots threaded through cn[4c] */
+    cog_index nlive, ninf;    /* live cells, infinite cells among them */
+    cog_index last;           /* last inserted vertex, the default walk start */
+    uint64_t rng;
+    cog_dt_scratch s;
+} cog_dt3;
+
+/* An empty triangulation. Free with cog_dt3_destroy. */
+cog_status cog_dt3_create(cog_context *ctx, cog_dt3 **out);
+void cog_dt3_destroy(cog_dt3 *dt);
+
+/* Makes room for n more points (and the about 6.7 n cells they create) so
+ * that the following inserts do not reallocate. Optional. */
+cog_status cog_dt3_reserve(cog_context *ctx, cog_dt3 *dt, size_t n);
+
+/* Inserts n points (xyz[3*i..3*i+2]); they become vertices dt->nv ..
+ * dt->nv + n - 1 (the old dt->nv is the first new index). hint may be NULL:
+ * the points are then inserted in a spatial order (biased randomized
+ * insertion order over a Hilbert curve). Otherwise hint[i] names, for point
+ * i, a vertex (an earlier one, or an earlier point of this call) close to
+ * it: its walk starts from a cell incident to that vertex, and points are
+ * inserted in the given order. A hint that is COG_NONE, out of range or not
+ * yet inserted falls back to the last inserted vertex. If nduplicate is not
+ * NULL it receives the number of points of this call that repeat an earlier
+ * point. */
+cog_status cog_dt3_insert(cog_context *ctx, cog_dt3 *dt, size_t n, const double *xyz,
+                          const cog_index *hint, size_t *nduplicate);
+
+/* Number of finite tetrahedra. */
+cog_index cog_dt3_ntet(const cog_dt3 *dt);
+
+static inline bool cog_dt3_cell_finite(const cog_dt3 *dt, cog_index c)
+{
+    const cog_index *v = dt->cv + 4 * (size_t)c;
+    return v[0] >= 0 && v[1] >= 0 && v[2] >= 0 && v[3] >= 0;
+}
+
+/* A finite cell incident to vertex v (v itself, or the vertex it
+ * duplicates), or COG_NONE if v is out of range. */
+cog_index cog_dt3_vertex_cell(const cog_dt3 *dt, cog_index v);
+
+/* Writes the finite tetrahedra as a plain mesh: tet[4*t + j] vertex j of
+ * tetrahedron t (positively oriented), neigh[4*t + j] the tetrahedron across
+ * the face opposite vertex j or COG_NONE on the hull. Both buffers are the
+ * caller's and hold 4 * cog_dt3_ntet(dt) entries; neigh may be NULL.
+ * Tetrahedra are numbered in slot order. */
+cog_status cog_dt3_export(cog_context *ctx, const cog_dt3 *dt, cog_index *tet, cog_index *neigh);
+
+/* ------------------------------------------------------------------------ */
+/* 2D: the same with triangles (K = 3); xy coordinates.                      */
+
+typedef struct cog_dt2 {
+    cog_index nv;
+    double *xy;               /* [2*nv] */
+    cog_index *vcell;
+    cog_index *vdup;
+    cog_index nslot;
+    cog_index *cv;            /* [3*nslot] */
+    cog_index *cn;            /* [3*nslot] 3*cell + edge */
+    cog_index nduplicate;
+
+    size_t vcap, ccap;
+    uint32_t *stamp;
+    uint32_t epoch;
+    cog_index free_head;
+    cog_index nlive, ninf;
+    cog_index last;
+    uint64_t rng;
+    cog_dt_scratch s;
+} cog_dt2;
+
+cog_status cog_dt2_create(cog_context *ctx, cog_dt2 **out);
+void cog_dt2_destroy(cog_dt2 *dt);
+cog_status cog_dt2_reserve(cog_context *ctx, cog_dt2 *dt, size_t n);
+cog_status cog_dt2_insert(cog_context *ctx, cog_dt2 *dt, size_t n, const double *xy,
+                          const cog_index *hint, size_t *nduplicate);
+cog_index cog_dt2_ntri(const cog_dt2 *dt);
+
+static inline bool cog_dt2_cell_finite(const cog_dt2 *dt, cog_index c)
+{
+    const cog_index *v = dt->cv + 3 * (size_t)c;
+    return v[0] >= 0 && v[1] >= 0 && v[2] >= 0;
+}
+
+cog_index cog_dt2_vertex_cell(const cog_dt2 *dt, cog_index v);
+cog_status cog_dt2_export(cog_context *ctx, const cog_dt2 *dt, cog_index *tri, cog_index *neigh);
+
+/* ------------------------------------------------------------------------ */
+/* Shared by both kernels.                                                    */
+
+/* Spatial insertion order of n points of dimension dim (2 or 3): a
+ * deterministic shuffle split into rounds of growing size (each 3/4 of the
+ * rest), each round sorted along a Hilbert curve. order[] receives a
+ * permutation of 0..n-1. */
+cog_status cog_dt_spatial_order(cog_context *ctx, const double *pts, int dim, size_t n,
+                                cog_index *order);
+
+void cog_dt_scratch_free(cog_dt_scratch *s);
+
+#endif

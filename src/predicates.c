@@ -1,0 +1,603 @@
+/*
+ * predicates.c: orient2d, incircle, orient3d and insphere with exact signs,
+ * and their symbolically perturbed forms, for the Delaunay step of
+ * Schmelzer §7.3 (octree points are cospherical by construction, so exact
+ * ties are the normal case).
+ *
+ * Method (after Shewchuk, "Adaptive precision floating-point arithmetic and
+ * fast robust geometric predicates"): each predicate is first evaluated in
+ * doubles together with a bound on its rounding error, computed from the
+ * permanent of the same expression (a semi-static filter). When the bound
+ * does not certify the sign, the determinant is evaluated exactly as a
+ * floating-point expansion (a sum of non-overlapping doubles, built with
+ * error-free two-sum and two-product). If the coordinate differences that
+ * the filter used are themselves exact, which is the common case for
+ * lattice points, the exact evaluation works on the translated points and
+ * stays short; otherwise it expands the determinant on the raw coordinates.
+ *
+ * The perturbation for ties treats the lifted point (p, |p|^2 + eps_i) with
+ * eps_i infinitesimal and growing with the index i. The in-sphere
+ * determinant is linear in each lift, so on a tie its perturbed sign is the
+ * sign of the cofactor of the largest-index point whose cofactor is non-zero,
+ * and each cofactor is an orientation of the other points.
+ *
+ * Products are split with Dekker's method (no fused multiply-add); the build
+ * uses -ffp-contract=off so that every product is rounded by itself.
+ */
+#include "predicates_private.h"
+
+#include <math.h>
+
+#define EPS 0x1p-53
+#define SPLITTER 134217729.0 /* 2^27 + 1 */
+
+static const double ccw_bound = (3.0 + 16.0 * EPS) * EPS;
+static const double o3d_bound = (7.0 + 56.0 * EPS) * EPS;
+static const double icc_bound = (10.0 + 96.0 * EPS) * EPS;
+static const double isp_bound = (16.0 + 224.0 * EPS) * EPS;
+
+/* ------------------------------------------------------------------------ */
+/* Error-free transformations and expansion arithmetic. An expansion is an  */
+/* array of non-overlapping doubles in increasing magnitude without zeros; */
+/* length 0 is the value zero, and the sign is that of the last component. */
+
+static inline void two_sum(double a, double b, double *x, double *y)
+{
+    double s = a + b;
+    double bv = s - a;
+    double av = s - bv;
+    *x = s;
+    *y = (a - av) + (b - bv);
+}
+
+static inline void two_diff(double a, double b, double *x, double *y)
+{
+    double s = a - b;
+    double bv = a - s;
+    double av = s + bv;
+    *x = s;
+    *y = (a - av) + (bv - b);
+}
+
+static inline void split(double a, double *hi, double *lo)
+{
+    double c = SPLITTER * a;
+    double big = c - a;
+    *hi = c - big;
+    *lo = a - *hi;
+}
+
+static inline void two_prod(double a, double b, double *x, double *y)
+{
+    double p = a * b;
+    double ahi, alo, bhi, blo;
+    split(a, &ahi, &alo);
+    split(b, &bhi, &blo);
+    double e1 = p - ahi * bhi;
+    double e2 = e1 - alo * bhi;
+    double e3 = e2 - ahi * blo;
+    *x = p;
+    *y = alo * blo - e3;
+}
+
+/* a*b as an expansion of at most 2 components. */
+static inline int prod2(double a, double b, double *h)
+{
+    double x, y;
+    int n = 0;
+    two_prod(a, b, &x, &y);
+    if (y != 0.0)
+        h[n++] = y;
+    if (x != 0.0)
+        h[n++] = x;
+    return n;
+}
+
+/* h = e + f; h must not alias e or f; at most elen + flen components. */
+static int esum(int elen, const double *e, int flen, const double *f, double *h)
+{
+    int i = 0, j = 0, k = 0;
+    while (i < elen && j < flen) {
+        if (fabs(e[i]) <= fabs(f[j]))
+            h[k++] = e[i++];
+        else
+            h[k++] = f[j++];
+    }
+    while (i < elen)
+        h[k++] = e[i++];
+    while (j < flen)
+        h[k++] = f[j++];
+    if (k < 2)
+        return k;
+    double q = h[0];
+    int n = 0;
+    for (int m = 1; m < k; m++) {
+        double s, t;
+        two_sum(q, h[m], &s, &t);
+        if (t != 0.0)
+            h[n++] = t;
+        q = s;
+    }
+    if (q != 0.0)
+        h[n++] = q;
+    return n;
+}
+
+/* h = e * b; at most 2 * elen components. */
+static int escale(int elen, const double *e, double b, double *h)
+{
+    if (elen == 0 || b == 0.0)
+        return 0;
+    double q, t;
+    int n = 0;
+    two_prod(e[0], b, &q, &t);
+    if (t != 0.0)
+        h[n++] = t;
+    for (int i = 1; i < elen; i++) {
+        double p1, p0, s;
+        two_prod(e[i], b, &p1, &p0);
+        two_sum(q, p0, &s, &t);
+        if (t != 0.0)
+            h[n++] = t;
+        two_sum(p1, s, &q, &t);
+        if (t != 0.0)
+            h[n++] = t;
+    }
+    if (q != 0.0)
+        h[n++] = q;
+    return n;
+}
+
+static inline void eneg(int n, double *e)
+{
+    for (int i = 0; i < n; i++)
+        e[i] = -e[i];
+}
+
+static inline int esign(int n, const double *e)
+{
+    return n == 0 ? 0 : (e[n - 1] > 0.0 ? 1 : -1);
+}
+
+/* acc (in *a, length *n) += e * f, where f is a short expansion. *a and *b
+ * are swapped buffers large enough for the result; s holds 2*elen. */
+static void eaddmul(double **a, double **b, int *n, int elen, const double *e, int flen,
+                    const double *f, double *s)
+{
+    for (int j = 0; j < flen; j++) {
+        int m = escale(elen, e, f[j], s);
+        *n = esum(*n, *a, m, s, *b);
+        double *t = *a;
+        *a = *b;
+        *b = t;
+    }
+}
+
+/* p_x q_y - q_x p_y: at most 4 components. */
+static int minor2(const double *p, const double *q, double *h)
+{
+    double e[2], f[2];
+    int ne = prod2(p[0], q[1], e);
+    int nf = prod2(-q[0], p[1], f);
+    return esum(ne, e, nf, f, h);
+}
+
+/* x^2 + y^2 (+ z^2 if dim 3): at most 6 components. */
+static int lift(const double *p, int dim, double *h)
+{
+    double x[2], y[2], z[2], t[4];
+    int nx = prod2(p[0], p[0], x);
+    int ny = prod2(p[1], p[1], y);
+    if (dim == 2)
+        return esum(nx, x, ny, y, h);
+    int nt = esum(nx, x, ny, y, t);
+    int nz = prod2(p[2], p[2], z);
+    return esum(nt, t, nz, z, h);
+}
+
+/* u + v - w of three expansions of length <= 4 (a 3x3 determinant with a
+ * column of ones): at most 12 components. */
+static int sum3(int nu, const double *u, int nv, const double *v, int nw, const double *w,
+                double *h)
+{
+    double t[8], mw[4] = {0.0, 0.0, 0.0, 0.0};
+    int nt = esum(nu, u, nv, v, t);
+    for (int i = 0; i < nw; i++)
+        mw[i] = -w[i];
+    return esum(nt, t, nw, mw, h);
+}
+
+/* p_z m(q,r) - q_z m(p,r) + r_z m(p,q) for minors of length <= 12 (raw) or
+ * <= 4 (translated): at most 6 * len components. */
+static int zcombine(double pz, int nqr, const double *qr, double qz, int npr, const double *pr,
+                    double rz, int npq, const double *pq, double *h)
+{
+    double a[24], b[24], c[24], t[48];
+    int na = escale(nqr, qr, pz, a);
+    int nb = escale(npr, pr, -qz, b);
+    int nc = escale(npq, pq, rz, c);
+    int nt = esum(na, a, nb, b, t);
+    return esum(nt, t, nc, c, h);
+}
+
+/* ------------------------------------------------------------------------ */
+/* Exact evaluations.                                                       */
+
+/* orient2d of translated points: det(a', b'). */
+static int orient2d_exact_tr(const double *a, const double *b)
+{
+    double m[4];
+    return esign(minor2(a, b, m), m);
+}
+
+static int orient2d_exact_raw(const double *a, const double *b, const double *c)
+{
+    double ab[4], bc[4], ca[4], t[8], h[12];
+    int nab = minor2(a, b, ab), nbc = minor2(b, c, bc), nca = minor2(c, a, ca);
+    int nt = esum(nab, ab, nbc, bc, t);
+    int nh = esum(nt, t, nca, ca, h);
+    return esign(nh, h);
+}
+
+/* det3 of the translated points a', b', c' (rows x y z). */
+static int det3_tr(const double *a, const double *b, const double *c, double *h)
+{
+    double ab[4], ac[4], bc[4];
+    int nab = minor2(a, b, ab), nac = minor2(a, c, ac), nbc = minor2(b, c, bc);
+    return zcombine(a[2], nbc, bc, b[2], nac, ac, c[2], nab, ab, h);
+}
+
+int cog_orient3d_exact_raw(const double *a, const double *b, const double *c, const double *d)
+{
+    double ab[4], ac[4], ad[4], bc[4], bd[4], cd[4];
+    int nab = minor2(a, b, ab), nac = minor2(a, c, ac), nad = minor2(a, d, ad);
+    int nbc = minor2(b, c, bc), nbd = minor2(b, d, bd), ncd = minor2(c, d, cd);
+    /* T(p,q,r) = m(p,q) + m(q,r) - m(p,r), the (x, y, 1) minors. */
+    double tbcd[12], tacd[12], tabd[12], tabc[12];
+    int n1 = sum3(nbc, bc, ncd, cd, nbd, bd, tbcd);
+    int n2 = sum3(nac, ac, ncd, cd, nad, ad, tacd);
+    int n3 = sum3(nab, ab, nbd, bd, nad, ad, tabd);
+    int n4 = sum3(nab, ab, nbc, bc, nac, ac, tabc);
+    /* D4 = a_z T(bcd) - b_z T(acd) + c_z T(abd) - d_z T(abc); orient = -D4. */
+    double x[24], y[24], s[48], u[24], v[72], h[96];
+    int nx = escale(n1, tbcd, a[2], x);
+    int ny = escale(n2, tacd, -b[2], y);
+    int ns = esum(nx, x, ny, y, s);
+    int nu = escale(n3, tabd, c[2], u);
+    int nv = esum(ns, s, nu, u, v);
+    nx = escale(n4, tabc, -d[2], x);
+    int nh = esum(nv, v, nx, x, h);
+    return -esign(nh, h);
+}
+
+/* incircle of translated points (d at the origin): det of rows (x, y, l). */
+static int incircle_exact_tr(const double *a, const double *b, const double *c)
+{
+    double ab[4], ac[4], bc[4], la[4], lb[4], lc[4];
+    int nab = minor2(a, b, ab), nac = minor2(a, c, ac), nbc = minor2(b, c, bc);
+    int nla = lift(a, 2, la), nlb = lift(b, 2, lb), nlc = lift(c, 2, lc);
+    eneg(nac, ac);
+    double buf1[96], buf2[96], s[8];
+    double *pa = buf1, *pb = buf2;
+    int n = 0;
+    eaddmul(&pa, &pb, &n, nbc, bc, nla, la, s);
+    eaddmul(&pa, &pb, &n, nac, ac, nlb, lb, s);
+    eaddmul(&pa, &pb, &n, nab, ab, nlc, lc, s);
+    return esign(n, pa);
+}
+
+int cog_incircle_exact_raw(const double *a, const double *b, const double *c, const double *d)
+{
+    double ab[4], ac[4], ad[4], bc[4], bd[4], cd[4];
+    int nab = minor2(a, b, ab), nac = minor2(a, c, ac), nad = minor2(a, d, ad);
+    int nbc = minor2(b, c, bc), nbd = minor2(b, d, bd), ncd = minor2(c, d, cd);
+    double t[4][12];
+    int nt[4];
+    nt[0] = sum3(nbc, bc, ncd, cd, nbd, bd, t[0]); /* D3(b,c,d) */
+    nt[1] = sum3(nac, ac, ncd, cd, nad, ad, t[1]); /* D3(a,c,d) */
+    nt[2] = sum3(nab, ab, nbd, bd, nad, ad, t[2]); /* D3(a,b,d) */
+    nt[3] = sum3(nab, ab, nbc, bc, nac, ac, t[3]); /* D3(a,b,c) */
+    const double *p[4] = {a, b, c, d};
+    double buf1[384], buf2[384], s[24];
+    double *pa = buf1, *pb = buf2;
+    int n = 0;
+    for (int i = 0; i < 4; i++) {
+        double l[4];
+        int nl = lift(p[i], 2, l);
+        if (i & 1)
+            eneg(nl, l);
+        eaddmul(&pa, &pb, &n, nt[i], t[i], nl, l, s);
+    }
+    return esign(n, pa);
+}
+
+/* insphere of translated points (e at the origin):
+ * l_a det3(bcd) - l_b det3(acd) + l_c det3(abd) - l_d det3(abc). */
+static int insphere_exact_tr(const double *a, const double *b, const double *c, const double *d)
+{
+    double ab[4], ac[4], ad[4], bc[4], bd[4], cd[4];
+    int nab = minor2(a, b, ab), nac = minor2(a, c, ac), nad = minor2(a, d, ad);
+    int nbc = minor2(b, c, bc), nbd = minor2(b, d, bd), ncd = minor2(c, d, cd);
+    double t[4][24];
+    int nt[4];
+    nt[0] = zcombine(b[2], ncd, cd, c[2], nbd, bd, d[2], nbc, bc, t[0]);
+    nt[1] = zcombine(a[2], ncd, cd, c[2], nad, ad, d[2], nac, ac, t[1]);
+    nt[2] = zcombine(a[2], nbd, bd, b[2], nad, ad, d[2], nab, ab, t[2]);
+    nt[3] = zcombine(a[2], nbc, bc, b[2], nac, ac, c[2], nab, ab, t[3]);
+    const double *p[4] = {a, b, c, d};
+    double buf1[1152], buf2[1152], s[48];
+    double *pa = buf1, *pb = buf2;
+    int n = 0;
+    for (int i = 0; i < 4; i++) {
+        double l[6];
+        int nl = lift(p[i], 3, l);
+        if (i & 1)
+            eneg(nl, l);
+        eaddmul(&pa, &pb, &n, nt[i], t[i], nl, l, s);
+    }
+    return esign(n, pa);
+}
+
+/* insphere = sum_i (-1)^i l_i D4(others) (0-based i), D4 the (x,y,z,1)
+ * determinant of the four other points. */
+int cog_insphere_exact_raw(const double *a, const double *b, const double *c, const double *d,
+                           const double *e)
+{
+    const double *p[5] = {a, b, c, d, e};
+    double m[5][5][4];
+    int nm[5][5];
+    for (int i = 0; i < 5; i++)
+        for (int j = i + 1; j < 5; j++)
+            nm[i][j] = minor2(p[i], p[j], m[i][j]);
+    /* T(i,j,k) = m(i,j) + m(j,k) - m(i,k) for i < j < k. */
+    double t[10][12];
+    int nt[10], tid[5][5][5];
+    int ntri = 0;
+    for (int i = 0; i < 5; i++)
+        for (int j = i + 1; j < 5; j++)
+            for (int k = j + 1; k < 5; k++) {
+                tid[i][j][k] = ntri;
+                nt[ntri] = sum3(nm[i][j], m[i][j], nm[j][k], m[j][k], nm[i][k], m[i][k], t[ntri]);
+                ntri++;
+            }
+    double buf1[5760], buf2[5760], s[192];
+    double *pa = buf1, *pb = buf2;
+    int n = 0;
+    for (int skip = 0; skip < 5; skip++) {
+        int q[4], nq = 0;
+        for (int i = 0; i < 5; i++)
+            if (i != skip)
+                q[nq++] = i;
+        /* D4(q0..q3) = z0 T(123) - z1 T(023) + z2 T(013) - z3 T(012). */
+        double x[24], y[24], w[48], u[24], v[72], dd[96];
+        int t0 = tid[q[1]][q[2]][q[3]], t1 = tid[q[0]][q[2]][q[3]];
+        int t2 = tid[q[0]][q[1]][q[3]], t3 = tid[q[0]][q[1]][q[2]];
+        int nx = escale(nt[t0], t[t0], p[q[0]][2], x);
+        int ny = escale(nt[t1], t[t1], -p[q[1]][2], y);
+        int nw = esum(nx, x, ny, y, w);
+        int nu = escale(nt[t2], t[t2], p[q[2]][2], u);
+        int nv = esum(nw, w, nu, u, v);
+        nx = escale(nt[t3], t[t3], -p[q[3]][2], x);
+        int nd = esum(nv, v, nx, x, dd);
+        double l[6];
+        int nl = lift(p[skip], 3, l);
+        if (skip & 1)
+            eneg(nl, l);
+        eaddmul(&pa, &pb, &n, nd, dd, nl, l, s);
+    }
+    return esign(n, pa);
+}
+
+/* ------------------------------------------------------------------------ */
+/* Filtered predicates.                                                     */
+
+int cog_orient2d(const double *a, const double *b, const double *c)
+{
+    double acx = a[0] - c[0], bcx = b[0] - c[0];
+    double acy = a[1] - c[1], bcy = b[1] - c[1];
+    double dl = acx * bcy, dr = acy * bcx;
+    double det = dl - dr;
+    double bound = ccw_bound * (fabs(dl) + fabs(dr));
+    if (det > bound)
+        return 1;
+    if (-det > bound)
+        return -1;
+    double t[4];
+    two_diff(a[0], c[0], &acx, &t[0]);
+    two_diff(b[0], c[0], &bcx, &t[1]);
+    two_diff(a[1], c[1], &acy, &t[2]);
+    two_diff(b[1], c[1], &bcy, &t[3]);
+    if (t[0] == 0.0 && t[1] == 0.0 && t[2] == 0.0 && t[3] == 0.0) {
+        double pa[2] = {acx, acy}, pb[2] = {bcx, bcy};
+        return orient2d_exact_tr(pa, pb);
+    }
+    return orient2d_exact_raw(a, b, c);
+}
+
+int cog_orient3d(const double *a, const double *b, const double *c, const double *d)
+{
+    double adx = a[0] - d[0], bdx = b[0] - d[0], cdx = c[0] - d[0];
+    double ady = a[1] - d[1], bdy = b[1] - d[1], cdy = c[1] - d[1];
+    double adz = a[2] - d[2], bdz = b[2] - d[2], cdz = c[2] - d[2];
+    double bdxcdy = bdx * cdy, cdxbdy = cdx * bdy;
+    double cdxady = cdx * ady, adxcdy = adx * cdy;
+    double adxbdy = adx * bdy, bdxady = bdx * ady;
+    /* det(a-d, b-d, c-d), the opposite sign of ours. */
+    double det = adz * (bdxcdy - cdxbdy) + bdz * (cdxady - adxcdy) + cdz * (adxbdy - bdxady);
+    double perm = (fabs(bdxcdy) + fabs(cdxbdy)) * fabs(adz) +
+                  (fabs(cdxady) + fabs(adxcdy)) * fabs(bdz) +
+                  (fabs(adxbdy) + fabs(bdxady)) * fabs(cdz);
+    double bound = o3d_bound * perm;
+    if (det > bound)
+        return -1;
+    if (-det > bound)
+        return 1;
+    double pa[3], pb[3], pc[3], t;
+    int exact = 1;
+    for (int k = 0; k < 3; k++) {
+        two_diff(a[k], d[k], &pa[k], &t);
+        exact &= t == 0.0;
+        two_diff(b[k], d[k], &pb[k], &t);
+        exact &= t == 0.0;
+        two_diff(c[k], d[k], &pc[k], &t);
+        exact &= t == 0.0;
+    }
+    if (exact) {
+        double h[24];
+        return -esign(det3_tr(pa, pb, pc, h), h);
+    }
+    return cog_orient3d_exact_raw(a, b, c, d);
+}
+
+int cog_incircle(const double *a, const double *b, const double *c, const double *d)
+{
+    double adx = a[0] - d[0], bdx = b[0] - d[0], cdx = c[0] - d[0];
+    double ady = a[1] - d[1], bdy = b[1] - d[1], cdy = c[1] - d[1];
+    double bdxcdy = bdx * cdy, cdxbdy = cdx * bdy;
+    double cdxady = cdx * ady, adxcdy = adx * cdy;
+    double adxbdy = adx * bdy, bdxady = bdx * ady;
+    double alift = adx * adx + ady * ady;
+    double blift = bdx * bdx + bdy * bdy;
+    double clift = cdx * cdx + cdy * cdy;
+    double det = alift * (bdxcdy - cdxbdy) + blift * (cdxady - adxcdy) +
+                 clift * (adxbdy - bdxady);
+    double perm = (fabs(bdxcdy) + fabs(cdxbdy)) * alift + (fabs(cdxady) + fabs(adxcdy)) * blift +
+                  (fabs(adxbdy) + fabs(bdxady)) * clift;
+    double bound = icc_bound * perm;
+    if (det > bound)
+        return 1;
+    if (-det > bound)
+        return -1;
+    double pa[2], pb[2], pc[2], t;
+    int exact = 1;
+    for (int k = 0; k < 2; k++) {
+        two_diff(a[k], d[k], &pa[k], &t);
+        exact &= t == 0.0;
+        two_diff(b[k], d[k], &pb[k], &t);
+        exact &= t == 0.0;
+        two_diff(c[k], d[k], &pc[k], &t);
+        exact &= t == 0.0;
+    }
+    if (exact)
+        return incircle_exact_tr(pa, pb, pc);
+    return cog_incircle_exact_raw(a, b, c, d);
+}
+
+int cog_insphere(const double *a, const double *b, const double *c, const double *d,
+                 const double *e)
+{
+    double aex = a[0] - e[0], bex = b[0] - e[0], cex = c[0] - e[0], dex = d[0] - e[0];
+    double aey = a[1] - e[1], bey = b[1] - e[1], cey = c[1] - e[1], dey = d[1] - e[1];
+    double aez = a[2] - e[2], bez = b[2] - e[2], cez = c[2] - e[2], dez = d[2] - e[2];
+    double aexbey = aex * bey, bexaey = bex * aey, ab = aexbey - bexaey;
+    double bexcey = bex * cey, cexbey = cex * bey, bc = bexcey - cexbey;
+    double cexdey = cex * dey, dexcey = dex * cey, cd = cexdey - dexcey;
+    double dexaey = dex * aey, aexdey = aex * dey, da = dexaey - aexdey;
+    double aexcey = aex * cey, cexaey = cex * aey, ac = aexcey - cexaey;
+    double bexdey = bex * dey, dexbey = dex * bey, bd = bexdey - dexbey;
+    double abc = aez * bc - bez * ac + cez * ab;
+    double bcd = bez * cd - cez * bd + dez * bc;
+    double cda = cez * da + dez * ac + aez * cd;
+    double dab = dez * ab + aez * bd + bez * da;
+    double alift = aex * aex + aey * aey + aez * aez;
+    double blift = bex * bex + bey * bey + bez * bez;
+    double clift = cex * cex + cey * cey + cez * cez;
+    double dlift = dex * dex + dey * dey + dez * dez;
+    /* The classical form, whose sign is opposite to ours. */
+    double det = (dlift * abc - clift * dab) + (blift * cda - alift * bcd);
+    double az = fabs(aez), bz = fabs(bez), cz = fabs(cez), dz = fabs(dez);
+    double pab = fabs(aexbey) + fabs(bexaey), pbc = fabs(bexcey) + fabs(cexbey);
+    double pcd = fabs(cexdey) + fabs(dexcey), pda = fabs(dexaey) + fabs(aexdey);
+    double pac = fabs(aexcey) + fabs(cexaey), pbd = fabs(bexdey) + fabs(dexbey);
+    double perm = (pcd * bz + pbd * cz + pbc * dz) * alift +
+                  (pda * cz + pac * dz + pcd * az) * blift +
+                  (pab * dz + pbd * az + pda * bz) * clift +
+                  (pbc * az + pac * bz + pab * cz) * dlift;
+    double bound = isp_bound * perm;
+    if (det > bound)
+        return -1;
+    if (-det > bound)
+        return 1;
+    double pa[3], pb[3], pc[3], pd[3], t;
+    int exact = 1;
+    for (int k = 0; k < 3; k++) {
+        two_diff(a[k], e[k], &pa[k], &t);
+        exact &= t == 0.0;
+        two_diff(b[k], e[k], &pb[k], &t);
+        exact &= t == 0.0;
+        two_diff(c[k], e[k], &pc[k], &t);
+        exact &= t == 0.0;
+        two_diff(d[k], e[k], &pd[k], &t);
+        exact &= t == 0.0;
+    }
+    if (exact)
+        return insphere_exact_tr(pa, pb, pc, pd);
+    return cog_insphere_exact_raw(a, b, c, d, e);
+}
+
+/* ------------------------------------------------------------------------ */
+/* Symbolic perturbation.                                                   */
+
+/* Positions 0..n-1 ordered by decreasing index (n <= 5, insertion sort). */
+static void order_by_index(const cog_index *idx, int n, int *ord)
+{
+    for (int i = 0; i < n; i++) {
+        int j = i;
+        while (j > 0 && idx[ord[j - 1]] < idx[i]) {
+            ord[j] = ord[j - 1];
+            j--;
+        }
+        ord[j] = i;
+    }
+}
+
+int cog_incircle_sos(const double *a, const double *b, const double *c, const double *d,
+                     cog_index ia, cog_index ib, cog_index ic, cog_index id)
+{
+    int s = cog_incircle(a, b, c, d);
+    if (s != 0)
+        return s;
+    const double *p[4] = {a, b, c, d};
+    cog_index idx[4] = {ia, ib, ic, id};
+    int ord[4];
+    order_by_index(idx, 4, ord);
+    for (int r = 0; r < 4; r++) {
+        int k = ord[r];
+        const double *q[3];
+        int nq = 0;
+        for (int i = 0; i < 4; i++)
+            if (i != k)
+                q[nq++] = p[i];
+        /* d(incircle)/d(lift_k) = (-1)^k orient2d(others). */
+        int o = cog_orient2d(q[0], q[1], q[2]);
+        if (o != 0)
+            return (k & 1) ? -o : o;
+    }
+    return 0;
+}
+
+int cog_insphere_sos(const double *a, const double *b, const double *c, const double *d,
+                     const double *e, cog_index ia, cog_index ib, cog_index ic, cog_index id,
+                     cog_index ie)
+{
+    int s = cog_insphere(a, b, c, d, e);
+    if (s != 0)
+        return s;
+    const double *p[5] = {a, b, c, d, e};
+    cog_index idx[5] = {ia, ib, ic, id, ie};
+    int ord[5];
+    order_by_index(idx, 5, ord);
+    for (int r = 0; r < 5; r++) {
+        int k = ord[r];
+        const double *q[4];
+        int nq = 0;
+        for (int i = 0; i < 5; i++)
+            if (i != k)
+                q[nq++] = p[i];
+        /* d(insphere)/d(lift_k) = (-1)^(k+1) orient3d(others). */
+        int o = cog_orient3d(q[0], q[1], q[2], q[3]);
+        if (o != 0)
+            return (k & 1) ? o : -o;
+    }
+    return 0;
+}
