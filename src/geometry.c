@@ -80,6 +80,28 @@ void cog_geometry_free(cog_geometry *g)
     free(g);
 }
 
+cog_status cog_geometry_check_box(cog_context *ctx, const char *what, int32_t dim, const double lo[3],
+                            const double hi[3])
+{
+    if (dim != 2 && dim != 3)
+        return cog_fail(ctx, COG_ERR_ARG, "%s: dimension must be 2 or 3, found %d", what, (int)dim);
+    for (int k = 0; k < dim; k++)
+        if (!isfinite(lo[k]) || !isfinite(hi[k]) || lo[k] > hi[k])
+            return cog_fail(ctx, COG_ERR_ARG,
+                            "%s: box axis %d must satisfy lo <= hi (finite), found [%g, %g]", what, k,
+                            lo[k], hi[k]);
+    return COG_OK;
+}
+
+void cog_geometry_set_box(cog_geometry *g, int32_t dim, const double lo[3], const double hi[3])
+{
+    g->dim = dim;
+    for (int k = 0; k < 3; k++) {
+        g->lo[k] = (k < dim) ? lo[k] : 0;
+        g->hi[k] = (k < dim) ? hi[k] : 0;
+    }
+}
+
 static double box_diagonal(const cog_geometry *g)
 {
     double d = cog_dist3(g->lo, g->hi);
@@ -457,6 +479,15 @@ static int line_rec(const cog_geometry *g, const double (*v)[3], const cog_node 
         double x[3];
         for (int k = 0; k < 3; k++)
             x[k] = (v[0][k] + v[1][k] + v[2][k]) / 3;
+        /* The smallest triangle may hold the end of the line without a
+         * corner in the third region: look around it at growing scales. */
+        for (double sc = 2; r.n < 3 && sc <= 64; sc *= 2)
+            for (int i = 0; i < 6; i++) {
+                double y[3], sg = i < 3 ? sc : -sc;
+                for (int k = 0; k < 3; k++)
+                    y[k] = x[k] + sg * (v[i % 3][k] - x[k]);
+                regions_add(&r, cog_geometry_probe(g, &c, y, NULL));
+            }
         inner_line_point(g, out, x, &r, F, found);
         return COG_HIT_INNER;
     }
@@ -523,8 +554,8 @@ static int line_rec(const cog_geometry *g, const double (*v)[3], const cog_node 
     /* Loop bound reached (§3.4): the last border crossing stands in for the
      * end of the line. */
     cog_node_copy_result(out, &entry);
-    *found = *seen;
-    out->line = seen->n >= 3 ? cog_default_line_id(seen->r[0], seen->r[1], seen->r[2]) : COG_NONE;
+    found->n = 0;
+    out->line = COG_NONE; /* an end of unknown line: it must not pass for a known one */
     return COG_HIT_INNER;
 }
 
@@ -541,11 +572,13 @@ int cog_default_line_regions(const cog_geometry *g, cog_node *nint, const cog_no
     memcpy(v[2], n3->x, sizeof v[2]);
     region_list seen = {0, {0}};
     /* The two sides of the entering face come first in the line's region
-     * triple: beyond the crossing, then before it (at n1 when the edge has
-     * one crossing). */
+     * triple: beyond the crossing, then just before it on the edge. */
     regions_add(&seen, nface->region);
     cog_node c;
-    regions_add(&seen, cog_geometry_probe(g, &c, n1->x, n1));
+    double len = cog_dist3(n1->x, n2->x), back[3];
+    double tb = seg_param(n1->x, n2->x, nface->x) - (len > 0 ? 16 * cog_geometry_tolerance(g) / len : 0);
+    cog_lerp3(n1->x, n2->x, tb > 0 ? tb : 0, back);
+    regions_add(&seen, cog_geometry_probe(g, &c, back, nface));
     int edge = 0;
     double tol = cog_geometry_line_tolerance(g);
     region_list found = {0, {0}};
@@ -700,6 +733,13 @@ static int vertex_rec(const cog_geometry *g, const double (*v)[3], const cog_nod
         double x[3];
         for (int k = 0; k < 3; k++)
             x[k] = 0.25 * (v[0][k] + v[1][k] + v[2][k] + v[3][k]);
+        for (double sc = 2; r.n < 4 && sc <= 64; sc *= 2)
+            for (int i = 0; i < 8; i++) {
+                double y[3], sg = i < 4 ? sc : -sc;
+                for (int k = 0; k < 3; k++)
+                    y[k] = x[k] + sg * (v[i % 4][k] - x[k]);
+                regions_add(&r, cog_geometry_probe(g, &c, y, NULL));
+            }
         double *vs = out->value;
         int32_t nv = out->nvalue;
         cog_node_init(out, x[0], x[1], x[2]);
@@ -776,7 +816,7 @@ static int vertex_rec(const cog_geometry *g, const double (*v)[3], const cog_nod
     }
     cog_node_copy_result(out, &entry);
     out->vertex = COG_NONE;
-    *found = *seen;
+    found->n = 0;
     return COG_HIT_INNER;
 }
 

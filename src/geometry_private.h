@@ -14,6 +14,16 @@
  * the calls and user. */
 cog_status cog_geometry_alloc(cog_context *ctx, cog_geometry **out);
 
+/* Checks dim (2 or 3) and a finite box lo <= hi in the first dim axes;
+ * what names the geometry in the message. set_box stores them (unused axes
+ * 0). */
+cog_status cog_geometry_check_box(cog_context *ctx, const char *what, int32_t dim,
+                                  const double lo[3], const double hi[3]);
+void cog_geometry_set_box(cog_geometry *g, int32_t dim, const double lo[3], const double hi[3]);
+
+/* Hands the grid of voxel geometry g to it: freed with g. */
+void cog_voxel_geometry_own_grid(cog_geometry *g, cog_labelgrid *grid);
+
 /* The default accuracy values after "auto" has been resolved. */
 double cog_geometry_tolerance(const cog_geometry *g);
 double cog_geometry_line_tolerance(const cog_geometry *g);

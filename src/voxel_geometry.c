@@ -31,6 +31,7 @@
 
 typedef struct voxel_geom {
     const cog_labelgrid *grid;
+    cog_labelgrid *owned;  /* freed with the geometry (pixmaps), or NULL */
     cog_geometry *self;
     int32_t n[3];
     int32_t ncell[3];
@@ -849,6 +850,7 @@ static void voxel_free(void *user)
     free(v->vertex_label);
     free(v->block_start);
     free(v->block_lab);
+    cog_labelgrid_free(v->owned);
     free(v);
 }
 
@@ -915,6 +917,12 @@ cog_status cog_voxel_geometry_create(cog_context *ctx, const cog_labelgrid *grid
 static const voxel_geom *as_voxel(const cog_geometry *g)
 {
     return g && g->region == voxel_region ? g->user : NULL;
+}
+
+void cog_voxel_geometry_own_grid(cog_geometry *g, cog_labelgrid *grid)
+{
+    if (g && g->region == voxel_region)
+        ((voxel_geom *)g->user)->owned = grid;
 }
 
 cog_index cog_voxel_geometry_nline(const cog_geometry *g)
