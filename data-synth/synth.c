@@ -730,8 +730,8 @@ cog_status cog_synth_shape_init(cog_context *ctx, const cog_synth_params *p, cog
         return cog_fail(ctx, COG_ERR_ARG, "%s: the shape is %s only, but the grid is %dD (%d x %d x %d)", name,
                         dim == 2 ? "3D" : "2D", dim, (int)p->n[0], (int)p->n[1], (int)p->n[2]);
     for (int d = 0; d < dim; d++)
-        if (p->n[d] < 8)
-            return cog_fail(ctx, COG_ERR_ARG, "%s: needs at least 8 voxels along each axis, found %d x %d x %d",
+        if (p->n[d] < 3)
+            return cog_fail(ctx, COG_ERR_ARG, "%s: needs at least 3 voxels along each axis, found %d x %d x %d",
                             name, (int)p->n[0], (int)p->n[1], (int)p->n[2]);
 
     double avail = HUGE_VAL, a[3] = {0, 0, 0};
@@ -745,7 +745,9 @@ cog_status cog_synth_shape_init(cog_context *ctx, const cog_synth_params *p, cog
         t->box_lo[d] = s->lo[d];
         t->box_hi[d] = s->hi[d];
         if (d < dim) {
-            a[d] = 0.5 * (s->hi[d] - s->lo[d]) - 2 * p->spacing[d];
+            /* Two voxels of margin, less in tiny grids (which tests use). */
+            double margin = fmin(2.0, 0.25 * (p->n[d] - 1));
+            a[d] = 0.5 * (s->hi[d] - s->lo[d]) - margin * p->spacing[d];
             avail = fmin(avail, a[d]);
             t->box_volume *= s->hi[d] - s->lo[d];
         }
@@ -817,6 +819,10 @@ cog_status cog_synth_shape_init(cog_context *ctx, const cog_synth_params *p, cog
     }
     case K_PLATE: {
         int thin = dim - 1;
+        for (int d = 0; d < dim; d++)
+            if (p->n[d] < (d == thin ? 6 : 5))
+                return cog_fail(ctx, COG_ERR_ARG, "plate: needs at least 6 voxels across and 5 along, found %d x %d x %d",
+                                (int)p->n[0], (int)p->n[1], (int)p->n[2]);
         double ext[3] = {0, 0, 0};
         for (int d = 0; d < dim; d++) {
             double sp = p->spacing[d];

@@ -4,9 +4,10 @@
  * Each shape is a label function defined in physical coordinates over the
  * box spanned by the voxel centres, [origin, origin + (n-1)*spacing]
  * (DESIGN.md, "Coordinates"). The shape is sized to that box with a margin
- * of at least two voxels in every axis, so anisotropic spacing changes the
- * sampling, not the shape. A grid is sampled at voxel centres: the label of
- * a voxel is the analytic label of its centre.
+ * of two voxels in every axis (a quarter of the extent in grids of fewer
+ * than nine voxels); it lives in physical coordinates, so anisotropic
+ * spacing changes how it is sampled, not its form. A grid is sampled at
+ * voxel centres: the label of a voxel is the analytic label of its centre.
  *
  * The ground truth is that of the continuous shape: exact closed forms
  * where they exist, otherwise composite Gauss-Legendre quadrature split at
