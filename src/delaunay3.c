@@ -141,6 +141,24 @@ static void radix_sort(const uint64_t *keys, cog_index *order, size_t n, uint64_
         memcpy(order, oa, n * sizeof *order);
 }
 
+/* A hash of a point's coordinates (-0.0 taken as 0.0), so that equal
+ * points get equal values. */
+static uint64_t point_hash(const double *p, int dim)
+{
+    uint64_t h = 0x243f6a8885a308d3ull;
+    for (int k = 0; k < dim; k++) {
+        double x = p[k] + 0.0;
+        uint64_t b;
+        memcpy(&b, &x, sizeof b);
+        h ^= b;
+        h *= 0xff51afd7ed558ccdull;
+        h ^= h >> 33;
+    }
+    h *= 0xc4ceb9fe1a85ec53ull;
+    h ^= h >> 29;
+    return h;
+}
+
 cog_status cog_dt_spatial_order(cog_context *ctx, const double *pts, int dim, size_t n,
                                 cog_index *order)
 {
@@ -168,32 +186,29 @@ cog_status cog_dt_spatial_order(cog_context *ctx, const double *pts, int dim, si
         free(keys);
         return st;
     }
+    /* Biased randomized insertion order: a point falls into the last round
+     * with probability 3/4, the one before with 3/16, and so on; the rounds
+     * go from the smallest, each along the Hilbert curve. The round is drawn
+     * from the point's coordinates, not its index, so that equal points end
+     * up next to each other in index order (the sort is stable): the first
+     * copy of a point always represents it. */
+    const int round_bits = 4, max_round = (1 << round_bits) - 1;
     for (size_t i = 0; i < n; i++) {
+        const double *p = pts + (size_t)dim * i;
         uint32_t q[3] = {0, 0, 0};
         for (int k = 0; k < dim; k++) {
-            double t = (pts[(size_t)dim * i + k] - lo[k]) * scale;
+            double t = (p[k] - lo[k]) * scale;
             q[k] = t > 0.0 ? (uint32_t)t : 0u;
         }
-        keys[i] = hilbert_key(q, dim, bits);
+        uint64_t h = point_hash(p, dim);
+        int zeros = h ? __builtin_clzll(h) / 2 : 32;
+        /* Below 1024 points a single round is cheaper than the walks it saves. */
+        int round = n < 1024 ? max_round : max_round - (zeros < max_round ? zeros : max_round);
+        keys[i] = ((uint64_t)round << (bits * dim)) | hilbert_key(q, dim, bits);
     }
-    /* A deterministic shuffle, then rounds: the last 3/4 of every prefix is
-     * one round; rounds are inserted from the smallest. */
-    uint64_t seed = 0x9e3779b97f4a7c15ull ^ (uint64_t)n;
     for (size_t i = 0; i < n; i++)
         order[i] = (cog_index)i;
-    for (size_t i = n - 1; i > 0; i--) {
-        size_t j = (size_t)(rng_next(&seed) % (i + 1));
-        cog_index t = order[i];
-        order[i] = order[j];
-        order[j] = t;
-    }
-    uint64_t *kb = keys + n, *kt = keys + 2 * n;
-    size_t end = n;
-    while (end > 0) {
-        size_t begin = end > 1024 ? end / 4 : 0;
-        radix_sort(keys, order + begin, end - begin, kb, kt, ot, bits * dim);
-        end = begin;
-    }
+    radix_sort(keys, order, n, keys + n, keys + 2 * n, ot, bits * dim + round_bits);
     free(ot);
     free(keys);
     return COG_OK;

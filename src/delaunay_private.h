@@ -24,10 +24,10 @@
  * Vertices are numbered in the order the points were passed to the insert
  * calls (0, 1, 2, ... over all calls) whatever order the kernel inserts them
  * in; later insertions never renumber earlier vertices. A point equal to
- * another one (all coordinates equal) becomes a duplicate vertex: vdup[v] is
- * the vertex of that position that is in the triangulation (one from an
- * earlier call, or within one call the one inserted first), vcell[v] is
- * COG_NONE, and v belongs to no cell.
+ * an earlier one (all coordinates equal) becomes a duplicate vertex: vdup[v]
+ * is the lowest-numbered vertex at that position, vcell[v] is COG_NONE, and
+ * v belongs to no cell (with hints, points go in in their numbering order;
+ * without, the spatial order keeps equal points in numbering order).
  *
  * Degenerate input: the first insert call on an empty triangulation must
  * contain 4 points not in one plane (2D: 3 points not on one line); if it
@@ -72,7 +72,7 @@ typedef struct cog_dt3 {
     cog_index nv;             /* vertices, duplicates included */
     double *xyz;              /* [3*nv] coordinates */
     cog_index *vcell;         /* [nv] a live cell incident to v; COG_NONE for duplicates */
-    cog_index *vdup;          /* [nv] v, or the vertex in the triangulation v duplicates */
+    cog_index *vdup;          /* [nv] v, or the earlier vertex that v duplicates */
     cog_index nslot;          /* cell slots 0..nslot-1 (live or free) */
     cog_index *cv;            /* [4*nslot] cell vertices */
     cog_index *cn;            /* [4*nslot] neighbour links 4*cell + facet */
@@ -172,10 +172,11 @@ cog_status cog_dt2_export(cog_context *ctx, const cog_dt2 *dt, cog_index *tri, c
 /* ------------------------------------------------------------------------ */
 /* Shared by both kernels.                                                    */
 
-/* Spatial insertion order of n points of dimension dim (2 or 3): a
- * deterministic shuffle split into rounds of growing size (each 3/4 of the
- * rest), each round sorted along a Hilbert curve. order[] receives a
- * permutation of 0..n-1. */
+/* Spatial insertion order of n points of dimension dim (2 or 3): rounds
+ * of growing size (a biased randomized insertion order drawn from a hash of
+ * the coordinates), each sorted along a Hilbert curve; equal points come
+ * out adjacent and in index order. order[] receives a permutation of
+ * 0..n-1. */
 cog_status cog_dt_spatial_order(cog_context *ctx, const double *pts, int dim, size_t n,
                                 cog_index *order);
 

@@ -167,7 +167,7 @@ static cog_index check_dt3(const cog_dt3 *dt, size_t distinct)
     for (cog_index v = 0; v < dt->nv; v++) {
         cog_index d = dt->vdup[v];
         if (d != v) {
-            assert_true(d >= 0 && d < dt->nv);
+            assert_true(d >= 0 && d < v);
             assert_int_equal(dt->vcell[v], COG_NONE);
             assert_int_equal(dt->vdup[d], d);
             assert_memory_equal(pt(dt, v), pt(dt, d), 3 * sizeof(double));
