@@ -38,6 +38,10 @@ typedef struct voxel_geom {
     int64_t stride[3];     /* voxel index step along each axis; 0 if the axis has one voxel */
     double org[3], inv[3];
     int64_t corner[8];     /* index offset of each cell corner */
+    /* Bit b set: the cell whose corner 0 is voxel b has one label at all
+     * corners. Lets region and the face walk skip the corner loads of the
+     * (many) uniform cells: one bit instead of four rows of labels. */
+    uint64_t *uniform;
     /* Line (triple) and vertex (quadruple) tables, label values ascending. */
     cog_index nline, nvertex;
     int32_t *line_label;   /* [3*nline] */
@@ -103,10 +107,17 @@ static inline int cell_labels(const voxel_geom *v, int64_t base, int32_t lab[8],
     return m;
 }
 
+static inline int is_uniform(const voxel_geom *v, int64_t base)
+{
+    return (int)((v->uniform[base >> 6] >> (base & 63)) & 1);
+}
+
 static int32_t classify_cell(const voxel_geom *v, int64_t base, const double f[3])
 {
     const int32_t *L = v->grid->labels;
     int32_t first = L[base];
+    if (is_uniform(v, base))
+        return first;
     int same = 1;
     for (int q = 1; q < 8; q++)
         same &= L[base + v->corner[q]] == first;
@@ -195,8 +206,22 @@ static int critical_points(const cubic *p, double lo, double hi, double out[2])
 
 /* First s in (0, smax] where label l beats the winner w, given the cubic
  * d = S_w - S_l (w wins at 0). Returns -1 if there is none. */
+static inline double cubic_slope(const cubic *p, double s)
+{
+    return (3 * p->c[3] * s + 2 * p->c[2]) * s + p->c[1];
+}
+
 static double first_change(const cubic *d, int32_t l, int32_t w, double smax)
 {
+    /* Bernstein coefficients on [0, smax] bound the cubic from below: if
+     * all are clearly positive the winner keeps winning (the common case
+     * for a boundary cell that the segment only grazes). */
+    double a1 = d->c[1] * smax, a2 = d->c[2] * smax * smax, a3 = d->c[3] * smax * smax * smax;
+    double b1 = d->c[0] + a1 / 3, b2 = d->c[0] + (2 * a1 + a2) / 3, b3 = d->c[0] + a1 + a2 + a3;
+    double mag = fabs(d->c[0]) + fabs(a1) + fabs(a2) + fabs(a3);
+    double bmin = fmin(fmin(d->c[0], b1), fmin(b2, b3));
+    if (bmin > 1e-13 * mag)
+        return -1;
     double br[4];
     int nb = 0;
     br[nb++] = 0;
@@ -213,28 +238,30 @@ static double first_change(const cubic *d, int32_t l, int32_t w, double smax)
         double lo = br[i - 1], flo = cubic_eval(d, lo);
         if (beats(-flo, l, 0.0, w))
             return lo;
-        /* d is monotone on [lo, hi]: !beats(lo), beats(hi). Illinois false
-         * position, with a bisection every third step so the bracket
-         * shrinks in any case. */
-        int side = 0;
-        for (int it = 0; it < 200 && hi - lo > 1e-13 * (1 + smax); it++) {
-            double x = (it % 3 == 2) ? 0.5 * (lo + hi) : (lo * fhi - hi * flo) / (fhi - flo);
-            if (!(x > lo && x < hi))
-                x = 0.5 * (lo + hi);
+        /* d is monotone on [lo, hi]: !beats(lo), beats(hi). Newton steps
+         * from the false-position estimate, kept inside the bracket (a
+         * bisection whenever a step leaves it). */
+        double eps = 1e-15 * (1 + smax);
+        double x = (lo * fhi - hi * flo) / (fhi - flo);
+        if (!(x > lo && x < hi))
+            x = 0.5 * (lo + hi);
+        for (int it = 0; it < 100 && hi - lo > eps; it++) {
             double fx = cubic_eval(d, x);
-            if (beats(-fx, l, 0.0, w)) {
+            if (beats(-fx, l, 0.0, w))
                 hi = x;
-                fhi = fx;
-                if (side == -1)
-                    flo *= 0.5;
-                side = -1;
-            } else {
+            else
                 lo = x;
-                flo = fx;
-                if (side == 1)
-                    fhi *= 0.5;
-                side = 1;
+            double df = cubic_slope(d, x), xn = df != 0 ? x - fx / df : 0.5 * (lo + hi);
+            if (!(xn > lo && xn < hi))
+                xn = 0.5 * (lo + hi);
+            if (fabs(xn - x) < eps) {
+                /* Converged: the first point beyond the root where l wins. */
+                for (double step = eps; xn < hi; step *= 2, xn += step)
+                    if (beats(-cubic_eval(d, xn), l, 0.0, w))
+                        return xn;
+                return hi;
             }
+            x = xn;
         }
         return hi;
     }
@@ -267,6 +294,18 @@ static int face_fallback(const voxel_geom *v, cog_node *nint, const cog_node *n1
     return 1;
 }
 
+/* Segment parameter where the segment leaves cell c through its wall
+ * across axis d; 2 (never) if it does not or the wall is the domain's. */
+static inline double wall_param(const voxel_geom *v, const int32_t c[3], const double ua[3],
+                                const double du[3], int d)
+{
+    if (du[d] > 0 && c[d] < v->ncell[d] - 1)
+        return ((double)c[d] + 1 - ua[d]) / du[d];
+    if (du[d] < 0 && c[d] > 0)
+        return ((double)c[d] - ua[d]) / du[d];
+    return 2;
+}
+
 static int voxel_face(void *user, cog_node *nint, const cog_node *n1, const cog_node *n2)
 {
     const voxel_geom *v = user;
@@ -286,30 +325,31 @@ static int voxel_face(void *user, cog_node *nint, const cog_node *n1, const cog_
             c[d]--;
     int32_t w = r0;
     double t = 0;
+    int entry_corner = 0;
     int64_t guard = (int64_t)v->ncell[0] + v->ncell[1] + v->ncell[2] + 8;
+    double tb[3];
+    for (int d = 0; d < 3; d++)
+        tb[d] = wall_param(v, c, ua, du, d);
     for (int64_t step = 0; step < guard; step++) {
         double tnext = 1;
         int axis = -1;
         for (int d = 0; d < 3; d++) {
-            double tb;
-            if (du[d] > 0 && c[d] < v->ncell[d] - 1)
-                tb = ((double)c[d] + 1 - ua[d]) / du[d];
-            else if (du[d] < 0 && c[d] > 0)
-                tb = ((double)c[d] - ua[d]) / du[d];
-            else
-                continue;
-            if (tb < tnext) {
-                tnext = tb;
+            if (tb[d] < tnext) {
+                tnext = tb[d];
                 axis = d;
             }
         }
         if (tnext < t)
             tnext = t;
         base = cell_base(v, c);
-        int32_t first = L[base];
-        int same = first == w;
-        for (int q = 1; q < 8 && same; q++)
-            same = L[base + v->corner[q]] == w;
+        int same;
+        if (is_uniform(v, base)) {
+            /* Read the label at a corner shared with the previous cell: its
+             * row is already in cache. */
+            same = L[base + v->corner[entry_corner]] == w;
+        } else {
+            same = 0;
+        }
         if (!same) {
             int32_t lab[8];
             int slot[8];
@@ -372,6 +412,8 @@ static int voxel_face(void *user, cog_node *nint, const cog_node *n1, const cog_
             break;
         t = tnext;
         c[axis] += du[axis] > 0 ? 1 : -1;
+        entry_corner = du[axis] > 0 ? 0 : 1 << axis;
+        tb[axis] = wall_param(v, c, ua, du, axis);
     }
     /* §3.6: different end regions must give a crossing. */
     cog_node e;
@@ -613,6 +655,11 @@ static cog_status build_tuples(cog_context *ctx, voxel_geom *v)
 {
     tuple_set tri = {0}, quad = {0};
     cog_status st = COG_OK;
+    size_t nvox = cog_labelgrid_voxels(v->grid);
+    v->uniform = cog_alloc_array(ctx, nvox / 64 + 1, sizeof *v->uniform, true,
+                                 "voxel geometry cell bitmap", &st);
+    if (!v->uniform)
+        return st;
     const int32_t *L = v->grid->labels;
     int32_t last[4] = {0, 0, 0, 0};
     int have_last = 0;
@@ -625,8 +672,10 @@ static cog_status build_tuples(cog_context *ctx, voxel_geom *v)
                 int same = 1;
                 for (int q = 1; q < 8; q++)
                     same &= L[base + v->corner[q]] == first;
-                if (same)
+                if (same) {
+                    v->uniform[base >> 6] |= 1ULL << (base & 63);
                     continue;
+                }
                 int32_t lab[8];
                 int slot[8];
                 int m = cell_labels(v, base, lab, slot);
@@ -850,6 +899,7 @@ static void voxel_free(void *user)
     free(v->vertex_label);
     free(v->block_start);
     free(v->block_lab);
+    free(v->uniform);
     cog_labelgrid_free(v->owned);
     free(v);
 }

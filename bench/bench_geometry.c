@@ -1,0 +1,315 @@
+/*
+ * bench_geometry.c: `cogmesh-bench geometry`: speed of the label-grid
+ * geometry calls the mesher's inner loop makes (Schmelzer §3.2-3.3): region
+ * at random points, the exact face against the default bisection face (30
+ * steps) on the same random segments of a few voxels that cross at least
+ * one boundary, and labels_in_box on random boxes. The volume is a
+ * synthetic multi-label phantom (data-synth). The last line is
+ *   region_per_s=R face_exact_per_s=E face_bisect_per_s=B
+ */
+#define _POSIX_C_SOURCE 199309L /* clock_gettime */
+
+#include "cogmesh.h"
+#include "synth.h"
+
+#include <math.h>
+#include <stdint.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <time.h>
+
+int bench_geometry(int argc, char **argv);
+
+static double now(void)
+{
+    struct timespec ts;
+    clock_gettime(CLOCK_MONOTONIC, &ts);
+    return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
+}
+
+static uint64_t next(uint64_t *s)
+{
+    uint64_t z = (*s += 0x9E3779B97F4A7C15ULL);
+    z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ULL;
+    z = (z ^ (z >> 27)) * 0x94D049BB133111EBULL;
+    return z ^ (z >> 31);
+}
+
+static double uniform(uint64_t *s)
+{
+    return (double)(next(s) >> 11) * (1.0 / 9007199254740992.0);
+}
+
+/* Interleaved bits of the voxel cell of a segment's start: segments sorted
+ * by it come in the spatial order in which the mesher walks its octree. */
+static uint64_t morton(const double x[3], const double lo[3], const double sp[3])
+{
+    uint64_t key = 0;
+    uint32_t c[3];
+    for (int d = 0; d < 3; d++)
+        c[d] = (uint32_t)((x[d] - lo[d]) / sp[d]);
+    for (int b = 20; b >= 0; b--)
+        for (int d = 2; d >= 0; d--)
+            key = (key << 1) | ((c[d] >> b) & 1u);
+    return key;
+}
+
+typedef struct keyed {
+    uint64_t key;
+    long i;
+} keyed;
+
+static int cmp_keyed(const void *a, const void *b)
+{
+    const keyed *x = a, *y = b;
+    return x->key < y->key ? -1 : (x->key > y->key ? 1 : (x->i > y->i) - (x->i < y->i));
+}
+
+/* Seconds for the exact and the bisection face over the segments in the
+ * order given by idx (NULL: as stored); the exact hits go into hit. */
+static void time_faces(cog_geometry *g, const double *seg, long nseg, const long *idx, double *hit,
+                       double *t_exact, double *t_bisect, long *found_exact, long *found_bisect)
+{
+    int32_t steps = g->accuracy.face_steps;
+    *found_exact = *found_bisect = 0;
+    double t0 = now();
+    for (long k = 0; k < nseg; k++) {
+        long i = idx ? idx[k] : k;
+        cog_node n1, n2, ni;
+        cog_node_init(&n1, seg[6 * i], seg[6 * i + 1], seg[6 * i + 2]);
+        cog_node_init(&n2, seg[6 * i + 3], seg[6 * i + 4], seg[6 * i + 5]);
+        cog_node_init(&ni, 0, 0, 0);
+        *found_exact += cog_geometry_face(g, &ni, &n1, &n2);
+        if (hit)
+            memcpy(hit + 3 * i, ni.x, sizeof ni.x);
+    }
+    double t1 = now();
+    g->accuracy.face_steps = 30;
+    for (long k = 0; k < nseg; k++) {
+        long i = idx ? idx[k] : k;
+        cog_node n1, n2, ni;
+        cog_node_init(&n1, seg[6 * i], seg[6 * i + 1], seg[6 * i + 2]);
+        cog_node_init(&n2, seg[6 * i + 3], seg[6 * i + 4], seg[6 * i + 5]);
+        cog_node_init(&ni, 0, 0, 0);
+        *found_bisect += cog_default_face(g, &ni, &n1, &n2);
+    }
+    double t2 = now();
+    g->accuracy.face_steps = steps;
+    *t_exact = t1 - t0;
+    *t_bisect = t2 - t1;
+}
+
+static void usage(void)
+{
+    fprintf(stderr, "usage: cogmesh-bench geometry [--n N] [--shape NAME] [--points P]\n"
+                    "       [--segments S] [--seed X]\n"
+                    "  defaults: --n 256 --shape phantom --points 4000000 --segments 200000\n");
+}
+
+int bench_geometry(int argc, char **argv)
+{
+    int32_t n = 256;
+    long npoints = 4000000, nseg = 200000;
+    uint64_t seed = 1;
+    char shape[32] = "phantom";
+    for (int i = 1; i < argc; i++) {
+        if (i + 1 < argc && !strcmp(argv[i], "--n"))
+            n = (int32_t)atoi(argv[++i]);
+        else if (i + 1 < argc && !strcmp(argv[i], "--shape"))
+            snprintf(shape, sizeof shape, "%s", argv[++i]);
+        else if (i + 1 < argc && !strcmp(argv[i], "--points"))
+            npoints = atol(argv[++i]);
+        else if (i + 1 < argc && !strcmp(argv[i], "--segments"))
+            nseg = atol(argv[++i]);
+        else if (i + 1 < argc && !strcmp(argv[i], "--seed"))
+            seed = (uint64_t)atoll(argv[++i]);
+        else {
+            usage();
+            return 2;
+        }
+    }
+    if (n < 8 || npoints < 1 || nseg < 1) {
+        usage();
+        return 2;
+    }
+    cog_context ctx;
+    cog_context_init(&ctx);
+    cog_synth_params p;
+    cog_synth_params_init(&p);
+    snprintf(p.shape, sizeof p.shape, "%s", shape);
+    p.n[0] = p.n[1] = p.n[2] = n;
+    p.type = COG_SAMPLE_U16;
+    cog_labelgrid *grid = NULL;
+    double t0 = now();
+    cog_status st = cog_synth_generate(&ctx, &p, &grid, NULL);
+    if (st) {
+        fprintf(stderr, "cogmesh-bench geometry: %s\n", ctx.message);
+        return 1;
+    }
+    double t1 = now();
+    cog_geometry *g = NULL;
+    st = cog_voxel_geometry_create(&ctx, grid, &g);
+    if (st) {
+        fprintf(stderr, "cogmesh-bench geometry: %s\n", ctx.message);
+        cog_labelgrid_free(grid);
+        return 1;
+    }
+    double t2 = now();
+    printf("volume: %s %d^3, %d labels, %d faces, %d lines, %d vertices\n", shape, (int)n,
+           (int)grid->nlabel, (int)grid->nface, (int)cog_voxel_geometry_nline(g),
+           (int)cog_voxel_geometry_nvertex(g));
+    printf("synthesis %.3f s, geometry build (tables + block summary) %.3f s\n", t1 - t0, t2 - t1);
+
+    double ext[3];
+    for (int d = 0; d < 3; d++)
+        ext[d] = g->hi[d] - g->lo[d];
+
+    /* region at random points. */
+    double *pts = malloc((size_t)npoints * 3 * sizeof *pts);
+    if (!pts) {
+        fprintf(stderr, "cogmesh-bench geometry: cannot allocate %ld points\n", npoints);
+        cog_geometry_free(g);
+        cog_labelgrid_free(grid);
+        return 1;
+    }
+    for (long i = 0; i < npoints; i++)
+        for (int d = 0; d < 3; d++)
+            pts[3 * i + d] = g->lo[d] + uniform(&seed) * ext[d];
+    int64_t checksum = 0;
+    double ta = now();
+    for (long i = 0; i < npoints; i++) {
+        cog_node nd;
+        cog_node_init(&nd, pts[3 * i], pts[3 * i + 1], pts[3 * i + 2]);
+        checksum += cog_geometry_region(g, &nd, NULL);
+    }
+    double tb = now();
+    double region_rate = (double)npoints / (tb - ta);
+    free(pts);
+
+    /* Segments of 2..6 voxels whose ends lie in different regions. */
+    double *seg = malloc((size_t)nseg * 6 * sizeof *seg);
+    if (!seg) {
+        fprintf(stderr, "cogmesh-bench geometry: cannot allocate %ld segments\n", nseg);
+        cog_geometry_free(g);
+        cog_labelgrid_free(grid);
+        return 1;
+    }
+    long have = 0, tries = 0;
+    while (have < nseg && tries < 2000 * nseg) {
+        tries++;
+        double a[3], b[3], dir[3], nn = 0, len = 2 + 4 * uniform(&seed);
+        for (int d = 0; d < 3; d++) {
+            a[d] = g->lo[d] + uniform(&seed) * ext[d];
+            dir[d] = 2 * uniform(&seed) - 1;
+            nn += dir[d] * dir[d];
+        }
+        if (nn < 1e-3)
+            continue;
+        int inside = 1;
+        for (int d = 0; d < 3; d++) {
+            b[d] = a[d] + dir[d] / sqrt(nn) * len * grid->spacing[d];
+            inside &= b[d] >= g->lo[d] && b[d] <= g->hi[d];
+        }
+        if (!inside)
+            continue;
+        cog_node na, nb;
+        cog_node_init(&na, a[0], a[1], a[2]);
+        cog_node_init(&nb, b[0], b[1], b[2]);
+        if (cog_geometry_region(g, &na, NULL) == cog_geometry_region(g, &nb, NULL))
+            continue;
+        memcpy(seg + 6 * have, a, sizeof a);
+        memcpy(seg + 6 * have + 3, b, sizeof b);
+        have++;
+    }
+    nseg = have;
+    if (nseg == 0) {
+        fprintf(stderr, "cogmesh-bench geometry: no segment crosses a boundary\n");
+        free(seg);
+        cog_geometry_free(g);
+        cog_labelgrid_free(grid);
+        return 1;
+    }
+    double *hit = malloc((size_t)nseg * 3 * sizeof *hit);
+    long *order = malloc((size_t)nseg * sizeof *order);
+    keyed *keys = malloc((size_t)nseg * sizeof *keys);
+    if (!hit || !order || !keys) {
+        fprintf(stderr, "cogmesh-bench geometry: cannot allocate %ld segments\n", nseg);
+        free(hit);
+        free(order);
+        free(keys);
+        free(seg);
+        cog_geometry_free(g);
+        cog_labelgrid_free(grid);
+        return 1;
+    }
+    for (long i = 0; i < nseg; i++) {
+        keys[i].key = morton(seg + 6 * i, g->lo, grid->spacing);
+        keys[i].i = i;
+    }
+    qsort(keys, (size_t)nseg, sizeof *keys, cmp_keyed);
+    for (long i = 0; i < nseg; i++)
+        order[i] = keys[i].i;
+    free(keys);
+    double te_r, tb_r, te_s, tb_s;
+    long found_exact, found_bisect, fe2, fb2;
+    time_faces(g, seg, nseg, NULL, hit, &te_r, &tb_r, &found_exact, &found_bisect);
+    time_faces(g, seg, nseg, order, NULL, &te_s, &tb_s, &fe2, &fb2);
+    /* Accuracy of bisection against the exact crossing (untimed). */
+    double maxdiff = 0, sumdiff = 0;
+    long ndiff = 0;
+    g->accuracy.face_steps = 30;
+    for (long i = 0; i < nseg; i++) {
+        cog_node n1, n2, ni;
+        cog_node_init(&n1, seg[6 * i], seg[6 * i + 1], seg[6 * i + 2]);
+        cog_node_init(&n2, seg[6 * i + 3], seg[6 * i + 4], seg[6 * i + 5]);
+        cog_node_init(&ni, 0, 0, 0);
+        cog_default_face(g, &ni, &n1, &n2);
+        double dx = ni.x[0] - hit[3 * i], dy = ni.x[1] - hit[3 * i + 1], dz = ni.x[2] - hit[3 * i + 2];
+        double dd = sqrt(dx * dx + dy * dy + dz * dz);
+        /* Bisection may land on a later crossing; those are counted apart. */
+        if (dd < 1e-3 * grid->spacing[0]) {
+            maxdiff = dd > maxdiff ? dd : maxdiff;
+            sumdiff += dd;
+            ndiff++;
+        }
+    }
+    g->accuracy.face_steps = 0;
+    free(hit);
+    free(order);
+    free(seg);
+    double exact_rate = (double)nseg / te_r, bisect_rate = (double)nseg / tb_r;
+
+    /* labels_in_box on random boxes of 1..16 voxels per side. */
+    long nbox = 200000;
+    int32_t out[64], count;
+    int64_t labsum = 0;
+    double tg = now();
+    for (long i = 0; i < nbox; i++) {
+        double lo[3], hi[3];
+        for (int d = 0; d < 3; d++) {
+            double w = (1 + 15 * uniform(&seed)) * grid->spacing[d];
+            lo[d] = g->lo[d] + uniform(&seed) * (ext[d] - w);
+            hi[d] = lo[d] + w;
+        }
+        cog_geometry_labels_in_box(g, lo, hi, out, 64, &count);
+        labsum += count;
+    }
+    double th = now();
+
+    printf("region: %ld random points, %.3f s (checksum %lld)\n", npoints, tb - ta, (long long)checksum);
+    printf("face: %ld segments of 2-6 voxels with different end regions (%ld tries)\n", nseg, tries);
+    printf("  random order:  exact %.3f s (%ld found), bisection 30 steps %.3f s (%ld found): %.2fx\n",
+           te_r, found_exact, tb_r, found_bisect, tb_r / te_r);
+    printf("  spatial order: exact %.3f s (%ld found), bisection 30 steps %.3f s (%ld found): %.2fx\n",
+           te_s, fe2, tb_s, fb2, tb_s / te_s);
+    printf("  same crossing in %ld segments: mean |exact - bisection| %.3g, max %.3g (units of spacing)\n",
+           ndiff, ndiff ? sumdiff / ndiff / grid->spacing[0] : 0.0, maxdiff / grid->spacing[0]);
+    printf("labels_in_box: %ld random boxes of 1-16 voxels per side, %.3f s, %.3g per s, mean %.2f labels\n",
+           nbox, th - tg, (double)nbox / (th - tg), (double)labsum / (double)nbox);
+    printf("region_per_s=%.4g face_exact_per_s=%.4g face_bisect_per_s=%.4g\n", region_rate, exact_rate,
+           bisect_rate);
+    cog_geometry_free(g);
+    cog_labelgrid_free(grid);
+    return 0;
+}
