@@ -502,8 +502,8 @@ static void truth_layers(cog_synth_shape *s)
     br[nbr++] = ul;
     br[nbr++] = uh;
     for (int j = 1; j < L; j++) {
-        ua[j] = lay_root(s, j, 0.0);
-        ub[j] = lay_root(s, j, s->lay_t);
+        ua[j] = s->lay_ua[j] = lay_root(s, j, 0.0);
+        ub[j] = s->lay_ub[j] = lay_root(s, j, s->lay_t);
         br[nbr++] = ua[j];
         br[nbr++] = ub[j];
     }
@@ -602,7 +602,7 @@ static double lay_distance(const cog_synth_shape *s, double u, double w)
     double ul = s->lo[0], uh = s->hi[0];
     double best = HUGE_VAL;
     for (int j = 1; j < s->nlayer; j++) {
-        double ua = lay_root(s, j, 0.0), ub = lay_root(s, j, s->lay_t);
+        double ua = s->lay_ua[j], ub = s->lay_ub[j];
         best = fmin(best, curve_distance(s, j, 0.0, fmax(ul, ua), uh, u, w));
         best = fmin(best, curve_distance(s, j, s->lay_t, ul, fmin(uh, ub), u, w));
         double u1 = fmax(ul, ub), u2 = fmin(uh, ua);

@@ -128,6 +128,8 @@ typedef struct cog_synth_shape {
     /* layers */
     int32_t nlayer;
     double lay_amp, lay_k, lay_t, lay_T, lay_uc, lay_wc;
+    double lay_ua[COG_SYNTH_MAX_LABEL]; /* interface j meets the fault (footwall side) */
+    double lay_ub[COG_SYNTH_MAX_LABEL]; /* ... and, moved down by the throw, hanging side */
 } cog_synth_shape;
 
 /* Validates the parameters and compiles the shape (truth included). Fails

@@ -86,8 +86,9 @@ cog_status cog_write_raw(cog_context *ctx, const char *path, const cog_labelgrid
 cog_status cog_check_labels_fit(cog_context *ctx, const char *path, const cog_labelgrid *g,
                                 cog_sample_type type);
 
-/* Creates an empty temporary file next to path ("path.partXXXXXX") and
- * returns its name in tmp (tmp_size bytes) and an open descriptor in *fd. */
+/* Creates an empty temporary file next to path ("path.partXXXXXX", mode
+ * 0666 less the umask) and returns its name in tmp (tmp_size bytes) and a
+ * descriptor open for reading and writing (libtiff reads back) in *fd. */
 cog_status cog_temp_create(cog_context *ctx, const char *path, char *tmp, size_t tmp_size, int *fd);
 
 /* Renames tmp over path; on failure removes tmp. */

@@ -10,9 +10,11 @@
 #include "util_private.h"
 
 #include <errno.h>
+#include <fcntl.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <time.h>
 #include <unistd.h>
 
 static void type_limits(cog_sample_type t, int64_t *lo, int64_t *hi, int *bytes)
@@ -50,14 +52,25 @@ cog_status cog_check_labels_fit(cog_context *ctx, const char *path, const cog_la
 
 cog_status cog_temp_create(cog_context *ctx, const char *path, char *tmp, size_t tmp_size, int *fd)
 {
-    int len = snprintf(tmp, tmp_size, "%s.partXXXXXX", path);
-    if (len < 0 || (size_t)len >= tmp_size)
-        return cog_fail(ctx, COG_ERR_ARG, "%s: the path is too long", path);
-    *fd = mkstemp(tmp);
-    if (*fd < 0)
-        return cog_fail(ctx, COG_ERR_IO, "%s: cannot create a temporary file next to it: %s", path,
-                        strerror(errno));
-    return COG_OK;
+    *fd = -1;
+    /* open(O_EXCL) with mode 0666 rather than mkstemp, so that the finished
+     * file gets the permissions the umask gives any new file, not 0600. */
+    struct timespec ts;
+    clock_gettime(CLOCK_REALTIME, &ts);
+    uint64_t x = (uint64_t)ts.tv_nsec ^ ((uint64_t)ts.tv_sec << 30) ^ ((uint64_t)getpid() << 12) ^
+                 (uint64_t)(uintptr_t)tmp;
+    for (int attempt = 0; attempt < 100; attempt++) {
+        x = x * 6364136223846793005ull + 1442695040888963407ull;
+        int len = snprintf(tmp, tmp_size, "%s.part%06llx", path, (unsigned long long)(x >> 40));
+        if (len < 0 || (size_t)len >= tmp_size)
+            return cog_fail(ctx, COG_ERR_ARG, "%s: the path is too long", path);
+        *fd = open(tmp, O_RDWR | O_CREAT | O_EXCL | O_CLOEXEC, 0666);
+        if (*fd >= 0)
+            return COG_OK;
+        if (errno != EEXIST)
+            break;
+    }
+    return cog_fail(ctx, COG_ERR_IO, "%s: cannot create a temporary file next to it: %s", path, strerror(errno));
 }
 
 cog_status cog_temp_commit(cog_context *ctx, const char *tmp, const char *path)

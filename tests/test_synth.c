@@ -312,9 +312,8 @@ static void test_genus(void **state)
     cog_synth_params p;
     params(&p, "torus", 64, 64, 48);
     cog_synth_truth t;
-    generate(&p, &t);
-    assert_int_equal(t.label[1].genus, 1);
     cog_labelgrid *g = generate(&p, &t);
+    assert_int_equal(t.label[1].genus, 1);
     assert_int_equal(euler_voxels(g, 1), 0);
     cog_labelgrid_free(g);
 }
