@@ -3,7 +3,8 @@
  * geometry calls the mesher's inner loop makes (Schmelzer §3.2-3.3): region
  * at random points, the exact face against the default bisection face (30
  * steps) on the same random segments of a few voxels that cross at least
- * one boundary, and labels_in_box on random boxes. The volume is a
+ * one boundary, and labels_in_box on random boxes (process CPU time, so
+ * that other load on the machine matters less). The volume is a
  * synthetic multi-label phantom (data-synth). The last line is
  *   region_per_s=R face_exact_per_s=E face_bisect_per_s=B
  */
@@ -24,7 +25,7 @@ int bench_geometry(int argc, char **argv);
 static double now(void)
 {
     struct timespec ts;
-    clock_gettime(CLOCK_MONOTONIC, &ts);
+    clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
     return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
 }
 

@@ -340,8 +340,12 @@ int cog_default_id_regions(cog_kind kind, cog_id id, int32_t regions[4]);
  *
  * The grid must be analyzed (cog_labelgrid_analyze), have nx, ny >= 2 and
  * nz == 1 or >= 2, and stay alive and unchanged while the geometry lives:
- * the geometry borrows it. Building costs O(voxels) time and about
- * voxels/64 + label-list bytes of memory. */
+ * the geometry borrows it. Building costs O(voxels) time; memory is about
+ * voxels/8 bytes (a bitmap of uniform cells) plus the per-block label lists,
+ * plus one byte per voxel (a cache-friendly brick copy of the label
+ * indices) when there are at most 256 labels. labels_in_box allocates only
+ * for more than 4096 labels and then returns COG_ERR_NOMEM (no message) if
+ * that fails. */
 cog_status cog_voxel_geometry_create(cog_context *ctx, const cog_labelgrid *grid,
                                      cog_geometry **out);
 /* Number of line (triple) and vertex (quadruple) ids of a voxel geometry. */
@@ -402,6 +406,89 @@ typedef enum cog_boolean_op {
 cog_status cog_boolean_geometry_create(cog_context *ctx, cog_boolean_op op, cog_geometry *a,
                                        int32_t outside_a, cog_geometry *b, int32_t outside_b,
                                        cog_geometry **out);
+
+/* ------------------------------------------------------------------------ */
+/* The mesher (Schmelzer §7): anisotropic octree refinement on an integer
+ * lattice, boundary shift, Delaunay triangulation with father hints,
+ * tagging by centroid, boundary correction, extraction. It talks to the
+ * geometry through the calls above only. 3D geometries give tetrahedra,
+ * 2D ones triangles.                                                        */
+
+/* The label beyond a facet on the boundary of the domain box. */
+#define COG_LABEL_OUTSIDE INT32_MIN
+
+typedef struct cog_mesh_options {
+    double size;                /* maximal edge length (physical); 0 = 8 x the largest interface size */
+    double boundary_size;       /* interface edge length; 0 = boundary_axis */
+    double boundary_axis[3];    /* per-axis interface size (e.g. the voxel spacing): interfaces
+                                   are refined along axis d to max(boundary_size,
+                                   boundary_axis[d]); with isotropic to the smallest of these
+                                   over the axes. All 0 = 1/64 of the largest box extent */
+    int32_t nlabel_size;        /* per-label maximal edge lengths: */
+    const int32_t *label_size_label; /* [nlabel_size] label values (caller's) */
+    const double *label_size;   /* [nlabel_size] lengths (caller's) */
+    double max_aspect;          /* largest ratio of the edge lengths of an octree cell; 0 = none */
+    int isotropic;              /* 1: refine every direction of an interface cell */
+    int32_t nbackground;        /* background labels, not meshed; 0 = the label 0 */
+    const int32_t *background;  /* [nbackground] (caller's) */
+    int keep_background;        /* 1: mesh the background labels too */
+    int64_t correction_budget;  /* points the correction may insert; 0 = nodes/4, < 0 = none */
+    const cog_labelgrid *face_table; /* face ids from this grid's face table (labels never
+                                   renumbered), or NULL: ids of the label pairs met, sorted */
+    int quality;                /* 1 = compute the quality report (default) */
+} cog_mesh_options;
+
+void cog_mesh_options_init(cog_mesh_options *o);
+
+/* Counters, per-stage seconds and the quality report (§5). Angles in
+ * degrees: 3D dihedral angles, 2D triangle angles. */
+typedef struct cog_mesh_stats {
+    int64_t octree_cells, nodes, crossings, shifted, inserted, line_points, vertex_points;
+    int64_t corrected;          /* points inserted by the correction */
+    int64_t correction_left;    /* violations left when the budget ran out (then COG_PARTIAL) */
+    int64_t region_calls, face_calls;
+    double seconds_refine, seconds_shift, seconds_delaunay, seconds_correct, seconds_tag,
+        seconds_extract, seconds_quality, seconds_total;
+    int64_t non_delaunay;       /* interior facets whose opposite vertex is inside the circumsphere */
+    double min_angle, max_angle;
+    double max_radius_edge, mean_radius_edge; /* circumradius / shortest edge */
+    int64_t slivers;            /* tetrahedra with a dihedral angle below 5 degrees and a radius-edge
+                                   ratio below 2 (flat without a short edge) */
+    double circumcentre_inside; /* fraction of cells whose circumcentre lies in their own region */
+    int64_t min_angle_histogram[18]; /* cells by their smallest angle, 10-degree bins */
+} cog_mesh_stats;
+
+/* The result: struct of arrays, owned by cog_mesh_free. Cells are
+ * positively oriented; boundary facets are the facets between cells of
+ * different labels and those on the domain boundary, oriented outward from
+ * the cell of facet_labels[2f] (for two meshed labels the smaller one). */
+typedef struct cog_mesh {
+    int32_t dim;                /* 2 or 3 */
+    cog_index nvertex;
+    double *xyz;                /* [3*nvertex] (2D: z = 0) */
+    cog_index ncell;
+    cog_index *cells;           /* [(dim+1)*ncell] */
+    int32_t *cell_label;        /* [ncell] original label values */
+    cog_index nfacet;
+    cog_index *facets;          /* [dim*nfacet] */
+    int32_t *facet_face;        /* [nfacet] face id, COG_NONE on the domain boundary */
+    int32_t *facet_labels;      /* [2*nfacet] the label inside, the label beyond or COG_LABEL_OUTSIDE */
+    int32_t nface;              /* the face table of facet_face: face f joins */
+    int32_t *face_label;        /* [2*nface] face_label[2f] < face_label[2f+1] */
+    int32_t nlabel;             /* labels meshed, ascending: */
+    int32_t *label_value;       /* [nlabel] */
+    double *label_volume;       /* [nlabel] volume (2D: area) of its cells */
+    int64_t *label_cells;       /* [nlabel] */
+    cog_mesh_stats stats;
+} cog_mesh;
+
+/* Meshes geometry g. Returns COG_OK, COG_PARTIAL (a valid mesh, but the
+ * correction budget ran out: stats.correction_left says how many boundary
+ * crossings remain; ctx->message says so too), or an error with *out NULL.
+ * Deterministic: the same geometry and options give the same mesh. */
+cog_status cog_mesh_generate(cog_context *ctx, const cog_geometry *g, const cog_mesh_options *o,
+                             cog_mesh **out);
+void cog_mesh_free(cog_mesh *m);
 
 #ifdef __cplusplus
 }

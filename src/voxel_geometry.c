@@ -42,6 +42,11 @@ typedef struct voxel_geom {
      * corners. Lets region and the face walk skip the corner loads of the
      * (many) uniform cells: one bit instead of four rows of labels. */
     uint64_t *uniform;
+    /* With at most 256 labels, a copy of the label indices in bricks of
+     * 4x4x4 voxels (64 bytes, one cache line): the 8 corners of a cell then
+     * mostly share one line instead of four rows of the grid. */
+    uint8_t *brick;
+    int64_t bstride[3];
     /* Line (triple) and vertex (quadruple) tables, label values ascending. */
     cog_index nline, nvertex;
     int32_t *line_label;   /* [3*nline] */
@@ -90,13 +95,50 @@ static inline int beats(double sl, int32_t l, double sw, int32_t w)
     return sl > sw || (sl == sw && l < w);
 }
 
-/* Distinct labels at the 8 corners; returns their number. */
-static inline int cell_labels(const voxel_geom *v, int64_t base, int32_t lab[8], int slot[8])
+/* Brick addresses of the two layers of cell c along each axis. */
+static inline void brick_axes(const voxel_geom *v, const int32_t c[3], int64_t a[3][2])
 {
-    const int32_t *L = v->grid->labels;
+    static const int inner[3] = {1, 4, 16};
+    for (int d = 0; d < 3; d++) {
+        int32_t i0 = c[d], i1 = v->n[d] > 1 ? c[d] + 1 : c[d];
+        a[d][0] = (int64_t)(i0 >> 2) * v->bstride[d] + (i0 & 3) * inner[d];
+        a[d][1] = (int64_t)(i1 >> 2) * v->bstride[d] + (i1 & 3) * inner[d];
+    }
+}
+
+/* Label values at the 8 corners of cell c (corner 0 at voxel index base). */
+static inline void load_corners(const voxel_geom *v, const int32_t c[3], int64_t base,
+                                int32_t out[8])
+{
+    if (v->brick) {
+        int64_t a[3][2];
+        brick_axes(v, c, a);
+        const int32_t *val = v->grid->label_value;
+        for (int q = 0; q < 8; q++)
+            out[q] = val[v->brick[a[0][q & 1] + a[1][(q >> 1) & 1] + a[2][q >> 2]]];
+    } else {
+        const int32_t *L = v->grid->labels;
+        for (int q = 0; q < 8; q++)
+            out[q] = L[base + v->corner[q]];
+    }
+}
+
+static inline int32_t corner_label(const voxel_geom *v, const int32_t c[3], int64_t base, int q)
+{
+    if (v->brick) {
+        int64_t a[3][2];
+        brick_axes(v, c, a);
+        return v->grid->label_value[v->brick[a[0][q & 1] + a[1][(q >> 1) & 1] + a[2][q >> 2]]];
+    }
+    return v->grid->labels[base + v->corner[q]];
+}
+
+/* Distinct labels among the 8 corner values; returns their number. */
+static inline int cell_labels(const int32_t vals[8], int32_t lab[8], int slot[8])
+{
     int m = 0;
     for (int q = 0; q < 8; q++) {
-        int32_t x = L[base + v->corner[q]];
+        int32_t x = vals[q];
         int r = 0;
         while (r < m && lab[r] != x)
             r++;
@@ -112,20 +154,15 @@ static inline int is_uniform(const voxel_geom *v, int64_t base)
     return (int)((v->uniform[base >> 6] >> (base & 63)) & 1);
 }
 
-static int32_t classify_cell(const voxel_geom *v, int64_t base, const double f[3])
+static int32_t classify_cell(const voxel_geom *v, const int32_t c[3], int64_t base,
+                             const double f[3])
 {
-    const int32_t *L = v->grid->labels;
-    int32_t first = L[base];
     if (is_uniform(v, base))
-        return first;
-    int same = 1;
-    for (int q = 1; q < 8; q++)
-        same &= L[base + v->corner[q]] == first;
-    if (same)
-        return first;
-    int32_t lab[8];
+        return corner_label(v, c, base, 0);
+    int32_t vals[8], lab[8];
     int slot[8];
-    int m = cell_labels(v, base, lab, slot);
+    load_corners(v, c, base, vals);
+    int m = cell_labels(vals, lab, slot);
     double s[8] = {0, 0, 0, 0, 0, 0, 0, 0};
     for (int q = 0; q < 8; q++) {
         double w = 1;
@@ -150,7 +187,7 @@ static int32_t voxel_region(void *user, cog_node *nnew, const cog_node *nold)
     to_voxel(v, nnew->x, u);
     locate(v, u, c, f);
     int64_t base = cell_base(v, c);
-    nnew->region = classify_cell(v, base, f);
+    nnew->region = classify_cell(v, c, base, f);
     nnew->hint = base;
     return nnew->region;
 }
@@ -309,7 +346,6 @@ static inline double wall_param(const voxel_geom *v, const int32_t c[3], const d
 static int voxel_face(void *user, cog_node *nint, const cog_node *n1, const cog_node *n2)
 {
     const voxel_geom *v = user;
-    const int32_t *L = v->grid->labels;
     double ua[3], ub[3], du[3], f[3];
     int32_t c[3];
     to_voxel(v, n1->x, ua);
@@ -318,7 +354,7 @@ static int voxel_face(void *user, cog_node *nint, const cog_node *n1, const cog_
         du[d] = ub[d] - ua[d];
     locate(v, ua, c, f);
     int64_t base = cell_base(v, c);
-    int32_t r0 = classify_cell(v, base, f);
+    int32_t r0 = classify_cell(v, c, base, f);
     /* On a cell wall and moving down: the cell below holds the segment. */
     for (int d = 0; d < 3; d++)
         if (du[d] < 0 && f[d] == 0 && c[d] > 0)
@@ -346,14 +382,15 @@ static int voxel_face(void *user, cog_node *nint, const cog_node *n1, const cog_
         if (is_uniform(v, base)) {
             /* Read the label at a corner shared with the previous cell: its
              * row is already in cache. */
-            same = L[base + v->corner[entry_corner]] == w;
+            same = corner_label(v, c, base, entry_corner) == w;
         } else {
             same = 0;
         }
         if (!same) {
-            int32_t lab[8];
+            int32_t vals[8], lab[8];
             int slot[8];
-            int m = cell_labels(v, base, lab, slot);
+            load_corners(v, c, base, vals);
+            int m = cell_labels(vals, lab, slot);
             /* Local parameter s = t' - t keeps every factor O(1). */
             double a0[3], b0[3];
             for (int d = 0; d < 3; d++) {
@@ -676,9 +713,11 @@ static cog_status build_tuples(cog_context *ctx, voxel_geom *v)
                     v->uniform[base >> 6] |= 1ULL << (base & 63);
                     continue;
                 }
-                int32_t lab[8];
+                int32_t vals[8], lab[8];
                 int slot[8];
-                int m = cell_labels(v, base, lab, slot);
+                for (int q = 0; q < 8; q++)
+                    vals[q] = L[base + v->corner[q]];
+                int m = cell_labels(vals, lab, slot);
                 if (m < 3)
                     continue;
                 sort_i32(lab, m);
@@ -890,6 +929,39 @@ static cog_status voxel_labels_in_box(void *user, const double lo[3], const doub
 /* ------------------------------------------------------------------------ */
 /* Creation.                                                                 */
 
+static cog_status build_bricks(cog_context *ctx, voxel_geom *v)
+{
+    const cog_labelgrid *g = v->grid;
+    int64_t nb[3];
+    size_t nbricks = 1;
+    for (int d = 0; d < 3; d++) {
+        nb[d] = (v->n[d] + 3) / 4;
+        nbricks *= (size_t)nb[d];
+    }
+    v->bstride[0] = 64;
+    v->bstride[1] = 64 * nb[0];
+    v->bstride[2] = 64 * nb[0] * nb[1];
+    cog_status st;
+    v->brick = cog_alloc_array(ctx, nbricks, 64, true, "voxel geometry bricks", &st);
+    if (!v->brick)
+        return st;
+    int32_t last_value = 0, last_index = -1;
+    for (int32_t k = 0; k < v->n[2]; k++)
+        for (int32_t j = 0; j < v->n[1]; j++) {
+            const int32_t *row = g->labels + (size_t)v->n[0] * (j + (size_t)v->n[1] * k);
+            int64_t bjk = (int64_t)(j >> 2) * v->bstride[1] + (j & 3) * 4 +
+                          (int64_t)(k >> 2) * v->bstride[2] + (k & 3) * 16;
+            for (int32_t i = 0; i < v->n[0]; i++) {
+                if (row[i] != last_value || last_index < 0) {
+                    last_value = row[i];
+                    last_index = cog_labelgrid_label_index(g, last_value);
+                }
+                v->brick[bjk + (int64_t)(i >> 2) * 64 + (i & 3)] = (uint8_t)last_index;
+            }
+        }
+    return COG_OK;
+}
+
 static void voxel_free(void *user)
 {
     voxel_geom *v = user;
@@ -900,6 +972,7 @@ static void voxel_free(void *user)
     free(v->block_start);
     free(v->block_lab);
     free(v->uniform);
+    free(v->brick);
     cog_labelgrid_free(v->owned);
     free(v);
 }
@@ -936,6 +1009,8 @@ cog_status cog_voxel_geometry_create(cog_context *ctx, const cog_labelgrid *grid
     st = build_tuples(ctx, v);
     if (!st)
         st = build_blocks(ctx, v);
+    if (!st && grid->nlabel <= 256)
+        st = build_bricks(ctx, v);
     cog_geometry *g = NULL;
     if (!st)
         st = cog_geometry_alloc(ctx, &g);

@@ -66,9 +66,9 @@ static int32_t single_voxel_fn(void *user, int32_t i, int32_t j, int32_t k)
 
 static int32_t random_fn(void *user, int32_t i, int32_t j, int32_t k)
 {
-    tg_rng r = {(uint64_t)(i * 73856093) ^ (uint64_t)(j * 19349663) ^ (uint64_t)(k * 83492791) ^
-                *(uint64_t *)user};
-    return (int32_t)(tg_next(&r) % 5);
+    const uint64_t *p = user;
+    tg_rng r = {(uint64_t)i * 73856093u ^ (uint64_t)j * 19349663u ^ (uint64_t)k * 83492791u ^ p[0]};
+    return (int32_t)(tg_next(&r) % p[1]);
 }
 
 static cog_geometry *voxel(const cog_labelgrid *grid)
@@ -345,14 +345,30 @@ static void check_rule_36(const cog_labelgrid *grid, int nseg, double maxlen, ui
 static void test_rule_36_random_segments(void **state)
 {
     (void)state;
-    uint64_t seed = 5;
-    cog_labelgrid *noisy = tg_grid(20, 20, 20, random_fn, &seed);
+    uint64_t seed[2] = {5, 5};
+    cog_labelgrid *noisy = tg_grid(20, 20, 20, random_fn, seed);
     check_rule_36(noisy, 100000, 4, 3);
     cog_labelgrid_free(noisy);
     balls b = many_balls();
     cog_labelgrid *grid = tg_grid(24, 26, 25, balls_fn, &b);
     check_rule_36(grid, 50000, 6, 4);
     cog_labelgrid_free(grid);
+    /* More than 256 labels: the geometry reads the grid itself, not its
+     * compact brick copy. */
+    uint64_t wide[2] = {6, 400};
+    cog_labelgrid *many = tg_grid(16, 17, 15, random_fn, wide);
+    assert_true(many->nlabel > 256);
+    check_rule_36(many, 30000, 3, 5);
+    tg_rng r = {8};
+    int mismatch = 0;
+    cog_geometry *g = voxel(many);
+    for (int it = 0; it < 20000; it++) {
+        double u[3] = {tg_range(&r, 0, 15), tg_range(&r, 0, 16), tg_range(&r, 0, 14)};
+        mismatch += region_at(g, u) != tg_classify(many, u);
+    }
+    assert_int_equal(mismatch, 0);
+    cog_geometry_free(g);
+    cog_labelgrid_free(many);
 }
 
 /* Line and vertex tables equal the brute-force triples and quadruples of
@@ -360,8 +376,8 @@ static void test_rule_36_random_segments(void **state)
 static void test_tables_and_test(void **state)
 {
     (void)state;
-    uint64_t seed = 9;
-    cog_labelgrid *grid = tg_grid(9, 8, 7, random_fn, &seed);
+    uint64_t seed[2] = {9, 5};
+    cog_labelgrid *grid = tg_grid(9, 8, 7, random_fn, seed);
     cog_geometry *g = voxel(grid);
     int tri[5][5][5], quad[5][5][5][5];
     memset(tri, 0, sizeof tri);
@@ -608,8 +624,8 @@ static void test_labels_in_box(void **state)
     assert_true(many->nlabel > 4096);
     check_box_queries(many, 300, 32);
     cog_labelgrid_free(many);
-    uint64_t seed = 13;
-    cog_labelgrid *flat = tg_grid(37, 29, 1, random_fn, &seed);
+    uint64_t seed[2] = {13, 5};
+    cog_labelgrid *flat = tg_grid(37, 29, 1, random_fn, seed);
     check_box_queries(flat, 2000, 33);
     cog_labelgrid_free(flat);
 }
