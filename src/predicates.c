@@ -27,6 +27,7 @@
 #include "predicates_private.h"
 
 #include <math.h>
+#include <stdbool.h>
 
 #define EPS 0x1p-53
 #define SPLITTER 134217729.0 /* 2^27 + 1 */
@@ -35,6 +36,12 @@ static const double ccw_bound = (3.0 + 16.0 * EPS) * EPS;
 static const double o3d_bound = (7.0 + 56.0 * EPS) * EPS;
 static const double icc_bound = (10.0 + 96.0 * EPS) * EPS;
 static const double isp_bound = (16.0 + 224.0 * EPS) * EPS;
+/* Second stage: the determinant of the rounded differences, evaluated
+ * exactly, is within this factor of the permanent of the true one. */
+static const double o3d_bound_b = (3.0 + 28.0 * EPS) * EPS;
+static const double isp_bound_b = (5.0 + 72.0 * EPS) * EPS;
+
+__extension__ typedef __int128 i128;
 
 /* ------------------------------------------------------------------------ */
 /* Error-free transformations and expansion arithmetic. An expansion is an  */
@@ -313,7 +320,8 @@ int cog_incircle_exact_raw(const double *a, const double *b, const double *c, co
 
 /* insphere of translated points (e at the origin):
  * l_a det3(bcd) - l_b det3(acd) + l_c det3(abd) - l_d det3(abc). */
-static int insphere_exact_tr(const double *a, const double *b, const double *c, const double *d)
+static int insphere_exact_tr(const double *a, const double *b, const double *c, const double *d,
+                             double *estimate)
 {
     double ab[4], ac[4], ad[4], bc[4], bd[4], cd[4];
     int nab = minor2(a, b, ab), nac = minor2(a, c, ac), nad = minor2(a, d, ad);
@@ -335,7 +343,49 @@ static int insphere_exact_tr(const double *a, const double *b, const double *c, 
             eneg(nl, l);
         eaddmul(&pa, &pb, &n, nt[i], t[i], nl, l, s);
     }
+    double sum = 0.0;
+    for (int i = 0; i < n; i++)
+        sum += pa[i];
+    *estimate = sum;
     return esign(n, pa);
+}
+
+/* Differences that are small integers (|d| <= 2^20, the lattice case) give
+ * the exact determinants in 128-bit integers, far faster than expansions. */
+static bool small_integers(const double *v, int n)
+{
+    for (int i = 0; i < n; i++)
+        if (!(fabs(v[i]) <= 1048576.0) || v[i] != (double)(int64_t)v[i])
+            return false;
+    return true;
+}
+
+static i128 det3_int(const int64_t *p, const int64_t *q, const int64_t *r)
+{
+    int64_t qr = q[0] * r[1] - r[0] * q[1];
+    int64_t pr = p[0] * r[1] - r[0] * p[1];
+    int64_t pq = p[0] * q[1] - q[0] * p[1];
+    return (i128)p[2] * qr - (i128)q[2] * pr + (i128)r[2] * pq;
+}
+
+static int sign128(i128 x)
+{
+    return x > 0 ? 1 : x < 0 ? -1 : 0;
+}
+
+/* insphere of translated integer points (e at the origin). */
+static int insphere_int(const double *v)
+{
+    int64_t p[4][3];
+    i128 l[4];
+    for (int i = 0; i < 4; i++) {
+        for (int k = 0; k < 3; k++)
+            p[i][k] = (int64_t)v[3 * i + k];
+        l[i] = (i128)(p[i][0] * p[i][0] + p[i][1] * p[i][1] + p[i][2] * p[i][2]);
+    }
+    i128 det = l[0] * det3_int(p[1], p[2], p[3]) - l[1] * det3_int(p[0], p[2], p[3]) +
+               l[2] * det3_int(p[0], p[1], p[3]) - l[3] * det3_int(p[0], p[1], p[2]);
+    return sign128(det);
 }
 
 /* insphere = sum_i (-1)^i l_i D4(others) (0-based i), D4 the (x,y,z,1)
@@ -432,20 +482,31 @@ int cog_orient3d(const double *a, const double *b, const double *c, const double
         return -1;
     if (-det > bound)
         return 1;
-    double pa[3], pb[3], pc[3], t;
+    double pv[9], t;
     int exact = 1;
     for (int k = 0; k < 3; k++) {
-        two_diff(a[k], d[k], &pa[k], &t);
+        two_diff(a[k], d[k], &pv[k], &t);
         exact &= t == 0.0;
-        two_diff(b[k], d[k], &pb[k], &t);
+        two_diff(b[k], d[k], &pv[3 + k], &t);
         exact &= t == 0.0;
-        two_diff(c[k], d[k], &pc[k], &t);
+        two_diff(c[k], d[k], &pv[6 + k], &t);
         exact &= t == 0.0;
     }
-    if (exact) {
-        double h[24];
-        return -esign(det3_tr(pa, pb, pc, h), h);
+    if (exact && small_integers(pv, 9)) {
+        int64_t p[3][3];
+        for (int i = 0; i < 9; i++)
+            p[i / 3][i % 3] = (int64_t)pv[i];
+        return -sign128(det3_int(p[0], p[1], p[2]));
     }
+    double h[24];
+    int n = det3_tr(pv, pv + 3, pv + 6, h);
+    if (exact)
+        return -esign(n, h);
+    double est = 0.0;
+    for (int i = 0; i < n; i++)
+        est += h[i];
+    if (fabs(est) > o3d_bound_b * perm)
+        return est > 0.0 ? -1 : 1;
     return cog_orient3d_exact_raw(a, b, c, d);
 }
 
@@ -530,8 +591,19 @@ int cog_insphere(const double *a, const double *b, const double *c, const double
         two_diff(d[k], e[k], &pd[k], &t);
         exact &= t == 0.0;
     }
-    if (exact)
-        return insphere_exact_tr(pa, pb, pc, pd);
+    double pv[12];
+    for (int k = 0; k < 3; k++) {
+        pv[k] = pa[k];
+        pv[3 + k] = pb[k];
+        pv[6 + k] = pc[k];
+        pv[9 + k] = pd[k];
+    }
+    if (exact && small_integers(pv, 12))
+        return insphere_int(pv);
+    double est;
+    int sg = insphere_exact_tr(pa, pb, pc, pd, &est);
+    if (exact || fabs(est) > isp_bound_b * perm)
+        return sg;
     return cog_insphere_exact_raw(a, b, c, d, e);
 }
 

@@ -1,0 +1,64 @@
+#!/usr/bin/env bash
+# Delaunay kernels (Schmelzer §7.3) side by side with CGAL's
+# Delaunay_triangulation_3/_2 (Epick, range insert) on the same point files
+# in the same run:
+#   bash bench/delaunay.sh BUILD_DIR
+# Inputs: 1M uniform random points, the 100^3 integer lattice, points on a
+# sphere, 1e5/1e6/1e7 uniform points for linearity (COG_BENCH_SKIP_1E7=1
+# skips 1e7), and in 2D 1M uniform points and the 1000^2 lattice.
+# Prints per case: seconds of both (triangulation only), the speed ratio
+# cgal_seconds / cogmesh_seconds, whether the cell counts are equal, and
+# peak resident memory per cell of both (/usr/bin/time -v, whole process).
+# Needs build BUILD_DIR/bench/cgal-delaunay (Debian libcgal-dev) and GNU time.
+set -euo pipefail
+build=${1:?usage: bash bench/delaunay.sh BUILD_DIR}
+bench="$build/bench/cogmesh-bench"
+cgal="$build/bench/cgal-delaunay"
+[ -x "$bench" ] || { echo "delaunay.sh: $bench not built" >&2; exit 2; }
+[ -x "$cgal" ] || { echo "delaunay.sh: $cgal not built (install libcgal-dev and reconfigure)" >&2; exit 2; }
+[ -x /usr/bin/time ] || { echo "delaunay.sh: /usr/bin/time not found (Debian package time)" >&2; exit 2; }
+work=$(mktemp -d "${TMPDIR:-/tmp}/cogmesh-bench-delaunay.XXXXXX")
+trap 'rm -rf "$work"' EXIT
+
+# run NAME CMD...: sets run_s (seconds), run_n (cells), run_kb (peak RSS).
+run() {
+  local out="$work/out" tv="$work/time"
+  /usr/bin/time -v -o "$tv" "$@" > "$out"
+  local line
+  line=$(tail -1 "$out")
+  run_s=$(echo "$line" | sed -n 's/.*seconds=\([0-9.e+-]*\).*/\1/p')
+  run_n=$(echo "$line" | sed -n 's/.*\(tets\|triangles\)=\([0-9]*\).*/\2/p')
+  run_kb=$(sed -n 's/.*Maximum resident set size (kbytes): *\([0-9]*\).*/\1/p' "$tv")
+}
+
+# case NAME KIND N DIM
+case_() {
+  local name=$1 kind=$2 n=$3 dim=$4 file="$work/$1.bin"
+  "$bench" delaunay-gen "$kind" "$n" "$file" > /dev/null
+  local sub=delaunay cgal_arg=""
+  if [ "$dim" = 2 ]; then sub=delaunay2; cgal_arg=2; fi
+  run "$bench" "$sub" "$file"
+  local cs=$run_s cn=$run_n ckb=$run_kb
+  run "$cgal" "$file" $cgal_arg
+  local gs=$run_s gn=$run_n gkb=$run_kb
+  local points=$(( $(stat -c %s "$file") / (8 * dim) ))
+  awk -v name="$name" -v p="$points" -v cs="$cs" -v gs="$gs" -v cn="$cn" -v gn="$gn" \
+      -v ckb="$ckb" -v gkb="$gkb" 'BEGIN{
+    printf "%-12s points=%-9d cogmesh_s=%-8.3f cgal_s=%-8.3f ratio=%-6.2f cells=%d cgal_cells=%d equal=%s cogmesh_B_per_cell=%.1f cgal_B_per_cell=%.1f cogmesh_us_per_point=%.3f\n",
+      name, p, cs, gs, gs / cs, cn, gn, (cn == gn ? "yes" : "no"), ckb * 1024 / cn, gkb * 1024 / gn, cs * 1e6 / p }'
+  rm -f "$file"
+}
+
+echo "# 3D"
+case_ uniform-1M uniform 1000000 3
+case_ grid-100^3 grid 1000000 3
+case_ sphere-1M sphere 1000000 3
+echo "# 3D linearity (us per point should stay flat)"
+case_ uniform-1e5 uniform 100000 3
+case_ uniform-1e6 uniform 1000000 3
+if [ "${COG_BENCH_SKIP_1E7:-0}" != 1 ]; then
+  case_ uniform-1e7 uniform 10000000 3
+fi
+echo "# 2D"
+case_ uniform2-1M uniform2 1000000 2
+case_ grid2-1000^2 grid2 1000000 2
