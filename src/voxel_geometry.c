@@ -157,11 +157,18 @@ static inline int is_uniform(const voxel_geom *v, int64_t base)
 static int32_t classify_cell(const voxel_geom *v, const int32_t c[3], int64_t base,
                              const double f[3])
 {
-    if (is_uniform(v, base))
+    /* With bricks the corners are one cache line away, closer than the
+     * bitmap. */
+    if (!v->brick && is_uniform(v, base))
         return corner_label(v, c, base, 0);
     int32_t vals[8], lab[8];
     int slot[8];
     load_corners(v, c, base, vals);
+    int same = 1;
+    for (int q = 1; q < 8; q++)
+        same &= vals[q] == vals[0];
+    if (same)
+        return vals[0];
     int m = cell_labels(vals, lab, slot);
     double s[8] = {0, 0, 0, 0, 0, 0, 0, 0};
     for (int q = 0; q < 8; q++) {
@@ -378,18 +385,23 @@ static int voxel_face(void *user, cog_node *nint, const cog_node *n1, const cog_
         if (tnext < t)
             tnext = t;
         base = cell_base(v, c);
-        int same;
-        if (is_uniform(v, base)) {
+        int same = 0;
+        int32_t vals[8];
+        if (v->brick) {
+            load_corners(v, c, base, vals);
+            same = 1;
+            for (int q = 0; q < 8; q++)
+                same &= vals[q] == w;
+        } else if (is_uniform(v, base)) {
             /* Read the label at a corner shared with the previous cell: its
              * row is already in cache. */
             same = corner_label(v, c, base, entry_corner) == w;
-        } else {
-            same = 0;
         }
         if (!same) {
-            int32_t vals[8], lab[8];
+            int32_t lab[8];
             int slot[8];
-            load_corners(v, c, base, vals);
+            if (!v->brick)
+                load_corners(v, c, base, vals);
             int m = cell_labels(vals, lab, slot);
             /* Local parameter s = t' - t keeps every factor O(1). */
             double a0[3], b0[3];
