@@ -456,12 +456,12 @@ static void test_bad_inputs(void **state)
     expect_fail(path, &o, COG_ERR_ARG, "--dims");
 
     /* Slices of different sizes; a folder without images. */
-    snprintf(dir, sizeof dir, "%s/mixed", test_scratch_dir());
+    test_scratch_path("mixed", dir, sizeof dir);
     g = make_grid("sphere", 12, 12, 8, COG_SAMPLE_U8, 1);
     assert_int_equal(cog_write_slice_folder(NULL, dir, "png", g, COG_SAMPLE_U8, 1), COG_OK);
     cog_labelgrid_free(g);
     g = make_grid("sphere", 13, 12, 1, COG_SAMPLE_U8, 1);
-    snprintf(path, sizeof path, "%s/slice_0009.png", dir);
+    test_scratch_path("mixed/slice_0009.png", path, sizeof path);
     assert_int_equal(cog_write_image_gray(NULL, path, g, COG_SAMPLE_U8), COG_OK);
     cog_labelgrid_free(g);
     expect_fail(dir, NULL, COG_ERR_FORMAT, "slice is 13 x 12, expected 12 x 12");

@@ -1,0 +1,820 @@
+/*
+ * mesher.c: the pipeline of Schmelzer §7 from a geometry to a region-tagged
+ * mesh: refinement (refine.c, §7.1), boundary shift (shift.c, §7.2), the
+ * Delaunay mesh of the resulting points inserted in creation order with
+ * their father nodes as walk starts (§7.3), the boundary correction (§7.4:
+ * an edge between two unshifted nodes of different regions crosses a
+ * boundary without a node on it, so its face intersection is inserted,
+ * until none is left or the budget is spent), tagging of every simplex by
+ * the region of its centroid, and extraction of the cells of the meshed
+ * labels with their boundary facets and face ids.
+ */
+#include "delaunay_private.h"
+#include "mesher_private.h"
+#include "predicates_private.h"
+
+#include <math.h>
+#include <stdlib.h>
+#include <string.h>
+#include <time.h>
+
+void cog_mesh_options_init(cog_mesh_options *o)
+{
+    memset(o, 0, sizeof *o);
+    o->quality = 1;
+}
+
+void cog_mesh_free(cog_mesh *m)
+{
+    if (!m)
+        return;
+    free(m->xyz);
+    free(m->cells);
+    free(m->cell_label);
+    free(m->facets);
+    free(m->facet_face);
+    free(m->facet_labels);
+    free(m->face_label);
+    free(m->label_value);
+    free(m->label_volume);
+    free(m->label_cells);
+    free(m);
+}
+
+static double now(void)
+{
+    struct timespec ts;
+    clock_gettime(CLOCK_MONOTONIC, &ts);
+    return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
+}
+
+/* The Delaunay triangulation of either dimension, seen as flat arrays. */
+typedef struct dt_any {
+    int dim, K;
+    cog_dt2 *d2;
+    cog_dt3 *d3;
+} dt_any;
+
+static cog_index dt_nslot(const dt_any *t)
+{
+    return t->dim == 3 ? t->d3->nslot : t->d2->nslot;
+}
+
+static const cog_index *dt_cv(const dt_any *t)
+{
+    return t->dim == 3 ? t->d3->cv : t->d2->cv;
+}
+
+static const cog_index *dt_cn(const dt_any *t)
+{
+    return t->dim == 3 ? t->d3->cn : t->d2->cn;
+}
+
+/* Live and finite: no free slot, no infinite vertex. */
+static bool dt_finite(const dt_any *t, cog_index c)
+{
+    return t->dim == 3 ? cog_dt3_cell_finite(t->d3, c) : cog_dt2_cell_finite(t->d2, c);
+}
+
+/* Inserts nodes [first, t->nnode) of the octree: in a spatial order, or in
+ * creation order walking from each node's father (a few boundary points
+ * added to a triangulation are found faster from there). The lattice nodes
+ * go in spatial order: on the octree point sets here that measured faster
+ * than creation order with father hints (DESIGN: whichever is faster). */
+static cog_status dt_insert_nodes(cog_context *ctx, dt_any *dt, const cog_octree *t, cog_index first,
+                                  bool use_hints)
+{
+    size_t n = (size_t)(t->nnode - first);
+    if (n == 0)
+        return COG_OK;
+    const cog_index *hint = use_hints ? t->node_father + first : NULL;
+    if (dt->dim == 3)
+        return cog_dt3_insert(ctx, dt->d3, n, t->node_xyz + 3 * (size_t)first, hint, NULL);
+    cog_status st;
+    double *xy = cog_alloc_array(ctx, 2 * n, sizeof *xy, false, "Delaunay points", &st);
+    if (!xy)
+        return st;
+    for (size_t i = 0; i < n; i++) {
+        xy[2 * i] = t->node_xyz[3 * (first + i)];
+        xy[2 * i + 1] = t->node_xyz[3 * (first + i) + 1];
+    }
+    st = cog_dt2_insert(ctx, dt->d2, n, xy, hint, NULL);
+    free(xy);
+    return st;
+}
+
+/* Sizes of the lattice from the options. */
+static void resolve_sizes(const cog_geometry *g, const cog_mesh_options *o, double hb[3], double *size)
+{
+    double ext = 0;
+    for (int d = 0; d < g->dim; d++)
+        ext = fmax(ext, g->hi[d] - g->lo[d]);
+    bool any = false;
+    for (int d = 0; d < g->dim; d++)
+        any |= o->boundary_axis[d] > 0;
+    double hmin = INFINITY, hmax = 0;
+    for (int d = 0; d < 3; d++) {
+        double a = any ? o->boundary_axis[d] : ext / 64;
+        if (!(a > 0))
+            a = ext / 64;
+        hb[d] = fmax(o->boundary_size, a);
+        if (d < g->dim) {
+            hmin = fmin(hmin, hb[d]);
+            hmax = fmax(hmax, hb[d]);
+        }
+    }
+    if (o->isotropic)
+        for (int d = 0; d < 3; d++)
+            hb[d] = hmin;
+    *size = o->size > 0 ? o->size : 8 * hmax;
+}
+
+/* ---- tagging and correction (§7.4) ------------------------------------------ */
+
+static int32_t region_at(const cog_octree *t, const double x[3], cog_index near)
+{
+    cog_node n, h;
+    cog_node_init(&n, x[0], x[1], x[2]);
+    const double *y = t->node_xyz + 3 * (size_t)near;
+    cog_node_init(&h, y[0], y[1], y[2]);
+    h.hint = t->node_hint[near];
+    h.region = t->node_region[near];
+    return cog_geometry_region(t->geo, &n, &h);
+}
+
+static void centroid(const cog_octree *t, const cog_index *v, int K, double x[3])
+{
+    x[0] = x[1] = x[2] = 0;
+    for (int i = 0; i < K; i++)
+        for (int d = 0; d < 3; d++)
+            x[d] += t->node_xyz[3 * (size_t)v[i] + d] / K;
+}
+
+/* Tags every finite cell with the region of its centroid into *lab. */
+static cog_status tag(cog_context *ctx, cog_octree *t, dt_any *dt, int32_t **lab, size_t *cap)
+{
+    int K = dt->K;
+    cog_index nslot = dt_nslot(dt);
+    const cog_index *cv = dt_cv(dt);
+    cog_status st = cog_grow(ctx, (void **)lab, cap, (size_t)nslot, sizeof **lab, "cell labels");
+    if (st != COG_OK)
+        return st;
+    for (cog_index c = 0; c < nslot; c++) {
+        (*lab)[c] = 0;
+        if (!dt_finite(dt, c))
+            continue;
+        double x[3];
+        centroid(t, cv + (size_t)K * c, K, x);
+        (*lab)[c] = region_at(t, x, cv[(size_t)K * c]);
+        t->region_calls++;
+    }
+    return COG_OK;
+}
+
+typedef struct fix_list {
+    double *pts;
+    cog_index *father;
+    size_t n, pcap, fcap;
+} fix_list;
+
+/* The first boundary crossing from node a towards x, if not too close to a
+ * vertex of the cell v[K] (a point there would only make a sliver). */
+static cog_status add_fix(cog_context *ctx, cog_octree *t, fix_list *f, cog_index a, const double x[3],
+                          int32_t xregion, const cog_index *v, int K)
+{
+    cog_node na, nb, ni;
+    const double *xa = t->node_xyz + 3 * (size_t)a;
+    cog_node_init(&na, xa[0], xa[1], xa[2]);
+    na.region = t->node_region[a];
+    na.hint = t->node_hint[a];
+    cog_node_init(&nb, x[0], x[1], x[2]);
+    nb.region = xregion;
+    cog_node_init(&ni, 0, 0, 0);
+    t->face_calls++;
+    if (!cog_geometry_face(t->geo, &ni, &na, &nb))
+        return COG_OK;
+    double len2 = 0;
+    for (int d = 0; d < 3; d++)
+        len2 += (x[d] - xa[d]) * (x[d] - xa[d]);
+    for (int i = 0; i < K; i++) {
+        const double *y = t->node_xyz + 3 * (size_t)v[i];
+        double d2 = 0;
+        for (int d = 0; d < 3; d++)
+            d2 += (ni.x[d] - y[d]) * (ni.x[d] - y[d]);
+        if (d2 < 0.0025 * len2)
+            return COG_OK;
+    }
+    cog_status st;
+    if ((st = cog_grow(ctx, (void **)&f->pts, &f->pcap, 3 * (f->n + 1), sizeof *f->pts, "correction")) != COG_OK ||
+        (st = cog_grow(ctx, (void **)&f->father, &f->fcap, f->n + 1, sizeof *f->father, "correction")) != COG_OK)
+        return st;
+    memcpy(f->pts + 3 * f->n, ni.x, sizeof ni.x);
+    f->father[f->n++] = a;
+    return COG_OK;
+}
+
+/* Boundary correction: a cell with an edge between two unshifted nodes of
+ * different regions, or with an unshifted vertex whose region is not the
+ * cell's, crosses a boundary without a node on it. The crossing is inserted
+ * (Delaunay insertion is incremental) and the cells are tagged again, until
+ * no violation is left or the budget is spent. Leaves the final tags in
+ * *lab. */
+static cog_status correct(cog_context *ctx, cog_octree *t, dt_any *dt, int64_t budget, cog_mesh_stats *ms,
+                          int32_t **lab, size_t *lab_cap, double *seconds_tag)
+{
+    int K = dt->K;
+    cog_u64set seen = {0}, round_seen = {0};
+    fix_list f = {0};
+    cog_status st = COG_OK;
+    for (int round = 0; st == COG_OK; round++) {
+        double t0 = now();
+        if ((st = tag(ctx, t, dt, lab, lab_cap)) != COG_OK)
+            break;
+        *seconds_tag += now() - t0;
+        if (round == 32)
+            break;
+        f.n = 0;
+        cog_u64set_free(&round_seen);
+        const cog_index *cv = dt_cv(dt);
+        cog_index nslot = dt_nslot(dt);
+        int64_t violations = 0;
+        for (cog_index c = 0; c < nslot && st == COG_OK; c++) {
+            if (!dt_finite(dt, c))
+                continue;
+            const cog_index *v = cv + (size_t)K * c;
+            for (int i = 0; i < K && st == COG_OK; i++) {
+                if (t->node_flags[v[i]])
+                    continue;
+                for (int j = i + 1; j < K && st == COG_OK; j++) {
+                    cog_index a = v[i] < v[j] ? v[i] : v[j], b = v[i] < v[j] ? v[j] : v[i];
+                    if (t->node_flags[b] || t->node_region[a] == t->node_region[b])
+                        continue;
+                    bool added;
+                    st = cog_u64set_insert(ctx, &seen, ((uint64_t)(uint32_t)a << 32) | (uint32_t)b, &added);
+                    if (st != COG_OK || !added)
+                        continue;
+                    violations++;
+                    if ((int64_t)f.n + ms->corrected < budget)
+                        st = add_fix(ctx, t, &f, a, t->node_xyz + 3 * (size_t)b, t->node_region[b], v, K);
+                }
+                if (st == COG_OK && t->node_region[v[i]] != (*lab)[c]) {
+                    /* One fix per vertex and round: the cells around it change
+                     * with every insertion. */
+                    bool added;
+                    st = cog_u64set_insert(ctx, &round_seen, (uint64_t)(uint32_t)v[i], &added);
+                    if (st != COG_OK || !added)
+                        continue;
+                    violations++;
+                    double x[3];
+                    centroid(t, v, K, x);
+                    if ((int64_t)f.n + ms->corrected < budget)
+                        st = add_fix(ctx, t, &f, v[i], x, (*lab)[c], v, K);
+                }
+            }
+        }
+        if (st != COG_OK || violations == 0)
+            break;
+        if (f.n == 0) {
+            if ((int64_t)ms->corrected >= budget)
+                ms->correction_left = violations;
+            break;
+        }
+        cog_index first = t->nnode;
+        for (size_t i = 0; i < f.n && st == COG_OK; i++) {
+            cog_index v;
+            st = cog_octree_add_point(ctx, t, f.pts + 3 * i, f.father[i], &v);
+        }
+        if (st == COG_OK)
+            st = dt_insert_nodes(ctx, dt, t, first, true);
+        ms->corrected += (int64_t)f.n;
+    }
+    cog_u64set_free(&seen);
+    cog_u64set_free(&round_seen);
+    free(f.pts);
+    free(f.father);
+    return st;
+}
+
+/* ---- geometry of simplices ------------------------------------------------- */
+
+static void sub3(const double *a, const double *b, double *o)
+{
+    o[0] = a[0] - b[0];
+    o[1] = a[1] - b[1];
+    o[2] = a[2] - b[2];
+}
+
+static void cross3(const double *a, const double *b, double *o)
+{
+    o[0] = a[1] * b[2] - a[2] * b[1];
+    o[1] = a[2] * b[0] - a[0] * b[2];
+    o[2] = a[0] * b[1] - a[1] * b[0];
+}
+
+static double dot3(const double *a, const double *b)
+{
+    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
+}
+
+static double simplex_measure(int dim, const double *const p[4])
+{
+    double u[3], v[3], w[3], n[3];
+    sub3(p[1], p[0], u);
+    sub3(p[2], p[0], v);
+    if (dim == 2)
+        return 0.5 * fabs(u[0] * v[1] - u[1] * v[0]);
+    sub3(p[3], p[0], w);
+    cross3(u, v, n);
+    return fabs(dot3(n, w)) / 6.0;
+}
+
+/* Circumcentre of a triangle (2D) or tetrahedron; returns 0 if degenerate. */
+static int circumcentre(int dim, const double *const p[4], double c[3])
+{
+    double a[3], b[3], d[3];
+    sub3(p[1], p[0], a);
+    sub3(p[2], p[0], b);
+    if (dim == 2) {
+        double den = 2 * (a[0] * b[1] - a[1] * b[0]);
+        if (den == 0)
+            return 0;
+        double aa = dot3(a, a) - a[2] * a[2], bb = dot3(b, b) - b[2] * b[2];
+        c[0] = p[0][0] + (b[1] * aa - a[1] * bb) / den;
+        c[1] = p[0][1] + (a[0] * bb - b[0] * aa) / den;
+        c[2] = 0;
+        return 1;
+    }
+    sub3(p[3], p[0], d);
+    double bxd[3], dxa[3], axb[3];
+    cross3(b, d, bxd);
+    cross3(d, a, dxa);
+    cross3(a, b, axb);
+    double den = 2 * dot3(a, bxd);
+    if (den == 0)
+        return 0;
+    double aa = dot3(a, a), bb = dot3(b, b), dd = dot3(d, d);
+    for (int k = 0; k < 3; k++)
+        c[k] = p[0][k] + (aa * bxd[k] + bb * dxa[k] + dd * axb[k]) / den;
+    return 1;
+}
+
+/* Smallest and largest angle of a cell in degrees: dihedral angles of a
+ * tetrahedron, interior angles of a triangle. */
+static void cell_angles(int dim, const double *const p[4], double *amin, double *amax)
+{
+    *amin = 180;
+    *amax = 0;
+    if (dim == 2) {
+        for (int i = 0; i < 3; i++) {
+            double u[3], v[3];
+            sub3(p[(i + 1) % 3], p[i], u);
+            sub3(p[(i + 2) % 3], p[i], v);
+            u[2] = v[2] = 0;
+            double c = dot3(u, v) / sqrt(dot3(u, u) * dot3(v, v));
+            double a = acos(fmax(-1.0, fmin(1.0, c))) * (180.0 / M_PI);
+            *amin = fmin(*amin, a);
+            *amax = fmax(*amax, a);
+        }
+        return;
+    }
+    static const int face[4][3] = {{1, 2, 3}, {0, 3, 2}, {0, 1, 3}, {0, 2, 1}};
+    double n[4][3];
+    for (int f = 0; f < 4; f++) {
+        double u[3], v[3];
+        sub3(p[face[f][1]], p[face[f][0]], u);
+        sub3(p[face[f][2]], p[face[f][0]], v);
+        cross3(u, v, n[f]);
+        double l = sqrt(dot3(n[f], n[f]));
+        for (int k = 0; k < 3; k++)
+            n[f][k] = l > 0 ? n[f][k] / l : 0;
+    }
+    for (int i = 0; i < 4; i++)
+        for (int j = i + 1; j < 4; j++) {
+            double c = -dot3(n[i], n[j]);
+            double a = acos(fmax(-1.0, fmin(1.0, c))) * (180.0 / M_PI);
+            *amin = fmin(*amin, a);
+            *amax = fmax(*amax, a);
+        }
+}
+
+/* ---- tagging, extraction, quality ------------------------------------------ */
+
+typedef struct extract_state {
+    const cog_geometry *geo;
+    cog_octree *t;
+    dt_any *dt;
+    int32_t *slot_label;        /* [nslot] */
+    const cog_mesh_options *o;
+} extract_state;
+
+static bool is_background(const cog_mesh_options *o, int32_t label)
+{
+    if (o->keep_background)
+        return false;
+    if (o->nbackground <= 0 || !o->background)
+        return label == 0;
+    for (int32_t i = 0; i < o->nbackground; i++)
+        if (o->background[i] == label)
+            return true;
+    return false;
+}
+
+static uint64_t pair_key(int32_t a, int32_t b)
+{
+    return ((uint64_t)((uint32_t)a ^ 0x80000000u) << 32) | ((uint32_t)b ^ 0x80000000u);
+}
+
+static int cmp_i32(const void *a, const void *b)
+{
+    int32_t x = *(const int32_t *)a, y = *(const int32_t *)b;
+    return (x > y) - (x < y);
+}
+
+static cog_status extract(cog_context *ctx, extract_state *s, cog_mesh *m)
+{
+    cog_octree *t = s->t;
+    dt_any *dt = s->dt;
+    int K = dt->K, dim = dt->dim;
+    cog_index nslot = dt_nslot(dt);
+    const cog_index *cv = dt_cv(dt), *cn = dt_cn(dt);
+    const int32_t *lab = s->slot_label;
+    cog_status st = COG_OK;
+    cog_index *vmap = NULL, *cmap = NULL;
+    cog_keymap faces = {0};
+
+    vmap = cog_alloc_array(ctx, (size_t)t->nnode, sizeof *vmap, false, "vertex map", &st);
+    cmap = vmap ? cog_alloc_array(ctx, (size_t)nslot, sizeof *cmap, false, "cell map", &st) : NULL;
+    if (!cmap)
+        goto fail;
+    for (cog_index v = 0; v < t->nnode; v++)
+        vmap[v] = COG_NONE;
+    cog_index ncell = 0;
+    for (cog_index c = 0; c < nslot; c++) {
+        cmap[c] = COG_NONE;
+        if (!dt_finite(dt, c) || is_background(s->o, lab[c]))
+            continue;
+        cmap[c] = ncell++;
+        for (int i = 0; i < K; i++)
+            vmap[cv[K * (size_t)c + i]] = 0;
+    }
+    if (ncell == 0) {
+        st = cog_fail(ctx, COG_ERR_ARG,
+                      "mesher: expected cells of labels other than the background, found none "
+                      "(everything is background; see --background and --keep-background)");
+        goto fail;
+    }
+    cog_index nv = 0;
+    for (cog_index v = 0; v < t->nnode; v++)
+        if (vmap[v] == 0)
+            vmap[v] = nv++;
+    m->nvertex = nv;
+    m->ncell = ncell;
+    m->xyz = cog_alloc_array(ctx, 3 * (size_t)nv, sizeof *m->xyz, false, "mesh vertices", &st);
+    m->cells = m->xyz ? cog_alloc_array(ctx, (size_t)K * ncell, sizeof *m->cells, false, "mesh cells", &st) : NULL;
+    m->cell_label = m->cells ? cog_alloc_array(ctx, (size_t)ncell, sizeof *m->cell_label, false, "mesh cells", &st) : NULL;
+    if (!m->cell_label)
+        goto fail;
+    for (cog_index v = 0; v < t->nnode; v++) {
+        if (vmap[v] == COG_NONE)
+            continue;
+        memcpy(m->xyz + 3 * (size_t)vmap[v], t->node_xyz + 3 * (size_t)v, 3 * sizeof(double));
+        if (dim == 2)
+            m->xyz[3 * (size_t)vmap[v] + 2] = 0;
+    }
+    for (cog_index c = 0; c < nslot; c++) {
+        if (cmap[c] == COG_NONE)
+            continue;
+        for (int i = 0; i < K; i++)
+            m->cells[(size_t)K * cmap[c] + i] = vmap[cv[K * (size_t)c + i]];
+        m->cell_label[cmap[c]] = lab[c];
+    }
+
+    /* Face table: the grid's pairs first (their ids kept), then any other. */
+    size_t fcap = 0;
+    if (s->o->face_table) {
+        const cog_labelgrid *ft = s->o->face_table;
+        st = cog_grow(ctx, (void **)&m->face_label, &fcap, 2 * (size_t)ft->nface + 2, sizeof(int32_t), "face table");
+        if (st != COG_OK)
+            goto fail;
+        for (int32_t f = 0; f < ft->nface; f++) {
+            cog_index stored;
+            m->face_label[2 * f] = ft->face_label[2 * f];
+            m->face_label[2 * f + 1] = ft->face_label[2 * f + 1];
+            if ((st = cog_keymap_put(ctx, &faces, pair_key(ft->face_label[2 * f], ft->face_label[2 * f + 1]), f,
+                                     &stored)) != COG_OK)
+                goto fail;
+        }
+        m->nface = ft->nface;
+    }
+
+    /* Boundary facets: between different labels and on the hull. */
+    static const int f3[4][3] = {{1, 2, 3}, {0, 3, 2}, {0, 1, 3}, {0, 2, 1}};
+    static const int f2[3][2] = {{1, 2}, {2, 0}, {0, 1}};
+    size_t cap_f = 0, cap_ff = 0, cap_fl = 0;
+    cog_index nf = 0;
+    for (cog_index c = 0; c < nslot; c++) {
+        if (cmap[c] == COG_NONE)
+            continue;
+        for (int j = 0; j < K; j++) {
+            cog_index link = cn[K * (size_t)c + j], n = link / K;
+            int32_t la = lab[c], lb;
+            if (!dt_finite(dt, n)) {
+                lb = COG_LABEL_OUTSIDE;
+            } else {
+                lb = lab[n];
+                if (lb == la || (cmap[n] != COG_NONE && lb < la))
+                    continue;
+            }
+            if ((st = cog_grow(ctx, (void **)&m->facets, &cap_f, (size_t)dim * (nf + 1), sizeof *m->facets, "facets")) != COG_OK ||
+                (st = cog_grow(ctx, (void **)&m->facet_face, &cap_ff, (size_t)nf + 1, sizeof *m->facet_face, "facets")) != COG_OK ||
+                (st = cog_grow(ctx, (void **)&m->facet_labels, &cap_fl, 2 * ((size_t)nf + 1), sizeof *m->facet_labels, "facets")) != COG_OK)
+                goto fail;
+            for (int i = 0; i < dim; i++)
+                m->facets[(size_t)dim * nf + i] = vmap[cv[K * (size_t)c + (dim == 3 ? f3[j][i] : f2[j][i])]];
+            m->facet_labels[2 * (size_t)nf] = la;
+            m->facet_labels[2 * (size_t)nf + 1] = lb;
+            int32_t face = COG_NONE;
+            if (lb != COG_LABEL_OUTSIDE) {
+                int32_t a = la < lb ? la : lb, b = la < lb ? lb : la;
+                cog_index id = cog_keymap_get(&faces, pair_key(a, b));
+                if (id == COG_NONE) {
+                    if ((st = cog_keymap_put(ctx, &faces, pair_key(a, b), m->nface, &id)) != COG_OK ||
+                        (st = cog_grow(ctx, (void **)&m->face_label, &fcap, 2 * ((size_t)m->nface + 1), sizeof(int32_t),
+                                       "face table")) != COG_OK)
+                        goto fail;
+                    m->face_label[2 * m->nface] = a;
+                    m->face_label[2 * m->nface + 1] = b;
+                    m->nface++;
+                }
+                face = id;
+            }
+            m->facet_face[nf] = face;
+            nf++;
+        }
+    }
+    m->nfacet = nf;
+    if (!s->o->face_table && m->nface > 1) {
+        /* Own table: renumber the pairs in sorted order, for determinism
+         * that does not depend on the order facets were met. */
+        int32_t nface = m->nface;
+        uint64_t *keys = cog_alloc_array(ctx, (size_t)nface, sizeof *keys, false, "face table", &st);
+        int32_t *newid = keys ? cog_alloc_array(ctx, (size_t)nface, sizeof *newid, false, "face table", &st) : NULL;
+        if (!newid) {
+            free(keys);
+            goto fail;
+        }
+        for (int32_t f = 0; f < nface; f++)
+            keys[f] = (pair_key(m->face_label[2 * f], m->face_label[2 * f + 1]) & ~(uint64_t)0) ;
+        /* Sort pair keys with their old ids packed alongside. */
+        uint64_t *order = cog_alloc_array(ctx, (size_t)nface, 2 * sizeof *order, false, "face table", &st);
+        if (!order) {
+            free(keys);
+            free(newid);
+            goto fail;
+        }
+        for (int32_t f = 0; f < nface; f++) {
+            order[2 * f] = keys[f];
+            order[2 * f + 1] = (uint64_t)f;
+        }
+        for (int32_t i = 1; i < nface; i++) {
+            uint64_t k0 = order[2 * i], k1 = order[2 * i + 1];
+            int32_t j = i - 1;
+            while (j >= 0 && order[2 * j] > k0) {
+                order[2 * (j + 1)] = order[2 * j];
+                order[2 * (j + 1) + 1] = order[2 * j + 1];
+                j--;
+            }
+            order[2 * (j + 1)] = k0;
+            order[2 * (j + 1) + 1] = k1;
+        }
+        for (int32_t f = 0; f < nface; f++) {
+            newid[order[2 * f + 1]] = f;
+            m->face_label[2 * f] = (int32_t)((uint32_t)(order[2 * f] >> 32) ^ 0x80000000u);
+            m->face_label[2 * f + 1] = (int32_t)((uint32_t)order[2 * f] ^ 0x80000000u);
+        }
+        for (cog_index f = 0; f < nf; f++)
+            if (m->facet_face[f] != COG_NONE)
+                m->facet_face[f] = newid[m->facet_face[f]];
+        free(order);
+        free(keys);
+        free(newid);
+    }
+
+    /* Labels meshed, with volumes. */
+    int32_t *vals = cog_alloc_array(ctx, (size_t)ncell, sizeof *vals, false, "labels", &st);
+    if (!vals)
+        goto fail;
+    memcpy(vals, m->cell_label, (size_t)ncell * sizeof *vals);
+    qsort(vals, (size_t)ncell, sizeof *vals, cmp_i32);
+    int32_t nl = 0;
+    for (cog_index i = 0; i < ncell; i++)
+        if (i == 0 || vals[i] != vals[i - 1])
+            vals[nl++] = vals[i];
+    m->nlabel = nl;
+    m->label_value = vals;
+    m->label_volume = cog_alloc_array(ctx, (size_t)nl, sizeof *m->label_volume, true, "labels", &st);
+    m->label_cells = m->label_volume ? cog_alloc_array(ctx, (size_t)nl, sizeof *m->label_cells, true, "labels", &st) : NULL;
+    if (!m->label_cells)
+        goto fail;
+    for (cog_index c = 0; c < ncell; c++) {
+        const double *p[4];
+        for (int i = 0; i < K; i++)
+            p[i] = m->xyz + 3 * (size_t)m->cells[(size_t)K * c + i];
+        int32_t lo = 0, hi = nl;
+        while (lo < hi) {
+            int32_t mid = (lo + hi) / 2;
+            if (vals[mid] < m->cell_label[c])
+                lo = mid + 1;
+            else
+                hi = mid;
+        }
+        m->label_volume[lo] += simplex_measure(dim, p);
+        m->label_cells[lo]++;
+    }
+fail:
+    free(vmap);
+    free(cmap);
+    cog_keymap_free(&faces);
+    return st;
+}
+
+static void quality(extract_state *s, cog_mesh *m)
+{
+    cog_mesh_stats *q = &m->stats;
+    dt_any *dt = s->dt;
+    int K = dt->K, dim = dt->dim;
+    cog_index nslot = dt_nslot(dt);
+    const cog_index *cv = dt_cv(dt), *cn = dt_cn(dt);
+    const double *X = s->t->node_xyz;
+    /* Empty circumspheres over all finite cells, exact. */
+    int64_t bad = 0;
+    for (cog_index c = 0; c < nslot; c++) {
+        if (!dt_finite(dt, c))
+            continue;
+        const cog_index *v = cv + (size_t)K * c;
+        for (int j = 0; j < K; j++) {
+            cog_index link = cn[(size_t)K * c + j], n = link / K, i = link % K;
+            if (n < c || !dt_finite(dt, n))
+                continue;
+            const double *e = X + 3 * (size_t)cv[(size_t)K * n + i];
+            int r;
+            if (dim == 3) {
+                r = cog_insphere(X + 3 * (size_t)v[0], X + 3 * (size_t)v[1], X + 3 * (size_t)v[2], X + 3 * (size_t)v[3], e);
+            } else {
+                double a[2] = {X[3 * (size_t)v[0]], X[3 * (size_t)v[0] + 1]}, b[2] = {X[3 * (size_t)v[1]], X[3 * (size_t)v[1] + 1]},
+                       cc[2] = {X[3 * (size_t)v[2]], X[3 * (size_t)v[2] + 1]}, d[2] = {e[0], e[1]};
+                r = cog_incircle(a, b, cc, d);
+            }
+            bad += r > 0;
+        }
+    }
+    q->non_delaunay = bad;
+    q->min_angle = 180;
+    q->max_angle = 0;
+    double sum_re = 0;
+    int64_t inside = 0;
+    for (cog_index c = 0; c < m->ncell; c++) {
+        const double *p[4];
+        for (int i = 0; i < K; i++)
+            p[i] = m->xyz + 3 * (size_t)m->cells[(size_t)K * c + i];
+        double amin, amax;
+        cell_angles(dim, p, &amin, &amax);
+        q->min_angle = fmin(q->min_angle, amin);
+        q->max_angle = fmax(q->max_angle, amax);
+        int bin = (int)(amin / 10);
+        q->min_angle_histogram[bin < 0 ? 0 : bin > 17 ? 17 : bin]++;
+        double shortest = INFINITY;
+        for (int i = 0; i < K; i++)
+            for (int j = i + 1; j < K; j++) {
+                double d[3];
+                sub3(p[i], p[j], d);
+                shortest = fmin(shortest, sqrt(dot3(d, d)));
+            }
+        double cc[3];
+        double re = INFINITY;
+        if (circumcentre(dim, p, cc)) {
+            double d[3];
+            sub3(cc, p[0], d);
+            re = sqrt(dot3(d, d)) / shortest;
+            bool in_box = true;
+            for (int k = 0; k < dim; k++)
+                in_box &= cc[k] >= s->geo->lo[k] && cc[k] <= s->geo->hi[k];
+            if (in_box) {
+                cog_node n;
+                cog_node_init(&n, cc[0], cc[1], dim == 3 ? cc[2] : 0);
+                inside += cog_geometry_region(s->geo, &n, NULL) == m->cell_label[c];
+            }
+        }
+        if (dim == 3 && amin < 5 && re < 2)
+            q->slivers++;
+        q->max_radius_edge = fmax(q->max_radius_edge, re);
+        sum_re += isfinite(re) ? re : 0;
+    }
+    q->mean_radius_edge = m->ncell ? sum_re / (double)m->ncell : 0;
+    q->circumcentre_inside = m->ncell ? (double)inside / (double)m->ncell : 0;
+}
+
+cog_status cog_mesh_generate(cog_context *ctx, const cog_geometry *g, const cog_mesh_options *opt,
+                             cog_mesh **out)
+{
+    *out = NULL;
+    cog_mesh_options defaults;
+    if (!opt) {
+        cog_mesh_options_init(&defaults);
+        opt = &defaults;
+    }
+    if (!g || (g->dim != 2 && g->dim != 3))
+        return cog_fail(ctx, COG_ERR_ARG, "mesher: expected a 2D or 3D geometry");
+    double t0 = now(), t1;
+    cog_status st;
+    cog_mesh *m = cog_alloc_array(ctx, 1, sizeof *m, true, "mesh", &st);
+    if (!m)
+        return st;
+    m->dim = g->dim;
+    cog_mesh_stats *ms = &m->stats;
+    cog_octree t;
+    memset(&t, 0, sizeof t);
+    dt_any dt = {.dim = g->dim, .K = g->dim + 1};
+    int32_t *labels = NULL;
+
+    double hb[3], size;
+    resolve_sizes(g, opt, hb, &size);
+    cog_lattice lat;
+    if ((st = cog_lattice_init(ctx, &lat, g, hb, size)) != COG_OK)
+        goto done;
+    if ((st = cog_octree_init(ctx, &t, &lat, g)) != COG_OK)
+        goto done;
+    cog_refine_params rp = {.size = size,
+                            .nlabel_size = opt->nlabel_size,
+                            .label_size_label = opt->label_size_label,
+                            .label_size = opt->label_size,
+                            .max_aspect = opt->max_aspect,
+                            .isotropic = opt->isotropic};
+    for (int d = 0; d < 3; d++)
+        rp.guard_shrink[d] = 0.999 * opt->boundary_axis[d];
+    if ((st = cog_refine(ctx, &t, &rp)) != COG_OK)
+        goto done;
+    t1 = now();
+    ms->seconds_refine = t1 - t0;
+    ms->octree_cells = t.ncell;
+    cog_index lattice_nodes = t.nnode;
+
+    cog_shift_stats ss;
+    if ((st = cog_shift(ctx, &t, &ss)) != COG_OK)
+        goto done;
+    ms->crossings = ss.crossings;
+    ms->shifted = ss.shifted;
+    ms->inserted = ss.inserted;
+    ms->line_points = ss.line_points;
+    ms->vertex_points = ss.vertex_points;
+    ms->seconds_shift = now() - t1;
+    t1 = now();
+
+    if (g->dim == 3) {
+        if ((st = cog_dt3_create(ctx, &dt.d3)) != COG_OK || (st = cog_dt3_reserve(ctx, dt.d3, (size_t)t.nnode * 5 / 4)) != COG_OK)
+            goto done;
+    } else {
+        if ((st = cog_dt2_create(ctx, &dt.d2)) != COG_OK || (st = cog_dt2_reserve(ctx, dt.d2, (size_t)t.nnode * 5 / 4)) != COG_OK)
+            goto done;
+    }
+    if ((st = dt_insert_nodes(ctx, &dt, &t, 0, false)) != COG_OK)
+        goto done;
+    ms->seconds_delaunay = now() - t1;
+    t1 = now();
+
+    int64_t budget = opt->correction_budget > 0 ? opt->correction_budget
+                   : opt->correction_budget < 0 ? 0 : (int64_t)lattice_nodes + 1000;
+    size_t labels_cap = 0;
+    if ((st = correct(ctx, &t, &dt, budget, ms, &labels, &labels_cap, &ms->seconds_tag)) != COG_OK)
+        goto done;
+    ms->seconds_correct = now() - t1 - ms->seconds_tag;
+    t1 = now();
+
+    extract_state es = {.geo = g, .t = &t, .dt = &dt, .slot_label = labels, .o = opt};
+    if ((st = extract(ctx, &es, m)) != COG_OK)
+        goto done;
+    ms->seconds_extract = now() - t1;
+    t1 = now();
+    ms->nodes = t.nnode;
+    if (opt->quality)
+        quality(&es, m);
+    ms->seconds_quality = now() - t1;
+    ms->region_calls = t.region_calls;
+    ms->face_calls = t.face_calls;
+    ms->seconds_total = now() - t0;
+    if (ms->correction_left > 0)
+        st = cog_fail(ctx, COG_PARTIAL,
+                      "mesher: the correction budget ran out with %lld boundary crossings left without a node",
+                      (long long)ms->correction_left);
+done:
+    free(labels);
+    cog_octree_free(&t);
+    cog_dt3_destroy(dt.d3);
+    cog_dt2_destroy(dt.d2);
+    if (st != COG_OK && st != COG_PARTIAL) {
+        cog_mesh_free(m);
+        return st;
+    }
+    *out = m;
+    return st;
+}

@@ -1,0 +1,137 @@
+/*
+ * mesher_private.h: the data the mesher's stages share (Schmelzer §7):
+ * the anisotropic octree on an integer lattice (refine.c), its nodes with
+ * their regions and shifts (shift.c), and the pipeline that turns them into
+ * a Delaunay mesh (mesher.c). Not part of the public interface.
+ *
+ * The lattice: in axis d the box [lo_d, hi_d] holds m_d root cells, each
+ * 2^K_d lattice units long; a unit is unit_d physical lengths, and the
+ * finest edge (one unit) is at most the interface size of that axis. A cell
+ * is a box [lo, lo + 2^ex) in lattice coordinates, split in one axis at a
+ * time into two halves (edges, not cells, are refined: a cell can be fine in
+ * z and coarse in x). Nodes are lattice points, deduplicated exactly through
+ * a hash of their coordinates.
+ */
+#ifndef COG_MESHER_PRIVATE_H
+#define COG_MESHER_PRIVATE_H
+
+#include "util_private.h"
+
+#include <stdbool.h>
+#include <stdint.h>
+
+/* Node flags. */
+#define COG_NODE_SHIFTED 1u   /* moved onto a boundary (face, line or vertex) */
+#define COG_NODE_INSERTED 2u  /* not a lattice point: a boundary point added */
+
+typedef struct cog_lattice {
+    int dim;
+    double lo[3], hi[3];
+    double unit[3];           /* physical length of one lattice unit */
+    int32_t m[3];             /* root cells per axis */
+    int32_t K[3];             /* root cells are 2^K units long */
+    int32_t n[3];             /* lattice extent m * 2^K (units) */
+    double hb[3];             /* interface size per axis */
+} cog_lattice;
+
+/* A growable open-addressing map from 64-bit keys to indices. */
+typedef struct cog_keymap {
+    uint64_t *key;
+    cog_index *val;           /* COG_NONE marks an empty slot */
+    size_t cap, count;
+} cog_keymap;
+
+cog_status cog_keymap_reserve(cog_context *ctx, cog_keymap *m, size_t n);
+/* The value of k, or COG_NONE. */
+cog_index cog_keymap_get(const cog_keymap *m, uint64_t k);
+/* Inserts k -> v unless k is present; returns the value now stored in *out. */
+cog_status cog_keymap_put(cog_context *ctx, cog_keymap *m, uint64_t k, cog_index v, cog_index *out);
+void cog_keymap_free(cog_keymap *m);
+
+/* The octree and its nodes, struct of arrays. */
+typedef struct cog_octree {
+    cog_lattice lat;
+    const cog_geometry *geo;
+
+    /* Cells. Children of a split cell are child[c] and child[c] + 1. */
+    cog_index ncell;
+    size_t cell_cap;
+    int32_t *cell_lo;         /* [3*cap] lattice corner */
+    int8_t *cell_ex;          /* [3*cap] size exponents */
+    cog_index *cell_child;    /* [cap] first child, COG_NONE for a leaf */
+
+    /* Nodes: lattice points in creation order (coarse before fine). */
+    cog_index nnode;
+    size_t node_cap;
+    int32_t *node_ijk;        /* [3*cap] lattice coordinates (inserted: nearest) */
+    double *node_xyz;         /* [3*cap] physical position (after shifts) */
+    int32_t *node_region;     /* [cap] region of the lattice position */
+    int64_t *node_hint;       /* [cap] search hint of the geometry */
+    cog_index *node_father;   /* [cap] an earlier node close by, or COG_NONE */
+    uint8_t *node_flags;      /* [cap] COG_NODE_* */
+    cog_keymap node_of;       /* lattice key -> node */
+
+    int64_t region_calls, box_calls, face_calls, line_calls, vertex_calls;
+} cog_octree;
+
+/* Refinement parameters, already resolved to physical sizes. */
+typedef struct cog_refine_params {
+    double size;              /* maximal edge length */
+    int32_t nlabel_size;
+    const int32_t *label_size_label;
+    const double *label_size;
+    double max_aspect;        /* 0: none */
+    int isotropic;
+    double guard_shrink[3];   /* the topology guard looks for labels in the cell
+                                 shrunk by this much per side (the geometry's
+                                 resolution: then it sees the labels whose voxel
+                                 centres lie in the cell, not those of neighbours) */
+} cog_refine_params;
+
+static inline uint64_t cog_lattice_key(int32_t i, int32_t j, int32_t k)
+{
+    return ((uint64_t)(uint32_t)i << 42) | ((uint64_t)(uint32_t)j << 21) | (uint64_t)(uint32_t)k;
+}
+
+static inline void cog_lattice_point(const cog_lattice *lat, const int32_t ijk[3], double x[3])
+{
+    for (int d = 0; d < 3; d++)
+        x[d] = d < lat->dim ? lat->lo[d] + lat->unit[d] * ijk[d] : 0.0;
+    /* The far box faces exactly, whatever the rounding of unit. */
+    for (int d = 0; d < lat->dim; d++)
+        if (ijk[d] == lat->n[d])
+            x[d] = lat->hi[d];
+}
+
+/* Sets up the lattice for the geometry's box: interface sizes hb[] per axis
+ * and the maximal edge length. */
+cog_status cog_lattice_init(cog_context *ctx, cog_lattice *lat, const cog_geometry *geo,
+                            const double hb[3], double size);
+
+cog_status cog_octree_init(cog_context *ctx, cog_octree *t, const cog_lattice *lat,
+                           const cog_geometry *geo);
+void cog_octree_free(cog_octree *t);
+
+/* The node at lattice point ijk, created (and classified, with father as the
+ * search start) if new. */
+cog_status cog_octree_node(cog_context *ctx, cog_octree *t, const int32_t ijk[3], cog_index father,
+                           cog_index *out);
+
+/* Appends a node that is not a lattice point (a boundary point). */
+cog_status cog_octree_add_point(cog_context *ctx, cog_octree *t, const double x[3], cog_index father,
+                                cog_index *out);
+
+/* Refinement (§7.1): criteria, regularization, topology guard. */
+cog_status cog_refine(cog_context *ctx, cog_octree *t, const cog_refine_params *p);
+
+/* Leaves overlapping the half-open lattice box [lo, hi), appended to *out. */
+cog_status cog_octree_leaves_in_box(cog_context *ctx, const cog_octree *t, const int32_t lo[3],
+                                    const int32_t hi[3], cog_index **out, size_t *n, size_t *cap);
+
+/* Boundary shift (§7.2): faces, then triple lines, then quadruple points. */
+typedef struct cog_shift_stats {
+    int64_t crossings, shifted, inserted, line_points, vertex_points;
+} cog_shift_stats;
+cog_status cog_shift(cog_context *ctx, cog_octree *t, cog_shift_stats *st);
+
+#endif

@@ -1,0 +1,691 @@
+/*
+ * refine.c: the anisotropic octree refinement of Schmelzer §7.1.
+ *
+ * Cells live on an integer lattice and are split in one axis at a time, so
+ * it is edges that are refined: a cell next to a horizontal layer boundary
+ * becomes fine in z and stays coarse in x and y. The criteria, evaluated per
+ * leaf from its corner nodes and the geometry's "labels in box" query:
+ *   - size: no edge longer than h(x) (global, per label);
+ *   - interface (anisotropic): an edge whose ends lie in different regions
+ *     is split across its own direction until it is as short as the
+ *     interface size there; with the isotropic switch every direction of a
+ *     cell whose box holds more than one label is;
+ *   - topology guard: a cell holding voxels of a label found at none of its
+ *     corners is split, so that no component and no layer at least one
+ *     voxel thick falls between nodes (the weakness of §4.1). Labels whose
+ *     voxels merely neighbour the cell do not count: along a horizontal
+ *     layer they would refine x and y to the voxel size for nothing, which
+ *     is exactly what anisotropic refinement saves;
+ *   - an optional maximal aspect ratio.
+ * Regularization: edges in the same direction of face-neighbouring cells
+ * differ by at most one level; a violation found from the finer side splits
+ * the coarser cell. Every new leaf is evaluated once: O(leaves * depth).
+ */
+#include "mesher_private.h"
+
+#include <math.h>
+#include <stdlib.h>
+#include <string.h>
+
+/* ---- key map ------------------------------------------------------------ */
+
+static size_t key_slot(uint64_t k, size_t mask)
+{
+    k ^= k >> 33;
+    k *= 0xff51afd7ed558ccdULL;
+    k ^= k >> 33;
+    k *= 0xc4ceb9fe1a85ec53ULL;
+    k ^= k >> 33;
+    return (size_t)k & mask;
+}
+
+static cog_status keymap_rehash(cog_context *ctx, cog_keymap *m, size_t ncap)
+{
+    cog_status st;
+    uint64_t *key = cog_alloc_array(ctx, ncap, sizeof *key, false, "node map", &st);
+    if (!key)
+        return st;
+    cog_index *val = cog_alloc_array(ctx, ncap, sizeof *val, false, "node map", &st);
+    if (!val) {
+        free(key);
+        return st;
+    }
+    for (size_t i = 0; i < ncap; i++)
+        val[i] = COG_NONE;
+    size_t mask = ncap - 1;
+    for (size_t i = 0; i < m->cap; i++) {
+        if (m->val[i] == COG_NONE)
+            continue;
+        size_t j = key_slot(m->key[i], mask);
+        while (val[j] != COG_NONE)
+            j = (j + 1) & mask;
+        key[j] = m->key[i];
+        val[j] = m->val[i];
+    }
+    free(m->key);
+    free(m->val);
+    m->key = key;
+    m->val = val;
+    m->cap = ncap;
+    return COG_OK;
+}
+
+cog_status cog_keymap_reserve(cog_context *ctx, cog_keymap *m, size_t n)
+{
+    size_t need = 64;
+    while (need < 2 * n)
+        need *= 2;
+    return need > m->cap ? keymap_rehash(ctx, m, need) : COG_OK;
+}
+
+cog_index cog_keymap_get(const cog_keymap *m, uint64_t k)
+{
+    if (!m->cap)
+        return COG_NONE;
+    size_t mask = m->cap - 1;
+    for (size_t j = key_slot(k, mask); m->val[j] != COG_NONE; j = (j + 1) & mask)
+        if (m->key[j] == k)
+            return m->val[j];
+    return COG_NONE;
+}
+
+cog_status cog_keymap_put(cog_context *ctx, cog_keymap *m, uint64_t k, cog_index v, cog_index *out)
+{
+    if (2 * (m->count + 1) > m->cap) {
+        cog_status st = keymap_rehash(ctx, m, m->cap ? 2 * m->cap : 64);
+        if (st != COG_OK)
+            return st;
+    }
+    size_t mask = m->cap - 1;
+    size_t j = key_slot(k, mask);
+    for (; m->val[j] != COG_NONE; j = (j + 1) & mask) {
+        if (m->key[j] == k) {
+            *out = m->val[j];
+            return COG_OK;
+        }
+    }
+    m->key[j] = k;
+    m->val[j] = v;
+    m->count++;
+    *out = v;
+    return COG_OK;
+}
+
+void cog_keymap_free(cog_keymap *m)
+{
+    free(m->key);
+    free(m->val);
+    memset(m, 0, sizeof *m);
+}
+
+/* ---- lattice and nodes --------------------------------------------------- */
+
+cog_status cog_lattice_init(cog_context *ctx, cog_lattice *lat, const cog_geometry *geo,
+                            const double hb[3], double size)
+{
+    static const char axis[3] = {'x', 'y', 'z'};
+    memset(lat, 0, sizeof *lat);
+    lat->dim = geo->dim;
+    for (int d = 0; d < 3; d++) {
+        lat->lo[d] = geo->lo[d];
+        lat->hi[d] = geo->hi[d];
+    }
+    for (int d = 0; d < lat->dim; d++) {
+        double len = geo->hi[d] - geo->lo[d];
+        if (!(len > 0) || !isfinite(len))
+            return cog_fail(ctx, COG_ERR_ARG,
+                            "mesher: expected a domain of positive extent along %c, found %g to %g "
+                            "(an image needs at least two voxels along each axis)",
+                            axis[d], geo->lo[d], geo->hi[d]);
+        if (!(hb[d] > 0) || !(size > 0))
+            return cog_fail(ctx, COG_ERR_ARG, "mesher: expected positive sizes, found %g and %g", hb[d], size);
+        double mm = ceil(len / size - 1e-9);
+        if (mm < 1)
+            mm = 1;
+        if (mm > 65536)
+            return cog_fail(ctx, COG_ERR_LIMIT,
+                            "mesher: a maximal edge length of %g gives %.0f root cells along %c; expected at "
+                            "most 65536 (raise --size)",
+                            size, mm, axis[d]);
+        double root = len / mm;
+        int32_t K = 0;
+        while (root / ldexp(1.0, K) > hb[d] * (1 + 1e-9))
+            K++;
+        double units = mm * ldexp(1.0, K);
+        if (units >= (double)(1 << 21))
+            return cog_fail(ctx, COG_ERR_LIMIT,
+                            "mesher: an interface size of %g along %c needs %.0f lattice units; expected at "
+                            "most 2097151 (raise --boundary-size)",
+                            hb[d], axis[d], units);
+        lat->m[d] = (int32_t)mm;
+        lat->K[d] = K;
+        lat->n[d] = (int32_t)units;
+        lat->unit[d] = len / units;
+        lat->hb[d] = hb[d];
+    }
+    for (int d = lat->dim; d < 3; d++)
+        lat->m[d] = 1;
+    return COG_OK;
+}
+
+static cog_status grow_cells(cog_context *ctx, cog_octree *t, size_t need)
+{
+    if (need <= t->cell_cap)
+        return COG_OK;
+    size_t cap = t->cell_cap ? t->cell_cap : 1024;
+    while (cap < need)
+        cap *= 2;
+    size_t c0 = t->cell_cap;
+    cog_status st;
+    if ((st = cog_grow(ctx, (void **)&t->cell_lo, &c0, 3 * cap, sizeof(int32_t), "octree cells")) != COG_OK)
+        return st;
+    c0 = t->cell_cap;
+    if ((st = cog_grow(ctx, (void **)&t->cell_ex, &c0, 3 * cap, sizeof(int8_t), "octree cells")) != COG_OK)
+        return st;
+    c0 = t->cell_cap;
+    if ((st = cog_grow(ctx, (void **)&t->cell_child, &c0, cap, sizeof(cog_index), "octree cells")) != COG_OK)
+        return st;
+    t->cell_cap = cap;
+    return COG_OK;
+}
+
+static cog_status grow_nodes(cog_context *ctx, cog_octree *t, size_t need)
+{
+    if (need <= t->node_cap)
+        return COG_OK;
+    if (need > (size_t)COG_INDEX_MAX)
+        return cog_fail(ctx, COG_ERR_LIMIT, "mesher: more than %d nodes", COG_INDEX_MAX);
+    size_t cap = t->node_cap ? t->node_cap : 1024;
+    while (cap < need)
+        cap *= 2;
+    struct {
+        void **p;
+        size_t per, sz;
+    } arr[] = {{(void **)&t->node_ijk, 3, sizeof(int32_t)},   {(void **)&t->node_xyz, 3, sizeof(double)},
+               {(void **)&t->node_region, 1, sizeof(int32_t)}, {(void **)&t->node_hint, 1, sizeof(int64_t)},
+               {(void **)&t->node_father, 1, sizeof(cog_index)}, {(void **)&t->node_flags, 1, sizeof(uint8_t)}};
+    for (size_t i = 0; i < sizeof arr / sizeof arr[0]; i++) {
+        size_t c0 = t->node_cap * arr[i].per;
+        cog_status st = cog_grow(ctx, arr[i].p, &c0, cap * arr[i].per, arr[i].sz, "octree nodes");
+        if (st != COG_OK)
+            return st;
+    }
+    t->node_cap = cap;
+    return COG_OK;
+}
+
+cog_status cog_octree_init(cog_context *ctx, cog_octree *t, const cog_lattice *lat, const cog_geometry *geo)
+{
+    memset(t, 0, sizeof *t);
+    t->lat = *lat;
+    t->geo = geo;
+    size_t roots = (size_t)lat->m[0] * (size_t)lat->m[1] * (size_t)lat->m[2];
+    if (roots > (size_t)COG_INDEX_MAX / 4)
+        return cog_fail(ctx, COG_ERR_LIMIT, "mesher: %zu root cells exceed the index range", roots);
+    cog_status st = grow_cells(ctx, t, roots);
+    if (st != COG_OK)
+        return st;
+    for (int32_t k = 0; k < lat->m[2]; k++)
+        for (int32_t j = 0; j < lat->m[1]; j++)
+            for (int32_t i = 0; i < lat->m[0]; i++) {
+                cog_index c = t->ncell++;
+                int32_t ijk[3] = {i, j, k};
+                for (int d = 0; d < 3; d++) {
+                    t->cell_lo[3 * c + d] = d < lat->dim ? ijk[d] << lat->K[d] : 0;
+                    t->cell_ex[3 * c + d] = (int8_t)(d < lat->dim ? lat->K[d] : 0);
+                }
+                t->cell_child[c] = COG_NONE;
+            }
+    return COG_OK;
+}
+
+void cog_octree_free(cog_octree *t)
+{
+    free(t->cell_lo);
+    free(t->cell_ex);
+    free(t->cell_child);
+    free(t->node_ijk);
+    free(t->node_xyz);
+    free(t->node_region);
+    free(t->node_hint);
+    free(t->node_father);
+    free(t->node_flags);
+    cog_keymap_free(&t->node_of);
+    memset(t, 0, sizeof *t);
+}
+
+static cog_index append_node(cog_context *ctx, cog_octree *t, const double x[3], const int32_t ijk[3],
+                             cog_index father, cog_status *st)
+{
+    if ((*st = grow_nodes(ctx, t, (size_t)t->nnode + 1)) != COG_OK)
+        return COG_NONE;
+    cog_index v = t->nnode++;
+    memcpy(t->node_ijk + 3 * (size_t)v, ijk, 3 * sizeof(int32_t));
+    memcpy(t->node_xyz + 3 * (size_t)v, x, 3 * sizeof(double));
+    cog_node nn, no;
+    cog_node_init(&nn, x[0], x[1], x[2]);
+    const cog_node *old = NULL;
+    if (father != COG_NONE) {
+        const double *fx = t->node_xyz + 3 * (size_t)father;
+        cog_node_init(&no, fx[0], fx[1], fx[2]);
+        no.hint = t->node_hint[father];
+        no.region = t->node_region[father];
+        old = &no;
+    }
+    t->node_region[v] = cog_geometry_region(t->geo, &nn, old);
+    t->region_calls++;
+    t->node_hint[v] = nn.hint;
+    t->node_father[v] = father;
+    t->node_flags[v] = 0;
+    return v;
+}
+
+cog_status cog_octree_node(cog_context *ctx, cog_octree *t, const int32_t ijk[3], cog_index father,
+                           cog_index *out)
+{
+    uint64_t key = cog_lattice_key(ijk[0], ijk[1], ijk[2]);
+    cog_index v = cog_keymap_get(&t->node_of, key);
+    if (v != COG_NONE) {
+        *out = v;
+        return COG_OK;
+    }
+    double x[3];
+    cog_lattice_point(&t->lat, ijk, x);
+    cog_status st;
+    v = append_node(ctx, t, x, ijk, father, &st);
+    if (v == COG_NONE)
+        return st;
+    cog_index stored;
+    st = cog_keymap_put(ctx, &t->node_of, key, v, &stored);
+    *out = v;
+    return st;
+}
+
+cog_status cog_octree_add_point(cog_context *ctx, cog_octree *t, const double x[3], cog_index father,
+                                cog_index *out)
+{
+    int32_t ijk[3] = {0, 0, 0};
+    for (int d = 0; d < t->lat.dim; d++)
+        ijk[d] = (int32_t)lround((x[d] - t->lat.lo[d]) / t->lat.unit[d]);
+    cog_status st;
+    cog_index v = append_node(ctx, t, x, ijk, father, &st);
+    if (v == COG_NONE)
+        return st;
+    t->node_flags[v] = COG_NODE_INSERTED | COG_NODE_SHIFTED;
+    *out = v;
+    return COG_OK;
+}
+
+/* ---- queries --------------------------------------------------------------- */
+
+static bool overlaps(const cog_octree *t, cog_index c, const int32_t lo[3], const int32_t hi[3])
+{
+    for (int d = 0; d < t->lat.dim; d++) {
+        int32_t a = t->cell_lo[3 * (size_t)c + d], b = a + (1 << t->cell_ex[3 * (size_t)c + d]);
+        if (b <= lo[d] || a >= hi[d])
+            return false;
+    }
+    return true;
+}
+
+static cog_status collect(cog_context *ctx, const cog_octree *t, cog_index c, const int32_t lo[3],
+                          const int32_t hi[3], cog_index **out, size_t *n, size_t *cap)
+{
+    /* Descend without recursion: a small stack of pending cells. */
+    cog_index stack[192];
+    int top = 0;
+    stack[top++] = c;
+    while (top > 0) {
+        cog_index x = stack[--top];
+        if (!overlaps(t, x, lo, hi))
+            continue;
+        cog_index ch = t->cell_child[x];
+        if (ch == COG_NONE) {
+            cog_status st = cog_grow(ctx, (void **)out, cap, *n + 1, sizeof **out, "octree query");
+            if (st != COG_OK)
+                return st;
+            (*out)[(*n)++] = x;
+        } else {
+            stack[top++] = ch + 1;
+            stack[top++] = ch;
+        }
+    }
+    return COG_OK;
+}
+
+cog_status cog_octree_leaves_in_box(cog_context *ctx, const cog_octree *t, const int32_t lo[3],
+                                    const int32_t hi[3], cog_index **out, size_t *n, size_t *cap)
+{
+    const cog_lattice *L = &t->lat;
+    int32_t r0[3] = {0, 0, 0}, r1[3] = {0, 0, 0};
+    for (int d = 0; d < L->dim; d++) {
+        int32_t a = lo[d] < 0 ? 0 : lo[d], b = hi[d] > L->n[d] ? L->n[d] : hi[d];
+        if (a >= b)
+            return COG_OK;
+        r0[d] = a >> L->K[d];
+        r1[d] = (b - 1) >> L->K[d];
+    }
+    for (int32_t k = r0[2]; k <= r1[2]; k++)
+        for (int32_t j = r0[1]; j <= r1[1]; j++)
+            for (int32_t i = r0[0]; i <= r1[0]; i++) {
+                cog_index root = i + L->m[0] * (j + L->m[1] * k);
+                cog_status st = collect(ctx, t, root, lo, hi, out, n, cap);
+                if (st != COG_OK)
+                    return st;
+            }
+    return COG_OK;
+}
+
+/* ---- refinement ------------------------------------------------------------ */
+
+typedef struct refine_state {
+    cog_octree *t;
+    const cog_refine_params *p;
+    cog_index *queue;
+    size_t qhead, qtail, qcap;
+    cog_index *found;
+    size_t nfound, found_cap;
+    bool has_box_query;
+} refine_state;
+
+static cog_status push(cog_context *ctx, refine_state *s, cog_index c)
+{
+    if (s->qtail == s->qcap && s->qhead > 0) {
+        memmove(s->queue, s->queue + s->qhead, (s->qtail - s->qhead) * sizeof *s->queue);
+        s->qtail -= s->qhead;
+        s->qhead = 0;
+    }
+    cog_status st = cog_grow(ctx, (void **)&s->queue, &s->qcap, s->qtail + 1, sizeof *s->queue, "refinement queue");
+    if (st == COG_OK)
+        s->queue[s->qtail++] = c;
+    return st;
+}
+
+static cog_status split(cog_context *ctx, refine_state *s, cog_index c, int axis)
+{
+    cog_octree *t = s->t;
+    cog_status st = grow_cells(ctx, t, (size_t)t->ncell + 2);
+    if (st != COG_OK)
+        return st;
+    if (t->ncell > COG_INDEX_MAX - 2)
+        return cog_fail(ctx, COG_ERR_LIMIT, "mesher: more than %d octree cells", COG_INDEX_MAX);
+    cog_index a = t->ncell, b = a + 1;
+    t->ncell += 2;
+    for (int d = 0; d < 3; d++) {
+        t->cell_lo[3 * (size_t)a + d] = t->cell_lo[3 * (size_t)b + d] = t->cell_lo[3 * (size_t)c + d];
+        t->cell_ex[3 * (size_t)a + d] = t->cell_ex[3 * (size_t)b + d] = t->cell_ex[3 * (size_t)c + d];
+    }
+    int8_t ex = (int8_t)(t->cell_ex[3 * (size_t)c + axis] - 1);
+    t->cell_ex[3 * (size_t)a + axis] = t->cell_ex[3 * (size_t)b + axis] = ex;
+    t->cell_lo[3 * (size_t)b + axis] += 1 << ex;
+    t->cell_child[a] = t->cell_child[b] = COG_NONE;
+    t->cell_child[c] = a;
+    if ((st = push(ctx, s, a)) != COG_OK)
+        return st;
+    return push(ctx, s, b);
+}
+
+/* Corner q of cell c: bit d of q selects the upper side in axis d. */
+static void corner_ijk(const cog_octree *t, cog_index c, int q, int32_t ijk[3])
+{
+    for (int d = 0; d < 3; d++) {
+        ijk[d] = t->cell_lo[3 * (size_t)c + d];
+        if (d < t->lat.dim && ((q >> d) & 1))
+            ijk[d] += 1 << t->cell_ex[3 * (size_t)c + d];
+    }
+}
+
+static void lattice_box(const cog_octree *t, const int32_t a[3], const int32_t b[3], double lo[3], double hi[3])
+{
+    cog_lattice_point(&t->lat, a, lo);
+    cog_lattice_point(&t->lat, b, hi);
+}
+
+/* Number of labels in the physical box of the lattice box [a, b]; labels
+ * into out[max] (sorted); -1 if the geometry cannot tell. */
+static int32_t box_labels(refine_state *s, const int32_t a[3], const int32_t b[3], int32_t *out, int32_t max)
+{
+    if (!s->has_box_query)
+        return -1;
+    double lo[3], hi[3];
+    lattice_box(s->t, a, b, lo, hi);
+    int32_t count = -1;
+    s->t->box_calls++;
+    if (cog_geometry_labels_in_box(s->t->geo, lo, hi, out, max, &count) != COG_OK)
+        return -1;
+    return count;
+}
+
+/* Labels of the cell shrunk by the guard margin (the centre if nothing is
+ * left of it). */
+static int32_t guard_labels(refine_state *s, cog_index c, int32_t *out, int32_t max)
+{
+    const cog_octree *t = s->t;
+    if (!s->has_box_query)
+        return 0;
+    int32_t a[3], b[3];
+    corner_ijk(t, c, 0, a);
+    corner_ijk(t, c, (1 << t->lat.dim) - 1, b);
+    double lo[3], hi[3];
+    lattice_box(t, a, b, lo, hi);
+    for (int d = 0; d < t->lat.dim; d++) {
+        double m = s->p->guard_shrink[d];
+        if (hi[d] - lo[d] > 2 * m) {
+            lo[d] += m;
+            hi[d] -= m;
+        } else {
+            lo[d] = hi[d] = 0.5 * (lo[d] + hi[d]);
+        }
+    }
+    int32_t count = -1;
+    s->t->box_calls++;
+    if (cog_geometry_labels_in_box(t->geo, lo, hi, out, max, &count) != COG_OK)
+        return 0;
+    return count;
+}
+
+static double label_size(const cog_refine_params *p, int32_t label)
+{
+    for (int32_t i = 0; i < p->nlabel_size; i++)
+        if (p->label_size_label[i] == label)
+            return p->label_size[i];
+    return 0;
+}
+
+/* Picks the axis to split cell c in, or -1 if it is fine as it is. */
+static cog_status decide(cog_context *ctx, refine_state *s, cog_index c, int *axis_out)
+{
+    cog_octree *t = s->t;
+    const cog_lattice *L = &t->lat;
+    const cog_refine_params *p = s->p;
+    int dim = L->dim, ncorner = 1 << dim;
+    cog_index node[8];
+    int32_t reg[8];
+    *axis_out = -1;
+    cog_index father = COG_NONE;
+    for (int q = 0; q < ncorner; q++) {
+        int32_t ijk[3];
+        corner_ijk(t, c, q, ijk);
+        cog_status st = cog_octree_node(ctx, t, ijk, father, &node[q]);
+        if (st != COG_OK)
+            return st;
+        father = node[q];
+        reg[q] = t->node_region[node[q]];
+    }
+    const int8_t *ex = t->cell_ex + 3 * (size_t)c;
+    double e[3] = {0, 0, 0};
+    for (int d = 0; d < dim; d++)
+        e[d] = ldexp(L->unit[d], ex[d]);
+
+    bool differ = false;
+    for (int q = 1; q < ncorner; q++)
+        differ |= reg[q] != reg[0];
+    int32_t labels[64];
+    int32_t lo_ijk[3], hi_ijk[3];
+    corner_ijk(t, c, 0, lo_ijk);
+    corner_ijk(t, c, ncorner - 1, hi_ijk);
+    int32_t nl = box_labels(s, lo_ijk, hi_ijk, labels, 64);
+    bool multi = differ || nl > 1;
+
+    /* Size: the local maximal edge length is the smallest of the labels met. */
+    double h = p->size;
+    if (p->nlabel_size > 0) {
+        int32_t m = nl > 0 && nl <= 64 ? nl : 0;
+        for (int32_t i = 0; i < m; i++) {
+            double hl = label_size(p, labels[i]);
+            if (hl > 0 && hl < h)
+                h = hl;
+        }
+        for (int q = 0; q < ncorner; q++) {
+            double hl = label_size(p, reg[q]);
+            if (hl > 0 && hl < h)
+                h = hl;
+        }
+    }
+    int best = -1;
+    for (int d = 0; d < dim; d++)
+        if (ex[d] > 0 && e[d] > h * (1 + 1e-9) && (best < 0 || e[d] > e[best]))
+            best = d;
+    if (best >= 0) {
+        *axis_out = best;
+        return COG_OK;
+    }
+
+    if (multi) {
+        /* Candidates: axes along which labels change within the cell. */
+        bool cand[3] = {false, false, false};
+        for (int d = 0; d < dim; d++) {
+            if (ex[d] == 0)
+                continue;
+            if (p->isotropic) {
+                cand[d] = true;
+                continue;
+            }
+            for (int q = 0; q < ncorner && !cand[d]; q++) {
+                if ((q >> d) & 1)
+                    continue;
+                int r = q | (1 << d);
+                if (reg[q] != reg[r]) {
+                    cand[d] = true;
+                    break;
+                }
+            }
+        }
+        /* Topology guard: a label whose voxels lie in the cell, found at no
+         * corner. */
+        bool missing = false;
+        int32_t gl[64];
+        int32_t ng = guard_labels(s, c, gl, 64);
+        if (ng > 64) {
+            missing = true;
+        } else {
+            for (int32_t i = 0; i < ng && !missing; i++) {
+                bool at_corner = false;
+                for (int q = 0; q < ncorner; q++)
+                    at_corner |= reg[q] == gl[i];
+                missing = !at_corner;
+            }
+        }
+        for (int d = 0; d < dim; d++) {
+            bool ok = cand[d] || (missing && ex[d] > 0);
+            if (ok && (best < 0 || e[d] / L->hb[d] > e[best] / L->hb[best]))
+                best = d;
+        }
+        if (best >= 0) {
+            *axis_out = best;
+            return COG_OK;
+        }
+    }
+
+    if (p->max_aspect > 0) {
+        int lo = 0, hi = 0;
+        for (int d = 1; d < dim; d++) {
+            if (e[d] < e[lo])
+                lo = d;
+            if (e[d] > e[hi])
+                hi = d;
+        }
+        if (ex[hi] > 0 && e[hi] > p->max_aspect * e[lo] * (1 + 1e-9))
+            *axis_out = hi;
+    }
+    return COG_OK;
+}
+
+/* Regularization: splits every face neighbour of leaf c that is coarser
+ * than c by more than one level in some axis. */
+static cog_status balance(cog_context *ctx, refine_state *s, cog_index c)
+{
+    cog_octree *t = s->t;
+    const cog_lattice *L = &t->lat;
+    for (int a = 0; a < L->dim; a++) {
+        for (int side = 0; side < 2; side++) {
+            for (;;) {
+                int32_t lo[3], hi[3];
+                for (int d = 0; d < 3; d++) {
+                    lo[d] = t->cell_lo[3 * (size_t)c + d];
+                    hi[d] = lo[d] + (d < L->dim ? 1 << t->cell_ex[3 * (size_t)c + d] : 1);
+                }
+                if (side == 0) {
+                    if (lo[a] == 0)
+                        break;
+                    hi[a] = lo[a];
+                    lo[a] -= 1;
+                } else {
+                    if (hi[a] == L->n[a])
+                        break;
+                    lo[a] = hi[a];
+                    hi[a] += 1;
+                }
+                s->nfound = 0;
+                cog_status st = cog_octree_leaves_in_box(ctx, t, lo, hi, &s->found, &s->nfound, &s->found_cap);
+                if (st != COG_OK)
+                    return st;
+                cog_index victim = COG_NONE;
+                int vaxis = -1, excess = 1;
+                for (size_t i = 0; i < s->nfound; i++) {
+                    cog_index n = s->found[i];
+                    for (int d = 0; d < L->dim; d++) {
+                        int x = t->cell_ex[3 * (size_t)n + d] - t->cell_ex[3 * (size_t)c + d];
+                        if (x > excess) {
+                            excess = x;
+                            victim = n;
+                            vaxis = d;
+                        }
+                    }
+                }
+                if (victim == COG_NONE)
+                    break;
+                if ((st = split(ctx, s, victim, vaxis)) != COG_OK)
+                    return st;
+            }
+        }
+    }
+    return COG_OK;
+}
+
+cog_status cog_refine(cog_context *ctx, cog_octree *t, const cog_refine_params *p)
+{
+    refine_state s = {.t = t, .p = p};
+    int32_t probe_count = -1;
+    double lo[3] = {t->lat.lo[0], t->lat.lo[1], t->lat.lo[2]};
+    s.has_box_query = cog_geometry_labels_in_box(t->geo, lo, lo, NULL, 0, &probe_count) == COG_OK;
+    cog_status st = COG_OK;
+    for (cog_index c = 0; c < t->ncell && st == COG_OK; c++)
+        st = push(ctx, &s, c);
+    while (st == COG_OK && s.qhead < s.qtail) {
+        cog_index c = s.queue[s.qhead++];
+        if (t->cell_child[c] != COG_NONE)
+            continue;
+        int axis;
+        st = decide(ctx, &s, c, &axis);
+        if (st != COG_OK)
+            break;
+        if (axis >= 0)
+            st = split(ctx, &s, c, axis);
+        else
+            st = balance(ctx, &s, c);
+    }
+    free(s.queue);
+    free(s.found);
+    return st;
+}
