@@ -8,7 +8,9 @@
 # skips 1e7), and in 2D 1M uniform points and the 1000^2 lattice.
 # Prints per case: seconds of both (triangulation only), the speed ratio
 # cgal_seconds / cogmesh_seconds, whether the cell counts are equal, and
-# peak resident memory per cell of both (/usr/bin/time -v, whole process).
+# peak resident memory per cell of both (/usr/bin/time -v, whole process),
+# and the same net of each program's resident size on a 1000-point input
+# (cogmesh-bench links the I/O libraries, about 130 MB before any work).
 # Needs build BUILD_DIR/bench/cgal-delaunay (Debian libcgal-dev) and GNU time.
 set -euo pipefail
 build=${1:?usage: bash bench/delaunay.sh BUILD_DIR}
@@ -31,21 +33,31 @@ run() {
   run_kb=$(sed -n 's/.*Maximum resident set size (kbytes): *\([0-9]*\).*/\1/p' "$tv")
 }
 
+# Resident size of each program on a tiny input, per dimension.
+"$bench" delaunay-gen uniform 1000 "$work/base3.bin" > /dev/null
+"$bench" delaunay-gen uniform2 1000 "$work/base2.bin" > /dev/null
+run "$bench" delaunay "$work/base3.bin"; base_c3=$run_kb
+run "$cgal" "$work/base3.bin"; base_g3=$run_kb
+run "$bench" delaunay2 "$work/base2.bin"; base_c2=$run_kb
+run "$cgal" "$work/base2.bin" 2; base_g2=$run_kb
+echo "baseline_rss_kb: cogmesh_3d=$base_c3 cgal_3d=$base_g3 cogmesh_2d=$base_c2 cgal_2d=$base_g2"
+
 # case NAME KIND N DIM
 case_() {
   local name=$1 kind=$2 n=$3 dim=$4 file="$work/$1.bin"
   "$bench" delaunay-gen "$kind" "$n" "$file" > /dev/null
-  local sub=delaunay cgal_arg=""
-  if [ "$dim" = 2 ]; then sub=delaunay2; cgal_arg=2; fi
+  local sub=delaunay cgal_arg="" bc=$base_c3 bg=$base_g3
+  if [ "$dim" = 2 ]; then sub=delaunay2; cgal_arg=2; bc=$base_c2; bg=$base_g2; fi
   run "$bench" "$sub" "$file"
   local cs=$run_s cn=$run_n ckb=$run_kb
   run "$cgal" "$file" $cgal_arg
   local gs=$run_s gn=$run_n gkb=$run_kb
   local points=$(( $(stat -c %s "$file") / (8 * dim) ))
   awk -v name="$name" -v p="$points" -v cs="$cs" -v gs="$gs" -v cn="$cn" -v gn="$gn" \
-      -v ckb="$ckb" -v gkb="$gkb" 'BEGIN{
-    printf "%-12s points=%-9d cogmesh_s=%-8.3f cgal_s=%-8.3f ratio=%-6.2f cells=%d cgal_cells=%d equal=%s cogmesh_B_per_cell=%.1f cgal_B_per_cell=%.1f cogmesh_us_per_point=%.3f\n",
-      name, p, cs, gs, gs / cs, cn, gn, (cn == gn ? "yes" : "no"), ckb * 1024 / cn, gkb * 1024 / gn, cs * 1e6 / p }'
+      -v ckb="$ckb" -v gkb="$gkb" -v bc="$bc" -v bg="$bg" 'BEGIN{
+    printf "%-12s points=%-9d cogmesh_s=%-8.3f cgal_s=%-8.3f ratio=%-6.2f cells=%d cgal_cells=%d equal=%s B_per_cell: cogmesh=%.1f cgal=%.1f net: cogmesh=%.1f cgal=%.1f us_per_point: cogmesh=%.3f cgal=%.3f\n",
+      name, p, cs, gs, gs / cs, cn, gn, (cn == gn ? "yes" : "no"), ckb * 1024 / cn, gkb * 1024 / gn,
+      (ckb - bc) * 1024 / cn, (gkb - bg) * 1024 / gn, cs * 1e6 / p, gs * 1e6 / p }'
   rm -f "$file"
 }
 
