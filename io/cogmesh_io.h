@@ -50,6 +50,14 @@ cog_status cog_read_labels(cog_context *ctx, const char *input, const cog_read_o
  * are skipped. Colours must be distinct. Free with cog_palette_free. */
 cog_status cog_palette_read(cog_context *ctx, const char *path, cog_palette *pal);
 
+/* ---- mesh writers -------------------------------------------------------- */
+
+/* Writes m as a VTK XML unstructured grid (binary, zlib): the volume cells,
+ * then the boundary facets, with cell arrays "label", "label_beyond", "face"
+ * and "dimension", and the face table as field data "face_labels". Written
+ * under a temporary name in the target folder and renamed when complete. */
+cog_status cog_write_vtu(cog_context *ctx, const char *path, const cog_mesh *m);
+
 #ifdef __cplusplus
 }
 #endif

@@ -471,7 +471,8 @@ typedef struct cog_mesh {
     int32_t *cell_label;        /* [ncell] original label values */
     cog_index nfacet;
     cog_index *facets;          /* [dim*nfacet] */
-    int32_t *facet_face;        /* [nfacet] face id, COG_NONE on the domain boundary */
+    int32_t *facet_face;        /* [nfacet] face id: 0..nface-1 a label pair of face_label;
+                                   nface + i the domain boundary of label_value[i] */
     int32_t *facet_labels;      /* [2*nfacet] the label inside, the label beyond or COG_LABEL_OUTSIDE */
     int32_t nface;              /* the face table of facet_face: face f joins */
     int32_t *face_label;        /* [2*nface] face_label[2f] < face_label[2f+1] */

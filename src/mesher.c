@@ -557,23 +557,17 @@ static cog_status extract(cog_context *ctx, extract_state *s, cog_mesh *m)
         /* Own table: renumber the pairs in sorted order, for determinism
          * that does not depend on the order facets were met. */
         int32_t nface = m->nface;
-        uint64_t *keys = cog_alloc_array(ctx, (size_t)nface, sizeof *keys, false, "face table", &st);
-        int32_t *newid = keys ? cog_alloc_array(ctx, (size_t)nface, sizeof *newid, false, "face table", &st) : NULL;
-        if (!newid) {
-            free(keys);
+        int32_t *newid = cog_alloc_array(ctx, (size_t)nface, sizeof *newid, false, "face table", &st);
+        if (!newid)
             goto fail;
-        }
-        for (int32_t f = 0; f < nface; f++)
-            keys[f] = (pair_key(m->face_label[2 * f], m->face_label[2 * f + 1]) & ~(uint64_t)0) ;
         /* Sort pair keys with their old ids packed alongside. */
         uint64_t *order = cog_alloc_array(ctx, (size_t)nface, 2 * sizeof *order, false, "face table", &st);
         if (!order) {
-            free(keys);
             free(newid);
             goto fail;
         }
         for (int32_t f = 0; f < nface; f++) {
-            order[2 * f] = keys[f];
+            order[2 * f] = pair_key(m->face_label[2 * f], m->face_label[2 * f + 1]);
             order[2 * f + 1] = (uint64_t)f;
         }
         for (int32_t i = 1; i < nface; i++) {
@@ -596,7 +590,6 @@ static cog_status extract(cog_context *ctx, extract_state *s, cog_mesh *m)
             if (m->facet_face[f] != COG_NONE)
                 m->facet_face[f] = newid[m->facet_face[f]];
         free(order);
-        free(keys);
         free(newid);
     }
 
@@ -630,6 +623,19 @@ static cog_status extract(cog_context *ctx, extract_state *s, cog_mesh *m)
         }
         m->label_volume[lo] += simplex_measure(dim, p);
         m->label_cells[lo]++;
+    }
+    for (cog_index f = 0; f < nf; f++) {
+        if (m->facet_labels[2 * (size_t)f + 1] != COG_LABEL_OUTSIDE)
+            continue;
+        int32_t lo = 0, hi = nl, v = m->facet_labels[2 * (size_t)f];
+        while (lo < hi) {
+            int32_t mid = (lo + hi) / 2;
+            if (vals[mid] < v)
+                lo = mid + 1;
+            else
+                hi = mid;
+        }
+        m->facet_face[f] = m->nface + lo;
     }
 fail:
     free(vmap);

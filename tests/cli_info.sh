@@ -55,7 +55,7 @@ expect_fail 2 "--type: expected uint8" info "$dir/shells.tif" --type float32
 expect_fail 2 "unknown option \"--bogus\"" info "$dir/shells.tif" --bogus
 expect_fail 2 "expected an input" info
 expect_fail 2 "expected a value after it" info "$dir/shells.tif" --spacing
-expect_fail 2 "unknown command" frobnicate
+expect_fail 2 "expected an output mesh" frobnicate
 expect_fail 1 "overflow" info "$dir/shells.tif" --dims 2000000000,2000000000,2000000000 --type uint32
 after=$(ls -R "$dir" | md5sum)
 [ "$before" = "$after" ] && ok || bad "a failing run left files behind"

@@ -37,6 +37,12 @@ void cli_error(const char *fmt, ...) __attribute__((format(printf, 1, 2)));
 bool cli_parse_doubles(const char *opt, const char *s, int n, bool allow_one, bool positive, double *v);
 bool cli_parse_ints(const char *opt, const char *s, int n, int32_t *v);
 
+/* Monotonic clock in seconds. */
+double cli_now(void);
+
 int cli_info(int argc, char **argv);
+/* argv[0] is the first argument after the program name. */
+int cli_mesh(int argc, char **argv);
+void cli_mesh_usage(FILE *f);
 
 #endif

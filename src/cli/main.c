@@ -7,13 +7,12 @@
 
 static void usage(FILE *f)
 {
-    fputs("usage: cogmesh COMMAND ...\n"
-          "commands:\n"
-          "  info INPUT [--json]   describe a label image: size, spacing, labels, touching pairs\n"
-          "  --version             print the version\n"
+    cli_mesh_usage(f);
+    fputs("       cogmesh info INPUT [--json]   describe a label image: size, spacing, labels, pairs\n"
+          "       cogmesh --version\n"
           "INPUT is a (multi-page) TIFF stack, a folder or pattern of slices, a 2D image\n"
           "(PNG, JPEG, BMP, ...; colours map to labels with --palette FILE), or a raw\n"
-          "volume with --dims NX,NY,NZ --type T. Run 'cogmesh COMMAND --help' for details.\n",
+          "volume with --dims NX,NY,NZ --type T. Sizes are in the physical units of the spacing.\n",
           f);
 }
 
@@ -34,6 +33,5 @@ int main(int argc, char **argv)
         usage(stdout);
         return COG_EXIT_OK;
     }
-    cli_error("unknown command \"%s\" (see cogmesh --help)", cmd);
-    return COG_EXIT_USAGE;
+    return cli_mesh(argc - 1, argv + 1);
 }
