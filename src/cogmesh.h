@@ -342,8 +342,8 @@ int cog_default_id_regions(cog_kind kind, cog_id id, int32_t regions[4]);
  * nz == 1 or >= 2, and stay alive and unchanged while the geometry lives:
  * the geometry borrows it. Building costs O(voxels) time; memory is about
  * voxels/8 bytes (a bitmap of uniform cells) plus the per-block label lists,
- * plus one byte per voxel (a cache-friendly brick copy of the label
- * indices) when there are at most 256 labels. labels_in_box allocates only
+ * plus one byte per voxel (a cache-friendly copy of the label indices in
+ * bricks of 4^3 voxels) when there are fewer than 255 labels. labels_in_box allocates only
  * for more than 4096 labels and then returns COG_ERR_NOMEM (no message) if
  * that fails. */
 cog_status cog_voxel_geometry_create(cog_context *ctx, const cog_labelgrid *grid,

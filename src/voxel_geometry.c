@@ -28,6 +28,7 @@
 #include <string.h>
 
 #define BLOCK 8
+#define MIXED 255
 
 typedef struct voxel_geom {
     const cog_labelgrid *grid;
@@ -46,6 +47,7 @@ typedef struct voxel_geom {
      * 4x4x4 voxels (64 bytes, one cache line): the 8 corners of a cell then
      * mostly share one line instead of four rows of the grid. */
     uint8_t *brick;
+    uint8_t *brick_label;  /* per brick: its one label index, or MIXED */
     int64_t bstride[3];
     /* Line (triple) and vertex (quadruple) tables, label values ascending. */
     cog_index nline, nvertex;
@@ -106,6 +108,17 @@ static inline void brick_axes(const voxel_geom *v, const int32_t c[3], int64_t a
     }
 }
 
+/* The one label index of the brick holding all corners of cell c, or MIXED
+ * (also when the corners span bricks). */
+static inline int cell_brick_label(const voxel_geom *v, const int32_t c[3])
+{
+    for (int d = 0; d < 3; d++)
+        if (v->n[d] > 1 && (c[d] & 3) == 3)
+            return MIXED;
+    int64_t b = (int64_t)(c[0] >> 2) + (v->bstride[1] >> 6) * (c[1] >> 2) + (v->bstride[2] >> 6) * (c[2] >> 2);
+    return v->brick_label[b];
+}
+
 /* Label values at the 8 corners of cell c (corner 0 at voxel index base). */
 static inline void load_corners(const voxel_geom *v, const int32_t c[3], int64_t base,
                                 int32_t out[8])
@@ -161,6 +174,11 @@ static int32_t classify_cell(const voxel_geom *v, const int32_t c[3], int64_t ba
      * bitmap. */
     if (!v->brick && is_uniform(v, base))
         return corner_label(v, c, base, 0);
+    if (v->brick) {
+        int bl = cell_brick_label(v, c);
+        if (bl != MIXED)
+            return v->grid->label_value[bl];
+    }
     int32_t vals[8], lab[8];
     int slot[8];
     load_corners(v, c, base, vals);
@@ -263,7 +281,9 @@ static double first_change(const cubic *d, int32_t l, int32_t w, double smax)
     double a1 = d->c[1] * smax, a2 = d->c[2] * smax * smax, a3 = d->c[3] * smax * smax * smax;
     double b1 = d->c[0] + a1 / 3, b2 = d->c[0] + (2 * a1 + a2) / 3, b3 = d->c[0] + a1 + a2 + a3;
     double mag = fabs(d->c[0]) + fabs(a1) + fabs(a2) + fabs(a3);
-    double bmin = fmin(fmin(d->c[0], b1), fmin(b2, b3));
+    double bmin = d->c[0] < b1 ? d->c[0] : b1;
+    bmin = b2 < bmin ? b2 : bmin;
+    bmin = b3 < bmin ? b3 : bmin;
     if (bmin > 1e-13 * mag)
         return -1;
     double br[4];
@@ -285,7 +305,9 @@ static double first_change(const cubic *d, int32_t l, int32_t w, double smax)
         /* d is monotone on [lo, hi]: !beats(lo), beats(hi). Newton steps
          * from the false-position estimate, kept inside the bracket (a
          * bisection whenever a step leaves it). */
-        double eps = 1e-15 * (1 + smax);
+        /* Newton converges quadratically: a step below 1e-13 means the root
+         * is known to rounding level. */
+        double eps = 1e-13 * (1 + smax);
         double x = (lo * fhi - hi * flo) / (fhi - flo);
         if (!(x > lo && x < hi))
             x = 0.5 * (lo + hi);
@@ -296,15 +318,16 @@ static double first_change(const cubic *d, int32_t l, int32_t w, double smax)
             else
                 lo = x;
             double df = cubic_slope(d, x), xn = df != 0 ? x - fx / df : 0.5 * (lo + hi);
-            if (!(xn > lo && xn < hi))
-                xn = 0.5 * (lo + hi);
-            if (fabs(xn - x) < eps) {
-                /* Converged: the first point beyond the root where l wins. */
-                for (double step = eps; xn < hi; step *= 2, xn += step)
+            if (df != 0 && fabs(xn - x) < eps) {
+                /* Converged: the first point from the root on where l wins. */
+                xn = xn < lo ? lo : xn;
+                for (double step = 1e-16 * (1 + smax); xn < hi; xn += step, step *= 2)
                     if (beats(-cubic_eval(d, xn), l, 0.0, w))
                         return xn;
                 return hi;
             }
+            if (!(xn > lo && xn < hi))
+                xn = 0.5 * (lo + hi);
             x = xn;
         }
         return hi;
@@ -367,6 +390,7 @@ static int voxel_face(void *user, cog_node *nint, const cog_node *n1, const cog_
         if (du[d] < 0 && f[d] == 0 && c[d] > 0)
             c[d]--;
     int32_t w = r0;
+    int widx = v->brick ? (int)cog_labelgrid_label_index(v->grid, r0) : -1;
     double t = 0;
     int entry_corner = 0;
     int64_t guard = (int64_t)v->ncell[0] + v->ncell[1] + v->ncell[2] + 8;
@@ -387,11 +411,17 @@ static int voxel_face(void *user, cog_node *nint, const cog_node *n1, const cog_
         base = cell_base(v, c);
         int same = 0;
         int32_t vals[8];
+        int loaded = 0;
         if (v->brick) {
-            load_corners(v, c, base, vals);
-            same = 1;
-            for (int q = 0; q < 8; q++)
-                same &= vals[q] == w;
+            if (cell_brick_label(v, c) == widx) {
+                same = 1;
+            } else {
+                load_corners(v, c, base, vals);
+                loaded = 1;
+                same = 1;
+                for (int q = 0; q < 8; q++)
+                    same &= vals[q] == w;
+            }
         } else if (is_uniform(v, base)) {
             /* Read the label at a corner shared with the previous cell: its
              * row is already in cache. */
@@ -400,7 +430,7 @@ static int voxel_face(void *user, cog_node *nint, const cog_node *n1, const cog_
         if (!same) {
             int32_t lab[8];
             int slot[8];
-            if (!v->brick)
+            if (!loaded)
                 load_corners(v, c, base, vals);
             int m = cell_labels(vals, lab, slot);
             /* Local parameter s = t' - t keeps every factor O(1). */
@@ -409,9 +439,17 @@ static int voxel_face(void *user, cog_node *nint, const cog_node *n1, const cog_
                 a0[d] = v->n[d] > 1 ? ua[d] + du[d] * t - c[d] : 0.0;
                 b0[d] = v->n[d] > 1 ? du[d] : 0.0;
             }
+            /* The weights sum to 1, so the current winner's cubic follows
+             * from the others' and its corners need no products. */
+            int wp = -1;
+            for (int r = 0; r < m; r++)
+                if (lab[r] == w)
+                    wp = r;
             cubic S[8];
-            memset(S, 0, sizeof S);
+            memset(S, 0, (size_t)m * sizeof *S);
             for (int q = 0; q < 8; q++) {
+                if (slot[q] == wp)
+                    continue;
                 double p0[3], p1[3];
                 for (int d = 0; d < 3; d++) {
                     int bit = (q >> d) & 1;
@@ -424,6 +462,13 @@ static int voxel_face(void *user, cog_node *nint, const cog_node *n1, const cog_
                 o->c[1] += q0 * p1[2] + q1 * p0[2];
                 o->c[2] += q1 * p1[2] + q2 * p0[2];
                 o->c[3] += q2 * p1[2];
+            }
+            if (wp >= 0) {
+                S[wp].c[0] = 1;
+                for (int r = 0; r < m; r++)
+                    if (r != wp)
+                        for (int k = 0; k < 4; k++)
+                            S[wp].c[k] -= S[r].c[k];
             }
             /* Winner at the entry of this cell, from the same polynomials. */
             int wi = 0;
@@ -971,6 +1016,27 @@ static cog_status build_bricks(cog_context *ctx, voxel_geom *v)
                 v->brick[bjk + (int64_t)(i >> 2) * 64 + (i & 3)] = (uint8_t)last_index;
             }
         }
+    v->brick_label = cog_alloc_array(ctx, nbricks, 1, false, "voxel geometry bricks", &st);
+    if (!v->brick_label)
+        return st;
+    /* Voxels of a brick beyond the grid's end stay 0 and are never read as
+     * corners; they must not make a brick look mixed either. */
+    for (size_t b = 0; b < nbricks; b++) {
+        int64_t bx = (int64_t)(b % (size_t)nb[0]), by = (int64_t)((b / (size_t)nb[0]) % (size_t)nb[1]),
+                bz = (int64_t)(b / ((size_t)nb[0] * (size_t)nb[1]));
+        const uint8_t *p = v->brick + 64 * b;
+        int lab = -1, mixed = 0;
+        for (int q = 0; q < 64 && !mixed; q++) {
+            int64_t x = 4 * bx + (q & 3), y = 4 * by + ((q >> 2) & 3), z = 4 * bz + (q >> 4);
+            if (x >= v->n[0] || y >= v->n[1] || z >= v->n[2])
+                continue;
+            if (lab < 0)
+                lab = p[q];
+            else if (p[q] != lab)
+                mixed = 1;
+        }
+        v->brick_label[b] = (uint8_t)(mixed || lab < 0 ? MIXED : lab);
+    }
     return COG_OK;
 }
 
@@ -985,6 +1051,7 @@ static void voxel_free(void *user)
     free(v->block_lab);
     free(v->uniform);
     free(v->brick);
+    free(v->brick_label);
     cog_labelgrid_free(v->owned);
     free(v);
 }
@@ -1021,7 +1088,7 @@ cog_status cog_voxel_geometry_create(cog_context *ctx, const cog_labelgrid *grid
     st = build_tuples(ctx, v);
     if (!st)
         st = build_blocks(ctx, v);
-    if (!st && grid->nlabel <= 256)
+    if (!st && grid->nlabel < MIXED)
         st = build_bricks(ctx, v);
     cog_geometry *g = NULL;
     if (!st)

@@ -353,11 +353,11 @@ static void test_rule_36_random_segments(void **state)
     cog_labelgrid *grid = tg_grid(24, 26, 25, balls_fn, &b);
     check_rule_36(grid, 50000, 6, 4);
     cog_labelgrid_free(grid);
-    /* More than 256 labels: the geometry reads the grid itself, not its
+    /* 255 labels or more: the geometry reads the grid itself, not its
      * compact brick copy. */
     uint64_t wide[2] = {6, 400};
     cog_labelgrid *many = tg_grid(16, 17, 15, random_fn, wide);
-    assert_true(many->nlabel > 256);
+    assert_true(many->nlabel >= 255);
     check_rule_36(many, 30000, 3, 5);
     tg_rng r = {8};
     int mismatch = 0;
