@@ -415,6 +415,8 @@ static int voxel_face(void *user, cog_node *nint, const cog_node *n1, const cog_
         if (v->brick) {
             if (cell_brick_label(v, c) == widx) {
                 same = 1;
+            } else if (is_uniform(v, base)) {
+                same = corner_label(v, c, base, entry_corner) == w;
             } else {
                 load_corners(v, c, base, vals);
                 loaded = 1;
