@@ -480,7 +480,8 @@ static int line_rec(const cog_geometry *g, const double (*v)[3], const cog_node 
         for (int k = 0; k < 3; k++)
             x[k] = (v[0][k] + v[1][k] + v[2][k]) / 3;
         /* The smallest triangle may hold the end of the line without a
-         * corner in the third region: look around it at growing scales. */
+         * corner in the third region: look around it at growing scales
+         * (around the centre, so that every direction is probed). */
         for (double sc = 2; r.n < 3 && sc <= 64; sc *= 2)
             for (int i = 0; i < 6; i++) {
                 double y[3], sg = i < 3 ? sc : -sc;
@@ -488,7 +489,10 @@ static int line_rec(const cog_geometry *g, const double (*v)[3], const cog_node 
                     y[k] = x[k] + sg * (v[i % 3][k] - x[k]);
                 regions_add(&r, cog_geometry_probe(g, &c, y, NULL));
             }
-        inner_line_point(g, out, x, &r, F, found);
+        /* The paper takes the centre of the smallest triangle; its entry
+         * point is as close to the line's end and lies exactly on the face,
+         * so the result stays on the boundary of the classification. */
+        inner_line_point(g, out, p->x, &r, F, found);
         return COG_HIT_INNER;
     }
     double w[6][3];
@@ -740,9 +744,11 @@ static int vertex_rec(const cog_geometry *g, const double (*v)[3], const cog_nod
                     y[k] = x[k] + sg * (v[i % 4][k] - x[k]);
                 regions_add(&r, cog_geometry_probe(g, &c, y, NULL));
             }
+        /* As for lines: the entry point, on the line, rather than the
+         * centre of the smallest tetrahedron. */
         double *vs = out->value;
         int32_t nv = out->nvalue;
-        cog_node_init(out, x[0], x[1], x[2]);
+        cog_node_init(out, p->x[0], p->x[1], p->x[2]);
         out->value = vs;
         out->nvalue = nv;
         g->region(g->user, out, NULL);
