@@ -446,6 +446,7 @@ typedef struct cog_mesh_stats {
     int64_t octree_cells, nodes, crossings, shifted, inserted, line_points, vertex_points;
     int64_t corrected;          /* points inserted by the correction */
     int64_t correction_left;    /* violations left when the budget ran out (then COG_PARTIAL) */
+    int64_t retagged;           /* sliver cells retagged so that interfaces are manifold */
     int64_t region_calls, face_calls;
     double seconds_refine, seconds_shift, seconds_delaunay, seconds_correct, seconds_tag,
         seconds_extract, seconds_quality, seconds_total;

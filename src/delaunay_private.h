@@ -119,6 +119,19 @@ static inline bool cog_dt3_cell_finite(const cog_dt3 *dt, cog_index c)
     return v[0] >= 0 && v[1] >= 0 && v[2] >= 0 && v[3] >= 0;
 }
 
+/* The 4 vertices and the 4 neighbour links (4*cell + facet) of slot c.
+ * Users go through these two, not through cv/cn, so that the storage
+ * layout may change. */
+static inline const cog_index *cog_dt3_cell_vertices(const cog_dt3 *dt, cog_index c)
+{
+    return dt->cv + 4 * (size_t)c;
+}
+
+static inline const cog_index *cog_dt3_cell_links(const cog_dt3 *dt, cog_index c)
+{
+    return dt->cn + 4 * (size_t)c;
+}
+
 /* A finite cell incident to vertex v (v itself, or the vertex it
  * duplicates), or COG_NONE if v is out of range. */
 cog_index cog_dt3_vertex_cell(const cog_dt3 *dt, cog_index v);
@@ -164,6 +177,16 @@ static inline bool cog_dt2_cell_finite(const cog_dt2 *dt, cog_index c)
 {
     const cog_index *v = dt->cv + 3 * (size_t)c;
     return v[0] >= 0 && v[1] >= 0 && v[2] >= 0;
+}
+
+static inline const cog_index *cog_dt2_cell_vertices(const cog_dt2 *dt, cog_index c)
+{
+    return dt->cv + 3 * (size_t)c;
+}
+
+static inline const cog_index *cog_dt2_cell_links(const cog_dt2 *dt, cog_index c)
+{
+    return dt->cn + 3 * (size_t)c;
 }
 
 cog_index cog_dt2_vertex_cell(const cog_dt2 *dt, cog_index v);

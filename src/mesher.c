@@ -60,14 +60,15 @@ static cog_index dt_nslot(const dt_any *t)
     return t->dim == 3 ? t->d3->nslot : t->d2->nslot;
 }
 
-static const cog_index *dt_cv(const dt_any *t)
+/* The K vertices and K neighbour links (K*cell + facet) of slot c. */
+static inline const cog_index *cell_v(const dt_any *t, cog_index c)
 {
-    return t->dim == 3 ? t->d3->cv : t->d2->cv;
+    return t->dim == 3 ? cog_dt3_cell_vertices(t->d3, c) : cog_dt2_cell_vertices(t->d2, c);
 }
 
-static const cog_index *dt_cn(const dt_any *t)
+static inline const cog_index *cell_n(const dt_any *t, cog_index c)
 {
-    return t->dim == 3 ? t->d3->cn : t->d2->cn;
+    return t->dim == 3 ? cog_dt3_cell_links(t->d3, c) : cog_dt2_cell_links(t->d2, c);
 }
 
 /* Live and finite: no free slot, no infinite vertex. */
@@ -150,12 +151,19 @@ static void centroid(const cog_octree *t, const cog_index *v, int K, double x[3]
             x[d] += t->node_xyz[3 * (size_t)v[i] + d] / K;
 }
 
-/* Tags every finite cell with the region of its centroid into *lab. */
+static int circumcentre(int dim, const double *const p[4], double c[3]);
+
+/* Tags every finite cell (§7.4): a cell with unshifted vertices lies on
+ * their side of the boundary, so it takes their region; only a cell whose
+ * vertices all lie on boundaries is tagged by a point inside it. Then a
+ * facet between cells of different tags never has an unshifted vertex: the
+ * interfaces of the mesh are made of boundary points only. (Unshifted
+ * vertices of different regions in one cell are what the correction
+ * removes; if any is left, the centroid decides.) */
 static cog_status tag(cog_context *ctx, cog_octree *t, dt_any *dt, int32_t **lab, size_t *cap)
 {
     int K = dt->K;
     cog_index nslot = dt_nslot(dt);
-    const cog_index *cv = dt_cv(dt);
     cog_status st = cog_grow(ctx, (void **)lab, cap, (size_t)nslot, sizeof **lab, "cell labels");
     if (st != COG_OK)
         return st;
@@ -163,12 +171,182 @@ static cog_status tag(cog_context *ctx, cog_octree *t, dt_any *dt, int32_t **lab
         (*lab)[c] = 0;
         if (!dt_finite(dt, c))
             continue;
+        const cog_index *v = cell_v(dt, c);
+        int32_t r = 0;
+        int state = 0; /* 0: no unshifted vertex, 1: one region, 2: conflict */
+        for (int i = 0; i < K; i++) {
+            if (t->node_flags[v[i]])
+                continue;
+            if (state == 0) {
+                r = t->node_region[v[i]];
+                state = 1;
+            } else if (t->node_region[v[i]] != r) {
+                state = 2;
+            }
+        }
+        if (state == 1) {
+            (*lab)[c] = r;
+            continue;
+        }
+        /* The circumcentre, a vertex of the Voronoi diagram, decides like
+         * in a restricted Delaunay triangulation: the interface facets are
+         * then those whose dual Voronoi edge crosses the boundary, which
+         * keeps the interface a manifold where centroids would flip from
+         * side to side along a curved boundary. Outside the box: the
+         * centroid. */
         double x[3];
-        centroid(t, cv + (size_t)K * c, K, x);
-        (*lab)[c] = region_at(t, x, cv[(size_t)K * c]);
+        centroid(t, v, K, x);
+        {
+            const double *p[4];
+            for (int i = 0; i < K; i++)
+                p[i] = t->node_xyz + 3 * (size_t)v[i];
+            double cc[3];
+            bool ok = circumcentre(t->lat.dim, p, cc);
+            for (int d = 0; d < t->lat.dim && ok; d++)
+                ok = cc[d] >= t->lat.lo[d] && cc[d] <= t->lat.hi[d];
+            if (ok)
+                memcpy(x, cc, sizeof x);
+        }
+        (*lab)[c] = region_at(t, x, v[0]);
         t->region_calls++;
     }
     return COG_OK;
+}
+
+/* ---- pinched interfaces ------------------------------------------------------ */
+
+/* Cells around the edge (a, b) of cell c in rotation order, into ring[];
+ * returns their number, or -1 if the edge reaches the hull or the ring is
+ * longer than max. */
+static int edge_ring(const dt_any *dt, cog_index c, cog_index a, cog_index b, cog_index *ring, int max)
+{
+    int n = 0;
+    cog_index x = c;
+    /* s: the vertex of x whose opposite facet leads on. */
+    cog_index s = COG_NONE;
+    for (int i = 0; i < 4; i++) {
+        cog_index v = cell_v(dt, c)[i];
+        if (v != a && v != b) {
+            s = v;
+            break;
+        }
+    }
+    do {
+        if (n == max)
+            return -1;
+        ring[n++] = x;
+        int is = -1;
+        for (int i = 0; i < 4; i++)
+            if (cell_v(dt, x)[i] == s)
+                is = i;
+        if (is < 0)
+            return -1;
+        cog_index nx = cell_n(dt, x)[is] / 4;
+        if (!dt_finite(dt, nx))
+            return -1;
+        /* The next s: the vertex of nx on the facet shared with x that is
+         * neither a nor b... that is, the vertex of x not in nx's facet: the
+         * vertex of x other than a, b, s. */
+        cog_index other = COG_NONE;
+        for (int i = 0; i < 4; i++) {
+            cog_index v = cell_v(dt, x)[i];
+            if (v != a && v != b && v != s)
+                other = v;
+        }
+        s = other;
+        x = nx;
+    } while (x != c);
+    return n;
+}
+
+static bool all_on_boundary(const cog_octree *t, const cog_index *v, int K)
+{
+    for (int i = 0; i < K; i++)
+        if (!t->node_flags[v[i]])
+            return false;
+    return true;
+}
+
+/* Interfaces of the mesh must be 2-manifolds: around an edge, the cells of
+ * one label form one fan. Cells of boundary points only (slivers along a
+ * curved interface, tagged by their centroid) can split a fan; then the
+ * shortest run of such cells between two runs of one label takes that
+ * label. Returns the number of cells retagged. */
+static int64_t repair_pinches(const cog_octree *t, const dt_any *dt, int32_t *lab)
+{
+    enum { MAXRING = 64 };
+    cog_index nslot = dt_nslot(dt);
+    int64_t changed = 0;
+    cog_index ring[MAXRING];
+    for (int pass = 0; pass < 4; pass++) {
+        int64_t before = changed;
+        for (cog_index c = 0; c < nslot; c++) {
+            if (!dt_finite(dt, c))
+                continue;
+            /* Only edges of interface facets of c matter. */
+            bool interface = false;
+            for (int j = 0; j < 4 && !interface; j++) {
+                cog_index nb = cell_n(dt, c)[j] / 4;
+                interface = dt_finite(dt, nb) && lab[nb] != lab[c];
+            }
+            if (!interface)
+                continue;
+            const cog_index *v = cell_v(dt, c);
+            for (int i = 0; i < 4; i++) {
+                for (int j = i + 1; j < 4; j++) {
+                    cog_index a = v[i], b = v[j];
+                    int n = edge_ring(dt, c, a, b, ring, MAXRING);
+                    if (n < 4)
+                        continue;
+                    /* Runs of equal labels, cyclically; start after a change. */
+                    int start = -1;
+                    for (int k = 0; k < n && start < 0; k++)
+                        if (lab[ring[k]] != lab[ring[(k + n - 1) % n]])
+                            start = k;
+                    if (start < 0)
+                        continue;
+                    int32_t rl[MAXRING];
+                    int rs[MAXRING], rn[MAXRING], nr = 0;
+                    for (int k = 0; k < n; k++) {
+                        int idx = (start + k) % n;
+                        if (k == 0 || lab[ring[idx]] != rl[nr - 1]) {
+                            rl[nr] = lab[ring[idx]];
+                            rs[nr] = idx;
+                            rn[nr] = 0;
+                            nr++;
+                        }
+                        rn[nr - 1]++;
+                    }
+                    /* A run whose two neighbouring runs carry the same label,
+                     * which also appears nowhere else... simplest sound rule:
+                     * the shortest run of boundary-only cells flanked by one
+                     * label on both sides, if that label has two runs. */
+                    int best = -1;
+                    for (int strict = 1; strict >= 0 && best < 0; strict--) {
+                        for (int r = 0; r < nr; r++) {
+                            int32_t left = rl[(r + nr - 1) % nr], right = rl[(r + 1) % nr];
+                            if (nr < 4 || left != right)
+                                continue;
+                            bool eligible = true;
+                            for (int k = 0; k < rn[r] && eligible && strict; k++)
+                                eligible = all_on_boundary(t, cell_v(dt, ring[(rs[r] + k) % n]), 4);
+                            if (eligible && (best < 0 || rn[r] < rn[best]))
+                                best = r;
+                        }
+                    }
+                    if (best < 0)
+                        continue;
+                    int32_t to = rl[(best + nr - 1) % nr];
+                    for (int k = 0; k < rn[best]; k++)
+                        lab[ring[(rs[best] + k) % n]] = to;
+                    changed += rn[best];
+                }
+            }
+        }
+        if (changed == before)
+            break;
+    }
+    return changed;
 }
 
 typedef struct fix_list {
@@ -177,8 +355,9 @@ typedef struct fix_list {
     size_t n, pcap, fcap;
 } fix_list;
 
-/* The first boundary crossing from node a towards x, if not too close to a
- * vertex of the cell v[K] (a point there would only make a sliver). */
+/* The first boundary crossing from node a towards x, unless a vertex of the
+ * cell v[K] is already there (within a hundredth of the finest lattice
+ * unit: the boundary passes through that vertex). */
 static cog_status add_fix(cog_context *ctx, cog_octree *t, fix_list *f, cog_index a, const double x[3],
                           int32_t xregion, const cog_index *v, int K)
 {
@@ -193,9 +372,10 @@ static cog_status add_fix(cog_context *ctx, cog_octree *t, fix_list *f, cog_inde
     t->face_calls++;
     if (!cog_geometry_face(t->geo, &ni, &na, &nb))
         return COG_OK;
-    double len2 = 0;
-    for (int d = 0; d < 3; d++)
-        len2 += (x[d] - xa[d]) * (x[d] - xa[d]);
+    double unit = t->lat.unit[0];
+    for (int d = 1; d < t->lat.dim; d++)
+        unit = fmin(unit, t->lat.unit[d]);
+    double len2 = 1e-4 * unit * unit / 0.0025;
     for (int i = 0; i < K; i++) {
         const double *y = t->node_xyz + 3 * (size_t)v[i];
         double d2 = 0;
@@ -213,41 +393,30 @@ static cog_status add_fix(cog_context *ctx, cog_octree *t, fix_list *f, cog_inde
     return COG_OK;
 }
 
-/* Boundary correction: a cell with an edge between two unshifted nodes of
- * different regions, or with an unshifted vertex whose region is not the
- * cell's, crosses a boundary without a node on it. The crossing is inserted
- * (Delaunay insertion is incremental) and the cells are tagged again, until
- * no violation is left or the budget is spent. Leaves the final tags in
- * *lab. */
-static cog_status correct(cog_context *ctx, cog_octree *t, dt_any *dt, int64_t budget, cog_mesh_stats *ms,
-                          int32_t **lab, size_t *lab_cap, double *seconds_tag)
+/* Boundary correction: an edge between two unshifted nodes of different
+ * regions crosses a boundary without a node on it; its crossing is inserted
+ * (Delaunay insertion is incremental), until no such edge is left or the
+ * budget is spent. */
+static cog_status correct(cog_context *ctx, cog_octree *t, dt_any *dt, int64_t budget, cog_mesh_stats *ms)
 {
     int K = dt->K;
-    cog_u64set seen = {0}, round_seen = {0};
+    cog_u64set seen = {0};
     fix_list f = {0};
     cog_status st = COG_OK;
-    for (int round = 0; st == COG_OK; round++) {
-        double t0 = now();
-        if ((st = tag(ctx, t, dt, lab, lab_cap)) != COG_OK)
-            break;
-        *seconds_tag += now() - t0;
-        if (round == 32)
-            break;
+    for (int round = 0; round < 32 && st == COG_OK; round++) {
         f.n = 0;
-        cog_u64set_free(&round_seen);
-        const cog_index *cv = dt_cv(dt);
-        cog_index nslot = dt_nslot(dt);
+            cog_index nslot = dt_nslot(dt);
         int64_t violations = 0;
         for (cog_index c = 0; c < nslot && st == COG_OK; c++) {
             if (!dt_finite(dt, c))
                 continue;
-            const cog_index *v = cv + (size_t)K * c;
+            const cog_index *v = cell_v(dt, c);
             for (int i = 0; i < K && st == COG_OK; i++) {
                 if (t->node_flags[v[i]])
                     continue;
                 for (int j = i + 1; j < K && st == COG_OK; j++) {
                     cog_index a = v[i] < v[j] ? v[i] : v[j], b = v[i] < v[j] ? v[j] : v[i];
-                    if (t->node_flags[b] || t->node_region[a] == t->node_region[b])
+                    if (t->node_flags[v[j]] || t->node_region[a] == t->node_region[b])
                         continue;
                     bool added;
                     st = cog_u64set_insert(ctx, &seen, ((uint64_t)(uint32_t)a << 32) | (uint32_t)b, &added);
@@ -256,19 +425,6 @@ static cog_status correct(cog_context *ctx, cog_octree *t, dt_any *dt, int64_t b
                     violations++;
                     if ((int64_t)f.n + ms->corrected < budget)
                         st = add_fix(ctx, t, &f, a, t->node_xyz + 3 * (size_t)b, t->node_region[b], v, K);
-                }
-                if (st == COG_OK && t->node_region[v[i]] != (*lab)[c]) {
-                    /* One fix per vertex and round: the cells around it change
-                     * with every insertion. */
-                    bool added;
-                    st = cog_u64set_insert(ctx, &round_seen, (uint64_t)(uint32_t)v[i], &added);
-                    if (st != COG_OK || !added)
-                        continue;
-                    violations++;
-                    double x[3];
-                    centroid(t, v, K, x);
-                    if ((int64_t)f.n + ms->corrected < budget)
-                        st = add_fix(ctx, t, &f, v[i], x, (*lab)[c], v, K);
                 }
             }
         }
@@ -289,7 +445,6 @@ static cog_status correct(cog_context *ctx, cog_octree *t, dt_any *dt, int64_t b
         ms->corrected += (int64_t)f.n;
     }
     cog_u64set_free(&seen);
-    cog_u64set_free(&round_seen);
     free(f.pts);
     free(f.father);
     return st;
@@ -436,7 +591,6 @@ static cog_status extract(cog_context *ctx, extract_state *s, cog_mesh *m)
     dt_any *dt = s->dt;
     int K = dt->K, dim = dt->dim;
     cog_index nslot = dt_nslot(dt);
-    const cog_index *cv = dt_cv(dt), *cn = dt_cn(dt);
     const int32_t *lab = s->slot_label;
     cog_status st = COG_OK;
     cog_index *vmap = NULL, *cmap = NULL;
@@ -455,7 +609,7 @@ static cog_status extract(cog_context *ctx, extract_state *s, cog_mesh *m)
             continue;
         cmap[c] = ncell++;
         for (int i = 0; i < K; i++)
-            vmap[cv[K * (size_t)c + i]] = 0;
+            vmap[cell_v(dt, c)[i]] = 0;
     }
     if (ncell == 0) {
         st = cog_fail(ctx, COG_ERR_ARG,
@@ -485,7 +639,7 @@ static cog_status extract(cog_context *ctx, extract_state *s, cog_mesh *m)
         if (cmap[c] == COG_NONE)
             continue;
         for (int i = 0; i < K; i++)
-            m->cells[(size_t)K * cmap[c] + i] = vmap[cv[K * (size_t)c + i]];
+            m->cells[(size_t)K * cmap[c] + i] = vmap[cell_v(dt, c)[i]];
         m->cell_label[cmap[c]] = lab[c];
     }
 
@@ -516,7 +670,7 @@ static cog_status extract(cog_context *ctx, extract_state *s, cog_mesh *m)
         if (cmap[c] == COG_NONE)
             continue;
         for (int j = 0; j < K; j++) {
-            cog_index link = cn[K * (size_t)c + j], n = link / K;
+            cog_index link = cell_n(dt, c)[j], n = link / K;
             int32_t la = lab[c], lb;
             if (!dt_finite(dt, n)) {
                 lb = COG_LABEL_OUTSIDE;
@@ -530,7 +684,7 @@ static cog_status extract(cog_context *ctx, extract_state *s, cog_mesh *m)
                 (st = cog_grow(ctx, (void **)&m->facet_labels, &cap_fl, 2 * ((size_t)nf + 1), sizeof *m->facet_labels, "facets")) != COG_OK)
                 goto fail;
             for (int i = 0; i < dim; i++)
-                m->facets[(size_t)dim * nf + i] = vmap[cv[K * (size_t)c + (dim == 3 ? f3[j][i] : f2[j][i])]];
+                m->facets[(size_t)dim * nf + i] = vmap[cell_v(dt, c)[(dim == 3 ? f3[j][i] : f2[j][i])]];
             m->facet_labels[2 * (size_t)nf] = la;
             m->facet_labels[2 * (size_t)nf + 1] = lb;
             int32_t face = COG_NONE;
@@ -650,19 +804,18 @@ static void quality(extract_state *s, cog_mesh *m)
     dt_any *dt = s->dt;
     int K = dt->K, dim = dt->dim;
     cog_index nslot = dt_nslot(dt);
-    const cog_index *cv = dt_cv(dt), *cn = dt_cn(dt);
     const double *X = s->t->node_xyz;
     /* Empty circumspheres over all finite cells, exact. */
     int64_t bad = 0;
     for (cog_index c = 0; c < nslot; c++) {
         if (!dt_finite(dt, c))
             continue;
-        const cog_index *v = cv + (size_t)K * c;
+        const cog_index *v = cell_v(dt, c);
         for (int j = 0; j < K; j++) {
-            cog_index link = cn[(size_t)K * c + j], n = link / K, i = link % K;
+            cog_index link = cell_n(dt, c)[j], n = link / K, i = link % K;
             if (n < c || !dt_finite(dt, n))
                 continue;
-            const double *e = X + 3 * (size_t)cv[(size_t)K * n + i];
+            const double *e = X + 3 * (size_t)cell_v(dt, n)[i];
             int r;
             if (dim == 3) {
                 r = cog_insphere(X + 3 * (size_t)v[0], X + 3 * (size_t)v[1], X + 3 * (size_t)v[2], X + 3 * (size_t)v[3], e);
@@ -790,10 +943,16 @@ cog_status cog_mesh_generate(cog_context *ctx, const cog_geometry *g, const cog_
 
     int64_t budget = opt->correction_budget > 0 ? opt->correction_budget
                    : opt->correction_budget < 0 ? 0 : (int64_t)lattice_nodes + 1000;
-    size_t labels_cap = 0;
-    if ((st = correct(ctx, &t, &dt, budget, ms, &labels, &labels_cap, &ms->seconds_tag)) != COG_OK)
+    if ((st = correct(ctx, &t, &dt, budget, ms)) != COG_OK)
         goto done;
-    ms->seconds_correct = now() - t1 - ms->seconds_tag;
+    ms->seconds_correct = now() - t1;
+    t1 = now();
+    size_t labels_cap = 0;
+    if ((st = tag(ctx, &t, &dt, &labels, &labels_cap)) != COG_OK)
+        goto done;
+    if (g->dim == 3)
+        ms->retagged = repair_pinches(&t, &dt, labels);
+    ms->seconds_tag = now() - t1;
     t1 = now();
 
     extract_state es = {.geo = g, .t = &t, .dt = &dt, .slot_label = labels, .o = opt};

@@ -287,6 +287,45 @@ static cog_status shift_cell_vertex(cog_context *ctx, shift_state *s, const cog_
     return COG_OK;
 }
 
+/* A node closer to a boundary than a small fraction of the finest lattice
+ * unit, yet on no crossing edge (the boundary passes by it tangentially),
+ * is snapped onto it: left where it is, it would later ask for a boundary
+ * point next to itself, a sliver in the making. */
+static void snap_close_nodes(shift_state *s)
+{
+    cog_octree *t = s->t;
+    const cog_lattice *L = &t->lat;
+    cog_index n = t->nnode;
+    for (cog_index v = 0; v < n; v++) {
+        if (t->node_flags[v])
+            continue;
+        cog_node nv;
+        lattice_node(t, v, &nv);
+        for (int d = 0; d < L->dim; d++) {
+            bool moved = false;
+            for (int side = -1; side <= 1 && !moved; side += 2) {
+                cog_node np, ni;
+                double y[3] = {nv.x[0], nv.x[1], nv.x[2]};
+                y[d] += side * 0.05 * L->unit[d];
+                if (y[d] < L->lo[d] || y[d] > L->hi[d])
+                    continue;
+                cog_node_init(&np, y[0], y[1], y[2]);
+                t->region_calls++;
+                if (cog_geometry_region(t->geo, &np, &nv) == nv.region)
+                    continue;
+                cog_node_init(&ni, 0, 0, 0);
+                t->face_calls++;
+                if (cog_geometry_face(t->geo, &ni, &nv, &np)) {
+                    move_node(s, v, ni.x);
+                    moved = true;
+                }
+            }
+            if (moved)
+                break;
+        }
+    }
+}
+
 cog_status cog_shift(cog_context *ctx, cog_octree *t, cog_shift_stats *stats)
 {
     memset(stats, 0, sizeof *stats);
@@ -368,5 +407,7 @@ cog_status cog_shift(cog_context *ctx, cog_octree *t, cog_shift_stats *stats)
             len = fmin(len, ldexp(L->unit[d], t->cell_ex[3 * (size_t)c + d]));
         st = shift_cell_vertex(ctx, &s, cn, len);
     }
+    if (st == COG_OK)
+        snap_close_nodes(&s);
     return st;
 }
