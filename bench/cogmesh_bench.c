@@ -11,6 +11,8 @@ int bench_geometry(int argc, char **argv);
 int bench_delaunay(int argc, char **argv);
 int bench_delaunay2(int argc, char **argv);
 int bench_delaunay_gen(int argc, char **argv);
+int bench_mesh(int argc, char **argv);
+int bench_meshstats(int argc, char **argv);
 
 typedef struct subcommand {
     const char *name;
@@ -24,6 +26,8 @@ static const subcommand commands[] = {
     {"delaunay", bench_delaunay, "delaunay FILE: 3D Delaunay of float64 xyz triples"},
     {"delaunay2", bench_delaunay2, "delaunay2 FILE: 2D Delaunay of float64 xy pairs"},
     {"delaunay-gen", bench_delaunay_gen, "delaunay-gen KIND N FILE: write a point file"},
+    {"mesh", bench_mesh, "mesh --shape S --n N [--size H] [--boundary-size H]: mesh a synthetic volume"},
+    {"meshstats", bench_meshstats, "meshstats --shape S --n N FILE: the same figures for a peer's mesh"},
 };
 
 int main(int argc, char **argv)

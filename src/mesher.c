@@ -89,18 +89,24 @@ static cog_status dt_insert_nodes(cog_context *ctx, dt_any *dt, const cog_octree
     if (n == 0)
         return COG_OK;
     const cog_index *hint = use_hints ? t->node_father + first : NULL;
-    if (dt->dim == 3)
-        return cog_dt3_insert(ctx, dt->d3, n, t->node_xyz + 3 * (size_t)first, hint, NULL);
+    int D = dt->dim;
     cog_status st;
-    double *xy = cog_alloc_array(ctx, 2 * n, sizeof *xy, false, "Delaunay points", &st);
-    if (!xy)
+    double *p = cog_alloc_array(ctx, (size_t)D * n, sizeof *p, false, "Delaunay points", &st);
+    if (!p)
         return st;
+    /* In lattice units: a similarity, so the same triangulation, and the
+     * lattice points are exact integers (the far faces of the box aside). */
+    const cog_lattice *L = &t->lat;
     for (size_t i = 0; i < n; i++) {
-        xy[2 * i] = t->node_xyz[3 * (first + i)];
-        xy[2 * i + 1] = t->node_xyz[3 * (first + i) + 1];
+        size_t v = first + i;
+        for (int d = 0; d < D; d++) {
+            int32_t ijk = t->node_ijk[3 * v + d];
+            p[D * i + d] = t->node_flags[v] || ijk >= L->n[d] ? (t->node_xyz[3 * v + d] - L->lo[d]) / L->unit[d]
+                                                               : (double)ijk;
+        }
     }
-    st = cog_dt2_insert(ctx, dt->d2, n, xy, hint, NULL);
-    free(xy);
+    st = D == 3 ? cog_dt3_insert(ctx, dt->d3, n, p, hint, NULL) : cog_dt2_insert(ctx, dt->d2, n, p, hint, NULL);
+    free(p);
     return st;
 }
 
@@ -272,9 +278,15 @@ static bool all_on_boundary(const cog_octree *t, const cog_index *v, int K)
  * curved interface, tagged by their centroid) can split a fan; then the
  * shortest run of such cells between two runs of one label takes that
  * label. Returns the number of cells retagged. */
-static int64_t repair_pinches(const cog_octree *t, const dt_any *dt, int32_t *lab)
+static int64_t repair_pinches(cog_context *ctx, const cog_octree *t, const dt_any *dt, int32_t *lab)
 {
-    enum { MAXRING = 64 };
+    enum { MAXRING = 256 };
+    /* A retagged cell is not retagged again: two pinches sharing cells would
+     * otherwise trade them back and forth. */
+    cog_status st;
+    uint8_t *frozen = cog_alloc_array(ctx, (size_t)dt_nslot(dt), 1, true, "retagging", &st);
+    if (!frozen)
+        return 0;
     cog_index nslot = dt_nslot(dt);
     int64_t changed = 0;
     cog_index ring[MAXRING];
@@ -296,8 +308,9 @@ static int64_t repair_pinches(const cog_octree *t, const dt_any *dt, int32_t *la
                 for (int j = i + 1; j < 4; j++) {
                     cog_index a = v[i], b = v[j];
                     int n = edge_ring(dt, c, a, b, ring, MAXRING);
-                    if (n < 4)
+                    if (n < 4) {
                         continue;
+                    }
                     /* Runs of equal labels, cyclically; start after a change. */
                     int start = -1;
                     for (int k = 0; k < n && start < 0; k++)
@@ -328,8 +341,10 @@ static int64_t repair_pinches(const cog_octree *t, const dt_any *dt, int32_t *la
                             if (nr < 4 || left != right)
                                 continue;
                             bool eligible = true;
-                            for (int k = 0; k < rn[r] && eligible && strict; k++)
-                                eligible = all_on_boundary(t, cell_v(dt, ring[(rs[r] + k) % n]), 4);
+                            for (int k = 0; k < rn[r] && eligible; k++) {
+                                cog_index x = ring[(rs[r] + k) % n];
+                                eligible = !frozen[x] && (!strict || all_on_boundary(t, cell_v(dt, x), 4));
+                            }
                             if (eligible && (best < 0 || rn[r] < rn[best]))
                                 best = r;
                         }
@@ -337,8 +352,10 @@ static int64_t repair_pinches(const cog_octree *t, const dt_any *dt, int32_t *la
                     if (best < 0)
                         continue;
                     int32_t to = rl[(best + nr - 1) % nr];
-                    for (int k = 0; k < rn[best]; k++)
+                    for (int k = 0; k < rn[best]; k++) {
                         lab[ring[(rs[best] + k) % n]] = to;
+                        frozen[ring[(rs[best] + k) % n]] = 1;
+                    }
                     changed += rn[best];
                 }
             }
@@ -346,6 +363,130 @@ static int64_t repair_pinches(const cog_octree *t, const dt_any *dt, int32_t *la
         if (changed == before)
             break;
     }
+    free(frozen);
+    return changed;
+}
+
+/* The same around a vertex: the cells of one label in its star must be one
+ * face-connected group, else two cones of the label touch at the vertex.
+ * The smallest group takes the label around it. */
+static int64_t repair_vertex_pinches(cog_context *ctx, const cog_octree *t, const dt_any *dt, int32_t *lab)
+{
+    enum { MAXSTAR = 512 };
+    cog_index nslot = dt_nslot(dt);
+    cog_status st;
+    uint8_t *seen = cog_alloc_array(ctx, (size_t)t->nnode, 1, true, "retagging", &st);
+    if (!seen)
+        return 0;
+    cog_index star[MAXSTAR], comp[MAXSTAR], queue[MAXSTAR];
+    int64_t changed = 0;
+    for (cog_index c = 0; c < nslot; c++) {
+        if (!dt_finite(dt, c))
+            continue;
+        bool interface = false;
+        for (int j = 0; j < 4 && !interface; j++) {
+            cog_index nb = cell_n(dt, c)[j] / 4;
+            interface = dt_finite(dt, nb) && lab[nb] != lab[c];
+        }
+        if (!interface)
+            continue;
+        for (int iv = 0; iv < 4; iv++) {
+            cog_index v = cell_v(dt, c)[iv];
+            if (seen[v])
+                continue;
+            seen[v] = 1;
+            /* The star of v: cells through facets containing v. */
+            int ns = 0;
+            bool open = false;
+            star[ns++] = c;
+            for (int h = 0; h < ns && !open; h++) {
+                cog_index x = star[h];
+                for (int j = 0; j < 4; j++) {
+                    if (cell_v(dt, x)[j] == v)
+                        continue;
+                    cog_index nb = cell_n(dt, x)[j] / 4;
+                    if (!dt_finite(dt, nb)) {
+                        open = true;
+                        break;
+                    }
+                    bool have = false;
+                    for (int k = 0; k < ns && !have; k++)
+                        have = star[k] == nb;
+                    if (!have) {
+                        if (ns == MAXSTAR) {
+                            open = true;
+                            break;
+                        }
+                        star[ns++] = nb;
+                    }
+                }
+            }
+            if (open)
+                continue;
+            /* Groups of equal labels within the star. */
+            for (int k = 0; k < ns; k++)
+                comp[k] = -1;
+            int ngroup = 0, group_size[MAXSTAR];
+            int32_t group_label[MAXSTAR];
+            for (int k = 0; k < ns; k++) {
+                if (comp[k] >= 0)
+                    continue;
+                int qh = 0, qt = 0;
+                queue[qt++] = k;
+                comp[k] = ngroup;
+                while (qh < qt) {
+                    cog_index x = star[queue[qh++]];
+                    for (int j = 0; j < 4; j++) {
+                        if (cell_v(dt, x)[j] == v)
+                            continue;
+                        cog_index nb = cell_n(dt, x)[j] / 4;
+                        for (int m = 0; m < ns; m++)
+                            if (star[m] == nb && comp[m] < 0 && lab[nb] == lab[star[k]]) {
+                                comp[m] = ngroup;
+                                queue[qt++] = m;
+                            }
+                    }
+                }
+                group_label[ngroup] = lab[star[k]];
+                group_size[ngroup] = qt;
+                ngroup++;
+            }
+            /* A label split into several groups: retag its smallest group. */
+            int victim = -1;
+            for (int gi = 0; gi < ngroup; gi++)
+                for (int gj = 0; gj < ngroup; gj++)
+                    if (gi != gj && group_label[gi] == group_label[gj] &&
+                        (victim < 0 || group_size[gi] < group_size[victim]))
+                        victim = gi;
+            if (victim < 0)
+                continue;
+            /* Its new label: the most frequent label of the cells next to it. */
+            int32_t best = group_label[victim];
+            int best_count = 0;
+            for (int k = 0; k < ns; k++) {
+                if (comp[k] != victim)
+                    continue;
+                for (int j = 0; j < 4; j++) {
+                    cog_index nb = cell_n(dt, star[k])[j] / 4;
+                    if (!dt_finite(dt, nb) || lab[nb] == group_label[victim])
+                        continue;
+                    int count = 0;
+                    for (int m = 0; m < ns; m++)
+                        count += comp[m] >= 0 && lab[star[m]] == lab[nb];
+                    if (count > best_count) {
+                        best_count = count;
+                        best = lab[nb];
+                    }
+                }
+            }
+            for (int k = 0; k < ns; k++)
+                if (comp[k] == victim) {
+                    lab[star[k]] = best;
+                    changed++;
+                }
+        }
+    }
+    free(seen);
     return changed;
 }
 
@@ -804,8 +945,10 @@ static void quality(extract_state *s, cog_mesh *m)
     dt_any *dt = s->dt;
     int K = dt->K, dim = dt->dim;
     cog_index nslot = dt_nslot(dt);
-    const double *X = s->t->node_xyz;
-    /* Empty circumspheres over all finite cells, exact. */
+    /* Empty circumspheres over all finite cells, exact, on the points as the
+     * kernel has them (in lattice units). */
+    const double *X = dim == 3 ? dt->d3->xyz : NULL;
+    const double *Y = dim == 2 ? dt->d2->xy : NULL;
     int64_t bad = 0;
     for (cog_index c = 0; c < nslot; c++) {
         if (!dt_finite(dt, c))
@@ -815,15 +958,14 @@ static void quality(extract_state *s, cog_mesh *m)
             cog_index link = cell_n(dt, c)[j], n = link / K, i = link % K;
             if (n < c || !dt_finite(dt, n))
                 continue;
-            const double *e = X + 3 * (size_t)cell_v(dt, n)[i];
+            cog_index w = cell_v(dt, n)[i];
             int r;
-            if (dim == 3) {
-                r = cog_insphere(X + 3 * (size_t)v[0], X + 3 * (size_t)v[1], X + 3 * (size_t)v[2], X + 3 * (size_t)v[3], e);
-            } else {
-                double a[2] = {X[3 * (size_t)v[0]], X[3 * (size_t)v[0] + 1]}, b[2] = {X[3 * (size_t)v[1]], X[3 * (size_t)v[1] + 1]},
-                       cc[2] = {X[3 * (size_t)v[2]], X[3 * (size_t)v[2] + 1]}, d[2] = {e[0], e[1]};
-                r = cog_incircle(a, b, cc, d);
-            }
+            if (dim == 3)
+                r = cog_insphere(X + 3 * (size_t)v[0], X + 3 * (size_t)v[1], X + 3 * (size_t)v[2],
+                                 X + 3 * (size_t)v[3], X + 3 * (size_t)w);
+            else
+                r = cog_incircle(Y + 2 * (size_t)v[0], Y + 2 * (size_t)v[1], Y + 2 * (size_t)v[2],
+                                 Y + 2 * (size_t)w);
             bad += r > 0;
         }
     }
@@ -951,7 +1093,9 @@ cog_status cog_mesh_generate(cog_context *ctx, const cog_geometry *g, const cog_
     if ((st = tag(ctx, &t, &dt, &labels, &labels_cap)) != COG_OK)
         goto done;
     if (g->dim == 3)
-        ms->retagged = repair_pinches(&t, &dt, labels);
+        ms->retagged = repair_pinches(ctx, &t, &dt, labels);
+    if (g->dim == 3)
+        ms->retagged += repair_vertex_pinches(ctx, &t, &dt, labels);
     ms->seconds_tag = now() - t1;
     t1 = now();
 

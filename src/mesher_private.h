@@ -4,13 +4,19 @@
  * their regions and shifts (shift.c), and the pipeline that turns them into
  * a Delaunay mesh (mesher.c). Not part of the public interface.
  *
- * The lattice: in axis d the box [lo_d, hi_d] holds m_d root cells, each
- * 2^K_d lattice units long; a unit is unit_d physical lengths, and the
- * finest edge (one unit) is at most the interface size of that axis. A cell
- * is a box [lo, lo + 2^ex) in lattice coordinates, split in one axis at a
- * time into two halves (edges, not cells, are refined: a cell can be fine in
- * z and coarse in x). Nodes are lattice points, deduplicated exactly through
- * a hash of their coordinates.
+ * The lattice: one unit u in every axis (the smallest interface size), so
+ * that lattice points are integers in units of u and the Delaunay kernel,
+ * which sees the points scaled by 1/u (a similarity: the same
+ * triangulation), decides the massively cospherical octree configurations
+ * on its exact integer path. Lattice point i along axis d sits at
+ * lo_d + i u, except i = n_d, the last one, which is hi_d: the box is not a
+ * whole number of units long, and the last interval is shorter. Root cells
+ * are 2^K_d units long (m_d of them cover the box; those reaching past hi_d
+ * are clamped to it), and a cell is split in one axis at a time into two
+ * halves (edges, not cells, are refined: a cell can be fine in z and coarse
+ * in x) down to 2^f_d units, at most the interface size of that axis. A
+ * half that lies beyond hi_d is absent. Nodes are lattice points,
+ * deduplicated exactly through a hash of their (clamped) coordinates.
  */
 #ifndef COG_MESHER_PRIVATE_H
 #define COG_MESHER_PRIVATE_H
@@ -20,6 +26,8 @@
 #include <stdbool.h>
 #include <stdint.h>
 
+#define COG_CELL_ABSENT ((cog_index)-2)
+
 /* Node flags. */
 #define COG_NODE_SHIFTED 1u   /* moved onto a boundary (face, line or vertex) */
 #define COG_NODE_INSERTED 2u  /* not a lattice point: a boundary point added */
@@ -27,10 +35,11 @@
 typedef struct cog_lattice {
     int dim;
     double lo[3], hi[3];
-    double unit[3];           /* physical length of one lattice unit */
+    double unit[3];           /* physical length of one lattice unit (u, all axes) */
     int32_t m[3];             /* root cells per axis */
     int32_t K[3];             /* root cells are 2^K units long */
-    int32_t n[3];             /* lattice extent m * 2^K (units) */
+    int32_t f[3];             /* the finest cells are 2^f units long */
+    int32_t n[3];             /* index of the last lattice point, at hi */
     double hb[3];             /* interface size per axis */
 } cog_lattice;
 
@@ -58,7 +67,8 @@ typedef struct cog_octree {
     size_t cell_cap;
     int32_t *cell_lo;         /* [3*cap] lattice corner */
     int8_t *cell_ex;          /* [3*cap] size exponents */
-    cog_index *cell_child;    /* [cap] first child, COG_NONE for a leaf */
+    cog_index *cell_child;    /* [cap] first child, COG_NONE for a leaf,
+                                 COG_CELL_ABSENT for a half beyond the box */
 
     /* Nodes: lattice points in creation order (coarse before fine). */
     cog_index nnode;
@@ -93,14 +103,18 @@ static inline uint64_t cog_lattice_key(int32_t i, int32_t j, int32_t k)
     return ((uint64_t)(uint32_t)i << 42) | ((uint64_t)(uint32_t)j << 21) | (uint64_t)(uint32_t)k;
 }
 
+/* Clamps lattice coordinates to the box. */
+static inline void cog_lattice_clamp(const cog_lattice *lat, int32_t ijk[3])
+{
+    for (int d = 0; d < 3; d++)
+        if (ijk[d] > lat->n[d])
+            ijk[d] = lat->n[d];
+}
+
 static inline void cog_lattice_point(const cog_lattice *lat, const int32_t ijk[3], double x[3])
 {
     for (int d = 0; d < 3; d++)
-        x[d] = d < lat->dim ? lat->lo[d] + lat->unit[d] * ijk[d] : 0.0;
-    /* The far box faces exactly, whatever the rounding of unit. */
-    for (int d = 0; d < lat->dim; d++)
-        if (ijk[d] == lat->n[d])
-            x[d] = lat->hi[d];
+        x[d] = d >= lat->dim ? 0.0 : ijk[d] >= lat->n[d] ? lat->hi[d] : lat->lo[d] + lat->unit[d] * ijk[d];
 }
 
 /* Sets up the lattice for the geometry's box: interface sizes hb[] per axis

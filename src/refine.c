@@ -130,6 +130,12 @@ cog_status cog_lattice_init(cog_context *ctx, cog_lattice *lat, const cog_geomet
         lat->lo[d] = geo->lo[d];
         lat->hi[d] = geo->hi[d];
     }
+    double u = INFINITY;
+    for (int d = 0; d < lat->dim; d++) {
+        if (!(hb[d] > 0) || !(size > 0) || !isfinite(hb[d]) || !isfinite(size))
+            return cog_fail(ctx, COG_ERR_ARG, "mesher: expected positive sizes, found %g and %g", hb[d], size);
+        u = fmin(u, hb[d]);
+    }
     for (int d = 0; d < lat->dim; d++) {
         double len = geo->hi[d] - geo->lo[d];
         if (!(len > 0) || !isfinite(len))
@@ -137,30 +143,24 @@ cog_status cog_lattice_init(cog_context *ctx, cog_lattice *lat, const cog_geomet
                             "mesher: expected a domain of positive extent along %c, found %g to %g "
                             "(an image needs at least two voxels along each axis)",
                             axis[d], geo->lo[d], geo->hi[d]);
-        if (!(hb[d] > 0) || !(size > 0))
-            return cog_fail(ctx, COG_ERR_ARG, "mesher: expected positive sizes, found %g and %g", hb[d], size);
-        double mm = ceil(len / size - 1e-9);
-        if (mm < 1)
-            mm = 1;
-        if (mm > 65536)
-            return cog_fail(ctx, COG_ERR_LIMIT,
-                            "mesher: a maximal edge length of %g gives %.0f root cells along %c; expected at "
-                            "most 65536 (raise --size)",
-                            size, mm, axis[d]);
-        double root = len / mm;
-        int32_t K = 0;
-        while (root / ldexp(1.0, K) > hb[d] * (1 + 1e-9))
+        double units = ceil(len / u - 1e-9);
+        int32_t f = 0, K = 0;
+        while (ldexp(u, f + 1) <= hb[d] * (1 + 1e-9))
+            f++;
+        K = f;
+        while (ldexp(u, K) < size * (1 - 1e-9) && ldexp(1.0, K) < units)
             K++;
-        double units = mm * ldexp(1.0, K);
-        if (units >= (double)(1 << 21))
+        double mm = ceil(units / ldexp(1.0, K));
+        if (units >= (double)(1 << 21) || mm * ldexp(1.0, K) >= (double)(1 << 21))
             return cog_fail(ctx, COG_ERR_LIMIT,
-                            "mesher: an interface size of %g along %c needs %.0f lattice units; expected at "
+                            "mesher: an interface size of %g needs %.0f lattice units along %c; expected at "
                             "most 2097151 (raise --boundary-size)",
-                            hb[d], axis[d], units);
+                            u, units, axis[d]);
         lat->m[d] = (int32_t)mm;
         lat->K[d] = K;
+        lat->f[d] = f;
         lat->n[d] = (int32_t)units;
-        lat->unit[d] = len / units;
+        lat->unit[d] = u;
         lat->hb[d] = hb[d];
     }
     for (int d = lat->dim; d < 3; d++)
@@ -345,7 +345,7 @@ static cog_status collect(cog_context *ctx, const cog_octree *t, cog_index c, co
             if (st != COG_OK)
                 return st;
             (*out)[(*n)++] = x;
-        } else {
+        } else if (ch >= 0) {
             stack[top++] = ch + 1;
             stack[top++] = ch;
         }
@@ -422,10 +422,15 @@ static cog_status split(cog_context *ctx, refine_state *s, cog_index c, int axis
     t->cell_child[c] = a;
     if ((st = push(ctx, s, a)) != COG_OK)
         return st;
+    if (t->cell_lo[3 * (size_t)b + axis] >= t->lat.n[axis]) {
+        t->cell_child[b] = COG_CELL_ABSENT;
+        return COG_OK;
+    }
     return push(ctx, s, b);
 }
 
-/* Corner q of cell c: bit d of q selects the upper side in axis d. */
+/* Corner q of cell c: bit d of q selects the upper side in axis d;
+ * clamped to the box. */
 static void corner_ijk(const cog_octree *t, cog_index c, int q, int32_t ijk[3])
 {
     for (int d = 0; d < 3; d++) {
@@ -433,6 +438,7 @@ static void corner_ijk(const cog_octree *t, cog_index c, int q, int32_t ijk[3])
         if (d < t->lat.dim && ((q >> d) & 1))
             ijk[d] += 1 << t->cell_ex[3 * (size_t)c + d];
     }
+    cog_lattice_clamp(&t->lat, ijk);
 }
 
 static void lattice_box(const cog_octree *t, const int32_t a[3], const int32_t b[3], double lo[3], double hi[3])
@@ -513,9 +519,19 @@ static cog_status decide(cog_context *ctx, refine_state *s, cog_index c, int *ax
         reg[q] = t->node_region[node[q]];
     }
     const int8_t *ex = t->cell_ex + 3 * (size_t)c;
+    /* Physical edge lengths (a cell at the far box faces is clamped). */
     double e[3] = {0, 0, 0};
+    {
+        double x0[3], x1[3];
+        cog_lattice_point(L, t->node_ijk + 3 * (size_t)node[0], x0);
+        cog_lattice_point(L, t->node_ijk + 3 * (size_t)node[ncorner - 1], x1);
+        for (int d = 0; d < dim; d++)
+            e[d] = x1[d] - x0[d];
+    }
+    /* Axes that may still be split. */
+    bool can[3] = {false, false, false};
     for (int d = 0; d < dim; d++)
-        e[d] = ldexp(L->unit[d], ex[d]);
+        can[d] = ex[d] > L->f[d];
 
     bool differ = false;
     for (int q = 1; q < ncorner; q++)
@@ -544,7 +560,7 @@ static cog_status decide(cog_context *ctx, refine_state *s, cog_index c, int *ax
     }
     int best = -1;
     for (int d = 0; d < dim; d++)
-        if (ex[d] > 0 && e[d] > h * (1 + 1e-9) && (best < 0 || e[d] > e[best]))
+        if (can[d] && e[d] > h * (1 + 1e-9) && (best < 0 || e[d] > e[best]))
             best = d;
     if (best >= 0) {
         *axis_out = best;
@@ -555,7 +571,7 @@ static cog_status decide(cog_context *ctx, refine_state *s, cog_index c, int *ax
         /* Candidates: axes along which labels change within the cell. */
         bool cand[3] = {false, false, false};
         for (int d = 0; d < dim; d++) {
-            if (ex[d] == 0)
+            if (!can[d])
                 continue;
             if (p->isotropic) {
                 cand[d] = true;
@@ -587,7 +603,7 @@ static cog_status decide(cog_context *ctx, refine_state *s, cog_index c, int *ax
             }
         }
         for (int d = 0; d < dim; d++) {
-            bool ok = cand[d] || (missing && ex[d] > 0);
+            bool ok = cand[d] || (missing && can[d]);
             if (ok && (best < 0 || e[d] / L->hb[d] > e[best] / L->hb[best]))
                 best = d;
         }
@@ -605,7 +621,7 @@ static cog_status decide(cog_context *ctx, refine_state *s, cog_index c, int *ax
             if (e[d] > e[hi])
                 hi = d;
         }
-        if (ex[hi] > 0 && e[hi] > p->max_aspect * e[lo] * (1 + 1e-9))
+        if (can[hi] && e[hi] > p->max_aspect * e[lo] * (1 + 1e-9))
             *axis_out = hi;
     }
     return COG_OK;
@@ -631,7 +647,7 @@ static cog_status balance(cog_context *ctx, refine_state *s, cog_index c)
                     hi[a] = lo[a];
                     lo[a] -= 1;
                 } else {
-                    if (hi[a] == L->n[a])
+                    if (hi[a] >= L->n[a])
                         break;
                     lo[a] = hi[a];
                     hi[a] += 1;

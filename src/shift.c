@@ -140,15 +140,19 @@ static cog_status shift_edge(cog_context *ctx, shift_state *s, cog_index a, cog_
     return st;
 }
 
-/* Splits the edge from ijk a along axis d of length 2^e at hanging nodes. */
+/* Splits the edge from ijk a along axis d of length 2^e (clamped to the
+ * box) at hanging nodes. */
 static cog_status walk_edge(cog_context *ctx, shift_state *s, const int32_t a[3], int d, int e)
 {
     cog_octree *t = s->t;
     int32_t b[3] = {a[0], a[1], a[2]};
     b[d] += 1 << e;
+    cog_lattice_clamp(&t->lat, b);
     if (e > 0) {
         int32_t m[3] = {a[0], a[1], a[2]};
         m[d] += 1 << (e - 1);
+        if (m[d] >= t->lat.n[d])
+            return walk_edge(ctx, s, a, d, e - 1);
         if (cog_keymap_get(&t->node_of, cog_lattice_key(m[0], m[1], m[2])) != COG_NONE) {
             cog_status st = walk_edge(ctx, s, a, d, e - 1);
             return st == COG_OK ? walk_edge(ctx, s, m, d, e - 1) : st;
@@ -345,6 +349,7 @@ cog_status cog_shift(cog_context *ctx, cog_octree *t, cog_shift_stats *stats)
             int32_t a[3];
             for (int d = 0; d < 3; d++)
                 a[d] = lo[d] + (d < dim && ((q >> d) & 1) ? 1 << ex[d] : 0);
+            cog_lattice_clamp(L, a);
             for (int d = 0; d < dim && st == COG_OK; d++)
                 if (!((q >> d) & 1))
                     st = walk_edge(ctx, &s, a, d, ex[d]);
@@ -366,7 +371,7 @@ cog_status cog_shift(cog_context *ctx, cog_octree *t, cog_shift_stats *stats)
                 /* The upper face of each axis belongs to the neighbour's lower
                  * face unless it is on the box boundary. */
                 base[normal] += 1 << ex[normal];
-                if (base[normal] != L->n[normal])
+                if (base[normal] < L->n[normal])
                     continue;
             }
             int32_t p[4][3];
@@ -376,6 +381,7 @@ cog_status cog_shift(cog_context *ctx, cog_octree *t, cog_shift_stats *stats)
                     p[k][u] += 1 << ex[u];
                 if (k == 2 || k == 3)
                     p[k][v] += 1 << ex[v];
+                cog_lattice_clamp(L, p[k]);
             }
             cog_index cn[4];
             bool ok = true;
@@ -398,6 +404,7 @@ cog_status cog_shift(cog_context *ctx, cog_octree *t, cog_shift_stats *stats)
             int32_t a[3];
             for (int d = 0; d < 3; d++)
                 a[d] = t->cell_lo[3 * (size_t)c + d] + (((q >> d) & 1) ? 1 << t->cell_ex[3 * (size_t)c + d] : 0);
+            cog_lattice_clamp(L, a);
             ok = (cn[q] = node_at(t, a)) != COG_NONE;
         }
         if (!ok)
