@@ -353,6 +353,47 @@ int bench_mesh(int argc, char **argv)
     return 0;
 }
 
+/* A peer may renumber the labels (pygalmesh numbers the subdomains it
+ * meshed 1, 2, ...): each of its labels is mapped back to the image label
+ * found most often at its cells' centroids. */
+static void map_labels_back(int32_t *lab, int64_t nt, const double *xyz, const int32_t *tet, const cog_labelgrid *g)
+{
+    enum { MAXL = 256 };
+    static int64_t votes[MAXL][MAXL];
+    memset(votes, 0, sizeof votes);
+    for (int64_t t = 0; t < nt; t++) {
+        if (lab[t] < 0 || lab[t] >= MAXL)
+            continue;
+        int32_t ijk[3];
+        for (int d = 0; d < 3; d++) {
+            double c = 0;
+            for (int i = 0; i < 4; i++)
+                c += xyz[3 * (size_t)tet[4 * t + i] + d] / 4;
+            int32_t n = d == 0 ? g->nx : d == 1 ? g->ny : g->nz;
+            ijk[d] = (int32_t)lround((c - g->origin[d]) / g->spacing[d]);
+            ijk[d] = ijk[d] < 0 ? 0 : ijk[d] >= n ? n - 1 : ijk[d];
+        }
+        int32_t img = g->labels[ijk[0] + (size_t)g->nx * (ijk[1] + (size_t)g->ny * ijk[2])];
+        if (img >= 0 && img < MAXL)
+            votes[lab[t]][img]++;
+    }
+    int32_t to[MAXL];
+    for (int a = 0; a < MAXL; a++) {
+        to[a] = a;
+        int64_t best = 0;
+        for (int b = 0; b < MAXL; b++)
+            if (votes[a][b] > best) {
+                best = votes[a][b];
+                to[a] = b;
+            }
+        if (best && to[a] != a)
+            printf("peer label %d is image label %d\n", a, (int)to[a]);
+    }
+    for (int64_t t = 0; t < nt; t++)
+        if (lab[t] >= 0 && lab[t] < MAXL)
+            lab[t] = to[lab[t]];
+}
+
 int bench_meshstats(int argc, char **argv)
 {
     bench_args a;
@@ -392,6 +433,7 @@ int bench_meshstats(int argc, char **argv)
         fprintf(stderr, "cogmesh-bench: %s: truncated mesh dump\n", a.file);
         return 1;
     }
+    map_labels_back(lab, hdr[1], xyz, tet, g);
     tet_mesh tm = {hdr[0], hdr[1], xyz, tet, lab};
     figures("peer", &tm, &shape, g, secs, mb);
     free(xyz);

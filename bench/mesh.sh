@@ -1,0 +1,49 @@
+#!/usr/bin/env bash
+# The mesher side by side with CGAL Mesh_3 (Debian's python3-pygalmesh) on
+# the same multi-label synthetic phantom and spacing, at two sizes:
+#   bash bench/mesh.sh [BUILD_DIR] [N]        (N: voxels per axis, default 256)
+# For each size: time, peak memory, per-label volume error against the
+# analytic truth, agreement with the image at 200000 random points,
+# tetrahedron count and smallest dihedral angle, then the ratios.
+# Sizes: COG_BENCH_SIZES="cogmesh-boundary,cogmesh-size,peer-cell,peer-facet,peer-distance ..."
+set -euo pipefail
+build=${1:-build}
+n=${2:-256}
+sizes=${COG_BENCH_SIZES:-"6,32,8,5,1 2.5,16,4,3,0.5"}
+work=$(mktemp -d "${TMPDIR:-/tmp}/cogmesh-bench-mesh.XXXXXX")
+trap 'rm -rf "$work"' EXIT
+[ -x /usr/bin/time ] || { echo "mesh.sh: /usr/bin/time not found (Debian package time)" >&2; exit 2; }
+/usr/bin/python3 -c 'import pygalmesh' 2>/dev/null || {
+  echo "mesh.sh: python3-pygalmesh not found (apt-get install python3-pygalmesh)" >&2; exit 2; }
+here=$(cd "$(dirname "$0")" && pwd)
+bench="$build/bench/cogmesh-bench"
+
+dims=$("$bench" mesh --shape phantom --n "$n" --dump-raw "$work/phantom.raw" | sed -n 's/^dims=\([0-9,]*\).*/\1/p')
+IFS=, read -r nx ny nz <<< "$dims"
+echo "phantom ${nx}x${ny}x${nz}, spacing 1"
+
+peak_mb() { awk '/Maximum resident set size/ {printf "%.1f", $6/1024}' "$1"; }
+field() { echo "$1" | tr ' ' '\n' | sed -n "s/^$2=//p" | tr -d '%'; }
+
+for s in $sizes; do
+  IFS=, read -r cb cs pc pf pd <<< "$s"
+  echo "== cogmesh --boundary-size $cb --size $cs | CGAL cell $pc facet $pf distance $pd"
+  /usr/bin/time -v /usr/bin/python3 "$here/pygalmesh_peer.py" "$work/phantom.raw" "$nx" "$ny" "$nz" 1 1 1 \
+      "$work/peer.bin" "$pc" "$pf" "$pd" > "$work/peer.out" 2> "$work/peer.time"
+  psec=$(sed -n 's/^seconds=\([0-9.]*\).*/\1/p' "$work/peer.out")
+  pmb=$(peak_mb "$work/peer.time")
+  peer=$(COG_PEER_SECONDS=$psec COG_PEER_PEAK_MB=$pmb "$bench" meshstats --shape phantom --n "$n" "$work/peer.bin" | tail -1)
+  /usr/bin/time -v "$bench" mesh --shape phantom --n "$n" --boundary-size "$cb" --size "$cs" > "$work/cog.out" 2> "$work/cog.time"
+  cog=$(tail -1 "$work/cog.out")
+  cmb=$(peak_mb "$work/cog.time")
+  echo "$peer (peak_mb: whole python process)"
+  echo "$cog (peak_mb: growth during meshing; whole process $cmb MB)"
+  awk -v ps="$(field "$peer" seconds)" -v cs="$(field "$cog" seconds)" \
+      -v pt="$(field "$peer" tets)" -v ct="$(field "$cog" tets)" \
+      -v pe="$(field "$peer" volume_err_max)" -v ce="$(field "$cog" volume_err_max)" \
+      -v pm="$(field "$peer" volume_err_mean)" -v cm="$(field "$cog" volume_err_mean)" \
+      -v pa="$(field "$peer" agreement)" -v ca="$(field "$cog" agreement)" \
+      -v cb="$(field "$cog" bytes_per_tet)" -v cmb="$cmb" 'BEGIN {
+    printf "speedup=%.1f tets_ratio=%.3f volume_err_max cogmesh/peer=%.3f%%/%.3f%% mean=%.3f%%/%.3f%% agreement=%.3f%%/%.3f%% bytes_per_tet=%.1f whole_process_bytes_per_tet=%.1f\n",
+      ps / cs, ct / pt, ce, pe, cm, pm, ca, pa, cb, cmb * 1048576 / ct }'
+done
