@@ -428,6 +428,10 @@ typedef struct cog_mesh_options {
     const int32_t *label_size_label; /* [nlabel_size] label values (caller's) */
     const double *label_size;   /* [nlabel_size] lengths (caller's) */
     double max_aspect;          /* largest ratio of the edge lengths of an octree cell; 0 = none */
+    int32_t grading;            /* smoothness of the size transition: a cell is at most one level
+                                   coarser than every cell within `grading` of its own edge lengths
+                                   of it (0: than its face neighbours), so each size forms about
+                                   grading + 1 layers around finer cells */
     int isotropic;              /* 1: refine every direction of an interface cell */
     int32_t nbackground;        /* background labels, not meshed; 0 = the label 0 */
     const int32_t *background;  /* [nbackground] (caller's) */

@@ -1050,6 +1050,7 @@ cog_status cog_mesh_generate(cog_context *ctx, const cog_geometry *g, const cog_
                             .label_size_label = opt->label_size_label,
                             .label_size = opt->label_size,
                             .max_aspect = opt->max_aspect,
+                            .grading = opt->grading < 0 ? 0 : opt->grading > 8 ? 8 : opt->grading,
                             .isotropic = opt->isotropic};
     for (int d = 0; d < 3; d++)
         rp.guard_shrink[d] = 0.999 * opt->boundary_axis[d];

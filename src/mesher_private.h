@@ -91,6 +91,7 @@ typedef struct cog_refine_params {
     const int32_t *label_size_label;
     const double *label_size;
     double max_aspect;        /* 0: none */
+    int32_t grading;          /* balance reach in own edge lengths (0: face neighbours) */
     int isotropic;
     double guard_shrink[3];   /* the topology guard looks for labels in the cell
                                  shrunk by this much per side (the geometry's

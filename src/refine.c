@@ -628,7 +628,8 @@ static cog_status decide(cog_context *ctx, refine_state *s, cog_index c, int *ax
 }
 
 /* Regularization: splits every face neighbour of leaf c that is coarser
- * than c by more than one level in some axis. */
+ * than c by more than one level in some axis; with grading g, every cell
+ * within g of c's own edge lengths across each face. */
 static cog_status balance(cog_context *ctx, refine_state *s, cog_index c)
 {
     cog_octree *t = s->t;
@@ -641,16 +642,17 @@ static cog_status balance(cog_context *ctx, refine_state *s, cog_index c)
                     lo[d] = t->cell_lo[3 * (size_t)c + d];
                     hi[d] = lo[d] + (d < L->dim ? 1 << t->cell_ex[3 * (size_t)c + d] : 1);
                 }
+                int32_t reach = (s->p->grading << (t->cell_ex[3 * (size_t)c + a] + 1)) + 1;
                 if (side == 0) {
                     if (lo[a] == 0)
                         break;
                     hi[a] = lo[a];
-                    lo[a] -= 1;
+                    lo[a] -= reach;
                 } else {
                     if (hi[a] >= L->n[a])
                         break;
                     lo[a] = hi[a];
-                    hi[a] += 1;
+                    hi[a] += reach;
                 }
                 s->nfound = 0;
                 cog_status st = cog_octree_leaves_in_box(ctx, t, lo, hi, &s->found, &s->nfound, &s->found_cap);

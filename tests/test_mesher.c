@@ -362,6 +362,97 @@ static void test_node_economy(void **state)
     release(&iso);
 }
 
+/* Longest edge of the cells of `label` whose vertices all lie deeper than
+ * `depth` inside the analytic shape. */
+static double longest_interior_edge(const cog_mesh *m, const cog_synth_shape *s, int32_t label, double depth)
+{
+    double longest = 0;
+    for (cog_index c = 0; c < m->ncell; c++) {
+        if (m->cell_label[c] != label)
+            continue;
+        const double *p[4];
+        bool deep = true;
+        for (int i = 0; i < 4; i++) {
+            p[i] = m->xyz + 3 * (size_t)m->cells[4 * c + i];
+            deep &= cog_synth_shape_distance(s, p[i]) > depth;
+        }
+        if (!deep)
+            continue;
+        for (int i = 0; i < 4; i++)
+            for (int k = i + 1; k < 4; k++)
+                longest = fmax(longest, sqrt((p[i][0] - p[k][0]) * (p[i][0] - p[k][0]) +
+                                             (p[i][1] - p[k][1]) * (p[i][1] - p[k][1]) +
+                                             (p[i][2] - p[k][2]) * (p[i][2] - p[k][2])));
+    }
+    return longest;
+}
+
+static void test_grading_and_sizes(void **state)
+{
+    (void)state;
+    /* Smoother grading only adds octree cells (and nodes); the mesh stays
+     * valid and as accurate. */
+    mesh_case base;
+    mesh_it(&base, "shells", 56, 56, 56, NULL, 0);
+    cog_index prev = base.mesh->nvertex;
+    int64_t prev_cells = base.mesh->stats.octree_cells;
+    for (int grading = 1; grading <= 2; grading++) {
+        cog_context ctx;
+        cog_context_init(&ctx);
+        cog_mesh_options o;
+        cog_mesh_options_init(&o);
+        for (int d = 0; d < 3; d++)
+            o.boundary_axis[d] = 1;
+        o.face_table = base.grid;
+        o.grading = grading;
+        cog_mesh *m = NULL;
+        assert_int_equal(cog_mesh_generate(&ctx, base.geo, &o, &m), COG_OK);
+        assert_true(m->stats.octree_cells > prev_cells);
+        assert_true(m->nvertex >= prev);
+        prev = m->nvertex;
+        prev_cells = m->stats.octree_cells;
+        mesh_case mc = base;
+        mc.mesh = m;
+        check_structure(&mc);
+        check_volumes(&mc, 0.01);
+        check_topology(&mc);
+        cog_mesh_free(m);
+    }
+    release(&base);
+
+    /* A per-label size refines inside that label: the ball's interior,
+     * coarse by default, gets edges of at most about 2. */
+    mesh_it(&base, "sphere", 56, 56, 56, NULL, 0);
+    cog_context ctx;
+    cog_context_init(&ctx);
+    cog_mesh_options o;
+    cog_mesh_options_init(&o);
+    for (int d = 0; d < 3; d++)
+        o.boundary_axis[d] = 1;
+    o.face_table = base.grid;
+    int32_t which[1] = {1};
+    double h[1] = {2.0};
+    o.nlabel_size = 1;
+    o.label_size_label = which;
+    o.label_size = h;
+    cog_mesh *m = NULL;
+    assert_int_equal(cog_mesh_generate(&ctx, base.geo, &o, &m), COG_OK);
+    double new_edge = longest_interior_edge(m, &base.shape, 1, 3.0);
+    double old_edge = longest_interior_edge(base.mesh, &base.shape, 1, 3.0);
+    print_message("longest edge deep inside the ball: %.3f with a label size of 2, %.3f without\n", new_edge,
+                  old_edge);
+    /* Octree cells of edge 2: a cell diagonal at most. */
+    assert_true(new_edge <= 2.0 * sqrt(3.0) * (1 + 1e-9));
+    assert_true(old_edge > 4.0);
+    assert_true(m->label_cells[0] > base.mesh->label_cells[0]);
+    mesh_case mc = base;
+    mc.mesh = m;
+    check_structure(&mc);
+    check_volumes(&mc, 0.01);
+    cog_mesh_free(m);
+    release(&base);
+}
+
 static void test_determinism_and_background(void **state)
 {
     (void)state;
@@ -417,6 +508,7 @@ int main(void)
         cmocka_unit_test(test_touching_triple_line),
         cmocka_unit_test(test_profile_2d),
         cmocka_unit_test(test_node_economy),
+        cmocka_unit_test(test_grading_and_sizes),
         cmocka_unit_test(test_determinism_and_background),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);

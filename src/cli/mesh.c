@@ -34,6 +34,7 @@ void cli_mesh_usage(FILE *f)
           "  --label-size L=H,...   maximal edge length inside label L\n"
           "  --isotropic            refine interfaces in every direction\n"
           "  --max-aspect R         largest edge-length ratio of an octree cell\n"
+          "  --grading G            smoother size transitions: about G+1 layers per size (default 0)\n"
           "  --background L,...     labels not meshed (default 0)\n"
           "  --keep-background      mesh the background labels too\n"
           "  --correction-budget N  boundary points the correction may add (default: the node count)\n"
@@ -135,6 +136,18 @@ static int parse(int argc, char **argv, mesh_args *a)
                 return COG_EXIT_USAGE;
             }
             a->mesh.max_aspect = x[0];
+        } else if (strcmp(o, "--grading") == 0) {
+            int32_t gr[1] = {0};
+            if (!(v = value_of(argc, argv, &i)))
+                return COG_EXIT_USAGE;
+            if (strcmp(v, "0") == 0)
+                gr[0] = 0;
+            else if (!cli_parse_ints(o, v, 1, gr) || gr[0] > 8) {
+                if (gr[0] > 8)
+                    cli_error("--grading: expected an integer from 0 to 8, found \"%s\"", v);
+                return COG_EXIT_USAGE;
+            }
+            a->mesh.grading = gr[0];
         } else if (strcmp(o, "--label-size") == 0) {
             if (!(v = value_of(argc, argv, &i)) || !parse_label_sizes(o, v, a))
                 return COG_EXIT_USAGE;
