@@ -290,8 +290,10 @@ static int64_t repair_pinches(cog_context *ctx, const cog_octree *t, const dt_an
     cog_index nslot = dt_nslot(dt);
     int64_t changed = 0;
     cog_index ring[MAXRING];
+    cog_u64set done = {0};
     for (int pass = 0; pass < 4; pass++) {
         int64_t before = changed;
+        cog_u64set_free(&done);
         for (cog_index c = 0; c < nslot; c++) {
             if (!dt_finite(dt, c))
                 continue;
@@ -304,9 +306,27 @@ static int64_t repair_pinches(cog_context *ctx, const cog_octree *t, const dt_an
             if (!interface)
                 continue;
             const cog_index *v = cell_v(dt, c);
+            bool on[4];
+            for (int j = 0; j < 4; j++) {
+                cog_index nb = cell_n(dt, c)[j] / 4;
+                on[j] = dt_finite(dt, nb) && lab[nb] != lab[c];
+            }
             for (int i = 0; i < 4; i++) {
                 for (int j = i + 1; j < 4; j++) {
-                    cog_index a = v[i], b = v[j];
+                    /* Edge i-j lies on the facets opposite the other two
+                     * vertices; it matters only on an interface facet. */
+                    int oa = 0;
+                    while (oa == i || oa == j)
+                        oa++;
+                    int ob = 6 - i - j - oa;
+                    if (!on[oa] && !on[ob])
+                        continue;
+                    cog_index a = v[i] < v[j] ? v[i] : v[j], b = v[i] < v[j] ? v[j] : v[i];
+                    bool added;
+                    if (cog_u64set_insert(ctx, &done, ((uint64_t)(uint32_t)a << 32) | (uint32_t)b, &added) != COG_OK)
+                        goto out;
+                    if (!added)
+                        continue;
                     int n = edge_ring(dt, c, a, b, ring, MAXRING);
                     if (n < 4) {
                         continue;
@@ -363,6 +383,8 @@ static int64_t repair_pinches(cog_context *ctx, const cog_octree *t, const dt_an
         if (changed == before)
             break;
     }
+out:
+    cog_u64set_free(&done);
     free(frozen);
     return changed;
 }
@@ -376,9 +398,18 @@ static int64_t repair_vertex_pinches(cog_context *ctx, const cog_octree *t, cons
     cog_index nslot = dt_nslot(dt);
     cog_status st;
     uint8_t *seen = cog_alloc_array(ctx, (size_t)t->nnode, 1, true, "retagging", &st);
-    if (!seen)
+    /* Per slot: the vertex whose star it was last put in (+1), and its
+     * place there. */
+    cog_index *mark = seen ? cog_alloc_array(ctx, (size_t)nslot, sizeof *mark, true, "retagging", &st) : NULL;
+    int16_t *place = mark ? cog_alloc_array(ctx, (size_t)nslot, sizeof *place, false, "retagging", &st) : NULL;
+    if (!place) {
+        free(seen);
+        free(mark);
         return 0;
-    cog_index star[MAXSTAR], comp[MAXSTAR], queue[MAXSTAR];
+    }
+    cog_index star[MAXSTAR];
+    int comp[MAXSTAR], queue[MAXSTAR], group_size[MAXSTAR];
+    int32_t group_label[MAXSTAR];
     int64_t changed = 0;
     for (cog_index c = 0; c < nslot; c++) {
         if (!dt_finite(dt, c))
@@ -398,25 +429,22 @@ static int64_t repair_vertex_pinches(cog_context *ctx, const cog_octree *t, cons
             /* The star of v: cells through facets containing v. */
             int ns = 0;
             bool open = false;
-            star[ns++] = c;
+            star[ns] = c;
+            mark[c] = v + 1;
+            place[c] = (int16_t)ns++;
             for (int h = 0; h < ns && !open; h++) {
                 cog_index x = star[h];
                 for (int j = 0; j < 4; j++) {
                     if (cell_v(dt, x)[j] == v)
                         continue;
                     cog_index nb = cell_n(dt, x)[j] / 4;
-                    if (!dt_finite(dt, nb)) {
+                    if (!dt_finite(dt, nb) || ns == MAXSTAR) {
                         open = true;
                         break;
                     }
-                    bool have = false;
-                    for (int k = 0; k < ns && !have; k++)
-                        have = star[k] == nb;
-                    if (!have) {
-                        if (ns == MAXSTAR) {
-                            open = true;
-                            break;
-                        }
+                    if (mark[nb] != v + 1) {
+                        mark[nb] = v + 1;
+                        place[nb] = (int16_t)ns;
                         star[ns++] = nb;
                     }
                 }
@@ -426,8 +454,7 @@ static int64_t repair_vertex_pinches(cog_context *ctx, const cog_octree *t, cons
             /* Groups of equal labels within the star. */
             for (int k = 0; k < ns; k++)
                 comp[k] = -1;
-            int ngroup = 0, group_size[MAXSTAR];
-            int32_t group_label[MAXSTAR];
+            int ngroup = 0;
             for (int k = 0; k < ns; k++) {
                 if (comp[k] >= 0)
                     continue;
@@ -440,11 +467,11 @@ static int64_t repair_vertex_pinches(cog_context *ctx, const cog_octree *t, cons
                         if (cell_v(dt, x)[j] == v)
                             continue;
                         cog_index nb = cell_n(dt, x)[j] / 4;
-                        for (int m = 0; m < ns; m++)
-                            if (star[m] == nb && comp[m] < 0 && lab[nb] == lab[star[k]]) {
-                                comp[m] = ngroup;
-                                queue[qt++] = m;
-                            }
+                        int m = place[nb];
+                        if (comp[m] < 0 && lab[nb] == lab[star[k]]) {
+                            comp[m] = ngroup;
+                            queue[qt++] = m;
+                        }
                     }
                 }
                 group_label[ngroup] = lab[star[k]];
@@ -460,22 +487,20 @@ static int64_t repair_vertex_pinches(cog_context *ctx, const cog_octree *t, cons
                         victim = gi;
             if (victim < 0)
                 continue;
-            /* Its new label: the most frequent label of the cells next to it. */
+            /* Its new label: that of the largest group next to it. */
             int32_t best = group_label[victim];
-            int best_count = 0;
+            int best_size = 0;
             for (int k = 0; k < ns; k++) {
                 if (comp[k] != victim)
                     continue;
                 for (int j = 0; j < 4; j++) {
-                    cog_index nb = cell_n(dt, star[k])[j] / 4;
-                    if (!dt_finite(dt, nb) || lab[nb] == group_label[victim])
+                    if (cell_v(dt, star[k])[j] == v)
                         continue;
-                    int count = 0;
-                    for (int m = 0; m < ns; m++)
-                        count += comp[m] >= 0 && lab[star[m]] == lab[nb];
-                    if (count > best_count) {
-                        best_count = count;
-                        best = lab[nb];
+                    int m = place[cell_n(dt, star[k])[j] / 4];
+                    int gsz = group_size[comp[m]];
+                    if (comp[m] != victim && gsz > best_size) {
+                        best_size = gsz;
+                        best = group_label[comp[m]];
                     }
                 }
             }
@@ -487,6 +512,8 @@ static int64_t repair_vertex_pinches(cog_context *ctx, const cog_octree *t, cons
         }
     }
     free(seen);
+    free(mark);
+    free(place);
     return changed;
 }
 
