@@ -19,6 +19,7 @@
 #define COGMESH_IO_H
 
 #include "cogmesh.h"
+#include "mesh_write.h"
 
 #ifdef __cplusplus
 extern "C" {
