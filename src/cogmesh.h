@@ -440,6 +440,11 @@ typedef struct cog_mesh_options {
     const cog_labelgrid *face_table; /* face ids from this grid's face table (labels never
                                    renumbered), or NULL: ids of the label pairs met, sorted */
     int quality;                /* 1 = compute the quality report (default) */
+    /* Optional progress report, called from the calling thread with the
+     * stage ("refine", "shift", "delaunay", "correct", "tag", "extract",
+     * "quality") and the fraction of it done (0 at its start, 1 at its end). */
+    void (*progress)(void *user, const char *stage, double fraction);
+    void *progress_user;
 } cog_mesh_options;
 
 void cog_mesh_options_init(cog_mesh_options *o);

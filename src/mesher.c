@@ -1042,6 +1042,12 @@ static void quality(extract_state *s, cog_mesh *m)
     q->circumcentre_inside = m->ncell ? (double)inside / (double)m->ncell : 0;
 }
 
+static void stage(const cog_mesh_options *o, const char *name, double fraction)
+{
+    if (o->progress)
+        o->progress(o->progress_user, name, fraction);
+}
+
 cog_status cog_mesh_generate(cog_context *ctx, const cog_geometry *g, const cog_mesh_options *opt,
                              cog_mesh **out)
 {
@@ -1078,19 +1084,25 @@ cog_status cog_mesh_generate(cog_context *ctx, const cog_geometry *g, const cog_
                             .label_size = opt->label_size,
                             .max_aspect = opt->max_aspect,
                             .grading = opt->grading < 0 ? 0 : opt->grading > 8 ? 8 : opt->grading,
-                            .isotropic = opt->isotropic};
+                            .isotropic = opt->isotropic,
+                            .progress = opt->progress,
+                            .progress_user = opt->progress_user};
     for (int d = 0; d < 3; d++)
         rp.guard_shrink[d] = 0.999 * opt->boundary_axis[d];
+    stage(opt, "refine", 0);
     if ((st = cog_refine(ctx, &t, &rp)) != COG_OK)
         goto done;
+    stage(opt, "refine", 1);
     t1 = now();
     ms->seconds_refine = t1 - t0;
     ms->octree_cells = t.ncell;
     cog_index lattice_nodes = t.nnode;
 
     cog_shift_stats ss;
+    stage(opt, "shift", 0);
     if ((st = cog_shift(ctx, &t, &ss)) != COG_OK)
         goto done;
+    stage(opt, "shift", 1);
     ms->crossings = ss.crossings;
     ms->shifted = ss.shifted;
     ms->inserted = ss.inserted;
@@ -1106,18 +1118,23 @@ cog_status cog_mesh_generate(cog_context *ctx, const cog_geometry *g, const cog_
         if ((st = cog_dt2_create(ctx, &dt.d2)) != COG_OK || (st = cog_dt2_reserve(ctx, dt.d2, (size_t)t.nnode * 5 / 4)) != COG_OK)
             goto done;
     }
+    stage(opt, "delaunay", 0);
     if ((st = dt_insert_nodes(ctx, &dt, &t, 0, false)) != COG_OK)
         goto done;
+    stage(opt, "delaunay", 1);
     ms->seconds_delaunay = now() - t1;
     t1 = now();
 
     int64_t budget = opt->correction_budget > 0 ? opt->correction_budget
                    : opt->correction_budget < 0 ? 0 : (int64_t)lattice_nodes + 1000;
+    stage(opt, "correct", 0);
     if ((st = correct(ctx, &t, &dt, budget, ms)) != COG_OK)
         goto done;
+    stage(opt, "correct", 1);
     ms->seconds_correct = now() - t1;
     t1 = now();
     size_t labels_cap = 0;
+    stage(opt, "tag", 0);
     if ((st = tag(ctx, &t, &dt, &labels, &labels_cap)) != COG_OK)
         goto done;
     if (g->dim == 3)
@@ -1127,14 +1144,20 @@ cog_status cog_mesh_generate(cog_context *ctx, const cog_geometry *g, const cog_
     ms->seconds_tag = now() - t1;
     t1 = now();
 
+    stage(opt, "tag", 1);
     extract_state es = {.geo = g, .t = &t, .dt = &dt, .slot_label = labels, .o = opt};
+    stage(opt, "extract", 0);
     if ((st = extract(ctx, &es, m)) != COG_OK)
         goto done;
+    stage(opt, "extract", 1);
     ms->seconds_extract = now() - t1;
     t1 = now();
     ms->nodes = t.nnode;
-    if (opt->quality)
+    if (opt->quality) {
+        stage(opt, "quality", 0);
         quality(&es, m);
+        stage(opt, "quality", 1);
+    }
     ms->seconds_quality = now() - t1;
     ms->region_calls = t.region_calls;
     ms->face_calls = t.face_calls;

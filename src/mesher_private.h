@@ -93,6 +93,8 @@ typedef struct cog_refine_params {
     double max_aspect;        /* 0: none */
     int32_t grading;          /* balance reach in own edge lengths (0: face neighbours) */
     int isotropic;
+    void (*progress)(void *user, const char *stage, double fraction);
+    void *progress_user;
     double guard_shrink[3];   /* the topology guard looks for labels in the cell
                                  shrunk by this much per side (the geometry's
                                  resolution: then it sees the labels whose voxel

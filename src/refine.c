@@ -691,6 +691,8 @@ cog_status cog_refine(cog_context *ctx, cog_octree *t, const cog_refine_params *
     for (cog_index c = 0; c < t->ncell && st == COG_OK; c++)
         st = push(ctx, &s, c);
     while (st == COG_OK && s.qhead < s.qtail) {
+        if (p->progress && (s.qhead & 16383) == 0)
+            p->progress(p->progress_user, "refine", (double)s.qhead / (double)s.qtail);
         cog_index c = s.queue[s.qhead++];
         if (t->cell_child[c] != COG_NONE)
             continue;

@@ -1,13 +1,17 @@
 /*
- * mesh.c: `cogmesh INPUT -o OUT.vtu [options]`: reads a label image, meshes
- * it with the anisotropic octree mesher and writes the mesh, a report on
- * the terminal and optionally the statistics as JSON.
+ * mesh.c: `cogmesh INPUT -o OUT.vtu [options]` and the batch form
+ * `cogmesh -o OUTDIR/ INPUT... [--list FILE] [--jobs N] [--skip-existing]
+ * [--shard K/N]`: read a label image, mesh it with the anisotropic octree
+ * mesher, write the mesh; a report (one file) or a summary table (batch).
+ * In a batch a bad file is reported and skipped while the rest convert;
+ * the exit status is 0 only if every file converted.
  */
 #include "cli_private.h"
 #include "util_private.h"
 
 #include <errno.h>
 #include <limits.h>
+#include <pthread.h>
 #include <stdlib.h>
 #include <string.h>
 #include <strings.h>
@@ -19,8 +23,13 @@
 typedef struct mesh_args {
     cli_input_options in;
     cog_mesh_options mesh;
-    const char *input, *output, *stats;
+    char **inputs;
+    size_t ninput, input_cap;
+    const char *output, *stats, *format, *list;
     int quiet;
+    int jobs;
+    int skip_existing;
+    int shard_k, shard_n;       /* 1-based shard K of N; 0 = all */
     int32_t background[MAX_LIST];
     int32_t size_label[MAX_LIST];
     double size_value[MAX_LIST];
@@ -29,6 +38,7 @@ typedef struct mesh_args {
 void cli_mesh_usage(FILE *f)
 {
     fputs("usage: cogmesh INPUT -o OUT.vtu [options]\n"
+          "       cogmesh -o OUTDIR/ INPUT... [--list FILE] [--jobs N] [--skip-existing] [--shard K/N]\n"
           "  --size H               maximal edge length (physical units; default 8 x the interface size)\n"
           "  --boundary-size H      interface edge length (default: the voxel spacing, per axis)\n"
           "  --label-size L=H,...   maximal edge length inside label L\n"
@@ -38,11 +48,76 @@ void cli_mesh_usage(FILE *f)
           "  --background L,...     labels not meshed (default 0)\n"
           "  --keep-background      mesh the background labels too\n"
           "  --correction-budget N  boundary points the correction may add (default: the node count)\n"
+          "  --format F             output format, else from the extension of OUT (vtu)\n"
           "  --stats FILE.json      write counts, per-stage seconds, volumes and quality\n"
-          "  -q                     no report\n"
+          "                         (batch: --stats DIR/ writes DIR/NAME.json per input)\n"
+          "  -q                     no report, no progress\n"
+          "batch: --list FILE       inputs, one per line (# comments)\n"
+          "       --jobs N          convert N files at once\n"
+          "       --skip-existing   keep outputs that exist (outputs are complete or absent)\n"
+          "       --shard K/N       convert only inputs K, K+N, K+2N, ... (1 <= K <= N)\n"
           "  input options: --spacing SX,SY,SZ --origin X,Y,Z --palette FILE --palette-nearest\n"
           "                 --dims NX,NY,NZ --type T --big-endian --header-bytes N\n",
           f);
+}
+
+static bool add_input(mesh_args *a, const char *s)
+{
+    if (a->ninput == a->input_cap) {
+        size_t cap = a->input_cap ? 2 * a->input_cap : 16;
+        char **p = realloc(a->inputs, cap * sizeof *p);
+        if (!p) {
+            cli_error("out of memory for the list of inputs");
+            return false;
+        }
+        a->inputs = p;
+        a->input_cap = cap;
+    }
+    a->inputs[a->ninput] = strdup(s);
+    if (!a->inputs[a->ninput]) {
+        cli_error("out of memory for the list of inputs");
+        return false;
+    }
+    a->ninput++;
+    return true;
+}
+
+static bool read_list(mesh_args *a, const char *path)
+{
+    FILE *f = fopen(path, "r");
+    if (!f) {
+        cli_error("%s: cannot open the list of inputs: %s", path, strerror(errno));
+        return false;
+    }
+    char line[4096];
+    int lineno = 0;
+    bool ok = true;
+    while (ok && fgets(line, sizeof line, f)) {
+        lineno++;
+        size_t n = strlen(line);
+        if (n == sizeof line - 1 && line[n - 1] != '\n') {
+            cli_error("%s:%d: expected a path of at most %zu characters", path, lineno, sizeof line - 2);
+            ok = false;
+            break;
+        }
+        while (n && (line[n - 1] == '\n' || line[n - 1] == '\r' || line[n - 1] == ' ' || line[n - 1] == '\t'))
+            line[--n] = 0;
+        char *p = line;
+        while (*p == ' ' || *p == '\t')
+            p++;
+        if (*p == 0 || *p == '#')
+            continue;
+        ok = add_input(a, p);
+    }
+    fclose(f);
+    return ok;
+}
+
+static void free_args(mesh_args *a)
+{
+    for (size_t i = 0; i < a->ninput; i++)
+        free(a->inputs[i]);
+    free(a->inputs);
 }
 
 static bool parse_label_list(const char *opt, const char *s, int32_t *out, int32_t *n)
@@ -173,6 +248,43 @@ static int parse(int argc, char **argv, mesh_args *a)
             if (!(v = value_of(argc, argv, &i)))
                 return COG_EXIT_USAGE;
             a->stats = v;
+        } else if (strcmp(o, "--format") == 0) {
+            if (!(v = value_of(argc, argv, &i)))
+                return COG_EXIT_USAGE;
+            a->format = v;
+        } else if (strcmp(o, "--list") == 0) {
+            if (!(v = value_of(argc, argv, &i)) || !read_list(a, v))
+                return COG_EXIT_USAGE;
+            a->list = v;
+        } else if (strcmp(o, "--jobs") == 0 || strcmp(o, "-j") == 0) {
+            int32_t n[1] = {0};
+            if (!(v = value_of(argc, argv, &i)) || !cli_parse_ints(o, v, 1, n))
+                return COG_EXIT_USAGE;
+            if (n[0] > 256) {
+                cli_error("%s: expected at most 256 jobs, found \"%s\"", o, v);
+                return COG_EXIT_USAGE;
+            }
+            a->jobs = n[0];
+        } else if (strcmp(o, "--skip-existing") == 0) {
+            a->skip_existing = 1;
+        } else if (strcmp(o, "--shard") == 0) {
+            if (!(v = value_of(argc, argv, &i)))
+                return COG_EXIT_USAGE;
+            char *end;
+            errno = 0;
+            long k = strtol(v, &end, 10), n = 0;
+            if (end != v && *end == '/') {
+                char *e2;
+                n = strtol(end + 1, &e2, 10);
+                if (*e2 || e2 == end + 1)
+                    n = 0;
+            }
+            if (errno || k < 1 || n < 1 || k > n || n > 1000000) {
+                cli_error("--shard: expected K/N with 1 <= K <= N (e.g. 3/16), found \"%s\"", v);
+                return COG_EXIT_USAGE;
+            }
+            a->shard_k = (int)k;
+            a->shard_n = (int)n;
         } else if (strcmp(o, "-q") == 0 || strcmp(o, "--quiet") == 0) {
             a->quiet = 1;
         } else if (strcmp(o, "-h") == 0 || strcmp(o, "--help") == 0) {
@@ -181,24 +293,16 @@ static int parse(int argc, char **argv, mesh_args *a)
         } else if (o[0] == '-' && o[1]) {
             cli_error("unknown option \"%s\" (see cogmesh --help)", o);
             return COG_EXIT_USAGE;
-        } else if (a->input) {
-            cli_error("expected one input, found a second one, \"%s\"", o);
+        } else if (!add_input(a, o)) {
             return COG_EXIT_USAGE;
-        } else {
-            a->input = o;
         }
     }
-    if (!a->input) {
+    if (a->ninput == 0) {
         cli_error("expected an input image, stack or folder, found none (see cogmesh --help)");
         return COG_EXIT_USAGE;
     }
     if (!a->output) {
-        cli_error("expected an output mesh (-o OUT.vtu), found none");
-        return COG_EXIT_USAGE;
-    }
-    const char *dot = strrchr(a->output, '.');
-    if (!dot || strcasecmp(dot, ".vtu") != 0) {
-        cli_error("%s: expected an output ending in .vtu, found another extension", a->output);
+        cli_error("expected an output mesh (-o OUT.vtu, or -o OUTDIR/ for several inputs), found none");
         return COG_EXIT_USAGE;
     }
     if (a->stats && strcmp(a->stats, a->output) == 0) {
@@ -217,13 +321,13 @@ static bool same_file(const char *a, const char *b)
     return stat(a, &sa) == 0 && stat(b, &sb) == 0 && sa.st_dev == sb.st_dev && sa.st_ino == sb.st_ino;
 }
 
-static void print_report(const mesh_args *a, const cog_labelgrid *g, const cog_mesh *m)
+static void print_report(const char *input, const char *output, const cog_labelgrid *g, const cog_mesh *m)
 {
     const cog_mesh_stats *s = &m->stats;
     const char *cell = m->dim == 3 ? "tetrahedra" : "triangles";
     const char *facet = m->dim == 3 ? "boundary triangles" : "boundary segments";
     double voxel = g->spacing[0] * g->spacing[1] * (m->dim == 3 ? g->spacing[2] : 1.0);
-    printf("%s -> %s\n", a->input, a->output);
+    printf("%s -> %s\n", input, output);
     printf("  %lld nodes, %d %s, %d %s, %d faces\n", (long long)m->nvertex, (int)m->ncell, cell,
            (int)m->nfacet, facet, (int)m->nface);
     printf("  %12s %12s %16s %16s\n", "label", m->dim == 3 ? "tetrahedra" : "triangles",
@@ -238,22 +342,46 @@ static void print_report(const mesh_args *a, const cog_labelgrid *g, const cog_m
            "           %.1f%% of circumcentres in their region, %lld non-Delaunay facets\n",
            m->dim == 3 ? "dihedral" : "triangle", s->min_angle, s->max_angle, s->max_radius_edge,
            s->mean_radius_edge, (long long)s->slivers, 100 * s->circumcentre_inside, (long long)s->non_delaunay);
-    printf("  smallest angle per cell:");
+    /* Smallest angle per cell, as a histogram. */
+    int64_t most = 1;
     for (int b = 0; b < 9; b++)
-        printf(" %d-%d:%lld", 10 * b, 10 * b + 10, (long long)s->min_angle_histogram[b]);
-    printf("\n  boundary: %lld crossings, %lld nodes shifted, %lld points inserted, %lld corrected\n",
-           (long long)s->crossings, (long long)s->shifted, (long long)s->inserted, (long long)s->corrected);
+        most = s->min_angle_histogram[b] > most ? s->min_angle_histogram[b] : most;
+    printf("  smallest %s angle per cell:\n", m->dim == 3 ? "dihedral" : "triangle");
+    for (int b = 0; b < 9; b++) {
+        int bar = (int)(40.0 * (double)s->min_angle_histogram[b] / (double)most + 0.5);
+        printf("    %2d-%2d deg %10lld %.*s\n", 10 * b, 10 * b + 10, (long long)s->min_angle_histogram[b], bar,
+               "########################################");
+    }
+    printf("  boundary: %lld crossings, %lld nodes shifted, %lld points inserted, %lld corrected, %lld retagged\n",
+           (long long)s->crossings, (long long)s->shifted, (long long)s->inserted, (long long)s->corrected,
+           (long long)s->retagged);
     printf("  seconds: refine %.3f, shift %.3f, Delaunay %.3f, correct %.3f, tag %.3f, extract %.3f, "
            "quality %.3f, total %.3f\n",
            s->seconds_refine, s->seconds_shift, s->seconds_delaunay, s->seconds_correct, s->seconds_tag,
            s->seconds_extract, s->seconds_quality, s->seconds_total);
 }
 
-static cog_status write_stats(cog_context *ctx, const char *path, const mesh_args *a, const cog_labelgrid *g,
-                              const cog_mesh *m, double read_s, double write_s)
+static void json_string(FILE *f, const char *s)
+{
+    fputc('"', f);
+    for (; *s; s++) {
+        unsigned char c = (unsigned char)*s;
+        if (c == '"' || c == '\\')
+            fprintf(f, "\\%c", c);
+        else if (c < 0x20)
+            fprintf(f, "\\u%04x", c);
+        else
+            fputc(c, f);
+    }
+    fputc('"', f);
+}
+
+static cog_status write_stats(cog_context *ctx, const char *path, const char *input, const char *output,
+                              const cog_labelgrid *g, const cog_mesh *m, double read_s, double write_s)
 {
     char tmp[4096];
-    snprintf(tmp, sizeof tmp, "%s.partXXXXXX", path);
+    if (snprintf(tmp, sizeof tmp, "%s.partXXXXXX", path) >= (int)sizeof tmp)
+        return cog_fail(ctx, COG_ERR_ARG, "%s: expected a shorter path", path);
     int fd = mkstemp(tmp);
     if (fd < 0)
         return cog_fail(ctx, COG_ERR_IO, "%s: cannot create the statistics file: %s", path, strerror(errno));
@@ -264,7 +392,11 @@ static cog_status write_stats(cog_context *ctx, const char *path, const mesh_arg
         return cog_fail(ctx, COG_ERR_IO, "%s: cannot write the statistics file: %s", path, strerror(errno));
     }
     const cog_mesh_stats *s = &m->stats;
-    fprintf(f, "{\n  \"input\": \"%s\",\n  \"output\": \"%s\",\n  \"dimension\": %d,\n", a->input, a->output, m->dim);
+    fprintf(f, "{\n  \"input\": ");
+    json_string(f, input);
+    fprintf(f, ",\n  \"output\": ");
+    json_string(f, output);
+    fprintf(f, ",\n  \"dimension\": %d,\n", m->dim);
     fprintf(f, "  \"dims\": [%d, %d, %d],\n  \"spacing\": [%.17g, %.17g, %.17g],\n", (int)g->nx, (int)g->ny,
             (int)g->nz, g->spacing[0], g->spacing[1], g->spacing[2]);
     fprintf(f, "  \"nodes\": %lld,\n  \"cells\": %lld,\n  \"facets\": %lld,\n  \"faces\": %d,\n",
@@ -288,10 +420,12 @@ static cog_status write_stats(cog_context *ctx, const char *path, const mesh_arg
             s->seconds_extract, s->seconds_quality, s->seconds_total, write_s);
     fprintf(f, "  \"counters\": {\"octree_cells\": %lld, \"lattice_and_boundary_nodes\": %lld, \"crossings\": %lld, "
                "\"shifted\": %lld, \"inserted\": %lld, \"line_points\": %lld, \"vertex_points\": %lld, "
-               "\"corrected\": %lld, \"correction_left\": %lld, \"region_calls\": %lld, \"face_calls\": %lld},\n",
+               "\"corrected\": %lld, \"correction_left\": %lld, \"retagged\": %lld, \"region_calls\": %lld, "
+               "\"face_calls\": %lld},\n",
             (long long)s->octree_cells, (long long)s->nodes, (long long)s->crossings, (long long)s->shifted,
             (long long)s->inserted, (long long)s->line_points, (long long)s->vertex_points, (long long)s->corrected,
-            (long long)s->correction_left, (long long)s->region_calls, (long long)s->face_calls);
+            (long long)s->correction_left, (long long)s->retagged, (long long)s->region_calls,
+            (long long)s->face_calls);
     fprintf(f, "  \"quality\": {\"non_delaunay_facets\": %lld, \"min_angle\": %.6f, \"max_angle\": %.6f, "
                "\"max_radius_edge\": %.6g, \"mean_radius_edge\": %.6f, \"slivers\": %lld, "
                "\"circumcentre_inside\": %.6f, \"min_angle_histogram\": [",
@@ -300,15 +434,333 @@ static cog_status write_stats(cog_context *ctx, const char *path, const mesh_arg
     for (int b = 0; b < 18; b++)
         fprintf(f, "%s%lld", b ? ", " : "", (long long)s->min_angle_histogram[b]);
     fprintf(f, "]}\n}\n");
-    if (fclose(f) != 0) {
+    if (ferror(f) | (fclose(f) != 0)) {
         remove(tmp);
         return cog_fail(ctx, COG_ERR_IO, "%s: cannot write the statistics file: %s", path, strerror(errno));
     }
     if (rename(tmp, path) != 0) {
+        int e = errno;
         remove(tmp);
-        return cog_fail(ctx, COG_ERR_IO, "%s: cannot write the statistics file: %s", path, strerror(errno));
+        return cog_fail(ctx, COG_ERR_IO, "%s: cannot write the statistics file: %s", path, strerror(e));
     }
     return COG_OK;
+}
+
+/* ---- progress ------------------------------------------------------------ */
+
+typedef struct progress_state {
+    const char *stage;
+    int last;
+} progress_state;
+
+static void show_progress(void *user, const char *stage, double fraction)
+{
+    progress_state *p = user;
+    int pct = (int)(100 * fraction);
+    if (p->stage && strcmp(p->stage, stage) == 0 && pct == p->last)
+        return;
+    if (p->stage && strcmp(p->stage, stage) != 0)
+        fputc('\n', stderr);
+    p->stage = stage;
+    p->last = pct;
+    int bar = pct / 4;
+    fprintf(stderr, "\r  %-9s [%-25.*s] %3d%%", stage, bar, "#########################", pct);
+    if (fraction >= 1)
+        p->stage = NULL, fputc('\n', stderr);
+    fflush(stderr);
+}
+
+/* ---- one conversion -------------------------------------------------------- */
+
+typedef struct job_result {
+    int state; /* 0 converted, 1 failed, 2 skipped (output exists) */
+    char message[COG_MESSAGE_SIZE];
+    cog_index nodes, cells;
+    double seconds;
+} job_result;
+
+static cog_status write_output(cog_context *ctx, const char *path, const cog_mesh *m, const char *format)
+{
+    const char *dot = strrchr(path, '.');
+    bool vtu = format ? strcmp(format, "vtu") == 0 : dot && strcasecmp(dot, ".vtu") == 0;
+    if (!vtu)
+        return cog_fail(ctx, COG_ERR_ARG, "%s: expected an output ending in .vtu (--format vtu), found %s", path,
+                        format ? format : (dot ? dot : "no extension"));
+    return cog_write_vtu(ctx, path, m);
+}
+
+/* Reads, meshes, writes input to output (and stats). With report, the
+ * report goes to stdout and progress to a terminal. */
+static void convert_one(const mesh_args *a, const char *input, const char *output, const char *stats,
+                        bool report, job_result *r)
+{
+    memset(r, 0, sizeof *r);
+    double t0 = cli_now();
+    cog_context ctx;
+    cog_context_init(&ctx);
+    ctx.memory_limit = a->in.memory_limit;
+    if (same_file(input, output) || (stats && same_file(input, stats))) {
+        r->state = 1;
+        snprintf(r->message, sizeof r->message,
+                 "%s: expected an output other than the input, found the input itself", output);
+        return;
+    }
+    cog_labelgrid *g = NULL;
+    cog_geometry *geo = NULL;
+    cog_mesh *m = NULL;
+    cog_mesh_options mo = a->mesh;
+    progress_state ps = {NULL, -1};
+    if (report && !a->quiet && isatty(STDERR_FILENO)) {
+        mo.progress = show_progress;
+        mo.progress_user = &ps;
+    }
+    cog_status st = cog_read_labels(&ctx, input, &a->in.read, &g);
+    double read_s = cli_now() - t0;
+    if (st == COG_OK && (g->nx < 2 || g->ny < 2))
+        st = cog_fail(&ctx, COG_ERR_FORMAT, "%s: expected at least 2 voxels along x and y, found %d x %d", input,
+                      (int)g->nx, (int)g->ny);
+    if (st == COG_OK)
+        st = cog_voxel_geometry_create(&ctx, g, &geo);
+    if (st == COG_OK) {
+        for (int d = 0; d < 3; d++)
+            mo.boundary_axis[d] = g->spacing[d];
+        mo.face_table = g;
+        st = cog_mesh_generate(&ctx, geo, &mo, &m);
+        if (st == COG_PARTIAL && !a->quiet)
+            cli_error("%s: %s", input, ctx.message);
+    }
+    if (st == COG_OK || st == COG_PARTIAL) {
+        double t1 = cli_now();
+        st = write_output(&ctx, output, m, a->format);
+        double write_s = cli_now() - t1;
+        if (st == COG_OK && stats && (st = write_stats(&ctx, stats, input, output, g, m, read_s, write_s)) != COG_OK)
+            remove(output);
+    }
+    if (st != COG_OK) {
+        r->state = 1;
+        if (!strstr(ctx.message, input) && !strstr(ctx.message, output))
+            snprintf(r->message, sizeof r->message, "%.300s: %.700s", input, ctx.message);
+        else
+            memcpy(r->message, ctx.message, sizeof r->message);
+    } else {
+        r->nodes = m->nvertex;
+        r->cells = m->ncell;
+        if (report && !a->quiet)
+            print_report(input, output, g, m);
+    }
+    r->seconds = cli_now() - t0;
+    cog_mesh_free(m);
+    cog_geometry_free(geo);
+    cog_labelgrid_free(g);
+}
+
+/* ---- batch ----------------------------------------------------------------- */
+
+static bool is_dir_path(const char *p)
+{
+    size_t n = strlen(p);
+    struct stat sb;
+    return (n && p[n - 1] == '/') || (stat(p, &sb) == 0 && S_ISDIR(sb.st_mode));
+}
+
+/* NAME of an input: its last path component without the image extension
+ * (".nii.gz" as one); for a pattern, the folder it lies in. */
+static void input_stem(const char *input, char *out, size_t n)
+{
+    char buf[4096];
+    snprintf(buf, sizeof buf, "%s", input);
+    size_t len = strlen(buf);
+    while (len > 1 && buf[len - 1] == '/')
+        buf[--len] = 0;
+    if (strpbrk(buf, "*?[")) {
+        char *slash = strrchr(buf, '/');
+        if (slash)
+            *slash = 0;
+        else
+            snprintf(buf, sizeof buf, "slices");
+    }
+    const char *base = strrchr(buf, '/');
+    base = base ? base + 1 : buf;
+    snprintf(out, n, "%s", base);
+    char *dot = strrchr(out, '.');
+    if (dot && dot != out && strcasecmp(dot, ".gz") == 0) {
+        *dot = 0;
+        dot = strrchr(out, '.');
+    }
+    if (dot && dot != out)
+        *dot = 0;
+}
+
+static const char *format_extension(const char *format)
+{
+    if (!format)
+        return "vtu";
+    if (strcmp(format, "msh2") == 0 || strcmp(format, "msh4") == 0)
+        return "msh";
+    return format;
+}
+
+typedef struct batch {
+    const mesh_args *a;
+    char **outputs, **stats;
+    size_t *todo;
+    size_t ntodo, next, done;
+    job_result *results;
+    pthread_mutex_t lock;
+    bool tty;
+} batch;
+
+static void *worker(void *arg)
+{
+    batch *b = arg;
+    for (;;) {
+        pthread_mutex_lock(&b->lock);
+        size_t k = b->next < b->ntodo ? b->next++ : b->ntodo;
+        pthread_mutex_unlock(&b->lock);
+        if (k >= b->ntodo)
+            return NULL;
+        size_t i = b->todo[k];
+        convert_one(b->a, b->a->inputs[i], b->outputs[i], b->stats ? b->stats[i] : NULL, false, &b->results[i]);
+        pthread_mutex_lock(&b->lock);
+        b->done++;
+        if (!b->a->quiet) {
+            const job_result *r = &b->results[i];
+            if (r->state == 0)
+                fprintf(stderr, "[%zu/%zu] %s -> %s: %d cells, %.2f s\n", b->done, b->ntodo, b->a->inputs[i],
+                        b->outputs[i], (int)r->cells, r->seconds);
+            else
+                fprintf(stderr, "[%zu/%zu] failed: %s\n", b->done, b->ntodo, r->message);
+        }
+        pthread_mutex_unlock(&b->lock);
+    }
+}
+
+static int run_batch(const mesh_args *a)
+{
+    size_t n = a->ninput;
+    const char *dir = a->output;
+    size_t dl = strlen(dir);
+    while (dl > 1 && dir[dl - 1] == '/')
+        dl--;
+    /* Create the output folder (one level) if it is missing. */
+    char dirbuf[4096];
+    snprintf(dirbuf, sizeof dirbuf, "%.*s", (int)dl, dir);
+    struct stat sb;
+    if (stat(dirbuf, &sb) != 0 && mkdir(dirbuf, 0777) != 0) {
+        cli_error("%s: cannot create the output folder: %s", dirbuf, strerror(errno));
+        return COG_EXIT_FAILED;
+    }
+    const char *sdir = NULL;
+    char sdirbuf[4096];
+    if (a->stats) {
+        if (!is_dir_path(a->stats)) {
+            cli_error("%s: expected a folder for --stats with several inputs (end it with /), found a file name",
+                      a->stats);
+            return COG_EXIT_USAGE;
+        }
+        size_t sl = strlen(a->stats);
+        while (sl > 1 && a->stats[sl - 1] == '/')
+            sl--;
+        snprintf(sdirbuf, sizeof sdirbuf, "%.*s", (int)sl, a->stats);
+        if (stat(sdirbuf, &sb) != 0 && mkdir(sdirbuf, 0777) != 0) {
+            cli_error("%s: cannot create the statistics folder: %s", sdirbuf, strerror(errno));
+            return COG_EXIT_FAILED;
+        }
+        sdir = sdirbuf;
+    }
+    batch b = {.a = a};
+    b.outputs = calloc(n, sizeof *b.outputs);
+    b.stats = sdir ? calloc(n, sizeof *b.stats) : NULL;
+    b.todo = calloc(n, sizeof *b.todo);
+    b.results = calloc(n, sizeof *b.results);
+    int code = COG_EXIT_OK;
+    if (!b.outputs || !b.todo || !b.results || (sdir && !b.stats)) {
+        cli_error("out of memory for the batch of %zu inputs", n);
+        code = COG_EXIT_FAILED;
+        goto out;
+    }
+    for (size_t i = 0; i < n; i++) {
+        char stem[1024], path[8192 + 2048];
+        input_stem(a->inputs[i], stem, sizeof stem);
+        snprintf(path, sizeof path, "%s/%s.%s", dirbuf, stem, format_extension(a->format));
+        b.outputs[i] = strdup(path);
+        if (sdir) {
+            snprintf(path, sizeof path, "%s/%s.json", sdir, stem);
+            b.stats[i] = strdup(path);
+        }
+        for (size_t j = 0; j < i; j++)
+            if (b.outputs[j] && b.outputs[i] && strcmp(b.outputs[j], b.outputs[i]) == 0) {
+                cli_error("%s and %s: expected inputs with distinct names, found both writing %s", a->inputs[j],
+                          a->inputs[i], b.outputs[i]);
+                code = COG_EXIT_USAGE;
+                goto out;
+            }
+    }
+    size_t skipped = 0;
+    for (size_t i = 0; i < n; i++) {
+        if (a->shard_n && (int)(i % (size_t)a->shard_n) != a->shard_k - 1) {
+            b.results[i].state = 3; /* another shard's */
+            continue;
+        }
+        if (a->skip_existing && stat(b.outputs[i], &sb) == 0) {
+            b.results[i].state = 2;
+            skipped++;
+            continue;
+        }
+        b.todo[b.ntodo++] = i;
+    }
+    pthread_mutex_init(&b.lock, NULL);
+    int jobs = a->jobs > 0 ? a->jobs : 1;
+    if ((size_t)jobs > b.ntodo)
+        jobs = b.ntodo ? (int)b.ntodo : 1;
+    pthread_t tid[256];
+    int started = 0;
+    for (int t = 1; t < jobs; t++) {
+        if (pthread_create(&tid[t], NULL, worker, &b) != 0)
+            break;
+        started = t;
+    }
+    worker(&b);
+    for (int t = 1; t <= started; t++)
+        pthread_join(tid[t], NULL);
+    pthread_mutex_destroy(&b.lock);
+
+    /* Summary. */
+    size_t ok = 0, failed = 0;
+    if (!a->quiet)
+        printf("%-9s %10s %10s %9s  %s\n", "status", "nodes", "cells", "seconds", "input -> output");
+    for (size_t i = 0; i < n; i++) {
+        const job_result *r = &b.results[i];
+        if (r->state == 3)
+            continue;
+        ok += r->state == 0;
+        failed += r->state == 1;
+        if (a->quiet)
+            continue;
+        if (r->state == 0)
+            printf("%-9s %10d %10d %9.2f  %s -> %s\n", "ok", (int)r->nodes, (int)r->cells, r->seconds,
+                   a->inputs[i], b.outputs[i]);
+        else if (r->state == 2)
+            printf("%-9s %10s %10s %9s  %s -> %s (exists)\n", "skipped", "-", "-", "-", a->inputs[i], b.outputs[i]);
+        else
+            printf("%-9s %10s %10s %9.2f  %s\n", "FAILED", "-", "-", r->seconds, r->message);
+    }
+    if (!a->quiet)
+        printf("%zu converted, %zu skipped, %zu failed\n", ok, skipped, failed);
+    if (failed)
+        code = COG_EXIT_FAILED;
+out:
+    for (size_t i = 0; i < n; i++) {
+        if (b.outputs)
+            free(b.outputs[i]);
+        if (b.stats)
+            free(b.stats[i]);
+    }
+    free(b.outputs);
+    free(b.stats);
+    free(b.todo);
+    free(b.results);
+    return code;
 }
 
 int cli_mesh(int argc, char **argv)
@@ -318,55 +770,29 @@ int cli_mesh(int argc, char **argv)
     cli_input_options_init(&a.in);
     cog_mesh_options_init(&a.mesh);
     int r = parse(argc, argv, &a);
-    if (r != COG_EXIT_OK)
+    if (r != COG_EXIT_OK) {
+        free_args(&a);
         return r;
-    if (same_file(a.input, a.output) || (a.stats && same_file(a.input, a.stats))) {
-        cli_error("%s: expected an output other than the input, found the input itself", a.output);
-        return COG_EXIT_USAGE;
     }
-    cog_context ctx;
-    cog_context_init(&ctx);
-    ctx.memory_limit = a.in.memory_limit;
-    double t0 = cli_now();
-    cog_labelgrid *g = NULL;
-    cog_geometry *geo = NULL;
-    cog_mesh *m = NULL;
-    int exit_code = COG_EXIT_FAILED;
-    cog_status st = cog_read_labels(&ctx, a.input, &a.in.read, &g);
-    double read_s = cli_now() - t0;
-    if (st == COG_OK && (g->nx < 2 || g->ny < 2))
-        st = cog_fail(&ctx, COG_ERR_FORMAT, "%s: expected at least 2 voxels along x and y, found %d x %d",
-                          a.input, (int)g->nx, (int)g->ny);
-    if (st == COG_OK)
-        st = cog_voxel_geometry_create(&ctx, g, &geo);
-    if (st == COG_OK) {
-        for (int d = 0; d < 3; d++)
-            a.mesh.boundary_axis[d] = g->spacing[d];
-        a.mesh.face_table = g;
-        st = cog_mesh_generate(&ctx, geo, &a.mesh, &m);
-        if (st == COG_PARTIAL && !a.quiet)
-            cli_error("%s: %s", a.input, ctx.message);
+    bool batch_mode = a.ninput > 1 || a.list || is_dir_path(a.output);
+    if (batch_mode) {
+        r = run_batch(&a);
+        free_args(&a);
+        return r;
     }
-    if (st != COG_OK && st != COG_PARTIAL) {
-        cli_error("%s", ctx.message);
-        goto done;
+    if (a.skip_existing) {
+        struct stat sb;
+        if (stat(a.output, &sb) == 0) {
+            if (!a.quiet)
+                printf("%s exists: skipped\n", a.output);
+            free_args(&a);
+            return COG_EXIT_OK;
+        }
     }
-    double t1 = cli_now();
-    st = cog_write_vtu(&ctx, a.output, m);
-    double write_s = cli_now() - t1;
-    if (st == COG_OK && a.stats)
-        st = write_stats(&ctx, a.stats, &a, g, m, read_s, write_s);
-    if (st != COG_OK) {
-        cli_error("%s", ctx.message);
-        remove(a.output);
-        goto done;
-    }
-    if (!a.quiet)
-        print_report(&a, g, m);
-    exit_code = COG_EXIT_OK;
-done:
-    cog_mesh_free(m);
-    cog_geometry_free(geo);
-    cog_labelgrid_free(g);
-    return exit_code;
+    job_result res;
+    convert_one(&a, a.inputs[0], a.output, a.stats, true, &res);
+    if (res.state == 1)
+        cli_error("%s", res.message);
+    free_args(&a);
+    return res.state == 1 ? COG_EXIT_FAILED : COG_EXIT_OK;
 }

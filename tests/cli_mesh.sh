@@ -1,0 +1,95 @@
+#!/usr/bin/env bash
+# cogmesh INPUT -o OUT through the executable: one file with report and
+# stats; a batch with a bad file in it (reported, skipped, exit 1), resumed
+# with --skip-existing, split with --shard, read from --list, run with
+# --jobs 2 giving byte-identical outputs; bad command lines exit 2 with one
+# sentence and leave nothing behind.
+set -u
+bin=${COG_BIN:?COG_BIN must point at the build folder}
+dir=${COG_SCRATCH:-$(mktemp -d)}
+rm -rf "$dir" && mkdir -p "$dir/in"
+fails=0
+passes=0
+ok() { passes=$((passes + 1)); }
+bad() { echo "FAIL: $*"; fails=$((fails + 1)); }
+
+"$bin/cogmesh-synth" sphere --size 36 -o "$dir/in/sphere.tif" >/dev/null || bad "synth sphere"
+"$bin/cogmesh-synth" shells --size 40,40,24 --spacing 0.5,0.5,1 -o "$dir/in/shells.tif" >/dev/null || bad "synth shells"
+"$bin/cogmesh-synth" profile --size 80,40,1 -o "$dir/in/profile.png" >/dev/null || bad "synth profile"
+printf 'not an image' > "$dir/in/broken.tif"
+
+# One file: report on stdout, stats JSON with the same cell count.
+out=$("$bin/cogmesh" "$dir/in/sphere.tif" -o "$dir/sphere.vtu" --stats "$dir/sphere.json") || bad "single mesh failed"
+echo "$out" | grep -q "tetrahedra" && ok || bad "no report"
+[ -s "$dir/sphere.vtu" ] && ok || bad "no sphere.vtu"
+cells=$(sed -n 's/^  "cells": \([0-9]*\),/\1/p' "$dir/sphere.json")
+echo "$out" | grep -q " $cells tetrahedra" && ok || bad "stats cells $cells not in report"
+grep -q '"non_delaunay_facets": 0' "$dir/sphere.json" && ok || bad "stats: not Delaunay"
+
+# 2D profile with its palette.
+"$bin/cogmesh" "$dir/in/profile.png" --palette "$dir/in/profile.png.palette" -o "$dir/profile.vtu" -q \
+  && [ -s "$dir/profile.vtu" ] && ok || bad "2D profile failed"
+
+# Batch with a broken file: the others convert, exit 1, summary names it.
+"$bin/cogmesh" -o "$dir/out/" "$dir/in/sphere.tif" "$dir/in/broken.tif" "$dir/in/shells.tif" > "$dir/batch.txt" 2>/dev/null
+[ $? = 1 ] && ok || bad "batch with a broken file did not exit 1"
+[ -s "$dir/out/sphere.vtu" ] && [ -s "$dir/out/shells.vtu" ] && ok || bad "batch outputs missing"
+[ ! -e "$dir/out/broken.vtu" ] && ok || bad "broken input left an output"
+grep -q "FAILED.*broken.tif" "$dir/batch.txt" && ok || bad "summary does not name the broken file"
+grep -q "2 converted, 0 skipped, 1 failed" "$dir/batch.txt" && ok || bad "summary counts wrong"
+
+# Resume: existing outputs are kept.
+before=$(stat -c %Y "$dir/out/sphere.vtu")
+"$bin/cogmesh" -o "$dir/out/" "$dir/in/sphere.tif" "$dir/in/shells.tif" --skip-existing > "$dir/resume.txt" \
+  && ok || bad "resume failed"
+grep -q "0 converted, 2 skipped, 0 failed" "$dir/resume.txt" && ok || bad "resume did not skip"
+[ "$(stat -c %Y "$dir/out/sphere.vtu")" = "$before" ] && ok || bad "resume rewrote an output"
+
+# --list with comments, --jobs 2 against --jobs 1: identical bytes.
+printf '# inputs\n%s\n\n%s\n' "$dir/in/sphere.tif" "$dir/in/shells.tif" > "$dir/list.txt"
+"$bin/cogmesh" -o "$dir/j1/" --list "$dir/list.txt" --jobs 1 -q && ok || bad "--list --jobs 1 failed"
+"$bin/cogmesh" -o "$dir/j2/" --list "$dir/list.txt" --jobs 2 -q && ok || bad "--list --jobs 2 failed"
+cmp -s "$dir/j1/sphere.vtu" "$dir/j2/sphere.vtu" && cmp -s "$dir/j1/shells.vtu" "$dir/j2/shells.vtu" \
+  && ok || bad "--jobs 2 output differs from --jobs 1"
+
+# Shards: disjoint, together all inputs.
+"$bin/cogmesh" -o "$dir/s/" --list "$dir/list.txt" --shard 1/2 -q && ok || bad "shard 1/2 failed"
+n1=$(ls "$dir/s" | wc -l)
+"$bin/cogmesh" -o "$dir/s/" --list "$dir/list.txt" --shard 2/2 -q && ok || bad "shard 2/2 failed"
+n2=$(ls "$dir/s" | wc -l)
+[ "$n1" = 1 ] && [ "$n2" = 2 ] && ok || bad "shards wrote $n1 then $n2 files, expected 1 then 2"
+
+# Bad command lines: exit 2, one sentence, nothing written.
+snapshot=$(cd "$dir" && find . | sort | md5sum)
+expect_fail() {   # code fragment args...
+  local code=$1 frag=$2
+  shift 2
+  local err rc
+  err=$("$bin/cogmesh" "$@" 2>&1 >/dev/null)
+  rc=$?
+  if [ "$rc" != "$code" ]; then bad "cogmesh $* exited $rc, expected $code ($err)"; return; fi
+  if [ "$(printf '%s\n' "$err" | wc -l)" != 1 ]; then bad "cogmesh $*: expected one line, found: $err"; return; fi
+  case "$err" in "cogmesh: "*"$frag"*) ok ;; *) bad "cogmesh $*: message '$err' lacks '$frag'" ;; esac
+}
+expect_fail 1 "expected an output other than the input" "$dir/in/sphere.tif" -o "$dir/in/sphere.tif"
+expect_fail 1 "expected an output ending in .vtu" "$dir/in/sphere.tif" -o "$dir/sphere.xyz"
+expect_fail 2 "--shard: expected K/N" "$dir/in/sphere.tif" -o "$dir/x/" --shard 3/2
+expect_fail 2 "--shard: expected K/N" "$dir/in/sphere.tif" -o "$dir/x/" --shard 0/2
+expect_fail 2 "--jobs: expected 1 positive integers" "$dir/in/sphere.tif" -o "$dir/x/" --jobs 0
+expect_fail 2 "--size: expected 1 positive finite number" "$dir/in/sphere.tif" -o "$dir/x.vtu" --size -1
+expect_fail 2 "--boundary-size: expected" "$dir/in/sphere.tif" -o "$dir/x.vtu" --boundary-size nan
+expect_fail 2 "--label-size: expected LABEL=LENGTH" "$dir/in/sphere.tif" -o "$dir/x.vtu" --label-size 1:2
+expect_fail 2 "--background: expected labels" "$dir/in/sphere.tif" -o "$dir/x.vtu" --background 1,,2
+expect_fail 2 "--max-aspect: expected a ratio of at least 1" "$dir/in/sphere.tif" -o "$dir/x.vtu" --max-aspect 0.5
+expect_fail 2 "--grading: expected an integer from 0 to 8" "$dir/in/sphere.tif" -o "$dir/x.vtu" --grading 9
+expect_fail 2 "expected an output mesh" "$dir/in/sphere.tif"
+expect_fail 2 "unknown option" "$dir/in/sphere.tif" -o "$dir/x.vtu" --frobnicate
+expect_fail 2 "cannot open the list of inputs" -o "$dir/x/" --list "$dir/none.txt"
+expect_fail 1 "expected cells of labels other than the background" "$dir/in/sphere.tif" -o "$dir/x.vtu" --background 0,1
+expect_fail 1 "cannot open the file" "$dir/in/none.tif" -o "$dir/x.vtu"
+expect_fail 1 "$dir/in/broken.tif" "$dir/in/broken.tif" -o "$dir/x.vtu"
+expect_fail 1 "cannot" "$dir/in/sphere.tif" -o "$dir/no/such/folder/x.vtu"
+[ "$(cd "$dir" && find . | sort | md5sum)" = "$snapshot" ] && ok || bad "a failing run left files behind"
+
+echo "$passes passed, $fails failed"
+[ "$fails" = 0 ]
