@@ -6,3 +6,8 @@ if(COG_CLI_SOURCES)
   target_compile_options(cogmesh-cli PRIVATE ${COG_WARNINGS})
   target_link_libraries(cogmesh-cli PRIVATE cogmesh-io cogmesh)
 endif()
+
+install(FILES ${CMAKE_CURRENT_SOURCE_DIR}/cogmesh.1 DESTINATION share/man/man1)
+if(TARGET cogmesh-cli)
+  install(TARGETS cogmesh-cli RUNTIME DESTINATION bin)
+endif()
