@@ -6,9 +6,11 @@
  *       KIND uniform | grid | sphere (3D), uniform2 | grid2 (2D); grid and
  *       grid2 take the nearest cube (square) of N lattice points with
  *       integer coordinates.
- * The last line of delaunay/delaunay2 is "points=N tets=M seconds=S"
- * ("triangles=M" in 2D): M finite cells, S the triangulation alone (not the
- * reading). bench/delaunay.sh runs CGAL on the same files beside it.
+ * The last line of delaunay/delaunay2 is "points=N tets=M seconds=S cpu=C"
+ * ("triangles=M" in 2D): M finite cells, S the wall-clock and C the
+ * process CPU seconds of the triangulation alone (not the reading); on a
+ * shared machine C is the steadier of the two. bench/delaunay.sh runs CGAL
+ * on the same files beside it.
  */
 #include "delaunay_private.h"
 
@@ -27,6 +29,13 @@ static double now(void)
 {
     struct timespec ts;
     clock_gettime(CLOCK_MONOTONIC, &ts);
+    return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
+}
+
+static double cpu_now(void)
+{
+    struct timespec ts;
+    clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
     return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
 }
 
@@ -73,11 +82,11 @@ int bench_delaunay(int argc, char **argv)
     cog_context ctx;
     cog_context_init(&ctx);
     cog_dt3 *dt = NULL;
-    double t0 = now();
+    double t0 = now(), c0 = cpu_now();
     cog_status st = cog_dt3_create(&ctx, &dt);
     if (st == COG_OK)
         st = cog_dt3_insert(&ctx, dt, n, p, NULL, NULL);
-    double t1 = now();
+    double t1 = now(), c1 = cpu_now();
     if (st != COG_OK) {
         fprintf(stderr, "%s: %s\n", argv[1], ctx.message);
         cog_dt3_destroy(dt);
@@ -85,7 +94,8 @@ int bench_delaunay(int argc, char **argv)
         return 1;
     }
     printf("duplicates=%d cell_slots=%d\n", (int)dt->nduplicate, (int)dt->nslot);
-    printf("points=%zu tets=%d seconds=%.4f\n", n, (int)cog_dt3_ntet(dt), t1 - t0);
+    printf("points=%zu tets=%d seconds=%.4f cpu=%.4f\n", n, (int)cog_dt3_ntet(dt), t1 - t0,
+           c1 - c0);
     cog_dt3_destroy(dt);
     free(p);
     return 0;
@@ -104,11 +114,11 @@ int bench_delaunay2(int argc, char **argv)
     cog_context ctx;
     cog_context_init(&ctx);
     cog_dt2 *dt = NULL;
-    double t0 = now();
+    double t0 = now(), c0 = cpu_now();
     cog_status st = cog_dt2_create(&ctx, &dt);
     if (st == COG_OK)
         st = cog_dt2_insert(&ctx, dt, n, p, NULL, NULL);
-    double t1 = now();
+    double t1 = now(), c1 = cpu_now();
     if (st != COG_OK) {
         fprintf(stderr, "%s: %s\n", argv[1], ctx.message);
         cog_dt2_destroy(dt);
@@ -116,7 +126,8 @@ int bench_delaunay2(int argc, char **argv)
         return 1;
     }
     printf("duplicates=%d cell_slots=%d\n", (int)dt->nduplicate, (int)dt->nslot);
-    printf("points=%zu triangles=%d seconds=%.4f\n", n, (int)cog_dt2_ntri(dt), t1 - t0);
+    printf("points=%zu triangles=%d seconds=%.4f cpu=%.4f\n", n, (int)cog_dt2_ntri(dt), t1 - t0,
+           c1 - c0);
     cog_dt2_destroy(dt);
     free(p);
     return 0;

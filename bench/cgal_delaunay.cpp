@@ -11,9 +11,17 @@
 #include <chrono>
 #include <cstdio>
 #include <cstring>
+#include <ctime>
 #include <vector>
 
 typedef CGAL::Exact_predicates_inexact_constructions_kernel K;
+
+static double cpu_now()
+{
+    timespec ts;
+    clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
+    return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
+}
 
 static bool read_points(const char *path, int dim, std::vector<double> &v)
 {
@@ -54,11 +62,14 @@ int main(int argc, char **argv)
             pts.emplace_back(v[3 * i], v[3 * i + 1], v[3 * i + 2]);
         std::vector<double>().swap(v);
         auto t0 = clock::now();
+        double c0 = cpu_now();
         CGAL::Delaunay_triangulation_3<K> dt;
         dt.insert(pts.begin(), pts.end());
         auto t1 = clock::now();
-        std::printf("points=%zu tets=%zu seconds=%.4f\n", n, (size_t)dt.number_of_finite_cells(),
-                    std::chrono::duration<double>(t1 - t0).count());
+        double c1 = cpu_now();
+        std::printf("points=%zu tets=%zu seconds=%.4f cpu=%.4f\n", n,
+                    (size_t)dt.number_of_finite_cells(),
+                    std::chrono::duration<double>(t1 - t0).count(), c1 - c0);
     } else {
         std::vector<K::Point_2> pts;
         pts.reserve(n);
@@ -66,11 +77,14 @@ int main(int argc, char **argv)
             pts.emplace_back(v[2 * i], v[2 * i + 1]);
         std::vector<double>().swap(v);
         auto t0 = clock::now();
+        double c0 = cpu_now();
         CGAL::Delaunay_triangulation_2<K> dt;
         dt.insert(pts.begin(), pts.end());
         auto t1 = clock::now();
-        std::printf("points=%zu triangles=%zu seconds=%.4f\n", n, (size_t)dt.number_of_faces(),
-                    std::chrono::duration<double>(t1 - t0).count());
+        double c1 = cpu_now();
+        std::printf("points=%zu triangles=%zu seconds=%.4f cpu=%.4f\n", n,
+                    (size_t)dt.number_of_faces(),
+                    std::chrono::duration<double>(t1 - t0).count(), c1 - c0);
     }
     return 0;
 }

@@ -9,6 +9,9 @@
  * An infinite triangle conflicts with the point if the point is strictly
  * beyond its hull edge; on the edge's line, exactly when the finite
  * triangle across the edge does (that is, inside the edge's circle).
+ * Storage and cavity marks as in delaunay3.c: one record per triangle (3
+ * vertices, 3 links), "in the cavity" as the complement of link 0, "tested,
+ * outside" as the complement of link 1.
  */
 #include "delaunay_private.h"
 #include "predicates_private.h"
@@ -17,16 +20,6 @@
 #include <math.h>
 #include <stdlib.h>
 #include <string.h>
-
-static inline uint64_t rng_next(uint64_t *s)
-{
-    uint64_t x = *s;
-    x ^= x << 13;
-    x ^= x >> 7;
-    x ^= x << 17;
-    *s = x;
-    return x;
-}
 
 static inline int next3(int j)
 {
@@ -47,7 +40,6 @@ cog_status cog_dt2_create(cog_context *ctx, cog_dt2 **out)
         return st;
     dt->free_head = COG_NONE;
     dt->last = COG_NONE;
-    dt->epoch = 2;
     dt->rng = 0x2545f4914f6cdd1dull;
     *out = dt;
     return COG_OK;
@@ -60,9 +52,7 @@ void cog_dt2_destroy(cog_dt2 *dt)
     free(dt->xy);
     free(dt->vcell);
     free(dt->vdup);
-    free(dt->cv);
-    free(dt->cn);
-    free(dt->stamp);
+    free(dt->cell);
     cog_dt_scratch_free(&dt->s);
     free(dt);
 }
@@ -103,24 +93,13 @@ static cog_status grow_vertices(cog_context *ctx, cog_dt2 *dt, size_t need)
     return COG_OK;
 }
 
+#define REC(dt, c) ((dt)->cell + 6 * (size_t)(c))
+
 static cog_status grow_cells(cog_context *ctx, cog_dt2 *dt, size_t need)
 {
-    if (need <= dt->ccap)
-        return COG_OK;
-    if (need > (size_t)COG_INDEX_MAX / 3)
-        return cog_fail(ctx, COG_ERR_LIMIT,
-                        "2D Delaunay triangulation: %zu cells exceed the index range", need);
-    size_t cap = dt->ccap + dt->ccap / 2;
-    cap = cap < need ? need : cap;
-    cap = cap > (size_t)COG_INDEX_MAX / 3 ? (size_t)COG_INDEX_MAX / 3 : cap;
-    cog_status st;
-    if ((st = resize(ctx, (void **)&dt->cv, cap, 3 * sizeof(cog_index), "Delaunay cell vertices")) ||
-        (st = resize(ctx, (void **)&dt->cn, cap, 3 * sizeof(cog_index), "Delaunay cell neighbours")) ||
-        (st = resize(ctx, (void **)&dt->stamp, cap, sizeof(uint32_t), "Delaunay cell marks")))
-        return st;
-    memset(dt->stamp + dt->ccap, 0, (cap - dt->ccap) * sizeof(uint32_t));
-    dt->ccap = cap;
-    return COG_OK;
+    return cog_dt_grow_records(ctx, (void **)&dt->cell, &dt->ccap, (size_t)dt->nslot, need,
+                               (size_t)COG_INDEX_MAX / 3, 6 * sizeof(cog_index),
+                               "2D Delaunay triangulation");
 }
 
 cog_status cog_dt2_reserve(cog_context *ctx, cog_dt2 *dt, size_t n)
@@ -135,71 +114,55 @@ cog_status cog_dt2_reserve(cog_context *ctx, cog_dt2 *dt, size_t n)
     return grow_cells(ctx, dt, nc);
 }
 
-static cog_index new_cell(cog_dt2 *dt)
+static inline cog_index new_cell(cog_dt2 *dt)
 {
     cog_index c = dt->free_head;
     if (c != COG_NONE) {
-        dt->free_head = dt->cn[3 * (size_t)c];
+        dt->free_head = REC(dt, c)[3];
         return c;
     }
     return dt->nslot++;
 }
 
-static void free_cell(cog_dt2 *dt, cog_index c)
+static inline void free_cell(cog_dt2 *dt, cog_index c)
 {
-    cog_index *v = dt->cv + 3 * (size_t)c;
-    v[0] = v[1] = v[2] = COG_NONE;
-    dt->cn[3 * (size_t)c] = dt->free_head;
+    cog_index *r = REC(dt, c);
+    r[0] = r[1] = r[2] = COG_NONE;
+    r[3] = dt->free_head;
+    r[4] = r[5] = COG_NONE;
     dt->free_head = c;
 }
 
-static cog_status next_gen(cog_context *ctx, cog_dt_scratch *s, size_t entries)
+/* The storage slot of link 3*c + j (at 6*c + 3 + j). */
+static inline cog_index *link_slot(cog_index *cell, cog_index link)
 {
-    size_t need = 16;
-    while (need < 2 * entries)
-        need *= 2;
-    if (need > s->hcap) {
-        cog_status st;
-        free(s->hkey);
-        free(s->hval);
-        free(s->hgen);
-        s->hval = NULL;
-        s->hgen = NULL;
-        s->hcap = 0;
-        if (!(s->hkey = cog_alloc_array(ctx, need, sizeof(uint64_t), false, "Delaunay vertex hash", &st)) ||
-            !(s->hval = cog_alloc_array(ctx, need, sizeof(cog_index), false, "Delaunay vertex hash", &st)) ||
-            !(s->hgen = cog_alloc_array(ctx, need, sizeof(uint32_t), true, "Delaunay vertex hash", &st)))
-            return st;
-        s->hcap = need;
-        s->gen = 0;
-    }
-    if (++s->gen == 0) {
-        memset(s->hgen, 0, s->hcap * sizeof(uint32_t));
-        s->gen = 1;
-    }
-    return COG_OK;
+    return cell + 2 * (size_t)link - (size_t)(link % 3) + 3;
 }
 
-static inline void hash_link(cog_dt_scratch *s, cog_index *cn, cog_index vertex, cog_index me)
+/* Linking the new triangles in two passes, as in delaunay3.c: each
+ * boundary vertex of the cavity is shared by exactly two new triangles. */
+static inline void hash_file(cog_dt_scratch *s, cog_index *cell, cog_index vertex, cog_index me)
 {
     uint64_t key = (uint32_t)vertex;
-    size_t mask = s->hcap - 1;
-    size_t h = (size_t)((key * 0x9e3779b97f4a7c15ull) >> 32) & mask;
-    for (;;) {
-        if (s->hgen[h] != s->gen) {
-            s->hgen[h] = s->gen;
-            s->hkey[h] = key;
-            s->hval[h] = me;
-            return;
-        }
-        if (s->hkey[h] == key) {
-            cog_index other = s->hval[h];
-            cn[me] = other;
-            cn[other] = me;
-            return;
-        }
+    size_t mask = s->hmask;
+    size_t h = (size_t)((key * 0x9e3779b97f4a7c15ull) >> 40) & mask;
+    cog_dt_hslot *t = s->hash;
+    const uint32_t gen = s->gen;
+    /* "&", not "&&": the loop exits on the first slot in both cases. */
+    while ((t[h].gen == gen) & (t[h].key != key))
         h = (h + 1) & mask;
-    }
+    int second = t[h].gen == gen;
+    t[h].gen = gen;
+    t[h].key = key;
+    t[h].val[second] = me;
+    *link_slot(cell, me) = (cog_index)h;
+}
+
+static inline void hash_pair(const cog_dt_scratch *s, cog_index *cell, cog_index me)
+{
+    cog_index *slot = link_slot(cell, me);
+    const cog_dt_hslot *e = s->hash + *slot;
+    *slot = e->val[0] ^ e->val[1] ^ me;
 }
 
 static inline const double *P(const cog_dt2 *dt, cog_index v)
@@ -212,25 +175,44 @@ static inline int infinite_at(const cog_index *v)
     return v[0] == COG_DT_INFINITE ? 0 : v[1] == COG_DT_INFINITE ? 1 : v[2] == COG_DT_INFINITE ? 2 : -1;
 }
 
-static bool in_conflict(const cog_dt2 *dt, cog_index c, const double *p, cog_index pv)
+static inline bool rec_finite(const cog_index *r)
 {
-    const cog_index *v = dt->cv + 3 * (size_t)c;
-    int k = infinite_at(v);
-    if (k < 0)
-        return cog_incircle_sos(P(dt, v[0]), P(dt, v[1]), P(dt, v[2]), p, v[0], v[1], v[2], pv) > 0;
-    int o = cog_orient2d(P(dt, v[next3(k)]), P(dt, v[prev3(k)]), p);
+    return (r[0] | r[1] | r[2]) >= 0;
+}
+
+/* The user's number of vertex v (the perturbation follows it). */
+static inline cog_index uid(const cog_dt2 *dt, cog_index v)
+{
+    return dt->imap && v >= dt->ifirst ? dt->ifirst + dt->imap[v - dt->ifirst] : v;
+}
+
+static inline int incircle_rec(const cog_dt2 *dt, const cog_index *r, const double *p, cog_index pv)
+{
+    const double *a = P(dt, r[0]), *b = P(dt, r[1]), *c = P(dt, r[2]);
+    int s = cog_incircle_inline(a, b, c, p);
+    if (s != 0)
+        return s;
+    return cog_incircle_sos_tie(a, b, c, p, uid(dt, r[0]), uid(dt, r[1]), uid(dt, r[2]), uid(dt, pv));
+}
+
+/* Whether triangle record r (not marked) conflicts with point p. */
+static inline bool in_conflict(const cog_dt2 *dt, const cog_index *r, const double *p, cog_index pv)
+{
+    if (rec_finite(r))
+        return incircle_rec(dt, r, p, pv) > 0;
+    int k = infinite_at(r);
+    int o = cog_orient2d_inline(P(dt, r[next3(k)]), P(dt, r[prev3(k)]), p);
     if (o != 0)
         return o > 0;
-    cog_index m = dt->cn[3 * (size_t)c + k] / 3;
-    const cog_index *w = dt->cv + 3 * (size_t)m;
-    return cog_incircle_sos(P(dt, w[0]), P(dt, w[1]), P(dt, w[2]), p, w[0], w[1], w[2], pv) > 0;
+    return incircle_rec(dt, REC(dt, r[3 + k] / 3), p, pv) > 0;
 }
 
 static cog_index finite_cell_of(const cog_dt2 *dt, cog_index v)
 {
     cog_index c = dt->vcell[v];
-    int k = infinite_at(dt->cv + 3 * (size_t)c);
-    return k < 0 ? c : dt->cn[3 * (size_t)c + k] / 3;
+    const cog_index *r = REC(dt, c);
+    int k = infinite_at(r);
+    return k < 0 ? c : r[3 + k] / 3;
 }
 
 cog_index cog_dt2_vertex_cell(const cog_dt2 *dt, cog_index v)
@@ -243,58 +225,62 @@ cog_index cog_dt2_vertex_cell(const cog_dt2 *dt, cog_index v)
     return finite_cell_of(dt, v);
 }
 
+/* Visibility walk, as in delaunay3.c. */
 static cog_index locate(cog_dt2 *dt, const double *p, cog_index c)
 {
     cog_index prev = COG_NONE;
+    uint64_t rng = dt->rng;
     for (;;) {
-        const cog_index *v = dt->cv + 3 * (size_t)c;
-        if (infinite_at(v) >= 0)
-            return c;
-        unsigned r = (unsigned)(rng_next(&dt->rng) >> 40) % 3u;
-        bool moved = false;
+        const cog_index *r = REC(dt, c);
+        if (!rec_finite(r))
+            break;
+        const double *q[3] = {P(dt, r[0]), P(dt, r[1]), P(dt, r[2])};
+        rng ^= rng << 13;
+        rng ^= rng >> 7;
+        rng ^= rng << 17;
+        unsigned j0 = (unsigned)((rng >> 40) % 3u);
+        cog_index next = COG_NONE;
         for (unsigned t = 0; t < 3; t++) {
-            int j = (int)((r + t) % 3u);
-            cog_index n = dt->cn[3 * (size_t)c + j] / 3;
+            int j = (int)(j0 + t) % 3;
+            cog_index n = r[3 + j] / 3;
             if (n == prev)
                 continue;
-            if (cog_orient2d(P(dt, v[next3(j)]), P(dt, v[prev3(j)]), p) < 0) {
-                prev = c;
-                c = n;
-                moved = true;
+            if (cog_orient2d_inline(q[next3(j)], q[prev3(j)], p) < 0) {
+                next = n;
                 break;
             }
         }
-        if (!moved)
-            return c;
+        if (next == COG_NONE)
+            break;
+        __builtin_prefetch(REC(dt, next));
+        prev = c;
+        c = next;
     }
+    dt->rng = rng;
+    return c;
 }
 
 static cog_status insert_point(cog_context *ctx, cog_dt2 *dt, cog_index pv, cog_index start)
 {
     const double *p = P(dt, pv);
     cog_index c0 = locate(dt, p, start);
-    const cog_index *v0 = dt->cv + 3 * (size_t)c0;
-    for (int i = 0; i < 3; i++) {
-        if (v0[i] < 0)
-            continue;
-        const double *q = P(dt, v0[i]);
-        if (q[0] == p[0] && q[1] == p[1]) {
-            dt->vdup[pv] = v0[i];
-            dt->vcell[pv] = COG_NONE;
-            dt->nduplicate++;
-            return COG_OK;
+    {
+        const cog_index *v0 = REC(dt, c0);
+        for (int i = 0; i < 3; i++) {
+            if (v0[i] < 0)
+                continue;
+            const double *q = P(dt, v0[i]);
+            if (q[0] == p[0] && q[1] == p[1]) {
+                dt->vdup[pv] = v0[i];
+                dt->vcell[pv] = COG_NONE;
+                dt->nduplicate++;
+                return COG_OK;
+            }
         }
     }
 
     cog_dt_scratch *s = &dt->s;
-    if (dt->epoch >= UINT32_MAX - 4) {
-        memset(dt->stamp, 0, dt->ccap * sizeof(uint32_t));
-        dt->epoch = 2;
-    }
-    dt->epoch += 2;
-    const uint32_t in = dt->epoch, out = dt->epoch + 1;
-    uint32_t *stamp = dt->stamp;
-    cog_index *cn = dt->cn, *cvv = dt->cv;
+    cog_index *cell = dt->cell;
     size_t nq = 0, nb = 0;
     cog_status st;
     if (s->queue_cap < 64 &&
@@ -306,37 +292,39 @@ static cog_status insert_point(cog_context *ctx, cog_dt2 *dt, cog_index pv, cog_
                        "Delaunay cavity boundary")))
         return st;
     s->queue[nq++] = c0;
-    stamp[c0] = in;
+    cell[6 * (size_t)c0 + 3] = ~cell[6 * (size_t)c0 + 3];
     cog_index ninf_removed = 0, ninf_added = 0;
     for (size_t qi = 0; qi < nq; qi++) {
         cog_index c = s->queue[qi];
-        const cog_index *v = cvv + 3 * (size_t)c;
-        if (infinite_at(v) >= 0)
-            ninf_removed++;
+        const cog_index *r = cell + 6 * (size_t)c;
+        cog_index links[3] = {~r[3], r[4], r[5]};
+        for (int j = 0; j < 3; j++)
+            __builtin_prefetch(cell + 6 * (size_t)(links[j] / 3));
+        ninf_removed += !rec_finite(r);
         for (int j = 0; j < 3; j++) {
-            cog_index link = cn[3 * (size_t)c + j];
-            cog_index n = link / 3;
-            if (stamp[n] == in)
+            cog_index link = links[j];
+            cog_index *rn = cell + 6 * (size_t)(link / 3);
+            if (rn[3] < 0)
                 continue;
-            if (stamp[n] != out) {
-                if (in_conflict(dt, n, p, pv)) {
-                    stamp[n] = in;
+            if (rn[4] >= 0) {
+                if (in_conflict(dt, rn, p, pv)) {
+                    rn[3] = ~rn[3];
                     if (nq == s->queue_cap &&
                         (st = cog_grow(ctx, (void **)&s->queue, &s->queue_cap, nq + 1,
                                        sizeof(cog_index), "Delaunay cavity")))
                         return st;
-                    s->queue[nq++] = n;
+                    s->queue[nq++] = link / 3;
                     continue;
                 }
-                stamp[n] = out;
+                rn[4] = ~rn[4];
             }
             if (nb == s->bface_cap &&
                 (st = cog_grow(ctx, (void **)&s->bface, &s->bface_cap, nb + 1,
                                3 * sizeof(cog_index), "Delaunay cavity boundary")))
                 return st;
             cog_index *b = s->bface + 3 * nb++;
-            b[0] = v[next3(j)];
-            b[1] = v[prev3(j)];
+            b[0] = r[next3(j)];
+            b[1] = r[prev3(j)];
             b[2] = link;
         }
     }
@@ -347,35 +335,40 @@ static cog_status insert_point(cog_context *ctx, cog_dt2 *dt, cog_index pv, cog_
             return cog_fail(ctx, COG_ERR_LIMIT, "2D Delaunay triangulation: cell count overflows");
         if ((st = grow_cells(ctx, dt, need)))
             return st;
-        stamp = dt->stamp;
-        cn = dt->cn;
-        cvv = dt->cv;
+        cell = dt->cell;
     }
-    if ((st = next_gen(ctx, s, nb + 1)))
+    if ((st = cog_dt_hash_begin(ctx, s, nb + 1)))
         return st;
+    if (nb > s->queue_cap && (st = cog_grow(ctx, (void **)&s->queue, &s->queue_cap, nb,
+                                            sizeof(cog_index), "Delaunay cavity")))
+        return st;
+    cog_index *vcell = dt->vcell;
     for (size_t i = 0; i < nb; i++) {
         const cog_index *b = s->bface + 3 * i;
-        cog_index c = i < nq ? s->queue[i] : new_cell(dt);
-        cog_index *v = cvv + 3 * (size_t)c;
-        v[0] = b[0];
-        v[1] = b[1];
-        v[2] = pv;
-        stamp[c] = 0;
+        cog_index c = i < nq ? s->queue[i] : (s->queue[i] = new_cell(dt));
+        cog_index *r = cell + 6 * (size_t)c;
+        r[0] = b[0];
+        r[1] = b[1];
+        r[2] = pv;
         cog_index me = 3 * c;
-        cn[me + 2] = b[2];
-        cn[b[2]] = me + 2;
-        hash_link(s, cn, b[1], me + 0);
-        hash_link(s, cn, b[0], me + 1);
-        bool inf = false;
-        for (int k = 0; k < 2; k++) {
+        r[5] = b[2];
+        cog_index *ro = cell + 6 * (size_t)(b[2] / 3);
+        if (ro[4] < 0)
+            ro[4] = ~ro[4];
+        *link_slot(cell, b[2]) = me + 2;
+        hash_file(s, cell, b[1], me + 0);
+        hash_file(s, cell, b[0], me + 1);
+        for (int k = 0; k < 2; k++)
             if (b[k] >= 0)
-                dt->vcell[b[k]] = c;
-            else
-                inf = true;
-        }
-        ninf_added += inf;
-        dt->vcell[pv] = c;
+                vcell[b[k]] = c;
+        ninf_added += (b[0] | b[1]) < 0;
     }
+    for (size_t i = 0; i < nb; i++) {
+        cog_index me = 3 * s->queue[i];
+        hash_pair(s, cell, me + 0);
+        hash_pair(s, cell, me + 1);
+    }
+    vcell[pv] = s->queue[0];
     for (size_t i = nb; i < nq; i++)
         free_cell(dt, s->queue[i]);
     dt->nlive += (cog_index)nb - (cog_index)nq;
@@ -394,27 +387,29 @@ static cog_status make_first(cog_context *ctx, cog_dt2 *dt, cog_index a, cog_ind
     cog_status st = grow_cells(ctx, dt, 4);
     if (st)
         return st;
-    if ((st = next_gen(ctx, &dt->s, 6)))
+    if ((st = cog_dt_hash_begin(ctx, &dt->s, 6)))
         return st;
-    cog_index t0 = new_cell(dt);
-    cog_index *v = dt->cv + 3 * (size_t)t0;
+    cog_index t0 = new_cell(dt), inf[3];
+    cog_index *v = REC(dt, t0);
     v[0] = a;
     v[1] = b;
     v[2] = c;
-    dt->stamp[t0] = 0;
     for (int j = 0; j < 3; j++) {
-        cog_index e0 = dt->cv[3 * (size_t)t0 + next3(j)], e1 = dt->cv[3 * (size_t)t0 + prev3(j)];
-        cog_index ic = new_cell(dt);
-        cog_index *w = dt->cv + 3 * (size_t)ic;
+        cog_index e0 = REC(dt, t0)[next3(j)], e1 = REC(dt, t0)[prev3(j)];
+        cog_index ic = inf[j] = new_cell(dt);
+        cog_index *w = REC(dt, ic);
         w[0] = e1;
         w[1] = e0;
         w[2] = COG_DT_INFINITE;
-        dt->stamp[ic] = 0;
         cog_index me = 3 * ic;
-        dt->cn[me + 2] = 3 * t0 + j;
-        dt->cn[3 * t0 + j] = me + 2;
-        hash_link(&dt->s, dt->cn, w[1], me + 0);
-        hash_link(&dt->s, dt->cn, w[0], me + 1);
+        w[5] = 3 * t0 + j;
+        *link_slot(dt->cell, 3 * t0 + j) = me + 2;
+        hash_file(&dt->s, dt->cell, w[1], me + 0);
+        hash_file(&dt->s, dt->cell, w[0], me + 1);
+    }
+    for (int j = 0; j < 3; j++) {
+        hash_pair(&dt->s, dt->cell, 3 * inf[j] + 0);
+        hash_pair(&dt->s, dt->cell, 3 * inf[j] + 1);
     }
     dt->vcell[a] = dt->vcell[b] = dt->vcell[c] = t0;
     dt->nlive = 4;
@@ -447,6 +442,35 @@ static cog_status find_first(cog_context *ctx, const cog_dt2 *dt, const cog_inde
     return COG_OK;
 }
 
+/* Renumbering of large calls without hints, as in delaunay3.c. */
+static bool renumber_call(const cog_dt2 *dt, size_t n, const cog_index *hint)
+{
+    return !hint && n >= 256 && (size_t)dt->nslot / 64 <= n;
+}
+
+static void restore_numbering(cog_dt2 *dt, size_t first, size_t n, const double *xy,
+                              const cog_index *map, cog_index *tmp)
+{
+    cog_index f = (cog_index)first;
+    for (size_t c = 0; c < (size_t)dt->nslot; c++) {
+        cog_index *r = dt->cell + 6 * c;
+        for (int j = 0; j < 3; j++)
+            if (r[j] >= f)
+                r[j] = f + map[r[j] - f];
+    }
+    memcpy(dt->xy + 2 * first, xy, 2 * n * sizeof(double));
+    cog_index *vcell = dt->vcell + first, *vdup = dt->vdup + first;
+    for (size_t i = 0; i < n; i++)
+        tmp[map[i]] = vcell[i];
+    memcpy(vcell, tmp, n * sizeof *tmp);
+    for (size_t i = 0; i < n; i++)
+        tmp[map[i]] = vdup[i] >= f ? f + map[vdup[i] - f] : vdup[i];
+    memcpy(vdup, tmp, n * sizeof *tmp);
+    if (dt->last >= f)
+        dt->last = f + map[dt->last - f];
+    dt->imap = NULL;
+}
+
 cog_status cog_dt2_insert(cog_context *ctx, cog_dt2 *dt, size_t n, const double *xy,
                           const cog_index *hint, size_t *nduplicate)
 {
@@ -463,33 +487,50 @@ cog_status cog_dt2_insert(cog_context *ctx, cog_dt2 *dt, size_t n, const double 
     cog_status st = cog_dt2_reserve(ctx, dt, n);
     if (st)
         return st;
-    memcpy(dt->xy + 2 * first, xy, 2 * n * sizeof(double));
-    for (size_t i = 0; i < n; i++) {
-        dt->vcell[first + i] = COG_NONE;
-        dt->vdup[first + i] = (cog_index)(first + i);
-    }
+    bool renumber = renumber_call(dt, n, hint);
     cog_index *order = cog_alloc_array(ctx, n, sizeof(cog_index), false, "Delaunay insertion order", &st);
     if (!order)
         return st;
+    cog_index *map = NULL;
     if (hint) {
         for (size_t i = 0; i < n; i++)
             order[i] = (cog_index)(first + i);
     } else {
-        if ((st = cog_dt_spatial_order(ctx, xy, 2, n, order))) {
+        if (renumber) {
+            map = cog_alloc_array(ctx, n, sizeof(cog_index), false, "Delaunay insertion order", &st);
+            if (!map) {
+                free(order);
+                return st;
+            }
+        }
+        cog_index *sorted = map ? map : order;
+        if ((st = cog_dt_spatial_order(ctx, xy, 2, n, sorted))) {
+            free(map);
             free(order);
             return st;
         }
         for (size_t i = 0; i < n; i++)
-            order[i] += (cog_index)first;
+            order[i] = (cog_index)first + (map ? (cog_index)i : sorted[i]);
+    }
+    double *dst = dt->xy + 2 * first;
+    if (map) {
+        for (size_t i = 0; i < n; i++)
+            memcpy(dst + 2 * i, xy + 2 * (size_t)map[i], 2 * sizeof(double));
+        dt->imap = map;
+        dt->ifirst = (cog_index)first;
+    } else {
+        memcpy(dst, xy, 2 * n * sizeof(double));
+    }
+    for (size_t i = 0; i < n; i++) {
+        dt->vcell[first + i] = COG_NONE;
+        dt->vdup[first + i] = (cog_index)(first + i);
     }
     cog_index dup0 = dt->nduplicate;
     size_t skip[3] = {n, n, n};
     if (dt->nlive == 0) {
         if ((st = find_first(ctx, dt, order, n, skip)) ||
-            (st = make_first(ctx, dt, order[skip[0]], order[skip[1]], order[skip[2]]))) {
-            free(order);
-            return st;
-        }
+            (st = make_first(ctx, dt, order[skip[0]], order[skip[1]], order[skip[2]])))
+            goto done;
     }
     dt->nv = (cog_index)(first + n);
     for (size_t i = 0; i < n; i++) {
@@ -501,15 +542,20 @@ cog_status cog_dt2_insert(cog_context *ctx, cog_dt2 *dt, size_t n, const double 
             h = dt->last;
         else
             h = dt->vdup[h];
-        if ((st = insert_point(ctx, dt, pv, finite_cell_of(dt, h)))) {
-            free(order);
-            return st;
-        }
+        if ((st = insert_point(ctx, dt, pv, finite_cell_of(dt, h))))
+            goto done;
     }
-    free(order);
     if (nduplicate)
         *nduplicate = (size_t)(dt->nduplicate - dup0);
-    return COG_OK;
+done:
+    if (map) {
+        if (st == COG_OK || dt->nv > (cog_index)first)
+            restore_numbering(dt, first, n, xy, map, order);
+        dt->imap = NULL;
+    }
+    free(map);
+    free(order);
+    return st;
 }
 
 cog_index cog_dt2_ntri(const cog_dt2 *dt)
@@ -536,7 +582,7 @@ cog_status cog_dt2_export(cog_context *ctx, const cog_dt2 *dt, cog_index *tri, c
         }
         if (map)
             map[c] = t;
-        memcpy(tri + 3 * (size_t)t, dt->cv + 3 * (size_t)c, 3 * sizeof(cog_index));
+        memcpy(tri + 3 * (size_t)t, REC(dt, c), 3 * sizeof(cog_index));
         t++;
     }
     if (neigh) {
@@ -545,7 +591,7 @@ cog_status cog_dt2_export(cog_context *ctx, const cog_dt2 *dt, cog_index *tri, c
             if (map[c] == COG_NONE)
                 continue;
             for (int j = 0; j < 3; j++)
-                neigh[3 * (size_t)t + j] = map[dt->cn[3 * (size_t)c + j] / 3];
+                neigh[3 * (size_t)t + j] = map[REC(dt, c)[3 + j] / 3];
             t++;
         }
         free(map);

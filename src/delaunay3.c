@@ -15,10 +15,16 @@
  * conflicts exactly when the finite cell across that facet does, which
  * keeps hull facets and their neighbours consistent on exact ties.
  *
- * Cells live in flat arrays (4 vertices, 4 neighbour links, one stamp per
- * cell, 36 bytes); freed cells are reused through a free list threaded in
- * the neighbour array. The insertion loop allocates nothing once the
- * arrays have grown.
+ * Each cell is one 32-byte record (4 vertices, 4 neighbour links) in a
+ * 64-byte aligned array, so that the walk and the cavity search touch one
+ * cache line per cell. The cavity marks live in the records too, as the
+ * bitwise complement of a link (links are never negative): "in the cavity"
+ * on link 0, "tested, not in conflict" on link 1. Cavity cells are
+ * rewritten as new cells and the outer cells get their link to the cavity
+ * replaced, so every mark is gone when the insertion ends, at no extra
+ * memory traffic. Freed cells are reused through a free list threaded
+ * through link 0. The insertion loop allocates nothing once the arrays have
+ * grown.
  */
 #include "delaunay_private.h"
 #include "predicates_private.h"
@@ -32,16 +38,6 @@
  * on their positive side. */
 static const int facet3[4][3] = {{1, 3, 2}, {0, 2, 3}, {0, 3, 1}, {0, 1, 2}};
 
-static inline uint64_t rng_next(uint64_t *s)
-{
-    uint64_t x = *s;
-    x ^= x << 13;
-    x ^= x >> 7;
-    x ^= x << 17;
-    *s = x;
-    return x;
-}
-
 /* ------------------------------------------------------------------------ */
 /* Scratch shared with delaunay2.c (declared there as extern helpers).        */
 
@@ -49,10 +45,63 @@ void cog_dt_scratch_free(cog_dt_scratch *s)
 {
     free(s->queue);
     free(s->bface);
-    free(s->hkey);
-    free(s->hval);
-    free(s->hgen);
+    free(s->hash);
     memset(s, 0, sizeof *s);
+}
+
+cog_status cog_dt_hash_begin(cog_context *ctx, cog_dt_scratch *s, size_t entries)
+{
+    size_t need = 16;
+    while (need < 2 * entries)
+        need *= 2;
+    if (need > s->hcap) {
+        cog_status st;
+        free(s->hash);
+        s->hcap = 0;
+        if (!(s->hash = cog_alloc_array(ctx, need, sizeof *s->hash, true, "Delaunay linking hash", &st)))
+            return st;
+        s->hcap = need;
+        s->gen = 0;
+    }
+    if (++s->gen == 0) {
+        for (size_t i = 0; i < s->hcap; i++)
+            s->hash[i].gen = 0;
+        s->gen = 1;
+    }
+    /* Only the part this insertion needs, so that it stays in L1 after one
+     * large cavity grew the table. */
+    s->hmask = need - 1;
+    return COG_OK;
+}
+
+cog_status cog_dt_grow_records(cog_context *ctx, void **p, size_t *cap, size_t used, size_t need,
+                               size_t max, size_t rec, const char *what)
+{
+    if (need <= *cap)
+        return COG_OK;
+    if (need > max)
+        return cog_fail(ctx, COG_ERR_LIMIT, "%s: %zu cells exceed the index range", what, need);
+    size_t ncap = *cap + *cap / 2;
+    ncap = ncap < need ? need : ncap;
+    ncap = ncap > max ? max : ncap;
+    size_t bytes;
+    if (!cog_mul_size(ncap, rec, &bytes) || bytes > SIZE_MAX - 64)
+        return cog_fail(ctx, COG_ERR_LIMIT, "%s: %zu cells overflow the address space", what, ncap);
+    bytes = (bytes + 63) & ~(size_t)63;
+    if (ctx && ctx->memory_limit && bytes > ctx->memory_limit)
+        return cog_fail(ctx, COG_ERR_LIMIT,
+                        "%s: needs %zu bytes, more than the memory cap of %zu bytes", what, bytes,
+                        ctx->memory_limit);
+    void *q = aligned_alloc(64, bytes);
+    if (!q)
+        return cog_fail(ctx, COG_ERR_NOMEM, "%s: cannot allocate %zu bytes", what, bytes);
+    cog_advise_huge(q, bytes);
+    if (used)
+        memcpy(q, *p, used * rec);
+    free(*p);
+    *p = q;
+    *cap = ncap;
+    return COG_OK;
 }
 
 /* ------------------------------------------------------------------------ */
@@ -217,6 +266,8 @@ cog_status cog_dt_spatial_order(cog_context *ctx, const double *pts, int dim, si
 /* ------------------------------------------------------------------------ */
 /* Storage.                                                                 */
 
+#define REC(dt, c) ((dt)->cell + 8 * (size_t)(c))
+
 cog_status cog_dt3_create(cog_context *ctx, cog_dt3 **out)
 {
     cog_status st;
@@ -226,7 +277,6 @@ cog_status cog_dt3_create(cog_context *ctx, cog_dt3 **out)
         return st;
     dt->free_head = COG_NONE;
     dt->last = COG_NONE;
-    dt->epoch = 2;
     dt->rng = 0x2545f4914f6cdd1dull;
     *out = dt;
     return COG_OK;
@@ -239,9 +289,7 @@ void cog_dt3_destroy(cog_dt3 *dt)
     free(dt->xyz);
     free(dt->vcell);
     free(dt->vdup);
-    free(dt->cv);
-    free(dt->cn);
-    free(dt->stamp);
+    free(dt->cell);
     cog_dt_scratch_free(&dt->s);
     free(dt);
 }
@@ -284,22 +332,9 @@ static cog_status grow_vertices(cog_context *ctx, cog_dt3 *dt, size_t need)
 
 static cog_status grow_cells(cog_context *ctx, cog_dt3 *dt, size_t need)
 {
-    if (need <= dt->ccap)
-        return COG_OK;
-    if (need > (size_t)COG_INDEX_MAX / 4)
-        return cog_fail(ctx, COG_ERR_LIMIT,
-                        "3D Delaunay triangulation: %zu cells exceed the index range", need);
-    size_t cap = dt->ccap + dt->ccap / 2;
-    cap = cap < need ? need : cap;
-    cap = cap > (size_t)COG_INDEX_MAX / 4 ? (size_t)COG_INDEX_MAX / 4 : cap;
-    cog_status st;
-    if ((st = resize(ctx, (void **)&dt->cv, cap, 4 * sizeof(cog_index), "Delaunay cell vertices")) ||
-        (st = resize(ctx, (void **)&dt->cn, cap, 4 * sizeof(cog_index), "Delaunay cell neighbours")) ||
-        (st = resize(ctx, (void **)&dt->stamp, cap, sizeof(uint32_t), "Delaunay cell marks")))
-        return st;
-    memset(dt->stamp + dt->ccap, 0, (cap - dt->ccap) * sizeof(uint32_t));
-    dt->ccap = cap;
-    return COG_OK;
+    return cog_dt_grow_records(ctx, (void **)&dt->cell, &dt->ccap, (size_t)dt->nslot, need,
+                               (size_t)COG_INDEX_MAX / 4, 8 * sizeof(cog_index),
+                               "3D Delaunay triangulation");
 }
 
 cog_status cog_dt3_reserve(cog_context *ctx, cog_dt3 *dt, size_t n)
@@ -314,85 +349,66 @@ cog_status cog_dt3_reserve(cog_context *ctx, cog_dt3 *dt, size_t n)
     return grow_cells(ctx, dt, nc);
 }
 
-static cog_index new_cell(cog_dt3 *dt)
+static inline cog_index new_cell(cog_dt3 *dt)
 {
     cog_index c = dt->free_head;
     if (c != COG_NONE) {
-        dt->free_head = dt->cn[4 * (size_t)c];
+        dt->free_head = REC(dt, c)[4];
         return c;
     }
     return dt->nslot++;
 }
 
-static void free_cell(cog_dt3 *dt, cog_index c)
+static inline void free_cell(cog_dt3 *dt, cog_index c)
 {
-    cog_index *v = dt->cv + 4 * (size_t)c;
-    v[0] = v[1] = v[2] = v[3] = COG_NONE;
-    dt->cn[4 * (size_t)c] = dt->free_head;
+    cog_index *r = REC(dt, c);
+    r[0] = r[1] = r[2] = r[3] = COG_NONE;
+    r[4] = dt->free_head;
+    r[5] = r[6] = r[7] = COG_NONE;
     dt->free_head = c;
 }
 
-static cog_status grow_hash(cog_context *ctx, cog_dt_scratch *s, size_t entries)
+/* Linking the new cells: each edge of the cavity boundary is shared by
+ * exactly two new cells, so a first pass files every facet link under its
+ * edge (the slot index is parked in the link itself) and a second pass
+ * reads the partner back. No branch depends on which of the two comes
+ * first, and those branches are the unpredictable ones. */
+static inline void hash_file(cog_dt_scratch *s, cog_index *cell, uint64_t key, cog_index me)
 {
-    size_t need = 16;
-    while (need < 2 * entries)
-        need *= 2;
-    if (need <= s->hcap)
-        return COG_OK;
-    cog_status st;
-    free(s->hkey);
-    free(s->hval);
-    free(s->hgen);
-    s->hval = NULL;
-    s->hgen = NULL;
-    s->hcap = 0;
-    if (!(s->hkey = cog_alloc_array(ctx, need, sizeof(uint64_t), false, "Delaunay edge hash", &st)) ||
-        !(s->hval = cog_alloc_array(ctx, need, sizeof(cog_index), false, "Delaunay edge hash", &st)) ||
-        !(s->hgen = cog_alloc_array(ctx, need, sizeof(uint32_t), true, "Delaunay edge hash", &st)))
-        return st;
-    s->hcap = need;
-    s->gen = 0;
-    return COG_OK;
-}
-
-/* Links facet link `me` to the facet stored under `key`, or stores it. */
-static inline void hash_link(cog_dt_scratch *s, cog_index *cn, uint64_t key, cog_index me)
-{
-    size_t mask = s->hcap - 1;
-    size_t h = (size_t)((key * 0x9e3779b97f4a7c15ull) >> 32) & mask;
-    for (;;) {
-        if (s->hgen[h] != s->gen) {
-            s->hgen[h] = s->gen;
-            s->hkey[h] = key;
-            s->hval[h] = me;
-            return;
-        }
-        if (s->hkey[h] == key) {
-            cog_index other = s->hval[h];
-            cn[me] = other;
-            cn[other] = me;
-            return;
-        }
+    size_t mask = s->hmask;
+    size_t h = (size_t)((key * 0x9e3779b97f4a7c15ull) >> 40) & mask;
+    cog_dt_hslot *t = s->hash;
+    const uint32_t gen = s->gen;
+    /* "&", not "&&": the loop exits on the first slot in both cases. */
+    while ((t[h].gen == gen) & (t[h].key != key))
         h = (h + 1) & mask;
-    }
+    int second = t[h].gen == gen;
+    t[h].gen = gen;
+    t[h].key = key;
+    t[h].val[second] = me;
+    /* Link 4*c + j is stored at 8*c + 4 + j. */
+    cell[2 * (size_t)me - (size_t)(me & 3) + 4] = (cog_index)h;
 }
 
+static inline void hash_pair(const cog_dt_scratch *s, cog_index *cell, cog_index me)
+{
+    cog_index *slot = cell + 2 * (size_t)me - (size_t)(me & 3) + 4;
+    const cog_dt_hslot *e = s->hash + *slot;
+    *slot = e->val[0] ^ e->val[1] ^ me;
+}
+
+/* The unordered pair {a, b}, without a branch on which is smaller. */
 static inline uint64_t edge_key(cog_index a, cog_index b)
 {
-    uint32_t x = (uint32_t)a, y = (uint32_t)b;
-    return x < y ? ((uint64_t)x << 32) | y : ((uint64_t)y << 32) | x;
+    uint64_t x = (uint32_t)a, y = (uint32_t)b;
+    uint64_t m = (x ^ y) & (0 - (uint64_t)(x > y));
+    return ((x ^ m) << 32) | (y ^ m);
 }
 
-static cog_status next_gen(cog_context *ctx, cog_dt_scratch *s, size_t entries)
+/* The storage slot of link 4*c + j. */
+static inline cog_index *link_slot(cog_dt3 *dt, cog_index link)
 {
-    cog_status st = grow_hash(ctx, s, entries);
-    if (st)
-        return st;
-    if (++s->gen == 0) {
-        memset(s->hgen, 0, s->hcap * sizeof(uint32_t));
-        s->gen = 1;
-    }
-    return COG_OK;
+    return dt->cell + 8 * (size_t)(link >> 2) + 4 + (link & 3);
 }
 
 /* ------------------------------------------------------------------------ */
@@ -403,42 +419,51 @@ static inline const double *P(const cog_dt3 *dt, cog_index v)
     return dt->xyz + 3 * (size_t)v;
 }
 
-static inline bool is_infinite(const cog_index *v)
+static inline bool rec_finite(const cog_index *r)
 {
-    return v[0] == COG_DT_INFINITE || v[1] == COG_DT_INFINITE || v[2] == COG_DT_INFINITE ||
-           v[3] == COG_DT_INFINITE;
+    return (r[0] | r[1] | r[2] | r[3]) >= 0;
 }
 
-static bool in_conflict(const cog_dt3 *dt, cog_index c, const double *p, cog_index pv)
+/* The user's number of vertex v: the perturbation must follow the
+ * numbering, not the insertion order. */
+static inline cog_index uid(const cog_dt3 *dt, cog_index v)
 {
-    const cog_index *v = dt->cv + 4 * (size_t)c;
-    int k = -1;
-    for (int i = 0; i < 4; i++)
-        if (v[i] == COG_DT_INFINITE)
-            k = i;
-    if (k < 0)
-        return cog_insphere_sos(P(dt, v[0]), P(dt, v[1]), P(dt, v[2]), P(dt, v[3]), p, v[0], v[1],
-                                v[2], v[3], pv) > 0;
+    return dt->imap && v >= dt->ifirst ? dt->ifirst + dt->imap[v - dt->ifirst] : v;
+}
+
+static inline int insphere_rec(const cog_dt3 *dt, const cog_index *r, const double *p, cog_index pv)
+{
+    const double *a = P(dt, r[0]), *b = P(dt, r[1]), *c = P(dt, r[2]), *d = P(dt, r[3]);
+    int s = cog_insphere_inline(a, b, c, d, p);
+    if (s != 0)
+        return s;
+    return cog_insphere_sos_tie(a, b, c, d, p, uid(dt, r[0]), uid(dt, r[1]), uid(dt, r[2]),
+                                uid(dt, r[3]), uid(dt, pv));
+}
+
+/* Whether cell record r (not marked) conflicts with point p of index pv. */
+static inline bool in_conflict(const cog_dt3 *dt, const cog_index *r, const double *p, cog_index pv)
+{
+    if (rec_finite(r))
+        return insphere_rec(dt, r, p, pv) > 0;
+    int k = r[0] == COG_DT_INFINITE ? 0 : r[1] == COG_DT_INFINITE ? 1 : r[2] == COG_DT_INFINITE ? 2 : 3;
     const double *q[4];
     for (int i = 0; i < 4; i++)
-        q[i] = i == k ? p : P(dt, v[i]);
-    int o = cog_orient3d(q[0], q[1], q[2], q[3]);
+        q[i] = i == k ? p : P(dt, r[i]);
+    int o = cog_orient3d_inline(q[0], q[1], q[2], q[3]);
     if (o != 0)
         return o > 0;
-    cog_index m = dt->cn[4 * (size_t)c + k] >> 2;
-    const cog_index *w = dt->cv + 4 * (size_t)m;
-    return cog_insphere_sos(P(dt, w[0]), P(dt, w[1]), P(dt, w[2]), P(dt, w[3]), p, w[0], w[1],
-                            w[2], w[3], pv) > 0;
+    return insphere_rec(dt, REC(dt, r[4 + k] >> 2), p, pv) > 0;
 }
 
 /* A finite cell incident to live vertex v. */
 static cog_index finite_cell_of(const cog_dt3 *dt, cog_index v)
 {
     cog_index c = dt->vcell[v];
-    const cog_index *cv = dt->cv + 4 * (size_t)c;
+    const cog_index *r = REC(dt, c);
     for (int i = 0; i < 4; i++)
-        if (cv[i] == COG_DT_INFINITE)
-            return dt->cn[4 * (size_t)c + i] >> 2;
+        if (r[i] == COG_DT_INFINITE)
+            return r[4 + i] >> 2;
     return c;
 }
 
@@ -453,32 +478,43 @@ cog_index cog_dt3_vertex_cell(const cog_dt3 *dt, cog_index v)
 }
 
 /* Visibility walk from finite cell c: returns a finite cell whose closure
- * holds p, or an infinite cell whose hull facet p lies strictly beyond. */
+ * holds p, or an infinite cell whose hull facet p lies strictly beyond.
+ * The facets are tried from a random one on, so that the walk cannot
+ * cycle; the facet the walk came through is skipped (p is on its inner
+ * side). */
 static cog_index locate(cog_dt3 *dt, const double *p, cog_index c)
 {
     cog_index prev = COG_NONE;
+    uint64_t rng = dt->rng;
     for (;;) {
-        const cog_index *v = dt->cv + 4 * (size_t)c;
-        if (is_infinite(v))
-            return c;
-        unsigned r = (unsigned)(rng_next(&dt->rng) >> 40);
-        bool moved = false;
+        const cog_index *r = REC(dt, c);
+        if (!rec_finite(r))
+            break;
+        const double *q[4] = {P(dt, r[0]), P(dt, r[1]), P(dt, r[2]), P(dt, r[3])};
+        rng ^= rng << 13;
+        rng ^= rng >> 7;
+        rng ^= rng << 17;
+        unsigned j0 = (unsigned)(rng >> 40);
+        cog_index next = COG_NONE;
         for (unsigned t = 0; t < 4; t++) {
-            unsigned j = (r + t) & 3u;
-            cog_index n = dt->cn[4 * (size_t)c + j] >> 2;
+            unsigned j = (j0 + t) & 3u;
+            cog_index n = r[4 + j] >> 2;
             if (n == prev)
                 continue;
             const int *f = facet3[j];
-            if (cog_orient3d(P(dt, v[f[0]]), P(dt, v[f[1]]), P(dt, v[f[2]]), p) < 0) {
-                prev = c;
-                c = n;
-                moved = true;
+            if (cog_orient3d_inline(q[f[0]], q[f[1]], q[f[2]], p) < 0) {
+                next = n;
                 break;
             }
         }
-        if (!moved)
-            return c;
+        if (next == COG_NONE)
+            break;
+        __builtin_prefetch(REC(dt, next));
+        prev = c;
+        c = next;
     }
+    dt->rng = rng;
+    return c;
 }
 
 /* ------------------------------------------------------------------------ */
@@ -488,28 +524,23 @@ static cog_status insert_point(cog_context *ctx, cog_dt3 *dt, cog_index pv, cog_
 {
     const double *p = P(dt, pv);
     cog_index c0 = locate(dt, p, start);
-    const cog_index *v0 = dt->cv + 4 * (size_t)c0;
-    for (int i = 0; i < 4; i++) {
-        if (v0[i] < 0)
-            continue;
-        const double *q = P(dt, v0[i]);
-        if (q[0] == p[0] && q[1] == p[1] && q[2] == p[2]) {
-            dt->vdup[pv] = v0[i];
-            dt->vcell[pv] = COG_NONE;
-            dt->nduplicate++;
-            return COG_OK;
+    {
+        const cog_index *v0 = REC(dt, c0);
+        for (int i = 0; i < 4; i++) {
+            if (v0[i] < 0)
+                continue;
+            const double *q = P(dt, v0[i]);
+            if (q[0] == p[0] && q[1] == p[1] && q[2] == p[2]) {
+                dt->vdup[pv] = v0[i];
+                dt->vcell[pv] = COG_NONE;
+                dt->nduplicate++;
+                return COG_OK;
+            }
         }
     }
 
     cog_dt_scratch *s = &dt->s;
-    if (dt->epoch >= UINT32_MAX - 4) {
-        memset(dt->stamp, 0, dt->ccap * sizeof(uint32_t));
-        dt->epoch = 2;
-    }
-    dt->epoch += 2;
-    const uint32_t in = dt->epoch, out = dt->epoch + 1;
-    uint32_t *stamp = dt->stamp;
-    cog_index *cn = dt->cn, *cvv = dt->cv;
+    cog_index *cell = dt->cell;
     size_t nq = 0, nb = 0;
     cog_status st;
     if (s->queue_cap < 64 &&
@@ -520,30 +551,34 @@ static cog_status insert_point(cog_context *ctx, cog_dt3 *dt, cog_index pv, cog_
         (st = cog_grow(ctx, (void **)&s->bface, &s->bface_cap, 64, 4 * sizeof(cog_index),
                        "Delaunay cavity boundary")))
         return st;
+    /* Marks: an in-cavity cell has link 0 complemented, a cell tested and
+     * found outside has link 1 complemented (see the file comment). */
     s->queue[nq++] = c0;
-    stamp[c0] = in;
+    cell[8 * (size_t)c0 + 4] = ~cell[8 * (size_t)c0 + 4];
     cog_index ninf_removed = 0, ninf_added = 0;
     for (size_t qi = 0; qi < nq; qi++) {
         cog_index c = s->queue[qi];
-        const cog_index *v = cvv + 4 * (size_t)c;
-        if (is_infinite(v))
-            ninf_removed++;
+        const cog_index *r = cell + 8 * (size_t)c;
+        cog_index links[4] = {~r[4], r[5], r[6], r[7]};
+        for (int j = 0; j < 4; j++)
+            __builtin_prefetch(cell + 8 * (size_t)(links[j] >> 2));
+        ninf_removed += !rec_finite(r);
         for (int j = 0; j < 4; j++) {
-            cog_index link = cn[4 * (size_t)c + j];
-            cog_index n = link >> 2;
-            if (stamp[n] == in)
+            cog_index link = links[j];
+            cog_index *rn = cell + 8 * (size_t)(link >> 2);
+            if (rn[4] < 0)
                 continue;
-            if (stamp[n] != out) {
-                if (in_conflict(dt, n, p, pv)) {
-                    stamp[n] = in;
+            if (rn[5] >= 0) {
+                if (in_conflict(dt, rn, p, pv)) {
+                    rn[4] = ~rn[4];
                     if (nq == s->queue_cap &&
                         (st = cog_grow(ctx, (void **)&s->queue, &s->queue_cap, nq + 1,
                                        sizeof(cog_index), "Delaunay cavity")))
                         return st;
-                    s->queue[nq++] = n;
+                    s->queue[nq++] = link >> 2;
                     continue;
                 }
-                stamp[n] = out;
+                rn[5] = ~rn[5];
             }
             if (nb == s->bface_cap &&
                 (st = cog_grow(ctx, (void **)&s->bface, &s->bface_cap, nb + 1,
@@ -551,9 +586,9 @@ static cog_status insert_point(cog_context *ctx, cog_dt3 *dt, cog_index pv, cog_
                 return st;
             cog_index *b = s->bface + 4 * nb++;
             const int *f = facet3[j];
-            b[0] = v[f[0]];
-            b[1] = v[f[1]];
-            b[2] = v[f[2]];
+            b[0] = r[f[0]];
+            b[1] = r[f[1]];
+            b[2] = r[f[2]];
             b[3] = link;
         }
     }
@@ -565,38 +600,45 @@ static cog_status insert_point(cog_context *ctx, cog_dt3 *dt, cog_index pv, cog_
             return cog_fail(ctx, COG_ERR_LIMIT, "3D Delaunay triangulation: cell count overflows");
         if ((st = grow_cells(ctx, dt, need)))
             return st;
-        stamp = dt->stamp;
-        cn = dt->cn;
-        cvv = dt->cv;
+        cell = dt->cell;
     }
-    if ((st = next_gen(ctx, s, 3 * nb / 2 + 1)))
+    if ((st = cog_dt_hash_begin(ctx, s, 3 * nb / 2 + 1)))
+        return st;
+    if (nb > s->queue_cap && (st = cog_grow(ctx, (void **)&s->queue, &s->queue_cap, nb,
+                                            sizeof(cog_index), "Delaunay cavity")))
         return st;
 
+    /* New cell i goes into the i-th cavity cell, or a fresh slot beyond. */
+    cog_index *vcell = dt->vcell;
     for (size_t i = 0; i < nb; i++) {
         const cog_index *b = s->bface + 4 * i;
-        cog_index c = i < nq ? s->queue[i] : new_cell(dt);
-        cog_index *v = cvv + 4 * (size_t)c;
-        v[0] = b[0];
-        v[1] = b[1];
-        v[2] = b[2];
-        v[3] = pv;
-        stamp[c] = 0;
+        cog_index c = i < nq ? s->queue[i] : (s->queue[i] = new_cell(dt));
+        cog_index *r = cell + 8 * (size_t)c;
+        r[0] = b[0];
+        r[1] = b[1];
+        r[2] = b[2];
+        r[3] = pv;
         cog_index me = 4 * c;
-        cn[me + 3] = b[3];
-        cn[b[3]] = me + 3;
-        hash_link(s, cn, edge_key(b[1], b[2]), me + 0);
-        hash_link(s, cn, edge_key(b[2], b[0]), me + 1);
-        hash_link(s, cn, edge_key(b[0], b[1]), me + 2);
-        bool inf = false;
-        for (int k = 0; k < 3; k++) {
+        r[7] = b[3];
+        cog_index *ro = cell + 8 * (size_t)(b[3] >> 2);
+        if (ro[5] < 0)
+            ro[5] = ~ro[5];
+        ro[4 + (b[3] & 3)] = me + 3;
+        hash_file(s, cell, edge_key(b[1], b[2]), me + 0);
+        hash_file(s, cell, edge_key(b[2], b[0]), me + 1);
+        hash_file(s, cell, edge_key(b[0], b[1]), me + 2);
+        for (int k = 0; k < 3; k++)
             if (b[k] >= 0)
-                dt->vcell[b[k]] = c;
-            else
-                inf = true;
-        }
-        ninf_added += inf;
-        dt->vcell[pv] = c;
+                vcell[b[k]] = c;
+        ninf_added += (b[0] | b[1] | b[2]) < 0;
     }
+    for (size_t i = 0; i < nb; i++) {
+        cog_index me = 4 * s->queue[i];
+        hash_pair(s, cell, me + 0);
+        hash_pair(s, cell, me + 1);
+        hash_pair(s, cell, me + 2);
+    }
+    vcell[pv] = s->queue[0];
     for (size_t i = nb; i < nq; i++)
         free_cell(dt, s->queue[i]);
     dt->nlive += (cog_index)nb - (cog_index)nq;
@@ -617,42 +659,42 @@ static cog_status make_first(cog_context *ctx, cog_dt3 *dt, cog_index a, cog_ind
     cog_status st = grow_cells(ctx, dt, 5);
     if (st)
         return st;
-    if ((st = next_gen(ctx, &dt->s, 8)))
+    if ((st = cog_dt_hash_begin(ctx, &dt->s, 8)))
         return st;
-    cog_index t0 = new_cell(dt);
-    cog_index *v = dt->cv + 4 * (size_t)t0;
+    cog_index t0 = new_cell(dt), inf[4];
+    cog_index *v = REC(dt, t0);
     v[0] = a;
     v[1] = b;
     v[2] = c;
     v[3] = d;
-    dt->stamp[t0] = 0;
     for (int j = 0; j < 4; j++) {
         const int *f = facet3[j];
-        cog_index fv[3] = {dt->cv[4 * (size_t)t0 + f[0]], dt->cv[4 * (size_t)t0 + f[1]],
-                           dt->cv[4 * (size_t)t0 + f[2]]};
-        cog_index ic = new_cell(dt);
-        cog_index *w = dt->cv + 4 * (size_t)ic;
+        const cog_index *tv = REC(dt, t0);
+        cog_index fv[3] = {tv[f[0]], tv[f[1]], tv[f[2]]};
+        cog_index ic = inf[j] = new_cell(dt);
+        cog_index *w = REC(dt, ic);
         /* The finite vertex lies on the positive side of fv: reverse it so
          * that the infinite vertex is on the positive side. */
         w[0] = fv[0];
         w[1] = fv[2];
         w[2] = fv[1];
         w[3] = COG_DT_INFINITE;
-        dt->stamp[ic] = 0;
         cog_index me = 4 * ic;
-        dt->cn[me + 3] = 4 * t0 + j;
-        dt->cn[4 * t0 + j] = me + 3;
-        hash_link(&dt->s, dt->cn, edge_key(w[1], w[2]), me + 0);
-        hash_link(&dt->s, dt->cn, edge_key(w[2], w[0]), me + 1);
-        hash_link(&dt->s, dt->cn, edge_key(w[0], w[1]), me + 2);
+        w[7] = 4 * t0 + j;
+        *link_slot(dt, 4 * t0 + j) = me + 3;
+        hash_file(&dt->s, dt->cell, edge_key(w[1], w[2]), me + 0);
+        hash_file(&dt->s, dt->cell, edge_key(w[2], w[0]), me + 1);
+        hash_file(&dt->s, dt->cell, edge_key(w[0], w[1]), me + 2);
     }
+    for (int j = 0; j < 4; j++)
+        for (cog_index k = 0; k < 3; k++)
+            hash_pair(&dt->s, dt->cell, 4 * inf[j] + k);
     dt->vcell[a] = dt->vcell[b] = dt->vcell[c] = dt->vcell[d] = t0;
     dt->nlive = 5;
     dt->ninf = 4;
     dt->last = d;
     return COG_OK;
 }
-
 static bool same_point(const double *p, const double *q)
 {
     return p[0] == q[0] && p[1] == q[1] && p[2] == q[2];
@@ -700,6 +742,43 @@ static cog_status find_first(cog_context *ctx, const cog_dt3 *dt, const cog_inde
     return COG_OK;
 }
 
+/* Large calls without hints are inserted under internal numbers in
+ * insertion order: the call's points are stored in the spatial order, so
+ * that the coordinates and vertex arrays that a cavity touches lie close
+ * together in memory instead of all over the input's order. At the end
+ * the cells, vertex maps and coordinates are put back in the user's
+ * numbering, a pass over all slots: hence only for calls that are not
+ * small against the triangulation. */
+static bool renumber_call(const cog_dt3 *dt, size_t n, const cog_index *hint)
+{
+    return !hint && n >= 256 && (size_t)dt->nslot / 64 <= n;
+}
+
+/* Back to the user's numbering after a renumbered call of n points that
+ * started at vertex `first`; tmp has room for n entries. */
+static void restore_numbering(cog_dt3 *dt, size_t first, size_t n, const double *xyz,
+                              const cog_index *map, cog_index *tmp)
+{
+    cog_index f = (cog_index)first;
+    for (size_t c = 0; c < (size_t)dt->nslot; c++) {
+        cog_index *r = dt->cell + 8 * c;
+        for (int j = 0; j < 4; j++)
+            if (r[j] >= f)
+                r[j] = f + map[r[j] - f];
+    }
+    memcpy(dt->xyz + 3 * first, xyz, 3 * n * sizeof(double));
+    cog_index *vcell = dt->vcell + first, *vdup = dt->vdup + first;
+    for (size_t i = 0; i < n; i++)
+        tmp[map[i]] = vcell[i];
+    memcpy(vcell, tmp, n * sizeof *tmp);
+    for (size_t i = 0; i < n; i++)
+        tmp[map[i]] = vdup[i] >= f ? f + map[vdup[i] - f] : vdup[i];
+    memcpy(vdup, tmp, n * sizeof *tmp);
+    if (dt->last >= f)
+        dt->last = f + map[dt->last - f];
+    dt->imap = NULL;
+}
+
 cog_status cog_dt3_insert(cog_context *ctx, cog_dt3 *dt, size_t n, const double *xyz,
                           const cog_index *hint, size_t *nduplicate)
 {
@@ -716,34 +795,53 @@ cog_status cog_dt3_insert(cog_context *ctx, cog_dt3 *dt, size_t n, const double 
     cog_status st = cog_dt3_reserve(ctx, dt, n);
     if (st)
         return st;
-    memcpy(dt->xyz + 3 * first, xyz, 3 * n * sizeof(double));
-    for (size_t i = 0; i < n; i++) {
-        dt->vcell[first + i] = COG_NONE;
-        dt->vdup[first + i] = (cog_index)(first + i);
-    }
+    bool renumber = renumber_call(dt, n, hint);
+    /* order[i]: the vertex inserted i-th (internal numbers if renumbered);
+     * map[i]: the call's point behind internal vertex first + i. */
     cog_index *order = cog_alloc_array(ctx, n, sizeof(cog_index), false, "Delaunay insertion order", &st);
     if (!order)
         return st;
+    cog_index *map = NULL;
     if (hint) {
         for (size_t i = 0; i < n; i++)
             order[i] = (cog_index)(first + i);
     } else {
-        if ((st = cog_dt_spatial_order(ctx, xyz, 3, n, order))) {
+        if (renumber) {
+            map = cog_alloc_array(ctx, n, sizeof(cog_index), false, "Delaunay insertion order", &st);
+            if (!map) {
+                free(order);
+                return st;
+            }
+        }
+        cog_index *sorted = map ? map : order;
+        if ((st = cog_dt_spatial_order(ctx, xyz, 3, n, sorted))) {
+            free(map);
             free(order);
             return st;
         }
         for (size_t i = 0; i < n; i++)
-            order[i] += (cog_index)first;
+            order[i] = (cog_index)first + (map ? (cog_index)i : sorted[i]);
+    }
+    double *dst = dt->xyz + 3 * first;
+    if (map) {
+        for (size_t i = 0; i < n; i++)
+            memcpy(dst + 3 * i, xyz + 3 * (size_t)map[i], 3 * sizeof(double));
+        dt->imap = map;
+        dt->ifirst = (cog_index)first;
+    } else {
+        memcpy(dst, xyz, 3 * n * sizeof(double));
+    }
+    for (size_t i = 0; i < n; i++) {
+        dt->vcell[first + i] = COG_NONE;
+        dt->vdup[first + i] = (cog_index)(first + i);
     }
     cog_index dup0 = dt->nduplicate;
     size_t skip[4] = {n, n, n, n};
     if (dt->nlive == 0) {
         if ((st = find_first(ctx, dt, order, n, skip)) ||
             (st = make_first(ctx, dt, order[skip[0]], order[skip[1]], order[skip[2]],
-                             order[skip[3]]))) {
-            free(order);
-            return st;
-        }
+                             order[skip[3]])))
+            goto done;
     }
     dt->nv = (cog_index)(first + n);
     for (size_t i = 0; i < n; i++) {
@@ -755,15 +853,20 @@ cog_status cog_dt3_insert(cog_context *ctx, cog_dt3 *dt, size_t n, const double 
             h = dt->last;
         else
             h = dt->vdup[h];
-        if ((st = insert_point(ctx, dt, pv, finite_cell_of(dt, h)))) {
-            free(order);
-            return st;
-        }
+        if ((st = insert_point(ctx, dt, pv, finite_cell_of(dt, h))))
+            goto done;
     }
-    free(order);
     if (nduplicate)
         *nduplicate = (size_t)(dt->nduplicate - dup0);
-    return COG_OK;
+done:
+    if (map) {
+        if (st == COG_OK || dt->nv > (cog_index)first)
+            restore_numbering(dt, first, n, xyz, map, order);
+        dt->imap = NULL;
+    }
+    free(map);
+    free(order);
+    return st;
 }
 
 cog_index cog_dt3_ntet(const cog_dt3 *dt)
@@ -790,7 +893,7 @@ cog_status cog_dt3_export(cog_context *ctx, const cog_dt3 *dt, cog_index *tet, c
         }
         if (map)
             map[c] = t;
-        memcpy(tet + 4 * (size_t)t, dt->cv + 4 * (size_t)c, 4 * sizeof(cog_index));
+        memcpy(tet + 4 * (size_t)t, REC(dt, c), 4 * sizeof(cog_index));
         t++;
     }
     if (neigh) {
@@ -799,7 +902,7 @@ cog_status cog_dt3_export(cog_context *ctx, const cog_dt3 *dt, cog_index *tet, c
             if (map[c] == COG_NONE)
                 continue;
             for (int j = 0; j < 4; j++)
-                neigh[4 * (size_t)t + j] = map[dt->cn[4 * (size_t)c + j] >> 2];
+                neigh[4 * (size_t)t + j] = map[REC(dt, c)[4 + j] >> 2];
             t++;
         }
         free(map);

@@ -11,11 +11,17 @@
  * with its vertex index. The triangulation is therefore a function of the
  * point set and the vertex numbering only, never of the insertion order.
  *
- * Storage is flat and index based (struct of arrays, cog_index = int32):
- *   cv[K*c + j]  vertex j of cell c (K = 4 in 3D, 3 in 2D), or
- *                COG_DT_INFINITE; cv[K*c] == COG_NONE marks a free slot;
- *   cn[K*c + j]  K*n + i: cell n is the neighbour across the facet
- *                opposite vertex j, and that facet is opposite vertex i in n.
+ * Storage is flat and index based (cog_index = int32): one record of 2K
+ * entries per cell (K = 4 in 3D, 3 in 2D), the cell's vertices followed by
+ * its neighbour links, so that a cell's whole topology is one cache line
+ * (3D: 32 bytes, records aligned to 64):
+ *   vertex j     of cell c: cell[2K*c + j], or COG_DT_INFINITE;
+ *                cell[2K*c] == COG_NONE marks a free slot;
+ *   link j       of cell c: cell[2K*c + K + j] = K*n + i: cell n is the
+ *                neighbour across the facet opposite vertex j, and that
+ *                facet is opposite vertex i in n.
+ * Go through cog_dt3_cell_vertices / cog_dt3_cell_links (and the 2D ones),
+ * which return pointers to the K vertices and the K links of a slot.
  * Finite cells are positively oriented (cog_orient3d / cog_orient2d > 0).
  * An infinite cell is oriented as if the infinite vertex were a point far
  * beyond its finite facet. Slots 0 .. nslot-1 are live or free; iterate
@@ -48,19 +54,24 @@
 #include <stddef.h>
 #include <stdint.h>
 
-/* The vertex index that stands for the infinite vertex in cv[]. */
+/* The vertex index that stands for the infinite vertex in cell records. */
 #define COG_DT_INFINITE ((cog_index)-2)
 
 /* Scratch of the cavity computation; internal. */
+typedef struct cog_dt_hslot {
+    uint64_t key;             /* edge (3D) / vertex (2D) */
+    uint32_t gen;             /* live when equal to the scratch's gen */
+    cog_index val[2];         /* the two facet links that share the key */
+} cog_dt_hslot;
+
 typedef struct cog_dt_scratch {
     cog_index *queue;         /* conflict cells of the current insertion */
     size_t queue_cap;
     cog_index *bface;         /* boundary facets: K-1 vertices + outer link each */
     size_t bface_cap;         /* in records */
-    uint64_t *hkey;           /* edge (3D) / vertex (2D) hash for linking new cells */
-    cog_index *hval;
-    uint32_t *hgen;
+    cog_dt_hslot *hash;       /* for linking the new cells to each other */
     size_t hcap;              /* power of two */
+    size_t hmask;             /* the current insertion's part: a power of two minus 1 */
     uint32_t gen;
 } cog_dt_scratch;
 
@@ -74,18 +85,19 @@ typedef struct cog_dt3 {
     cog_index *vcell;         /* [nv] a live cell incident to v; COG_NONE for duplicates */
     cog_index *vdup;          /* [nv] v, or the earlier vertex that v duplicates */
     cog_index nslot;          /* cell slots 0..nslot-1 (live or free) */
-    cog_index *cv;            /* [4*nslot] cell vertices */
-    cog_index *cn;            /* [4*nslot] neighbour links 4*cell + facet */
+    cog_index *cell;          /* [8*nslot] records: 4 vertices, 4 links 4*cell + facet */
     cog_index nduplicate;     /* duplicate vertices so far */
 
     /* Internal. */
     size_t vcap, ccap;
-    uint32_t *stamp;          /* [ccap] cavity marks */
-    uint32_t epoch;
-    cog_index free_head;      /* free slots threaded through cn[4c] */
+    cog_index free_head;      /* free slots threaded through their link 0 */
     cog_index nlive, ninf;    /* live cells, infinite cells among them */
     cog_index last;           /* last inserted vertex, the default walk start */
     uint64_t rng;
+    /* During a renumbered insert call: internal vertex ifirst + i is the
+     * call's point imap[i] (user vertex ifirst + imap[i]); NULL otherwise. */
+    const cog_index *imap;
+    cog_index ifirst;
     cog_dt_scratch s;
 } cog_dt3;
 
@@ -115,21 +127,21 @@ cog_index cog_dt3_ntet(const cog_dt3 *dt);
 
 static inline bool cog_dt3_cell_finite(const cog_dt3 *dt, cog_index c)
 {
-    const cog_index *v = dt->cv + 4 * (size_t)c;
-    return v[0] >= 0 && v[1] >= 0 && v[2] >= 0 && v[3] >= 0;
+    const cog_index *v = dt->cell + 8 * (size_t)c;
+    return (v[0] | v[1] | v[2] | v[3]) >= 0;
 }
 
 /* The 4 vertices and the 4 neighbour links (4*cell + facet) of slot c.
- * Users go through these two, not through cv/cn, so that the storage
+ * Users go through these two, not through dt->cell, so that the storage
  * layout may change. */
 static inline const cog_index *cog_dt3_cell_vertices(const cog_dt3 *dt, cog_index c)
 {
-    return dt->cv + 4 * (size_t)c;
+    return dt->cell + 8 * (size_t)c;
 }
 
 static inline const cog_index *cog_dt3_cell_links(const cog_dt3 *dt, cog_index c)
 {
-    return dt->cn + 4 * (size_t)c;
+    return dt->cell + 8 * (size_t)c + 4;
 }
 
 /* A finite cell incident to vertex v (v itself, or the vertex it
@@ -152,17 +164,16 @@ typedef struct cog_dt2 {
     cog_index *vcell;
     cog_index *vdup;
     cog_index nslot;
-    cog_index *cv;            /* [3*nslot] */
-    cog_index *cn;            /* [3*nslot] 3*cell + edge */
+    cog_index *cell;          /* [6*nslot] records: 3 vertices, 3 links 3*cell + edge */
     cog_index nduplicate;
 
     size_t vcap, ccap;
-    uint32_t *stamp;
-    uint32_t epoch;
     cog_index free_head;
     cog_index nlive, ninf;
     cog_index last;
     uint64_t rng;
+    const cog_index *imap;
+    cog_index ifirst;
     cog_dt_scratch s;
 } cog_dt2;
 
@@ -175,18 +186,18 @@ cog_index cog_dt2_ntri(const cog_dt2 *dt);
 
 static inline bool cog_dt2_cell_finite(const cog_dt2 *dt, cog_index c)
 {
-    const cog_index *v = dt->cv + 3 * (size_t)c;
-    return v[0] >= 0 && v[1] >= 0 && v[2] >= 0;
+    const cog_index *v = dt->cell + 6 * (size_t)c;
+    return (v[0] | v[1] | v[2]) >= 0;
 }
 
 static inline const cog_index *cog_dt2_cell_vertices(const cog_dt2 *dt, cog_index c)
 {
-    return dt->cv + 3 * (size_t)c;
+    return dt->cell + 6 * (size_t)c;
 }
 
 static inline const cog_index *cog_dt2_cell_links(const cog_dt2 *dt, cog_index c)
 {
-    return dt->cn + 3 * (size_t)c;
+    return dt->cell + 6 * (size_t)c + 3;
 }
 
 cog_index cog_dt2_vertex_cell(const cog_dt2 *dt, cog_index v);
@@ -204,5 +215,15 @@ cog_status cog_dt_spatial_order(cog_context *ctx, const double *pts, int dim, si
                                 cog_index *order);
 
 void cog_dt_scratch_free(cog_dt_scratch *s);
+
+/* Makes room in the scratch hash for `entries` keys and starts a new
+ * generation (all slots empty). */
+cog_status cog_dt_hash_begin(cog_context *ctx, cog_dt_scratch *s, size_t entries);
+
+/* Grows an array of cell records of rec bytes each from *cap to at least
+ * need records (by half again, capped at max), keeping the first `used`
+ * records; aligned to 64 bytes so that no record straddles a cache line. */
+cog_status cog_dt_grow_records(cog_context *ctx, void **p, size_t *cap, size_t used, size_t need,
+                               size_t max, size_t rec, const char *what);
 
 #endif

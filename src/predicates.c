@@ -32,10 +32,6 @@
 #define EPS 0x1p-53
 #define SPLITTER 134217729.0 /* 2^27 + 1 */
 
-static const double ccw_bound = (3.0 + 16.0 * EPS) * EPS;
-static const double o3d_bound = (7.0 + 56.0 * EPS) * EPS;
-static const double icc_bound = (10.0 + 96.0 * EPS) * EPS;
-static const double isp_bound = (16.0 + 224.0 * EPS) * EPS;
 /* Second stage: the determinant of the rounded differences, evaluated
  * exactly, is within this factor of the permanent of the true one. */
 static const double o3d_bound_b = (3.0 + 28.0 * EPS) * EPS;
@@ -350,12 +346,15 @@ static int insphere_exact_tr(const double *a, const double *b, const double *c, 
     return esign(n, pa);
 }
 
-/* Differences that are small integers (|d| <= 2^20, the lattice case) give
- * the exact determinants in 128-bit integers, far faster than expansions. */
-static bool small_integers(const double *v, int n)
+/* Differences that are integers of magnitude at most lim. Below 2^16
+ * (orient3d) or 2^9 (insphere) every product and sum of the double
+ * evaluation is an integer below 2^53, so the filter's own expression is
+ * exact; up to 2^20 the determinants are exact in 128-bit integers. Both
+ * are far faster than expansions, and they are the lattice case. */
+static bool small_integers(const double *v, int n, double lim)
 {
     for (int i = 0; i < n; i++)
-        if (!(fabs(v[i]) <= 1048576.0) || v[i] != (double)(int64_t)v[i])
+        if (!(fabs(v[i]) <= lim) || v[i] != (double)(int64_t)v[i])
             return false;
     return true;
 }
@@ -439,20 +438,33 @@ int cog_insphere_exact_raw(const double *a, const double *b, const double *c, co
 }
 
 /* ------------------------------------------------------------------------ */
-/* Filtered predicates.                                                     */
+/* Filtered predicates: the first stage is inline (predicates_private.h);   */
+/* the _adapt functions take over where its bound does not decide.          */
 
 int cog_orient2d(const double *a, const double *b, const double *c)
 {
-    double acx = a[0] - c[0], bcx = b[0] - c[0];
-    double acy = a[1] - c[1], bcy = b[1] - c[1];
-    double dl = acx * bcy, dr = acy * bcx;
-    double det = dl - dr;
-    double bound = ccw_bound * (fabs(dl) + fabs(dr));
-    if (det > bound)
-        return 1;
-    if (-det > bound)
-        return -1;
-    double t[4];
+    return cog_orient2d_inline(a, b, c);
+}
+
+int cog_orient3d(const double *a, const double *b, const double *c, const double *d)
+{
+    return cog_orient3d_inline(a, b, c, d);
+}
+
+int cog_incircle(const double *a, const double *b, const double *c, const double *d)
+{
+    return cog_incircle_inline(a, b, c, d);
+}
+
+int cog_insphere(const double *a, const double *b, const double *c, const double *d,
+                 const double *e)
+{
+    return cog_insphere_inline(a, b, c, d, e);
+}
+
+int cog_orient2d_adapt(const double *a, const double *b, const double *c)
+{
+    double acx, bcx, acy, bcy, t[4];
     two_diff(a[0], c[0], &acx, &t[0]);
     two_diff(b[0], c[0], &bcx, &t[1]);
     two_diff(a[1], c[1], &acy, &t[2]);
@@ -464,24 +476,9 @@ int cog_orient2d(const double *a, const double *b, const double *c)
     return orient2d_exact_raw(a, b, c);
 }
 
-int cog_orient3d(const double *a, const double *b, const double *c, const double *d)
+int cog_orient3d_adapt(const double *a, const double *b, const double *c, const double *d,
+                       double perm)
 {
-    double adx = a[0] - d[0], bdx = b[0] - d[0], cdx = c[0] - d[0];
-    double ady = a[1] - d[1], bdy = b[1] - d[1], cdy = c[1] - d[1];
-    double adz = a[2] - d[2], bdz = b[2] - d[2], cdz = c[2] - d[2];
-    double bdxcdy = bdx * cdy, cdxbdy = cdx * bdy;
-    double cdxady = cdx * ady, adxcdy = adx * cdy;
-    double adxbdy = adx * bdy, bdxady = bdx * ady;
-    /* det(a-d, b-d, c-d), the opposite sign of ours. */
-    double det = adz * (bdxcdy - cdxbdy) + bdz * (cdxady - adxcdy) + cdz * (adxbdy - bdxady);
-    double perm = (fabs(bdxcdy) + fabs(cdxbdy)) * fabs(adz) +
-                  (fabs(cdxady) + fabs(adxcdy)) * fabs(bdz) +
-                  (fabs(adxbdy) + fabs(bdxady)) * fabs(cdz);
-    double bound = o3d_bound * perm;
-    if (det > bound)
-        return -1;
-    if (-det > bound)
-        return 1;
     double pv[9], t;
     int exact = 1;
     for (int k = 0; k < 3; k++) {
@@ -492,7 +489,13 @@ int cog_orient3d(const double *a, const double *b, const double *c, const double
         two_diff(c[k], d[k], &pv[6 + k], &t);
         exact &= t == 0.0;
     }
-    if (exact && small_integers(pv, 9)) {
+    if (exact && small_integers(pv, 9, 65536.0)) {
+        const double *p = pv, *q = pv + 3, *r = pv + 6;
+        double det = p[2] * (q[0] * r[1] - r[0] * q[1]) - q[2] * (p[0] * r[1] - r[0] * p[1]) +
+                     r[2] * (p[0] * q[1] - q[0] * p[1]);
+        return det > 0.0 ? -1 : det < 0.0 ? 1 : 0;
+    }
+    if (exact && small_integers(pv, 9, 1048576.0)) {
         int64_t p[3][3];
         for (int i = 0; i < 9; i++)
             p[i / 3][i % 3] = (int64_t)pv[i];
@@ -510,25 +513,8 @@ int cog_orient3d(const double *a, const double *b, const double *c, const double
     return cog_orient3d_exact_raw(a, b, c, d);
 }
 
-int cog_incircle(const double *a, const double *b, const double *c, const double *d)
+int cog_incircle_adapt(const double *a, const double *b, const double *c, const double *d)
 {
-    double adx = a[0] - d[0], bdx = b[0] - d[0], cdx = c[0] - d[0];
-    double ady = a[1] - d[1], bdy = b[1] - d[1], cdy = c[1] - d[1];
-    double bdxcdy = bdx * cdy, cdxbdy = cdx * bdy;
-    double cdxady = cdx * ady, adxcdy = adx * cdy;
-    double adxbdy = adx * bdy, bdxady = bdx * ady;
-    double alift = adx * adx + ady * ady;
-    double blift = bdx * bdx + bdy * bdy;
-    double clift = cdx * cdx + cdy * cdy;
-    double det = alift * (bdxcdy - cdxbdy) + blift * (cdxady - adxcdy) +
-                 clift * (adxbdy - bdxady);
-    double perm = (fabs(bdxcdy) + fabs(cdxbdy)) * alift + (fabs(cdxady) + fabs(adxcdy)) * blift +
-                  (fabs(adxbdy) + fabs(bdxady)) * clift;
-    double bound = icc_bound * perm;
-    if (det > bound)
-        return 1;
-    if (-det > bound)
-        return -1;
     double pa[2], pb[2], pc[2], t;
     int exact = 1;
     for (int k = 0; k < 2; k++) {
@@ -544,41 +530,28 @@ int cog_incircle(const double *a, const double *b, const double *c, const double
     return cog_incircle_exact_raw(a, b, c, d);
 }
 
-int cog_insphere(const double *a, const double *b, const double *c, const double *d,
-                 const double *e)
+/* The in-sphere expression of the filter on translated points (e at the
+ * origin), in the filter's order of operations. */
+static double insphere_float(const double *pa, const double *pb, const double *pc,
+                             const double *pd)
 {
-    double aex = a[0] - e[0], bex = b[0] - e[0], cex = c[0] - e[0], dex = d[0] - e[0];
-    double aey = a[1] - e[1], bey = b[1] - e[1], cey = c[1] - e[1], dey = d[1] - e[1];
-    double aez = a[2] - e[2], bez = b[2] - e[2], cez = c[2] - e[2], dez = d[2] - e[2];
-    double aexbey = aex * bey, bexaey = bex * aey, ab = aexbey - bexaey;
-    double bexcey = bex * cey, cexbey = cex * bey, bc = bexcey - cexbey;
-    double cexdey = cex * dey, dexcey = dex * cey, cd = cexdey - dexcey;
-    double dexaey = dex * aey, aexdey = aex * dey, da = dexaey - aexdey;
-    double aexcey = aex * cey, cexaey = cex * aey, ac = aexcey - cexaey;
-    double bexdey = bex * dey, dexbey = dex * bey, bd = bexdey - dexbey;
-    double abc = aez * bc - bez * ac + cez * ab;
-    double bcd = bez * cd - cez * bd + dez * bc;
-    double cda = cez * da + dez * ac + aez * cd;
-    double dab = dez * ab + aez * bd + bez * da;
-    double alift = aex * aex + aey * aey + aez * aez;
-    double blift = bex * bex + bey * bey + bez * bez;
-    double clift = cex * cex + cey * cey + cez * cez;
-    double dlift = dex * dex + dey * dey + dez * dez;
-    /* The classical form, whose sign is opposite to ours. */
-    double det = (dlift * abc - clift * dab) + (blift * cda - alift * bcd);
-    double az = fabs(aez), bz = fabs(bez), cz = fabs(cez), dz = fabs(dez);
-    double pab = fabs(aexbey) + fabs(bexaey), pbc = fabs(bexcey) + fabs(cexbey);
-    double pcd = fabs(cexdey) + fabs(dexcey), pda = fabs(dexaey) + fabs(aexdey);
-    double pac = fabs(aexcey) + fabs(cexaey), pbd = fabs(bexdey) + fabs(dexbey);
-    double perm = (pcd * bz + pbd * cz + pbc * dz) * alift +
-                  (pda * cz + pac * dz + pcd * az) * blift +
-                  (pab * dz + pbd * az + pda * bz) * clift +
-                  (pbc * az + pac * bz + pab * cz) * dlift;
-    double bound = isp_bound * perm;
-    if (det > bound)
-        return -1;
-    if (-det > bound)
-        return 1;
+    double ab = pa[0] * pb[1] - pb[0] * pa[1], bc = pb[0] * pc[1] - pc[0] * pb[1];
+    double cd = pc[0] * pd[1] - pd[0] * pc[1], da = pd[0] * pa[1] - pa[0] * pd[1];
+    double ac = pa[0] * pc[1] - pc[0] * pa[1], bd = pb[0] * pd[1] - pd[0] * pb[1];
+    double abc = pa[2] * bc - pb[2] * ac + pc[2] * ab;
+    double bcd = pb[2] * cd - pc[2] * bd + pd[2] * bc;
+    double cda = pc[2] * da + pd[2] * ac + pa[2] * cd;
+    double dab = pd[2] * ab + pa[2] * bd + pb[2] * da;
+    double al = pa[0] * pa[0] + pa[1] * pa[1] + pa[2] * pa[2];
+    double bl = pb[0] * pb[0] + pb[1] * pb[1] + pb[2] * pb[2];
+    double cl = pc[0] * pc[0] + pc[1] * pc[1] + pc[2] * pc[2];
+    double dl = pd[0] * pd[0] + pd[1] * pd[1] + pd[2] * pd[2];
+    return (dl * abc - cl * dab) + (bl * cda - al * bcd);
+}
+
+int cog_insphere_adapt(const double *a, const double *b, const double *c, const double *d,
+                       const double *e, double perm)
+{
     double pa[3], pb[3], pc[3], pd[3], t;
     int exact = 1;
     for (int k = 0; k < 3; k++) {
@@ -598,7 +571,11 @@ int cog_insphere(const double *a, const double *b, const double *c, const double
         pv[6 + k] = pc[k];
         pv[9 + k] = pd[k];
     }
-    if (exact && small_integers(pv, 12))
+    if (exact && small_integers(pv, 12, 512.0)) {
+        double det = insphere_float(pa, pb, pc, pd);
+        return det > 0.0 ? -1 : det < 0.0 ? 1 : 0;
+    }
+    if (exact && small_integers(pv, 12, 1048576.0))
         return insphere_int(pv);
     double est;
     int sg = insphere_exact_tr(pa, pb, pc, pd, &est);
@@ -626,9 +603,12 @@ static void order_by_index(const cog_index *idx, int n, int *ord)
 int cog_incircle_sos(const double *a, const double *b, const double *c, const double *d,
                      cog_index ia, cog_index ib, cog_index ic, cog_index id)
 {
-    int s = cog_incircle(a, b, c, d);
-    if (s != 0)
-        return s;
+    return cog_incircle_sos_inline(a, b, c, d, ia, ib, ic, id);
+}
+
+int cog_incircle_sos_tie(const double *a, const double *b, const double *c, const double *d,
+                         cog_index ia, cog_index ib, cog_index ic, cog_index id)
+{
     const double *p[4] = {a, b, c, d};
     cog_index idx[4] = {ia, ib, ic, id};
     int ord[4];
@@ -652,9 +632,13 @@ int cog_insphere_sos(const double *a, const double *b, const double *c, const do
                      const double *e, cog_index ia, cog_index ib, cog_index ic, cog_index id,
                      cog_index ie)
 {
-    int s = cog_insphere(a, b, c, d, e);
-    if (s != 0)
-        return s;
+    return cog_insphere_sos_inline(a, b, c, d, e, ia, ib, ic, id, ie);
+}
+
+int cog_insphere_sos_tie(const double *a, const double *b, const double *c, const double *d,
+                         const double *e, cog_index ia, cog_index ib, cog_index ic, cog_index id,
+                         cog_index ie)
+{
     const double *p[5] = {a, b, c, d, e};
     cog_index idx[5] = {ia, ib, ic, id, ie};
     int ord[5];

@@ -31,6 +31,7 @@
 
 #include "cogmesh.h"
 
+#include <math.h>
 #include <stdint.h>
 
 int cog_orient2d(const double *a, const double *b, const double *c);
@@ -52,6 +53,157 @@ int cog_incircle_sos(const double *a, const double *b, const double *c, const do
 int cog_insphere_sos(const double *a, const double *b, const double *c, const double *d,
                      const double *e, cog_index ia, cog_index ib, cog_index ic, cog_index id,
                      cog_index ie);
+
+/* ------------------------------------------------------------------------ */
+/* The first stage inline, for the kernels' inner loops. The filter below is
+ * the one that cog_orient3d and cog_insphere apply (a bound on the rounding
+ * error from the permanent of the expression, after Shewchuk); only the
+ * calls it cannot decide leave the caller's loop, to the _adapt stages,
+ * which receive the permanent so that they need not recompute it. The
+ * results are those of the out-of-line predicates, call for call. */
+
+#define COG_PRED_EPS 0x1p-53
+#define COG_O2D_BOUND ((3.0 + 16.0 * COG_PRED_EPS) * COG_PRED_EPS)
+#define COG_O3D_BOUND ((7.0 + 56.0 * COG_PRED_EPS) * COG_PRED_EPS)
+#define COG_ICC_BOUND ((10.0 + 96.0 * COG_PRED_EPS) * COG_PRED_EPS)
+#define COG_ISP_BOUND ((16.0 + 224.0 * COG_PRED_EPS) * COG_PRED_EPS)
+
+int cog_orient2d_adapt(const double *a, const double *b, const double *c);
+int cog_incircle_adapt(const double *a, const double *b, const double *c, const double *d);
+int cog_orient3d_adapt(const double *a, const double *b, const double *c, const double *d,
+                       double perm);
+int cog_insphere_adapt(const double *a, const double *b, const double *c, const double *d,
+                       const double *e, double perm);
+/* The perturbation alone, for five points whose cog_insphere is 0
+ * (cog_incircle for four). */
+int cog_insphere_sos_tie(const double *a, const double *b, const double *c, const double *d,
+                         const double *e, cog_index ia, cog_index ib, cog_index ic, cog_index id,
+                         cog_index ie);
+int cog_incircle_sos_tie(const double *a, const double *b, const double *c, const double *d,
+                         cog_index ia, cog_index ib, cog_index ic, cog_index id);
+
+static inline double cog_pred_abs(double x)
+{
+    return fabs(x);
+}
+
+static inline int cog_orient2d_inline(const double *a, const double *b, const double *c)
+{
+    double acx = a[0] - c[0], bcx = b[0] - c[0];
+    double acy = a[1] - c[1], bcy = b[1] - c[1];
+    double dl = acx * bcy, dr = acy * bcx;
+    double det = dl - dr;
+    double bound = COG_O2D_BOUND * (cog_pred_abs(dl) + cog_pred_abs(dr));
+    if (det > bound)
+        return 1;
+    if (-det > bound)
+        return -1;
+    return cog_orient2d_adapt(a, b, c);
+}
+
+static inline int cog_orient3d_inline(const double *a, const double *b, const double *c,
+                                      const double *d)
+{
+    double adx = a[0] - d[0], bdx = b[0] - d[0], cdx = c[0] - d[0];
+    double ady = a[1] - d[1], bdy = b[1] - d[1], cdy = c[1] - d[1];
+    double adz = a[2] - d[2], bdz = b[2] - d[2], cdz = c[2] - d[2];
+    double bdxcdy = bdx * cdy, cdxbdy = cdx * bdy;
+    double cdxady = cdx * ady, adxcdy = adx * cdy;
+    double adxbdy = adx * bdy, bdxady = bdx * ady;
+    /* det(a-d, b-d, c-d), the opposite sign of ours. */
+    double det = adz * (bdxcdy - cdxbdy) + bdz * (cdxady - adxcdy) + cdz * (adxbdy - bdxady);
+    double perm = (cog_pred_abs(bdxcdy) + cog_pred_abs(cdxbdy)) * cog_pred_abs(adz) +
+                  (cog_pred_abs(cdxady) + cog_pred_abs(adxcdy)) * cog_pred_abs(bdz) +
+                  (cog_pred_abs(adxbdy) + cog_pred_abs(bdxady)) * cog_pred_abs(cdz);
+    double bound = COG_O3D_BOUND * perm;
+    if (det > bound)
+        return -1;
+    if (-det > bound)
+        return 1;
+    return cog_orient3d_adapt(a, b, c, d, perm);
+}
+
+static inline int cog_incircle_inline(const double *a, const double *b, const double *c,
+                                      const double *d)
+{
+    double adx = a[0] - d[0], bdx = b[0] - d[0], cdx = c[0] - d[0];
+    double ady = a[1] - d[1], bdy = b[1] - d[1], cdy = c[1] - d[1];
+    double bdxcdy = bdx * cdy, cdxbdy = cdx * bdy;
+    double cdxady = cdx * ady, adxcdy = adx * cdy;
+    double adxbdy = adx * bdy, bdxady = bdx * ady;
+    double alift = adx * adx + ady * ady;
+    double blift = bdx * bdx + bdy * bdy;
+    double clift = cdx * cdx + cdy * cdy;
+    double det = alift * (bdxcdy - cdxbdy) + blift * (cdxady - adxcdy) +
+                 clift * (adxbdy - bdxady);
+    double perm = (cog_pred_abs(bdxcdy) + cog_pred_abs(cdxbdy)) * alift +
+                  (cog_pred_abs(cdxady) + cog_pred_abs(adxcdy)) * blift +
+                  (cog_pred_abs(adxbdy) + cog_pred_abs(bdxady)) * clift;
+    double bound = COG_ICC_BOUND * perm;
+    if (det > bound)
+        return 1;
+    if (-det > bound)
+        return -1;
+    return cog_incircle_adapt(a, b, c, d);
+}
+
+static inline int cog_insphere_inline(const double *a, const double *b, const double *c,
+                                      const double *d, const double *e)
+{
+    double aex = a[0] - e[0], bex = b[0] - e[0], cex = c[0] - e[0], dex = d[0] - e[0];
+    double aey = a[1] - e[1], bey = b[1] - e[1], cey = c[1] - e[1], dey = d[1] - e[1];
+    double aez = a[2] - e[2], bez = b[2] - e[2], cez = c[2] - e[2], dez = d[2] - e[2];
+    double aexbey = aex * bey, bexaey = bex * aey, ab = aexbey - bexaey;
+    double bexcey = bex * cey, cexbey = cex * bey, bc = bexcey - cexbey;
+    double cexdey = cex * dey, dexcey = dex * cey, cd = cexdey - dexcey;
+    double dexaey = dex * aey, aexdey = aex * dey, da = dexaey - aexdey;
+    double aexcey = aex * cey, cexaey = cex * aey, ac = aexcey - cexaey;
+    double bexdey = bex * dey, dexbey = dex * bey, bd = bexdey - dexbey;
+    double abc = aez * bc - bez * ac + cez * ab;
+    double bcd = bez * cd - cez * bd + dez * bc;
+    double cda = cez * da + dez * ac + aez * cd;
+    double dab = dez * ab + aez * bd + bez * da;
+    double alift = aex * aex + aey * aey + aez * aez;
+    double blift = bex * bex + bey * bey + bez * bez;
+    double clift = cex * cex + cey * cey + cez * cez;
+    double dlift = dex * dex + dey * dey + dez * dez;
+    /* The classical form, whose sign is opposite to ours. */
+    double det = (dlift * abc - clift * dab) + (blift * cda - alift * bcd);
+    double az = cog_pred_abs(aez), bz = cog_pred_abs(bez), cz = cog_pred_abs(cez),
+           dz = cog_pred_abs(dez);
+    double pab = cog_pred_abs(aexbey) + cog_pred_abs(bexaey);
+    double pbc = cog_pred_abs(bexcey) + cog_pred_abs(cexbey);
+    double pcd = cog_pred_abs(cexdey) + cog_pred_abs(dexcey);
+    double pda = cog_pred_abs(dexaey) + cog_pred_abs(aexdey);
+    double pac = cog_pred_abs(aexcey) + cog_pred_abs(cexaey);
+    double pbd = cog_pred_abs(bexdey) + cog_pred_abs(dexbey);
+    double perm = (pcd * bz + pbd * cz + pbc * dz) * alift +
+                  (pda * cz + pac * dz + pcd * az) * blift +
+                  (pab * dz + pbd * az + pda * bz) * clift +
+                  (pbc * az + pac * bz + pab * cz) * dlift;
+    double bound = COG_ISP_BOUND * perm;
+    if (det > bound)
+        return -1;
+    if (-det > bound)
+        return 1;
+    return cog_insphere_adapt(a, b, c, d, e, perm);
+}
+
+static inline int cog_insphere_sos_inline(const double *a, const double *b, const double *c,
+                                          const double *d, const double *e, cog_index ia,
+                                          cog_index ib, cog_index ic, cog_index id, cog_index ie)
+{
+    int s = cog_insphere_inline(a, b, c, d, e);
+    return s != 0 ? s : cog_insphere_sos_tie(a, b, c, d, e, ia, ib, ic, id, ie);
+}
+
+static inline int cog_incircle_sos_inline(const double *a, const double *b, const double *c,
+                                          const double *d, cog_index ia, cog_index ib,
+                                          cog_index ic, cog_index id)
+{
+    int s = cog_incircle_inline(a, b, c, d);
+    return s != 0 ? s : cog_incircle_sos_tie(a, b, c, d, ia, ib, ic, id);
+}
 
 /* The exact evaluations without the filter, on the raw coordinates (no
  * translation shortcut). Slow; exposed so that tests can check the two

@@ -61,7 +61,7 @@ static cog_index check_dt2(const cog_dt2 *dt, size_t distinct)
     cog_index nfin = 0, ninf = 0;
     size_t bad_orient = 0, bad_adj = 0, bad_del = 0, bad_del_exact = 0, bad_hull = 0;
     for (cog_index c = 0; c < dt->nslot; c++) {
-        const cog_index *v = dt->cv + 3 * (size_t)c;
+        const cog_index *v = cog_dt2_cell_vertices(dt, c);
         if (v[0] == COG_NONE)
             continue;
         bool fin = cog_dt2_cell_finite(dt, c);
@@ -82,11 +82,11 @@ static cog_index check_dt2(const cog_dt2 *dt, size_t distinct)
                 bad_adj++;
         }
         for (int j = 0; j < 3; j++) {
-            cog_index link = dt->cn[3 * (size_t)c + j];
+            cog_index link = cog_dt2_cell_links(dt, c)[j];
             cog_index n = link / 3;
             int i = link % 3;
-            const cog_index *w = dt->cv + 3 * (size_t)n;
-            if (n < 0 || n >= dt->nslot || w[0] == COG_NONE || dt->cn[link] != 3 * c + j) {
+            const cog_index *w = cog_dt2_cell_vertices(dt, n);
+            if (n < 0 || n >= dt->nslot || w[0] == COG_NONE || cog_dt2_cell_links(dt, n)[link % 3] != 3 * c + j) {
                 bad_adj++;
                 continue;
             }
@@ -105,8 +105,8 @@ static cog_index check_dt2(const cog_dt2 *dt, size_t distinct)
         }
         if (!fin) {
             /* The next hull edge turns the right way (or goes straight). */
-            cog_index link = dt->cn[3 * (size_t)c + (k + 1) % 3];
-            const cog_index *w = dt->cv + 3 * (size_t)(link / 3);
+            cog_index link = cog_dt2_cell_links(dt, c)[(k + 1) % 3];
+            const cog_index *w = cog_dt2_cell_vertices(dt, link / 3);
             int kw = w[0] == COG_DT_INFINITE ? 0 : w[1] == COG_DT_INFINITE ? 1 : 2;
             cog_index a = v[(k + 1) % 3], b = v[(k + 2) % 3];
             cog_index far = w[(kw + 1) % 3] == a || w[(kw + 1) % 3] == b ? w[(kw + 2) % 3] : w[(kw + 1) % 3];
@@ -132,9 +132,9 @@ static cog_index check_dt2(const cog_dt2 *dt, size_t distinct)
         }
         live++;
         cog_index c = dt->vcell[v];
-        assert_true(c >= 0 && c < dt->nslot && has(dt->cv + 3 * (size_t)c, v));
+        assert_true(c >= 0 && c < dt->nslot && has(cog_dt2_cell_vertices(dt, c), v));
         cog_index f = cog_dt2_vertex_cell(dt, v);
-        assert_true(cog_dt2_cell_finite(dt, f) && has(dt->cv + 3 * (size_t)f, v));
+        assert_true(cog_dt2_cell_finite(dt, f) && has(cog_dt2_cell_vertices(dt, f), v));
     }
     assert_int_equal(live, distinct);
 
@@ -142,7 +142,7 @@ static cog_index check_dt2(const cog_dt2 *dt, size_t distinct)
     if ((size_t)ninf * (size_t)dt->nv <= 20000000u) {
         size_t beyond = 0;
         for (cog_index c = 0; c < dt->nslot; c++) {
-            const cog_index *v = dt->cv + 3 * (size_t)c;
+            const cog_index *v = cog_dt2_cell_vertices(dt, c);
             if (v[0] == COG_NONE || cog_dt2_cell_finite(dt, c))
                 continue;
             int k = v[0] == COG_DT_INFINITE ? 0 : v[1] == COG_DT_INFINITE ? 1 : 2;
@@ -316,7 +316,7 @@ static void test_circle(void **state)
     assert_int_equal(check_dt2(dt, n + 1), (cog_index)n);
     for (cog_index c = 0; c < dt->nslot; c++)
         if (cog_dt2_cell_finite(dt, c))
-            assert_true(has(dt->cv + 3 * (size_t)c, (cog_index)n));
+            assert_true(has(cog_dt2_cell_vertices(dt, c), (cog_index)n));
     cog_dt2_destroy(dt);
     free(p);
 }

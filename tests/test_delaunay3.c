@@ -92,7 +92,7 @@ static cog_index check_dt3(const cog_dt3 *dt, size_t distinct)
     cog_index nfin = 0, ninf = 0;
     size_t bad_orient = 0, bad_adj = 0, bad_del = 0, bad_del_exact = 0, bad_hull = 0;
     for (cog_index c = 0; c < dt->nslot; c++) {
-        const cog_index *v = dt->cv + 4 * (size_t)c;
+        const cog_index *v = cog_dt3_cell_vertices(dt, c);
         if (v[0] == COG_NONE)
             continue;
         bool fin = cog_dt3_cell_finite(dt, c);
@@ -109,11 +109,11 @@ static cog_index check_dt3(const cog_dt3 *dt, size_t distinct)
                 bad_adj++;
         }
         for (int j = 0; j < 4; j++) {
-            cog_index link = dt->cn[4 * (size_t)c + j];
+            cog_index link = cog_dt3_cell_links(dt, c)[j];
             cog_index n = link >> 2;
             int i = link & 3;
-            const cog_index *w = dt->cv + 4 * (size_t)n;
-            if (n < 0 || n >= dt->nslot || w[0] == COG_NONE || dt->cn[link] != 4 * c + j) {
+            const cog_index *w = cog_dt3_cell_vertices(dt, n);
+            if (n < 0 || n >= dt->nslot || w[0] == COG_NONE || cog_dt3_cell_links(dt, n)[i] != 4 * c + j) {
                 bad_adj++;
                 continue;
             }
@@ -140,8 +140,8 @@ static cog_index check_dt3(const cog_dt3 *dt, size_t distinct)
             for (int j = 0; j < 4; j++) {
                 if (j == k)
                     continue;
-                cog_index link = dt->cn[4 * (size_t)c + j];
-                const cog_index *w = dt->cv + 4 * (size_t)(link >> 2);
+                cog_index link = cog_dt3_cell_links(dt, c)[j];
+                const cog_index *w = cog_dt3_cell_vertices(dt, link >> 2);
                 cog_index far = w[link & 3];
                 if (far < 0) {
                     bad_hull++;
@@ -176,10 +176,10 @@ static cog_index check_dt3(const cog_dt3 *dt, size_t distinct)
         live++;
         cog_index c = dt->vcell[v];
         assert_true(c >= 0 && c < dt->nslot);
-        assert_true(cell_has(dt->cv + 4 * (size_t)c, v));
+        assert_true(cell_has(cog_dt3_cell_vertices(dt, c), v));
         cog_index f = cog_dt3_vertex_cell(dt, v);
         assert_true(cog_dt3_cell_finite(dt, f));
-        assert_true(cell_has(dt->cv + 4 * (size_t)f, v));
+        assert_true(cell_has(cog_dt3_cell_vertices(dt, f), v));
     }
     assert_int_equal(live, distinct);
     assert_int_equal((size_t)dt->nv - live, (size_t)dt->nduplicate);
@@ -188,7 +188,7 @@ static cog_index check_dt3(const cog_dt3 *dt, size_t distinct)
     if ((size_t)ninf * (size_t)dt->nv <= 20000000u) {
         size_t beyond = 0;
         for (cog_index c = 0; c < dt->nslot; c++) {
-            const cog_index *v = dt->cv + 4 * (size_t)c;
+            const cog_index *v = cog_dt3_cell_vertices(dt, c);
             if (v[0] == COG_NONE || cog_dt3_cell_finite(dt, c))
                 continue;
             for (cog_index x = 0; x < dt->nv; x++) {
@@ -209,7 +209,7 @@ static cog_index check_dt3(const cog_dt3 *dt, size_t distinct)
         for (cog_index c = 0; c < dt->nslot; c++) {
             if (!cog_dt3_cell_finite(dt, c))
                 continue;
-            const cog_index *v = dt->cv + 4 * (size_t)c;
+            const cog_index *v = cog_dt3_cell_vertices(dt, c);
             for (int a = 0; a < 4; a++)
                 for (int b = a + 1; b < 4; b++) {
                     uint64_t x = (uint64_t)v[a], y = (uint64_t)v[b];
@@ -401,7 +401,7 @@ static void test_sphere(void **state)
     /* With the centre present, every tetrahedron has it as a vertex. */
     for (cog_index c = 0; c < dt->nslot; c++)
         if (cog_dt3_cell_finite(dt, c))
-            assert_true(cell_has(dt->cv + 4 * (size_t)c, (cog_index)n));
+            assert_true(cell_has(cog_dt3_cell_vertices(dt, c), (cog_index)n));
     cog_dt3_destroy(dt);
 
     /* Nearly cospherical random points on the unit sphere. */
