@@ -12,7 +12,10 @@
  * crosses are visited in order (3D DDA); inside one cell each label's
  * weight is a cubic in the segment parameter, so the first change of the
  * winner is the first sign change of the cubic S_winner - S_other, found
- * between the critical points and refined by safeguarded false position.
+ * between the critical points and refined by safeguarded Newton steps.
+ * Cells whose corners all carry the current winner are passed without
+ * reading their corners: one bit per cell (and one byte per brick of 64
+ * cells) says so.
  *
  * line and vertex: the default walks (§3.4-3.5) on top of the exact face,
  * named from this grid's tables of label triples and quadruples that occur
@@ -29,6 +32,8 @@
 
 #define BLOCK 8
 #define MIXED 255
+/* Largest label count with a dense table of face ids by label index. */
+#define DENSE_FACES 128
 
 typedef struct voxel_geom {
     const cog_labelgrid *grid;
@@ -39,16 +44,25 @@ typedef struct voxel_geom {
     int64_t stride[3];     /* voxel index step along each axis; 0 if the axis has one voxel */
     double org[3], inv[3];
     int64_t corner[8];     /* index offset of each cell corner */
-    /* Bit b set: the cell whose corner 0 is voxel b has one label at all
-     * corners. Lets region and the face walk skip the corner loads of the
-     * (many) uniform cells: one bit instead of four rows of labels. */
-    uint64_t *uniform;
-    /* With at most 256 labels, a copy of the label indices in bricks of
-     * 4x4x4 voxels (64 bytes, one cache line): the 8 corners of a cell then
-     * mostly share one line instead of four rows of the grid. */
-    uint8_t *brick;
-    uint8_t *brick_label;  /* per brick: its one label index, or MIXED */
+    /* Brick order: bricks of 4x4x4 voxels, 64 slots each; voxel (i,j,k)
+     * has the slot sum_d (i_d >> 2) * bstride[d] + (i_d & 3) * {1,4,16}[d].
+     * A cell is named by the slot of its corner 0, so the 64 cells whose
+     * corner 0 lies in one brick share one word of umask. */
     int64_t bstride[3];
+    size_t nbrick;
+    /* Bit s of umask[s >> 6]: the cell at slot s has one label at all
+     * corners. Lets region and the face walk pass the (many) uniform cells
+     * without reading their corners. */
+    uint64_t *umask;
+    /* With fewer than 255 labels: the label index of every voxel in brick
+     * order (64 bytes, one cache line per brick), so that the 8 corners of
+     * a cell mostly share one line instead of four rows of the grid; and
+     * per brick the one label index of all cells whose corner 0 lies in it
+     * (its 5x5x5 voxels), or MIXED. Label codes are then label indices
+     * (ordered as the values); without bricks they are the values. */
+    uint8_t *brick;
+    uint8_t *cell_brick;
+    int32_t *face_of;      /* [nlabel^2] face id of two label indices, with bricks and few labels */
     /* Line (triple) and vertex (quadruple) tables, label values ascending. */
     cog_index nline, nvertex;
     int32_t *line_label;   /* [3*nline] */
@@ -87,63 +101,89 @@ static inline void locate(const voxel_geom *v, const double u[3], int32_t c[3], 
     }
 }
 
-static inline int64_t cell_base(const voxel_geom *v, const int32_t c[3])
-{
-    return (int64_t)c[0] + (int64_t)v->n[0] * ((int64_t)c[1] + (int64_t)v->n[1] * c[2]);
-}
-
 static inline int beats(double sl, int32_t l, double sw, int32_t w)
 {
     return sl > sw || (sl == sw && l < w);
 }
 
-/* Brick addresses of the two layers of cell c along each axis. */
-static inline void brick_axes(const voxel_geom *v, const int32_t c[3], int64_t a[3][2])
+static inline int64_t brick_slot(const voxel_geom *v, int d, int32_t i)
 {
     static const int inner[3] = {1, 4, 16};
-    for (int d = 0; d < 3; d++) {
-        int32_t i0 = c[d], i1 = v->n[d] > 1 ? c[d] + 1 : c[d];
-        a[d][0] = (int64_t)(i0 >> 2) * v->bstride[d] + (i0 & 3) * inner[d];
-        a[d][1] = (int64_t)(i1 >> 2) * v->bstride[d] + (i1 & 3) * inner[d];
-    }
+    return (int64_t)(i >> 2) * v->bstride[d] + (i & 3) * inner[d];
 }
 
-/* The one label index of the brick holding all corners of cell c, or MIXED
- * (also when the corners span bricks). */
-static inline int cell_brick_label(const voxel_geom *v, const int32_t c[3])
+/* A lattice cell c with the brick slots of its two voxel layers along each
+ * axis (corner q at a[0][q & 1] + a[1][(q >> 1) & 1] + a[2][q >> 2]) and
+ * the grid index of its corner 0. A step of the walk updates one axis. */
+typedef struct cellpos {
+    int32_t c[3];
+    int64_t a[3][2];
+    int64_t base;
+} cellpos;
+
+static inline void set_axis(const voxel_geom *v, cellpos *p, int d)
+{
+    p->a[d][0] = brick_slot(v, d, p->c[d]);
+    p->a[d][1] = v->n[d] > 1 ? brick_slot(v, d, p->c[d] + 1) : p->a[d][0];
+}
+
+static inline void place(const voxel_geom *v, cellpos *p)
 {
     for (int d = 0; d < 3; d++)
-        if (v->n[d] > 1 && (c[d] & 3) == 3)
-            return MIXED;
-    int64_t b = (int64_t)(c[0] >> 2) + (v->bstride[1] >> 6) * (c[1] >> 2) + (v->bstride[2] >> 6) * (c[2] >> 2);
-    return v->brick_label[b];
+        set_axis(v, p, d);
+    p->base = (int64_t)p->c[0] + (int64_t)v->n[0] * ((int64_t)p->c[1] + (int64_t)v->n[1] * p->c[2]);
 }
 
-/* Label values at the 8 corners of cell c (corner 0 at voxel index base). */
-static inline void load_corners(const voxel_geom *v, const int32_t c[3], int64_t base,
-                                int32_t out[8])
+/* Moves p one cell along axis d (an axis with cells), up or down. */
+static inline void step_axis(const voxel_geom *v, cellpos *p, int d, int up)
 {
-    if (v->brick) {
-        int64_t a[3][2];
-        brick_axes(v, c, a);
-        const int32_t *val = v->grid->label_value;
-        for (int q = 0; q < 8; q++)
-            out[q] = val[v->brick[a[0][q & 1] + a[1][(q >> 1) & 1] + a[2][q >> 2]]];
+    if (up) {
+        p->c[d]++;
+        p->a[d][0] = p->a[d][1];
+        p->a[d][1] = brick_slot(v, d, p->c[d] + 1);
+        p->base += v->stride[d];
     } else {
-        const int32_t *L = v->grid->labels;
-        for (int q = 0; q < 8; q++)
-            out[q] = L[base + v->corner[q]];
+        p->c[d]--;
+        p->a[d][1] = p->a[d][0];
+        p->a[d][0] = brick_slot(v, d, p->c[d]);
+        p->base -= v->stride[d];
     }
 }
 
-static inline int32_t corner_label(const voxel_geom *v, const int32_t c[3], int64_t base, int q)
+/* 1 and the label code of the cell if all its corners carry one label. */
+static inline int uniform_code(const voxel_geom *v, const cellpos *p, int32_t *code)
+{
+    int64_t s = p->a[0][0] + p->a[1][0] + p->a[2][0];
+    if (v->brick) {
+        int cb = v->cell_brick[s >> 6];
+        if (cb != MIXED) {
+            *code = cb;
+            return 1;
+        }
+    }
+    if (!((v->umask[s >> 6] >> (s & 63)) & 1))
+        return 0;
+    *code = v->brick ? v->brick[s] : v->grid->labels[p->base];
+    return 1;
+}
+
+/* Label codes at the 8 corners of the cell. */
+static inline void load_codes(const voxel_geom *v, const cellpos *p, int32_t out[8])
 {
     if (v->brick) {
-        int64_t a[3][2];
-        brick_axes(v, c, a);
-        return v->grid->label_value[v->brick[a[0][q & 1] + a[1][(q >> 1) & 1] + a[2][q >> 2]]];
+        const uint8_t *b = v->brick;
+        for (int q = 0; q < 8; q++)
+            out[q] = b[p->a[0][q & 1] + p->a[1][(q >> 1) & 1] + p->a[2][q >> 2]];
+    } else {
+        const int32_t *L = v->grid->labels + p->base;
+        for (int q = 0; q < 8; q++)
+            out[q] = L[v->corner[q]];
     }
-    return v->grid->labels[base + v->corner[q]];
+}
+
+static inline int32_t code_value(const voxel_geom *v, int32_t code)
+{
+    return v->brick ? v->grid->label_value[code] : code;
 }
 
 /* Distinct labels among the 8 corner values; returns their number. */
@@ -162,40 +202,76 @@ static inline int cell_labels(const int32_t vals[8], int32_t lab[8], int slot[8]
     return m;
 }
 
-static inline int is_uniform(const voxel_geom *v, int64_t base)
+/* Bit q set where byte q of k equals code (< 256): zero bytes of the
+ * difference found without carries between bytes, then gathered. */
+static inline unsigned byte_mask(uint64_t k, int32_t code)
 {
-    return (int)((v->uniform[base >> 6] >> (base & 63)) & 1);
+    const uint64_t low7 = 0x7f7f7f7f7f7f7f7fULL;
+    uint64_t x = k ^ (0x0101010101010101ULL * (uint64_t)code);
+    uint64_t z = ~(((x & low7) + low7) | x | low7);
+    return (unsigned)(((z >> 7) * 0x0102040810204080ULL) >> 56);
 }
 
-static int32_t classify_cell(const voxel_geom *v, const int32_t c[3], int64_t base,
-                             const double f[3])
+/* The labels of corner 0 (l[0]) and of the first corner without it (l[1])
+ * with masks of the corners that carry them (m[1] = 0 if there is no
+ * other); 1 if the two cover all corners. With bricks the 8 codes are
+ * compared as the bytes of one word. */
+static inline int split_two(const voxel_geom *v, const cellpos *p, int32_t l[2], unsigned m[2])
 {
-    /* With bricks the corners are one cache line away, closer than the
-     * bitmap. */
-    if (!v->brick && is_uniform(v, base))
-        return corner_label(v, c, base, 0);
     if (v->brick) {
-        int bl = cell_brick_label(v, c);
-        if (bl != MIXED)
-            return v->grid->label_value[bl];
+        const uint8_t *b = v->brick;
+        uint64_t k = 0;
+        for (int q = 0; q < 8; q++)
+            k |= (uint64_t)b[p->a[0][q & 1] + p->a[1][(q >> 1) & 1] + p->a[2][q >> 2]] << (8 * q);
+        l[0] = (int32_t)(k & 0xff);
+        m[0] = byte_mask(k, l[0]);
+        unsigned rest = ~m[0] & 0xffu;
+        l[1] = rest ? (int32_t)((k >> (8 * __builtin_ctz(rest))) & 0xff) : l[0];
+        m[1] = rest ? byte_mask(k, l[1]) : 0;
+        return (m[0] | m[1]) == 0xffu;
+    }
+    int32_t vals[8];
+    load_codes(v, p, vals);
+    unsigned e0 = 0, e1 = 0;
+    for (int q = 0; q < 8; q++)
+        e0 |= (unsigned)(vals[q] == vals[0]) << q;
+    unsigned rest = ~e0 & 0xffu;
+    l[0] = vals[0];
+    l[1] = rest ? vals[__builtin_ctz(rest)] : l[0];
+    for (int q = 0; q < 8 && rest; q++)
+        e1 |= (unsigned)(vals[q] == l[1]) << q;
+    m[0] = e0;
+    m[1] = e1;
+    return (e0 | e1) == 0xffu;
+}
+
+/* The winning code of the cell at local coordinates f. */
+static int32_t classify_cell(const voxel_geom *v, const cellpos *p, const double f[3])
+{
+    double px[2] = {1 - f[0], f[0]}, py[2] = {1 - f[1], f[1]}, pz[2] = {1 - f[2], f[2]};
+    int32_t l[2];
+    unsigned mk[2];
+    if (split_two(v, p, l, mk)) {
+        if (!mk[1])
+            return l[0];
+        /* Each sum in corner order, as in the general case. */
+        double s0 = 0, s1 = 0;
+        for (int q = 0; q < 8; q++) {
+            double w = px[q & 1] * py[(q >> 1) & 1] * pz[q >> 2];
+            if ((mk[0] >> q) & 1)
+                s0 += w;
+            else
+                s1 += w;
+        }
+        return beats(s1, l[1], s0, l[0]) ? l[1] : l[0];
     }
     int32_t vals[8], lab[8];
     int slot[8];
-    load_corners(v, c, base, vals);
-    int same = 1;
-    for (int q = 1; q < 8; q++)
-        same &= vals[q] == vals[0];
-    if (same)
-        return vals[0];
+    load_codes(v, p, vals);
     int m = cell_labels(vals, lab, slot);
     double s[8] = {0, 0, 0, 0, 0, 0, 0, 0};
-    for (int q = 0; q < 8; q++) {
-        double w = 1;
-        w *= (q & 1) ? f[0] : 1 - f[0];
-        w *= (q & 2) ? f[1] : 1 - f[1];
-        w *= (q & 4) ? f[2] : 1 - f[2];
-        s[slot[q]] += w;
-    }
+    for (int q = 0; q < 8; q++)
+        s[slot[q]] += px[q & 1] * py[(q >> 1) & 1] * pz[q >> 2];
     int best = 0;
     for (int r = 1; r < m; r++)
         if (beats(s[r], lab[r], s[best], lab[best]))
@@ -203,17 +279,25 @@ static int32_t classify_cell(const voxel_geom *v, const int32_t c[3], int64_t ba
     return lab[best];
 }
 
+static inline int32_t classify_at(const voxel_geom *v, const cellpos *p, const double f[3])
+{
+    int32_t code;
+    if (uniform_code(v, p, &code))
+        return code;
+    return classify_cell(v, p, f);
+}
+
 static int32_t voxel_region(void *user, cog_node *nnew, const cog_node *nold)
 {
     (void)nold;
     const voxel_geom *v = user;
     double u[3], f[3];
-    int32_t c[3];
+    cellpos p;
     to_voxel(v, nnew->x, u);
-    locate(v, u, c, f);
-    int64_t base = cell_base(v, c);
-    nnew->region = classify_cell(v, c, base, f);
-    nnew->hint = base;
+    locate(v, u, p.c, f);
+    place(v, &p);
+    nnew->region = code_value(v, classify_at(v, &p, f));
+    nnew->hint = p.base;
     return nnew->region;
 }
 
@@ -278,8 +362,10 @@ static double first_change(const cubic *d, int32_t l, int32_t w, double smax)
     /* Bernstein coefficients on [0, smax] bound the cubic from below: if
      * all are clearly positive the winner keeps winning (the common case
      * for a boundary cell that the segment only grazes). */
-    double a1 = d->c[1] * smax, a2 = d->c[2] * smax * smax, a3 = d->c[3] * smax * smax * smax;
-    double b1 = d->c[0] + a1 / 3, b2 = d->c[0] + (2 * a1 + a2) / 3, b3 = d->c[0] + a1 + a2 + a3;
+    const double third = 1.0 / 3;
+    double s2 = smax * smax;
+    double a1 = d->c[1] * smax, a2 = d->c[2] * s2, a3 = d->c[3] * s2 * smax;
+    double b1 = d->c[0] + a1 * third, b2 = d->c[0] + (2 * a1 + a2) * third, b3 = d->c[0] + a1 + a2 + a3;
     double mag = fabs(d->c[0]) + fabs(a1) + fabs(a2) + fabs(a3);
     double bmin = d->c[0] < b1 ? d->c[0] : b1;
     bmin = b2 < bmin ? b2 : bmin;
@@ -289,10 +375,17 @@ static double first_change(const cubic *d, int32_t l, int32_t w, double smax)
     double br[4];
     int nb = 0;
     br[nb++] = 0;
-    double cp[2];
-    int nc = critical_points(d, 0, smax, cp);
-    for (int i = 0; i < nc; i++)
-        br[nb++] = cp[i];
+    /* The same for the derivative (times smax): one clear sign of its
+     * Bernstein coefficients a1, a1 + a2, a1 + 2 a2 + 3 a3 means no
+     * critical point in the cell, one bracket, and no square root. */
+    double e1 = a1 + a2, e2 = a1 + 2 * a2 + 3 * a3, emag = 1e-12 * (fabs(a1) + fabs(a2) + fabs(a3));
+    int monotone = (a1 > emag && e1 > emag && e2 > emag) || (a1 < -emag && e1 < -emag && e2 < -emag);
+    if (!monotone) {
+        double cp[2];
+        int nc = critical_points(d, 0, smax, cp);
+        for (int i = 0; i < nc; i++)
+            br[nb++] = cp[i];
+    }
     br[nb++] = smax;
     for (int i = 1; i < nb; i++) {
         double hi = br[i], fhi = cubic_eval(d, hi);
@@ -335,19 +428,12 @@ static double first_change(const cubic *d, int32_t l, int32_t w, double smax)
     return -1;
 }
 
-static void fill_face_node(const voxel_geom *v, cog_node *nint, const cog_node *n1,
-                           const cog_node *n2, double t, int32_t from, int32_t to, int64_t hint)
+
+static int face_between(const voxel_geom *v, int32_t from, int32_t to)
 {
-    double *vs = nint->value;
-    int32_t nv = nint->nvalue;
-    double x[3];
-    cog_lerp3(n1->x, n2->x, t, x);
-    cog_node_init(nint, x[0], x[1], v->n[2] == 1 ? 0.0 : x[2]);
-    nint->value = vs;
-    nint->nvalue = nv;
-    nint->region = to;
-    nint->hint = hint;
-    nint->face = cog_labelgrid_face_id(v->grid, from, to);
+    if (v->face_of)
+        return v->face_of[(size_t)from * (size_t)v->grid->nlabel + (size_t)to];
+    return (int)cog_labelgrid_face_id(v->grid, code_value(v, from), code_value(v, to));
 }
 
 /* The bisection fallback for rounding-level disagreements between the walk
@@ -357,164 +443,263 @@ static int face_fallback(const voxel_geom *v, cog_node *nint, const cog_node *n1
 {
     if (!cog_default_face(v->self, nint, n1, n2))
         return 0;
-    nint->face = cog_labelgrid_face_id(v->grid, r0, nint->region);
+    nint->face = cog_labelgrid_face_id(v->grid, code_value(v, r0), nint->region);
     return 1;
 }
 
-/* Segment parameter where the segment leaves cell c through its wall
- * across axis d; 2 (never) if it does not or the wall is the domain's. */
-static inline double wall_param(const voxel_geom *v, const int32_t c[3], const double ua[3],
-                                const double du[3], int d)
+/* The crossing at parameter t from code `from` (the start region r0) into
+ * code `to`; the fallback if the grid's table lacks the pair. */
+static int face_hit(const voxel_geom *v, cog_node *nint, const cog_node *n1, const cog_node *n2,
+                    double t, int32_t from, int32_t to, int64_t hint)
 {
-    if (du[d] > 0 && c[d] < v->ncell[d] - 1)
-        return ((double)c[d] + 1 - ua[d]) / du[d];
-    if (du[d] < 0 && c[d] > 0)
-        return ((double)c[d] - ua[d]) / du[d];
-    return 2;
+    int face = face_between(v, from, to);
+    if (face == COG_NONE)
+        return face_fallback(v, nint, n1, n2, from);
+    /* Every result field, as cog_node_init would clear them; the value
+     * storage stays the caller's. */
+    double x[3];
+    cog_lerp3(n1->x, n2->x, t, x);
+    nint->x[0] = x[0];
+    nint->x[1] = x[1];
+    nint->x[2] = v->n[2] == 1 ? 0.0 : x[2];
+    nint->region = code_value(v, to);
+    nint->hint = hint;
+    nint->face = face;
+    nint->line = COG_NONE;
+    nint->vertex = COG_NONE;
+    return 1;
+}
+
+/* Adds to o the cubic in s of the trilinear weight of corner q along the
+ * local line a0 + s b0, and the complements p0 = 1 - a0, p1 = -b0. */
+static inline void add_corner(cubic *o, int q, const double a0[3], const double b0[3],
+                              const double c0[3], const double c1[3])
+{
+    double p0[3], p1[3];
+    for (int d = 0; d < 3; d++) {
+        int bit = (q >> d) & 1;
+        p0[d] = bit ? a0[d] : c0[d];
+        p1[d] = bit ? b0[d] : c1[d];
+    }
+    double q0 = p0[0] * p0[1], q1 = p0[0] * p1[1] + p1[0] * p0[1], q2 = p1[0] * p1[1];
+    o->c[0] += q0 * p0[2];
+    o->c[1] += q0 * p1[2] + q1 * p0[2];
+    o->c[2] += q1 * p1[2] + q2 * p0[2];
+    o->c[3] += q2 * p1[2];
+}
+
+/* Result of the walk in one mixed cell: the winner w (code) keeps winning
+ * up to the cell's exit (-1), or loses at local parameter *s to *to. */
+static int mixed_cell(const voxel_geom *v, const cellpos *p, const double ua[3],
+                      const double du[3], double t, double smax, int32_t w, double *s_out,
+                      int32_t *to)
+{
+    const int32_t *c = p->c;
+    /* Local parameter s = t' - t keeps every factor O(1). */
+    double a0[3], b0[3], c0[3], c1[3];
+    for (int d = 0; d < 3; d++) {
+        a0[d] = v->n[d] > 1 ? ua[d] + du[d] * t - c[d] : 0.0;
+        b0[d] = v->n[d] > 1 ? du[d] : 0.0;
+        c0[d] = 1 - a0[d];
+        c1[d] = -b0[d];
+    }
+    int32_t two[2];
+    unsigned tm[2];
+    if (split_two(v, p, two, tm) && tm[1] && (two[0] == w || two[1] == w)) {
+        /* Two labels: the other's cubic from its corners, the winner's from
+         * the unit sum (the same sums as the general case below). */
+        int li = two[0] == w;
+        unsigned ml = tm[li];
+        int32_t l = two[li];
+        cubic sl = {{0, 0, 0, 0}}, sw;
+        for (; ml; ml &= ml - 1)
+            add_corner(&sl, __builtin_ctz(ml), a0, b0, c0, c1);
+        sw.c[0] = 1 - sl.c[0];
+        for (int k = 1; k < 4; k++)
+            sw.c[k] = 0.0 - sl.c[k];
+        if (beats(sl.c[0], l, sw.c[0], w)) {
+            *s_out = 0;
+            *to = l;
+            return 1;
+        }
+        cubic dd;
+        for (int k = 0; k < 4; k++)
+            dd.c[k] = sw.c[k] - sl.c[k];
+        double s = first_change(&dd, l, w, smax);
+        if (s < 0)
+            return 0;
+        *s_out = s;
+        *to = l;
+        return 1;
+    }
+    int32_t vals[8], lab[8];
+    int slot[8];
+    load_codes(v, p, vals);
+    int m = cell_labels(vals, lab, slot);
+    int wp = -1;
+    for (int r = 0; r < m; r++)
+        if (lab[r] == w)
+            wp = r;
+    /* The weights sum to 1, so the current winner's cubic follows from the
+     * others' and its corners need no products. */
+    cubic S[8];
+    memset(S, 0, (size_t)m * sizeof *S);
+    for (int q = 0; q < 8; q++)
+        if (slot[q] != wp)
+            add_corner(&S[slot[q]], q, a0, b0, c0, c1);
+    if (wp >= 0) {
+        S[wp].c[0] = 1;
+        for (int r = 0; r < m; r++)
+            if (r != wp)
+                for (int k = 0; k < 4; k++)
+                    S[wp].c[k] -= S[r].c[k];
+    }
+    /* Winner at the entry of this cell, from the same polynomials. */
+    int wi = 0;
+    for (int r = 1; r < m; r++)
+        if (beats(S[r].c[0], lab[r], S[wi].c[0], lab[wi]))
+            wi = r;
+    if (lab[wi] != w) {
+        *s_out = 0;
+        *to = lab[wi];
+        return 1;
+    }
+    double best = -1;
+    int bi = -1;
+    for (int r = 0; r < m; r++) {
+        if (r == wi)
+            continue;
+        cubic dd;
+        for (int k = 0; k < 4; k++)
+            dd.c[k] = S[wi].c[k] - S[r].c[k];
+        double s = first_change(&dd, lab[r], w, smax);
+        if (s >= 0 && (bi < 0 || s < best || (s == best && lab[r] < lab[bi]))) {
+            best = s;
+            bi = r;
+        }
+    }
+    if (bi < 0)
+        return 0;
+    *s_out = best;
+    *to = lab[bi];
+    return 1;
 }
 
 static int voxel_face(void *user, cog_node *nint, const cog_node *n1, const cog_node *n2)
 {
     const voxel_geom *v = user;
     double ua[3], ub[3], du[3], f[3];
-    int32_t c[3];
+    cellpos p;
     to_voxel(v, n1->x, ua);
     to_voxel(v, n2->x, ub);
     for (int d = 0; d < 3; d++)
         du[d] = ub[d] - ua[d];
-    locate(v, ua, c, f);
-    int64_t base = cell_base(v, c);
-    int32_t r0 = classify_cell(v, c, base, f);
+    locate(v, ua, p.c, f);
+    place(v, &p);
+    if (v->brick) {
+        /* The segment is short next to the grid: start fetching the data
+         * of its end cell now, so that its cache misses overlap the
+         * start's rather than follow them. */
+        int64_t se = 0;
+        for (int d = 0; d < 3; d++) {
+            int32_t ce = (int32_t)ub[d];
+            ce = ce > v->ncell[d] - 1 ? v->ncell[d] - 1 : ce;
+            se += brick_slot(v, d, ce);
+        }
+        int64_t s0 = p.a[0][0] + p.a[1][0] + p.a[2][0];
+        __builtin_prefetch(v->brick + (se & ~(int64_t)63));
+        __builtin_prefetch(v->umask + (se >> 6));
+        __builtin_prefetch(v->cell_brick + (se >> 6));
+        __builtin_prefetch(v->brick + (s0 & ~(int64_t)63));
+        __builtin_prefetch(v->umask + (s0 >> 6));
+    }
+    /* What the start classification learnt about the first cell of the
+     * walk: 1 uniform (of w), 2 mixed, 0 nothing. */
+    int32_t w;
+    int known = 1;
+    if (!uniform_code(v, &p, &w)) {
+        w = classify_cell(v, &p, f);
+        known = 2;
+    }
+    const int32_t r0 = w;
     /* On a cell wall and moving down: the cell below holds the segment. */
     for (int d = 0; d < 3; d++)
-        if (du[d] < 0 && f[d] == 0 && c[d] > 0)
-            c[d]--;
-    int32_t w = r0;
-    int widx = v->brick ? (int)cog_labelgrid_label_index(v->grid, r0) : -1;
-    double t = 0;
-    int entry_corner = 0;
-    int64_t guard = (int64_t)v->ncell[0] + v->ncell[1] + v->ncell[2] + 8;
-    double tb[3];
-    for (int d = 0; d < 3; d++)
-        tb[d] = wall_param(v, c, ua, du, d);
-    for (int64_t step = 0; step < guard; step++) {
-        double tnext = 1;
-        int axis = -1;
-        for (int d = 0; d < 3; d++) {
-            if (tb[d] < tnext) {
-                tnext = tb[d];
-                axis = d;
-            }
+        if (du[d] < 0 && f[d] == 0 && p.c[d] > 0) {
+            step_axis(v, &p, d, 0);
+            known = 0;
         }
+    /* Per axis: the step direction sg, and the wall parameter of cell ci
+     * as ((ci + off) - ua) / du where lo <= ci <= hi (else 2: no wall, or
+     * the domain's). The walk below keeps its choices free of branches:
+     * which axis comes next is a coin toss to a predictor. */
+    int32_t sg[3], wlo[3], whi[3];
+    double off[3], den[3];
+    for (int d = 0; d < 3; d++) {
+        int up = du[d] > 0, down = du[d] < 0;
+        sg[d] = up - down;
+        off[d] = up ? 1.0 : 0.0;
+        den[d] = up || down ? du[d] : 1.0;
+        wlo[d] = up ? INT32_MIN : (down ? 1 : 1);
+        whi[d] = up ? v->ncell[d] - 2 : (down ? INT32_MAX : 0);
+    }
+#define WALL(d, ci)                                                                              \
+    ((ci) >= wlo[d] && (ci) <= whi[d] ? (((double)(ci) + off[d]) - ua[d]) / den[d] : 2.0)
+    double t = 0;
+    int64_t guard = (int64_t)v->ncell[0] + v->ncell[1] + v->ncell[2] + 8;
+    /* tb: where the segment leaves the current cell across each axis; tn:
+     * where it will leave the next one along that axis, computed a step
+     * ahead so that no step waits for a division. */
+    double tb[3], tn[3];
+    for (int d = 0; d < 3; d++) {
+        tb[d] = WALL(d, p.c[d]);
+        tn[d] = WALL(d, p.c[d] + sg[d]);
+    }
+    for (int64_t step = 0; step < guard; step++) {
+        /* The first axis of the smallest wall parameter, if below 1. */
+        int a1 = tb[1] < tb[0];
+        double m = a1 ? tb[1] : tb[0];
+        int a2 = tb[2] < m;
+        m = a2 ? tb[2] : m;
+        int axis = a2 ? 2 : a1;
+        int inside = m < 1;
+        double tnext = inside ? m : 1;
         if (tnext < t)
             tnext = t;
-        base = cell_base(v, c);
-        int same = 0;
-        int32_t vals[8];
-        int loaded = 0;
-        if (v->brick) {
-            if (cell_brick_label(v, c) == widx) {
-                same = 1;
-            } else if (is_uniform(v, base)) {
-                same = corner_label(v, c, base, entry_corner) == w;
+        int kind = known;
+        known = 0;
+        if (kind == 0) {
+            int32_t code;
+            if (uniform_code(v, &p, &code)) {
+                /* A uniform cell of another label: the crossing is its wall. */
+                if (code != w)
+                    return face_hit(v, nint, n1, n2, t, r0, code, p.base);
+                kind = 1;
             } else {
-                load_corners(v, c, base, vals);
-                loaded = 1;
-                same = 1;
-                for (int q = 0; q < 8; q++)
-                    same &= vals[q] == w;
-            }
-        } else if (is_uniform(v, base)) {
-            /* Read the label at a corner shared with the previous cell: its
-             * row is already in cache. */
-            same = corner_label(v, c, base, entry_corner) == w;
-        }
-        if (!same) {
-            int32_t lab[8];
-            int slot[8];
-            if (!loaded)
-                load_corners(v, c, base, vals);
-            int m = cell_labels(vals, lab, slot);
-            /* Local parameter s = t' - t keeps every factor O(1). */
-            double a0[3], b0[3];
-            for (int d = 0; d < 3; d++) {
-                a0[d] = v->n[d] > 1 ? ua[d] + du[d] * t - c[d] : 0.0;
-                b0[d] = v->n[d] > 1 ? du[d] : 0.0;
-            }
-            /* The weights sum to 1, so the current winner's cubic follows
-             * from the others' and its corners need no products. */
-            int wp = -1;
-            for (int r = 0; r < m; r++)
-                if (lab[r] == w)
-                    wp = r;
-            cubic S[8];
-            memset(S, 0, (size_t)m * sizeof *S);
-            for (int q = 0; q < 8; q++) {
-                if (slot[q] == wp)
-                    continue;
-                double p0[3], p1[3];
-                for (int d = 0; d < 3; d++) {
-                    int bit = (q >> d) & 1;
-                    p0[d] = bit ? a0[d] : 1 - a0[d];
-                    p1[d] = bit ? b0[d] : -b0[d];
-                }
-                double q0 = p0[0] * p0[1], q1 = p0[0] * p1[1] + p1[0] * p0[1], q2 = p1[0] * p1[1];
-                cubic *o = &S[slot[q]];
-                o->c[0] += q0 * p0[2];
-                o->c[1] += q0 * p1[2] + q1 * p0[2];
-                o->c[2] += q1 * p1[2] + q2 * p0[2];
-                o->c[3] += q2 * p1[2];
-            }
-            if (wp >= 0) {
-                S[wp].c[0] = 1;
-                for (int r = 0; r < m; r++)
-                    if (r != wp)
-                        for (int k = 0; k < 4; k++)
-                            S[wp].c[k] -= S[r].c[k];
-            }
-            /* Winner at the entry of this cell, from the same polynomials. */
-            int wi = 0;
-            for (int r = 1; r < m; r++)
-                if (beats(S[r].c[0], lab[r], S[wi].c[0], lab[wi]))
-                    wi = r;
-            if (lab[wi] != w) {
-                fill_face_node(v, nint, n1, n2, t, w, lab[wi], base);
-                if (nint->face == COG_NONE)
-                    return face_fallback(v, nint, n1, n2, r0);
-                return 1;
-            }
-            double smax = tnext - t, best = -1;
-            int bi = -1;
-            for (int r = 0; r < m; r++) {
-                if (r == wi)
-                    continue;
-                cubic dd;
-                for (int k = 0; k < 4; k++)
-                    dd.c[k] = S[wi].c[k] - S[r].c[k];
-                double s = first_change(&dd, lab[r], w, smax);
-                if (s >= 0 && (bi < 0 || s < best || (s == best && lab[r] < lab[bi]))) {
-                    best = s;
-                    bi = r;
-                }
-            }
-            if (bi >= 0) {
-                fill_face_node(v, nint, n1, n2, t + best, w, lab[bi], base);
-                if (nint->face == COG_NONE)
-                    return face_fallback(v, nint, n1, n2, r0);
-                return 1;
+                kind = 2;
             }
         }
-        if (axis < 0 || tnext >= 1)
+        if (kind == 2) {
+            double s;
+            int32_t to;
+            if (mixed_cell(v, &p, ua, du, t, tnext - t, w, &s, &to))
+                return face_hit(v, nint, n1, n2, t + s, r0, to, p.base);
+        }
+        if (!inside || tnext >= 1)
             break;
         t = tnext;
-        c[axis] += du[axis] > 0 ? 1 : -1;
-        entry_corner = du[axis] > 0 ? 0 : 1 << axis;
-        tb[axis] = wall_param(v, c, ua, du, axis);
+        int32_t ci = p.c[axis] + sg[axis];
+        p.c[axis] = ci;
+        p.a[axis][0] = brick_slot(v, axis, ci);
+        p.a[axis][1] = brick_slot(v, axis, ci + 1);
+        p.base += sg[axis] * v->stride[axis];
+        tb[axis] = tn[axis];
+        tn[axis] = WALL(axis, ci + sg[axis]);
     }
+#undef WALL
     /* §3.6: different end regions must give a crossing. */
     cog_node e;
     cog_node_init(&e, n2->x[0], n2->x[1], n2->x[2]);
-    if (voxel_region(user, &e, NULL) != r0)
+    if (voxel_region(user, &e, NULL) != code_value(v, r0))
         return face_fallback(v, nint, n1, n2, r0);
     return 0;
 }
@@ -751,25 +936,25 @@ static cog_status build_tuples(cog_context *ctx, voxel_geom *v)
 {
     tuple_set tri = {0}, quad = {0};
     cog_status st = COG_OK;
-    size_t nvox = cog_labelgrid_voxels(v->grid);
-    v->uniform = cog_alloc_array(ctx, nvox / 64 + 1, sizeof *v->uniform, true,
-                                 "voxel geometry cell bitmap", &st);
-    if (!v->uniform)
+    v->umask = cog_alloc_array(ctx, v->nbrick, sizeof *v->umask, true, "voxel geometry cell bitmap",
+                               &st);
+    if (!v->umask)
         return st;
     const int32_t *L = v->grid->labels;
     int32_t last[4] = {0, 0, 0, 0};
     int have_last = 0;
     for (int32_t k = 0; k < v->ncell[2] && !st; k++) {
         for (int32_t j = 0; j < v->ncell[1] && !st; j++) {
-            int32_t c[3] = {0, j, k};
-            int64_t base = cell_base(v, c);
+            int64_t base = (int64_t)v->n[0] * ((int64_t)j + (int64_t)v->n[1] * k);
+            int64_t sjk = brick_slot(v, 1, j) + brick_slot(v, 2, k);
             for (int32_t i = 0; i < v->ncell[0] && !st; i++, base++) {
                 int32_t first = L[base];
                 int same = 1;
                 for (int q = 1; q < 8; q++)
                     same &= L[base + v->corner[q]] == first;
                 if (same) {
-                    v->uniform[base >> 6] |= 1ULL << (base & 63);
+                    int64_t s = sjk + brick_slot(v, 0, i);
+                    v->umask[s >> 6] |= 1ULL << (s & 63);
                     continue;
                 }
                 int32_t vals[8], lab[8];
@@ -991,53 +1176,73 @@ static cog_status voxel_labels_in_box(void *user, const double lo[3], const doub
 static cog_status build_bricks(cog_context *ctx, voxel_geom *v)
 {
     const cog_labelgrid *g = v->grid;
-    int64_t nb[3];
-    size_t nbricks = 1;
-    for (int d = 0; d < 3; d++) {
-        nb[d] = (v->n[d] + 3) / 4;
-        nbricks *= (size_t)nb[d];
-    }
-    v->bstride[0] = 64;
-    v->bstride[1] = 64 * nb[0];
-    v->bstride[2] = 64 * nb[0] * nb[1];
     cog_status st;
-    v->brick = cog_alloc_array(ctx, nbricks, 64, true, "voxel geometry bricks", &st);
+    v->brick = cog_alloc_array(ctx, v->nbrick, 64, true, "voxel geometry bricks", &st);
     if (!v->brick)
         return st;
     int32_t last_value = 0, last_index = -1;
     for (int32_t k = 0; k < v->n[2]; k++)
         for (int32_t j = 0; j < v->n[1]; j++) {
             const int32_t *row = g->labels + (size_t)v->n[0] * (j + (size_t)v->n[1] * k);
-            int64_t bjk = (int64_t)(j >> 2) * v->bstride[1] + (j & 3) * 4 +
-                          (int64_t)(k >> 2) * v->bstride[2] + (k & 3) * 16;
+            int64_t bjk = brick_slot(v, 1, j) + brick_slot(v, 2, k);
             for (int32_t i = 0; i < v->n[0]; i++) {
                 if (row[i] != last_value || last_index < 0) {
                     last_value = row[i];
                     last_index = cog_labelgrid_label_index(g, last_value);
                 }
-                v->brick[bjk + (int64_t)(i >> 2) * 64 + (i & 3)] = (uint8_t)last_index;
+                v->brick[bjk + brick_slot(v, 0, i)] = (uint8_t)last_index;
             }
         }
-    v->brick_label = cog_alloc_array(ctx, nbricks, 1, false, "voxel geometry bricks", &st);
-    if (!v->brick_label)
+    return COG_OK;
+}
+
+/* Per brick, the label of its cells if all of them are uniform (then all of
+ * one label: neighbouring cells share corners), else MIXED. Needs umask. */
+static cog_status build_cell_bricks(cog_context *ctx, voxel_geom *v)
+{
+    cog_status st;
+    v->cell_brick = cog_alloc_array(ctx, v->nbrick, 1, false, "voxel geometry bricks", &st);
+    if (!v->cell_brick)
         return st;
-    /* Voxels of a brick beyond the grid's end stay 0 and are never read as
-     * corners; they must not make a brick look mixed either. */
-    for (size_t b = 0; b < nbricks; b++) {
-        int64_t bx = (int64_t)(b % (size_t)nb[0]), by = (int64_t)((b / (size_t)nb[0]) % (size_t)nb[1]),
-                bz = (int64_t)(b / ((size_t)nb[0] * (size_t)nb[1]));
-        const uint8_t *p = v->brick + 64 * b;
-        int lab = -1, mixed = 0;
-        for (int q = 0; q < 64 && !mixed; q++) {
-            int64_t x = 4 * bx + (q & 3), y = 4 * by + ((q >> 2) & 3), z = 4 * bz + (q >> 4);
-            if (x >= v->n[0] || y >= v->n[1] || z >= v->n[2])
-                continue;
-            if (lab < 0)
-                lab = p[q];
-            else if (p[q] != lab)
-                mixed = 1;
-        }
-        v->brick_label[b] = (uint8_t)(mixed || lab < 0 ? MIXED : lab);
+    int64_t nb[3];
+    for (int d = 0; d < 3; d++)
+        nb[d] = (v->n[d] + 3) / 4;
+    size_t b = 0;
+    for (int64_t bz = 0; bz < nb[2]; bz++)
+        for (int64_t by = 0; by < nb[1]; by++)
+            for (int64_t bx = 0; bx < nb[0]; bx++, b++) {
+                int64_t bc[3] = {bx, by, bz}, m[3];
+                for (int d = 0; d < 3; d++) {
+                    m[d] = v->ncell[d] - 4 * bc[d];
+                    m[d] = m[d] < 0 ? 0 : (m[d] > 4 ? 4 : m[d]);
+                }
+                /* The brick's cells: slots x + 4y + 16z inside the grid. */
+                uint64_t valid = 0;
+                for (int64_t z = 0; z < m[2]; z++)
+                    for (int64_t y = 0; y < m[1]; y++)
+                        valid |= ((1ULL << m[0]) - 1) << (4 * y + 16 * z);
+                v->cell_brick[b] =
+                    valid && (v->umask[b] & valid) == valid ? v->brick[64 * b] : (uint8_t)MIXED;
+            }
+    return COG_OK;
+}
+
+/* Face ids by pairs of label indices. */
+static cog_status build_face_table(cog_context *ctx, voxel_geom *v)
+{
+    const cog_labelgrid *g = v->grid;
+    size_t n = (size_t)g->nlabel;
+    cog_status st;
+    v->face_of = cog_alloc_array(ctx, n * n, sizeof *v->face_of, false, "voxel geometry face table",
+                                 &st);
+    if (!v->face_of)
+        return st;
+    for (size_t i = 0; i < n * n; i++)
+        v->face_of[i] = COG_NONE;
+    for (int32_t f = 0; f < g->nface; f++) {
+        size_t a = (size_t)cog_labelgrid_label_index(g, g->face_label[2 * f]);
+        size_t b = (size_t)cog_labelgrid_label_index(g, g->face_label[2 * f + 1]);
+        v->face_of[a * n + b] = v->face_of[b * n + a] = f;
     }
     return COG_OK;
 }
@@ -1051,9 +1256,10 @@ static void voxel_free(void *user)
     free(v->vertex_label);
     free(v->block_start);
     free(v->block_lab);
-    free(v->uniform);
+    free(v->umask);
     free(v->brick);
-    free(v->brick_label);
+    free(v->cell_brick);
+    free(v->face_of);
     cog_labelgrid_free(v->owned);
     free(v);
 }
@@ -1076,6 +1282,10 @@ cog_status cog_voxel_geometry_create(cog_context *ctx, const cog_labelgrid *grid
     v->grid = grid;
     int32_t n[3] = {grid->nx, grid->ny, grid->nz};
     int64_t stride = 1;
+    /* Brick counts fit: each is at most a quarter of a 32-bit dimension,
+     * and their product is below the voxel count plus padding, which the
+     * overflow check of cog_alloc_array covers. */
+    int64_t nbk[3];
     for (int d = 0; d < 3; d++) {
         v->n[d] = n[d];
         v->ncell[d] = n[d] > 1 ? n[d] - 1 : 1;
@@ -1083,7 +1293,17 @@ cog_status cog_voxel_geometry_create(cog_context *ctx, const cog_labelgrid *grid
         stride *= n[d];
         v->org[d] = grid->origin[d];
         v->inv[d] = 1.0 / grid->spacing[d];
+        nbk[d] = ((int64_t)n[d] + 3) / 4;
     }
+    v->bstride[0] = 64;
+    v->bstride[1] = 64 * nbk[0];
+    v->bstride[2] = 64 * nbk[0] * nbk[1];
+    if ((uint64_t)nbk[0] * (uint64_t)nbk[1] > SIZE_MAX / (uint64_t)nbk[2] / 64) {
+        voxel_free(v);
+        return cog_fail(ctx, COG_ERR_LIMIT, "voxel geometry: %d x %d x %d voxels exceed the address space",
+                        (int)n[0], (int)n[1], (int)n[2]);
+    }
+    v->nbrick = (size_t)nbk[0] * (size_t)nbk[1] * (size_t)nbk[2];
     for (int q = 0; q < 8; q++)
         v->corner[q] = ((q & 1) ? v->stride[0] : 0) + ((q & 2) ? v->stride[1] : 0) +
                        ((q & 4) ? v->stride[2] : 0);
@@ -1092,6 +1312,10 @@ cog_status cog_voxel_geometry_create(cog_context *ctx, const cog_labelgrid *grid
         st = build_blocks(ctx, v);
     if (!st && grid->nlabel < MIXED)
         st = build_bricks(ctx, v);
+    if (!st && v->brick)
+        st = build_cell_bricks(ctx, v);
+    if (!st && v->brick && grid->nlabel <= DENSE_FACES)
+        st = build_face_table(ctx, v);
     cog_geometry *g = NULL;
     if (!st)
         st = cog_geometry_alloc(ctx, &g);
