@@ -6,11 +6,23 @@
  *    (TIFF through libtiff; PNG, JPEG, BMP, ... through OpenImageIO),
  *    ordered by the number in the name (natural sort), sizes checked equal;
  *  - .tif/.tiff/.btf: a (multi-page) TIFF stack through libtiff;
+ *  - .nii/.nii.gz (NIfTI-1), .mha/.mhd (MetaImage), .nrrd/.nhdr (NRRD):
+ *    volumes through VTK with spacing and origin from the header; their
+ *    orientation is mapped onto the axis-aligned world grid (axes permuted
+ *    and flipped so that grid axes run along +x, +y, +z of the file's world
+ *    frame: RAS for NIfTI, the file's space for MetaImage and NRRD); an
+ *    oblique orientation is refused;
+ *  - .inr/.inr.gz: CGAL's INR volumes (VX/VY/VZ spacing, TX/TY/TZ origin);
  *  - raw samples when opt->raw_dims is set (any extension);
  *  - anything else: a 2D image through OpenImageIO. Grey values are labels;
  *    colour images map to labels through opt->palette_path, or without a
  *    palette by enumerating the colours present in ascending #rrggbb order
  *    (an RGB image whose pixels are all grey is read as grey values).
+ * Extensions are matched without regard to case.
+ * Thresholds (opt->nthreshold > 0) turn intensities (CT, MRI) into labels in
+ * every grey reader: the label of value v is the number of thresholds <= v
+ * (0 .. nthreshold); floating-point images are accepted only with them, or
+ * when every value is integral.
  * Every header is checked before pixels are read. The result is analysed
  * (cog_labelgrid_analyze) and its spacing/origin checked. On failure *out is
  * NULL and ctx->message names the file, what was expected and what was found.
@@ -24,6 +36,8 @@
 #ifdef __cplusplus
 extern "C" {
 #endif
+
+#define COG_READ_MAX_THRESHOLDS 64
 
 typedef struct cog_read_options {
     int have_spacing;           /* 1: spacing[] overrides the file's */
@@ -39,6 +53,8 @@ typedef struct cog_read_options {
     int threads;                /* decoder threads for TIFF stacks; 0 = auto */
     int skip_analysis;          /* 1: leave the summary empty (callers that
                                    call cog_labelgrid_analyze themselves) */
+    int32_t nthreshold;         /* 0: values are labels; else thresholds */
+    double threshold[COG_READ_MAX_THRESHOLDS]; /* [nthreshold], finite, strictly ascending */
 } cog_read_options;
 
 void cog_read_options_init(cog_read_options *o);

@@ -52,6 +52,117 @@ cog_status cog_float_label(cog_context *ctx, const char *path, double v, size_t 
  * ("slice_2" < "slice_10"); ties fall back to strcmp. */
 int cog_natural_compare(const char *a, const char *b);
 
+
+/* ---- volumes with a header (NIfTI, MetaImage, NRRD, INR) ----------------- */
+
+/* Sample types a volume file may hold. */
+typedef enum cog_value_type {
+    COG_VALUE_U8 = 0,
+    COG_VALUE_I8,
+    COG_VALUE_U16,
+    COG_VALUE_I16,
+    COG_VALUE_U32,
+    COG_VALUE_I32,
+    COG_VALUE_F32,
+    COG_VALUE_F64
+} cog_value_type;
+
+/* Bytes per sample; "uint8", ..., "float32", "float64". */
+size_t cog_value_size(cog_value_type t);
+const char *cog_value_type_name(cog_value_type t);
+
+/* What a volume header says, in the file's own axis order: sample (i,j,k)
+ * at byte offset ((k*n[1] + j)*n[0] + i) * size of the sample data, placed
+ * at world position origin + i*spacing[0]*axis[0] + j*spacing[1]*axis[1] +
+ * k*spacing[2]*axis[2]. axis[d] is the unit direction of file axis d.
+ * Values are slope * sample + inter. */
+typedef struct cog_volume_header {
+    int64_t n[3];
+    cog_value_type type;
+    int big_endian;          /* byte order of the samples in the file */
+    double spacing[3];
+    double origin[3];
+    double axis[3][3];
+    double slope, inter;
+    char unit[16];
+} cog_volume_header;
+
+/* Identity axes, spacing 1, origin 0, slope 1, inter 0, n = 1. */
+void cog_volume_header_init(cog_volume_header *h);
+
+/* Checks a header before any pixel is read: positive dimensions whose
+ * product fits the index range and the sample buffer, positive finite
+ * spacing, finite origin, axes that are a signed permutation of x, y, z
+ * (each axis within 1e-4 of a coordinate direction; an oblique orientation
+ * is refused), a finite non-zero slope; a float volume (or one scaled to
+ * non-integers) without thresholds is accepted here and refused sample by
+ * sample unless its values are integral. */
+cog_status cog_volume_check(cog_context *ctx, const char *path, const cog_volume_header *h);
+
+/* Bytes of the sample data (cog_volume_check makes it fit size_t). */
+size_t cog_volume_bytes(const cog_volume_header *h);
+
+/* Turns the samples (host byte order, file axis order) into a new label
+ * grid on the axis-aligned world grid: file axes are permuted and flipped
+ * so that grid axis d runs along +world axis d, the origin is the world
+ * position of the voxel with the smallest coordinates. Each value becomes
+ * a label through opt's thresholds if any, else it must be an integer (in
+ * int32 range; floats integral). The grid's type is the file's integer
+ * type, or the smallest unsigned type holding the labels of thresholds or
+ * of integral floats. */
+cog_status cog_volume_to_grid(cog_context *ctx, const char *path, const cog_volume_header *h,
+                              const void *samples, const cog_read_options *opt, cog_labelgrid **out);
+
+/* Reverses the bytes of n samples of `size` bytes in place. */
+void cog_swap_bytes(void *data, size_t n, size_t size);
+/* 1 on a big-endian host. */
+int cog_host_big_endian(void);
+
+/* Reads a NIfTI (.nii, .nii.gz), MetaImage (.mha, .mhd) or NRRD (.nrrd,
+ * .nhdr) volume through VTK (vtk_reader.cpp). */
+typedef enum cog_medical_format {
+    COG_MEDICAL_NIFTI = 0,
+    COG_MEDICAL_META,
+    COG_MEDICAL_NRRD
+} cog_medical_format;
+cog_status cog_vtk_read_volume(cog_context *ctx, const char *path, cog_medical_format fmt,
+                               const cog_read_options *opt, cog_labelgrid **out);
+
+/* Text headers of MetaImage and NRRD files (meta_header.c), read before
+ * VTK sees the file: the volume header, the byte offset of the samples in
+ * data_path (the file itself, or the detached data file) and whether they
+ * are compressed. */
+typedef struct cog_text_header {
+    cog_volume_header vol;
+    char data_path[4096];
+    long long data_offset;   /* -1: unknown (the samples end the file) */
+    int compressed;          /* 1: zlib/gzip encoded */
+    int ascii;               /* 1: NRRD ascii encoding */
+} cog_text_header;
+cog_status cog_meta_header_read(cog_context *ctx, const char *path, cog_text_header *h);
+cog_status cog_nrrd_header_read(cog_context *ctx, const char *path, cog_text_header *h);
+
+/* CGAL's INR format (inr_reader.c), plain or gzip-compressed. */
+cog_status cog_inr_read(cog_context *ctx, const char *path, const cog_read_options *opt,
+                        cog_labelgrid **out);
+
+/* ---- thresholds (volume_convert.c) ---------------------------------------- */
+
+/* Checks opt's thresholds: at most COG_READ_MAX_THRESHOLDS, finite,
+ * strictly ascending; the message names the input. */
+cog_status cog_thresholds_check(cog_context *ctx, const char *input, const cog_read_options *opt);
+/* Number of thresholds <= v (v not NaN). */
+int32_t cog_threshold_label(const cog_read_options *opt, double v);
+/* Replaces the labels of an integer grid by their threshold classes and
+ * sets its type. */
+void cog_threshold_grid(const cog_read_options *opt, cog_labelgrid *g);
+
+/* Grey float (or integer) images through OpenImageIO as values, classed by
+ * opt's thresholds into dst[w*h*pages]: the `pages` subimages of a TIFF
+ * stack, or one 2D image (float_reader.cpp). */
+cog_status cog_oiio_read_thresholded(cog_context *ctx, const char *path, const cog_image_info *info,
+                                     const cog_read_options *opt, int32_t *dst);
+
 #ifdef __cplusplus
 }
 #endif

@@ -1,8 +1,10 @@
 /*
  * read_labels.c: the one entry point that turns an input path into a label
- * grid: it recognises TIFF stacks, slice folders and globs, raw volumes and
- * other 2D images, checks every header before any pixel, applies spacing and
- * origin (file, then command-line override) and analyses the labels.
+ * grid: it recognises TIFF stacks, slice folders and globs, raw volumes,
+ * NIfTI / MetaImage / NRRD / INR volumes and other 2D images, checks every
+ * header before any pixel, turns intensities into labels when thresholds
+ * are given, applies spacing and origin (file, then command-line override)
+ * and analyses the labels.
  */
 #include "io_private.h"
 #include "util_private.h"
@@ -28,6 +30,27 @@ static const char *extension(const char *path)
     const char *slash = strrchr(path, '/');
     const char *dot = strrchr(slash ? slash : path, '.');
     return dot ? dot + 1 : "";
+}
+
+static bool ends_with(const char *path, const char *suffix)
+{
+    size_t n = strlen(path), m = strlen(suffix);
+    return n >= m && strcasecmp(path + n - m, suffix) == 0;
+}
+
+/* Volume formats with a header; 0 if the name is none of them. */
+static int volume_format(const char *path, cog_medical_format *fmt)
+{
+    static const struct { const char *ext; int kind; cog_medical_format fmt; } names[] = {
+        {".nii", 1, COG_MEDICAL_NIFTI},  {".nii.gz", 1, COG_MEDICAL_NIFTI}, {".mha", 1, COG_MEDICAL_META},
+        {".mhd", 1, COG_MEDICAL_META},   {".nrrd", 1, COG_MEDICAL_NRRD},    {".nhdr", 1, COG_MEDICAL_NRRD},
+        {".inr", 2, COG_MEDICAL_NIFTI},  {".inr.gz", 2, COG_MEDICAL_NIFTI}};
+    for (size_t i = 0; i < sizeof names / sizeof names[0]; i++)
+        if (ends_with(path, names[i].ext)) {
+            *fmt = names[i].fmt;
+            return names[i].kind;
+        }
+    return 0;
 }
 
 static bool is_tiff_name(const char *path)
@@ -171,6 +194,36 @@ static void apply_file_spacing(cog_labelgrid *g, const cog_image_info *info)
     memcpy(g->unit, info->unit, sizeof g->unit);
 }
 
+static cog_status refuse_colour_thresholds(cog_context *ctx, const char *path, int channels)
+{
+    return cog_fail(ctx, COG_ERR_ARG,
+                    "%s: expected a grey image to threshold, found %d-channel colour (thresholds apply to "
+                    "intensities; colour images map to labels through --palette)",
+                    path, channels);
+}
+
+/* Grey pixels of one file into dst: labels as they are, or classed by the
+ * thresholds (floats through OpenImageIO as values, integers afterwards). */
+static cog_status read_grey_pixels(cog_context *ctx, const char *path, const cog_image_info *info,
+                                   const cog_read_options *opt, bool tiff, int32_t *dst)
+{
+    cog_status st;
+    if (opt->nthreshold > 0 && info->kind == COG_PIXEL_FLOAT)
+        return cog_oiio_read_thresholded(ctx, path, info, opt, dst);
+    st = tiff ? cog_tiff_read_pages(ctx, path, info, opt->threads, dst) : cog_oiio_read_grey(ctx, path, info, dst);
+    if (st == COG_OK && opt->nthreshold > 0) {
+        size_t n = (size_t)info->w * (size_t)info->h * (size_t)info->pages;
+        for (size_t i = 0; i < n; i++)
+            dst[i] = cog_threshold_label(opt, (double)dst[i]);
+    }
+    return st;
+}
+
+static cog_sample_type grey_type(const cog_read_options *opt, const cog_image_info *info)
+{
+    return opt->nthreshold > 0 ? COG_SAMPLE_U8 : info->type;
+}
+
 static cog_status read_tiff_stack(cog_context *ctx, const char *path, const cog_read_options *opt,
                                   cog_labelgrid **out)
 {
@@ -179,6 +232,8 @@ static cog_status read_tiff_stack(cog_context *ctx, const char *path, const cog_
     if (st != COG_OK)
         return st;
     cog_labelgrid *g = NULL;
+    if (info.channels >= 3 && opt->nthreshold > 0)
+        return refuse_colour_thresholds(ctx, path, info.channels);
     if (info.channels >= 3) {
         if (info.pages != 1)
             return cog_fail(ctx, COG_ERR_FORMAT,
@@ -207,8 +262,8 @@ static cog_status read_tiff_stack(cog_context *ctx, const char *path, const cog_
         st = new_grid(ctx, path, info.w, info.h, info.pages, &g);
         if (st != COG_OK)
             return st;
-        g->type = info.type;
-        st = cog_tiff_read_pages(ctx, path, &info, opt->threads, g->labels);
+        g->type = grey_type(opt, &info);
+        st = read_grey_pixels(ctx, path, &info, opt, true, g->labels);
     }
     if (st != COG_OK) {
         cog_labelgrid_free(g);
@@ -226,6 +281,8 @@ static cog_status read_single_image(cog_context *ctx, const char *path, const co
     cog_status st = cog_oiio_info(ctx, path, &info);
     if (st != COG_OK)
         return st;
+    if (info.channels >= 3 && opt->nthreshold > 0)
+        return refuse_colour_thresholds(ctx, path, info.channels);
     cog_labelgrid *g = NULL;
     st = new_grid(ctx, path, info.w, info.h, 1, &g);
     if (st != COG_OK)
@@ -240,8 +297,8 @@ static cog_status read_single_image(cog_context *ctx, const char *path, const co
             free(rgb);
         }
     } else {
-        g->type = info.type;
-        st = cog_oiio_read_grey(ctx, path, &info, g->labels);
+        g->type = grey_type(opt, &info);
+        st = read_grey_pixels(ctx, path, &info, opt, false, g->labels);
     }
     if (st != COG_OK) {
         cog_labelgrid_free(g);
@@ -350,6 +407,8 @@ static cog_status read_slices(cog_context *ctx, const char *input, bool is_dir, 
                           info.channels, cog_sample_type_name(info.type), first.channels,
                           cog_sample_type_name(first.type), names[0]);
     }
+    if (st == COG_OK && first.channels >= 3 && opt->nthreshold > 0)
+        st = refuse_colour_thresholds(ctx, names[0], first.channels);
     if (st == COG_OK)
         st = new_grid(ctx, input, first.w, first.h, (int64_t)n, &g);
     size_t plane = (size_t)first.w * (size_t)first.h;
@@ -366,6 +425,10 @@ static cog_status read_slices(cog_context *ctx, const char *input, bool is_dir, 
             st = is_tiff_name(names[k]) ? cog_oiio_info(ctx, names[k], &info) : COG_OK;
             if (st == COG_OK)
                 st = cog_oiio_read_rgb(ctx, names[k], &info, rgb + 3 * plane * k);
+        } else if (opt->nthreshold > 0) {
+            cog_read_options one = *opt;
+            one.threads = 1;
+            st = read_grey_pixels(ctx, names[k], &info, &one, is_tiff_name(names[k]), g->labels + plane * k);
         } else {
             st = read_grey(ctx, names[k], &info, 1, g->labels + plane * k);
         }
@@ -374,7 +437,7 @@ static cog_status read_slices(cog_context *ctx, const char *input, bool is_dir, 
         if (rgb)
             st = colour_labels(ctx, input, opt, rgb, cog_labelgrid_voxels(g), g);
         else
-            g->type = first.type;
+            g->type = grey_type(opt, &first);
     }
     free(rgb);
     free_names(names, n);
@@ -470,6 +533,8 @@ static cog_status read_raw(cog_context *ctx, const char *path, const cog_read_op
         cog_labelgrid_free(g);
         return st;
     }
+    if (opt->nthreshold > 0)
+        cog_threshold_grid(opt, g);
     *out = g;
     return COG_OK;
 }
@@ -487,7 +552,11 @@ cog_status cog_read_labels(cog_context *ctx, const char *input, const cog_read_o
         ctx->message[0] = 0;
     cog_labelgrid *g = NULL;
     cog_status st;
+    cog_status st0 = cog_thresholds_check(ctx, input, opt);
+    if (st0 != COG_OK)
+        return st0;
     bool raw = opt->raw_dims[0] != 0 || opt->raw_dims[1] != 0 || opt->raw_dims[2] != 0;
+    cog_medical_format vfmt = COG_MEDICAL_NIFTI;
     struct stat sb;
     bool exists = stat(input, &sb) == 0;
     if (raw) {
@@ -504,6 +573,10 @@ cog_status cog_read_labels(cog_context *ctx, const char *input, const cog_read_o
     } else if (strcasecmp(extension(input), "raw") == 0) {
         return cog_fail(ctx, COG_ERR_ARG,
                         "%s: a raw volume needs its dimensions and sample type (--dims NX,NY,NZ --type T)", input);
+    } else if (volume_format(input, &vfmt) == 1) {
+        st = cog_vtk_read_volume(ctx, input, vfmt, opt, &g);
+    } else if (volume_format(input, &vfmt) == 2) {
+        st = cog_inr_read(ctx, input, opt, &g);
     } else if (is_tiff_name(input)) {
         st = read_tiff_stack(ctx, input, opt, &g);
     } else {

@@ -90,6 +90,41 @@ bool cli_parse_ints(const char *opt, const char *s, int n, int32_t *v)
     return false;
 }
 
+/* "--threshold T" or "--thresholds T1,T2,...": finite, strictly ascending. */
+static bool parse_thresholds(const char *opt, const char *s, bool many, cog_read_options *r)
+{
+    if (r->nthreshold > 0) {
+        cli_error("%s: give one of --threshold T and --thresholds T1,T2,..., once", opt);
+        return false;
+    }
+    int max = many ? COG_READ_MAX_THRESHOLDS : 1;
+    const char *p = s;
+    int k = 0;
+    for (;;) {
+        char *end;
+        errno = 0;
+        double x = strtod(p, &end);
+        if (end == p || errno == ERANGE || !isfinite(x) || k == max || (*end != ',' && *end != 0)) {
+            if (many)
+                cli_error("%s: expected up to %d finite numbers separated by commas, found \"%s\"", opt,
+                          COG_READ_MAX_THRESHOLDS, s);
+            else
+                cli_error("%s: expected one finite number, found \"%s\"", opt, s);
+            return false;
+        }
+        if (k > 0 && !(x > r->threshold[k - 1])) {
+            cli_error("%s: expected strictly ascending values, found %g after %g", opt, x, r->threshold[k - 1]);
+            return false;
+        }
+        r->threshold[k++] = x;
+        if (*end == 0)
+            break;
+        p = end + 1;
+    }
+    r->nthreshold = k;
+    return true;
+}
+
 static const char *value_of(int argc, char **argv, int *i)
 {
     if (*i + 1 >= argc) {
@@ -144,6 +179,9 @@ int cli_parse_input_option(cli_input_options *o, int argc, char **argv, int *i)
         if (!(v = value_of(argc, argv, i)) || !cli_parse_ints(a, v, 1, t))
             return -1;
         r->threads = t[0];
+    } else if (strcmp(a, "--threshold") == 0 || strcmp(a, "--thresholds") == 0) {
+        if (!(v = value_of(argc, argv, i)) || !parse_thresholds(a, v, a[11] == 's', r))
+            return -1;
     } else if (strcmp(a, "--memory-limit") == 0) {
         double mb[1];
         if (!(v = value_of(argc, argv, i)) || !cli_parse_doubles(a, v, 1, false, true, mb))
