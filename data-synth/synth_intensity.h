@@ -21,6 +21,8 @@
 #define COG_SYNTH_INTENSITY_H
 
 #include "cogmesh.h"
+#include "medical_write.h"
+#include "synth.h"
 
 #ifdef __cplusplus
 extern "C" {
@@ -45,6 +47,24 @@ double cog_synth_intensity_at(const cog_synth_intensity *s, const double x[3]);
  * not touched. */
 cog_status cog_synth_intensity_sample(cog_context *ctx, const cog_labelgrid *g, const cog_synth_intensity *s,
                                       float **values);
+
+/* The ground truth of the thresholded phantom (thresholds 500 + offset and
+ * 1500 + offset): labels 0 (outside, the box less the tissue ball), 1
+ * (tissue shell), 2 (bone ball) with volumes, surfaces, components and
+ * genus as in synth.h, and the touching pairs 0|1 and 1|2. */
+void cog_synth_intensity_truth(const cog_labelgrid *g, const cog_synth_intensity *s, cog_synth_truth *t);
+
+/* Writes a generated case as a volume file with a header (NIfTI, MetaImage,
+ * NRRD or INR; medical_write.h) and the JSON sidecar path + ".json" (as
+ * cog_synth_write's, with "format" nifti / metaimage / nrrd / inr and a
+ * "volume" entry: sample type, compression, byte order). values == NULL
+ * writes g's labels with its truth; otherwise values[nx*ny*nz] are the
+ * phantom s (synth_intensity.h) and the sidecar holds its parameters, the
+ * two thresholds and the thresholded truth. Implemented in synth_write.c. */
+cog_status cog_synth_write_volume(cog_context *ctx, const char *path, const cog_synth_params *p,
+                                  const cog_labelgrid *g, const cog_synth_truth *truth,
+                                  const cog_volume_write_options *o, const float *values,
+                                  const cog_synth_intensity *s);
 
 #ifdef __cplusplus
 }

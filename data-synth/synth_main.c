@@ -1,10 +1,12 @@
 /*
  * synth_main.c: the cogmesh-synth command. Generates one synthetic case
- * (synth.h) and writes it with its JSON ground-truth sidecar. Every
- * argument is checked before anything is generated or written; a bad one
- * is one sentence on stderr and exit status 2 (1 for a failed write).
+ * (synth.h), or the blurred intensity phantom (synth_intensity.h), and
+ * writes it with its JSON ground-truth sidecar. Every argument is checked
+ * before anything is generated or written; a bad one is one sentence on
+ * stderr and exit status 2 (1 for a failed write).
  */
 #include "synth.h"
+#include "synth_intensity.h"
 
 #include <errno.h>
 #include <math.h>
@@ -18,12 +20,19 @@ static void usage(FILE *f)
     fputs("usage: cogmesh-synth SHAPE -o PATH [--size NX,NY,NZ | --size NX,NY | --size N]\n"
           "         [--spacing SX,SY,SZ | --spacing S] [--origin X,Y,Z] [--unit U]\n"
           "         [--type uint8|int8|uint16|int16|uint32|int32] [--label-scale K] [--layers L]\n"
-          "         [--format tiff|slices|png|raw] [--compression none|deflate|lzw|packbits]\n"
+          "         [--format tiff|slices|png|raw|nifti|mha|nrrd|inr] [--gzip]\n"
+          "         [--compression none|deflate|lzw|packbits]\n"
           "         [--tile N] [--rows-per-strip N] [--predictor] [--bigtiff] [--big-endian]\n"
           "         [--no-imagej] [--resolution] [--slice-ext tif|png|bmp] [--no-zero-pad]\n"
           "         [--grey | --colour] [--seed S]\n"
+          "       cogmesh-synth --intensity -o PATH [--intensity-offset V] [--type T] [--size ...]\n"
+          "         [--spacing ...] [--origin ...] [--format nifti|mha|nrrd|inr] [--gzip]\n"
           "       cogmesh-synth --list\n"
-          "Writes PATH and PATH.json (the analytic ground truth).\n",
+          "Writes PATH and PATH.json (the analytic ground truth). Volumes (.nii, .nii.gz, .mha,\n"
+          ".mhd, .nrrd, .nhdr, .inr, .inr.gz) carry spacing and origin in their header.\n"
+          "--intensity writes a CT-like float32 phantom instead of labels (integers with --type):\n"
+          "two concentric blurred balls at 1000 and 2000 (+ V) whose thresholds at 500 and 1500\n"
+          "(+ V) give labels 0, 1, 2 with the analytic volumes of the sidecar.\n",
           f);
 }
 
@@ -73,6 +82,50 @@ static int parse_long(const char *s, long long lo, long long hi, long long *out)
     return 1;
 }
 
+/* A volume with a header: the shape's labels, or the intensity phantom. */
+static int write_volume(const char *out, cog_synth_params *p, cog_volume_format vformat, int gzip, int big_endian,
+                        int intensity, int have_type, double offset)
+{
+    cog_context ctx;
+    cog_context_init(&ctx);
+    cog_synth_shape *s = malloc(sizeof *s);
+    if (!s)
+        return bad("cannot allocate the shape description");
+    cog_status st = cog_synth_shape_init(&ctx, p, s);
+    free(s);
+    if (st != COG_OK)
+        return bad("%s", ctx.message);
+    cog_volume_write_options vo;
+    cog_volume_write_options_init(&vo);
+    vo.format = vformat;
+    vo.gzip = gzip;
+    vo.big_endian = big_endian;
+    /* cog_volume_sample lists the label types in cog_sample_type's order. */
+    vo.type = intensity && !have_type ? COG_VOLUME_F32 : (cog_volume_sample)p->type;
+    cog_labelgrid *g = NULL;
+    cog_synth_truth truth;
+    float *values = NULL;
+    cog_synth_intensity si;
+    st = cog_synth_generate(&ctx, p, &g, &truth);
+    if (st == COG_OK && intensity) {
+        cog_synth_intensity_init(g, &si);
+        si.offset = offset;
+        st = cog_synth_intensity_sample(&ctx, g, &si, &values);
+        snprintf(p->shape, sizeof p->shape, "intensity");
+    }
+    if (st == COG_OK)
+        st = cog_synth_write_volume(&ctx, out, p, g, &truth, &vo, values, intensity ? &si : NULL);
+    free(values);
+    cog_labelgrid_free(g);
+    if (st != COG_OK) {
+        fprintf(stderr, "cogmesh-synth: %s\n", ctx.message);
+        return st == COG_ERR_ARG ? 2 : 1;
+    }
+    printf("%s: %s %d x %d x %d%s\n", out, p->shape, (int)p->n[0], (int)p->n[1], (int)p->n[2],
+           intensity ? " (intensity phantom)" : "");
+    return 0;
+}
+
 int main(int argc, char **argv)
 {
     if (argc == 2 && (strcmp(argv[1], "--list") == 0)) {
@@ -89,7 +142,9 @@ int main(int argc, char **argv)
     cog_synth_write_options wo;
     cog_synth_write_options_init(&wo);
     const char *shape = NULL, *out = NULL;
-    int have_size = 0;
+    int have_size = 0, have_type = 0, intensity = 0, gzip = -1;
+    double intensity_offset = 0;
+    cog_volume_format vformat = COG_VOLUME_NONE;
 
     for (int i = 1; i < argc; i++) {
         const char *a = argv[i];
@@ -142,6 +197,7 @@ int main(int argc, char **argv)
             NEED_VALUE();
             if (cog_sample_type_parse(v, &p.type) != 0)
                 return bad("--type: expected uint8, int8, uint16, int16, uint32 or int32, found \"%s\"", v);
+            have_type = 1;
         } else if (strcmp(a, "--label-scale") == 0) {
             NEED_VALUE();
             long long x;
@@ -172,8 +228,26 @@ int main(int argc, char **argv)
                 wo.format = COG_SYNTH_FORMAT_PNG;
             else if (strcmp(v, "raw") == 0)
                 wo.format = COG_SYNTH_FORMAT_RAW;
+            else if (strcmp(v, "nifti") == 0 || strcmp(v, "nii") == 0)
+                vformat = COG_VOLUME_NIFTI;
+            else if (strcmp(v, "mha") == 0 || strcmp(v, "metaimage") == 0)
+                vformat = COG_VOLUME_META;
+            else if (strcmp(v, "nrrd") == 0)
+                vformat = COG_VOLUME_NRRD;
+            else if (strcmp(v, "inr") == 0)
+                vformat = COG_VOLUME_INR;
             else
-                return bad("--format: expected tiff, slices, png or raw, found \"%s\"", v);
+                return bad("--format: expected tiff, slices, png, raw, nifti, mha, nrrd or inr, found \"%s\"", v);
+        } else if (strcmp(a, "--gzip") == 0) {
+            gzip = 1;
+        } else if (strcmp(a, "--intensity") == 0) {
+            intensity = 1;
+        } else if (strcmp(a, "--intensity-offset") == 0) {
+            NEED_VALUE();
+            double d[1];
+            if (parse_doubles(v, d, 1) != 1)
+                return bad("--intensity-offset: expected a finite number, found \"%s\"", v);
+            intensity_offset = d[0];
         } else if (strcmp(a, "--compression") == 0) {
             NEED_VALUE();
             static const char *const names[] = {"none", "deflate", "lzw", "packbits"};
@@ -227,10 +301,21 @@ int main(int argc, char **argv)
         }
 #undef NEED_VALUE
     }
+    if (intensity && shape)
+        return bad("--intensity writes its own phantom: expected no shape, found \"%s\"", shape);
+    if (intensity)
+        shape = "sphere";
     if (!shape)
         return bad("expected a shape name (cogmesh-synth --list shows them)");
     if (!out)
         return bad("expected an output path: -o PATH");
+    int path_gz = 0;
+    if (vformat == COG_VOLUME_NONE && wo.format == COG_SYNTH_FORMAT_AUTO)
+        vformat = cog_volume_format_from_path(out, &path_gz);
+    if (intensity && vformat == COG_VOLUME_NONE)
+        return bad("--intensity: expected a volume output (.nii, .nii.gz, .mha, .nrrd, .inr, or --format nifti|mha|nrrd|inr)");
+    if (gzip == 1 && vformat == COG_VOLUME_NONE)
+        return bad("--gzip: expected a volume output (NIfTI, MetaImage, NRRD or INR)");
     if (strlen(shape) >= sizeof p.shape)
         return bad("shape \"%s\" is unknown (cogmesh-synth --list shows them)", shape);
     strcpy(p.shape, shape);
@@ -244,6 +329,8 @@ int main(int argc, char **argv)
     if (wo.tiff.predictor && wo.tiff.compression != COG_TIFF_DEFLATE && wo.tiff.compression != COG_TIFF_LZW)
         return bad("--predictor: needs --compression deflate or lzw");
 
+    if (vformat != COG_VOLUME_NONE)
+        return write_volume(out, &p, vformat, gzip, wo.big_endian, intensity, have_type, intensity_offset);
     cog_synth_format fmt = wo.format != COG_SYNTH_FORMAT_AUTO ? wo.format : cog_synth_format_from_path(out);
     if (fmt == COG_SYNTH_FORMAT_AUTO)
         return bad("%s: cannot tell the format from the name; use .tif, .tiff, .raw, .png, a folder, or --format",

@@ -1,12 +1,15 @@
 /*
  * synth_write.c: writes a generated case as a file the readers accept
- * (TIFF stack, slice folder, PNG, raw) plus the JSON sidecar that carries
- * its ground truth, so that reader tests and mesh accuracy tests can check
- * against the analytic values without linking the generators.
+ * (TIFF stack, slice folder, PNG, raw; NIfTI, MetaImage, NRRD and INR
+ * volumes, of labels or of the intensity phantom) plus the JSON sidecar
+ * that carries its ground truth, so that reader tests and mesh accuracy
+ * tests can check against the analytic values without linking the
+ * generators.
  */
 #define _POSIX_C_SOURCE 200809L
 #include "synth.h"
 
+#include "synth_intensity.h"
 #include "util_private.h"
 
 #include <errno.h>
@@ -121,9 +124,12 @@ static cog_status close_temp_text(cog_context *ctx, const char *path, const char
     return cog_temp_commit(ctx, tmp, path);
 }
 
+/* fmt_name names the file format; extra (may be NULL) is inserted as is
+ * before the "box" entry: complete JSON members, each ending in ",\n". */
 static cog_status write_sidecar(cog_context *ctx, const char *json, const char *data, const cog_synth_params *p,
                                 const cog_labelgrid *g, const cog_synth_truth *t, cog_synth_format fmt,
-                                const cog_synth_write_options *o, const char *palette)
+                                const char *fmt_name, const cog_synth_write_options *o, const char *palette,
+                                const char *extra)
 {
     char tmp[4096];
     FILE *f;
@@ -140,7 +146,7 @@ static cog_status write_sidecar(cog_context *ctx, const char *json, const char *
     fprintf(f, ",\n  \"unit\": ");
     json_string(f, g->unit);
     fprintf(f, ",\n  \"type\": \"%s\",\n  \"format\": \"%s\",\n  \"file\": ", cog_sample_type_name(g->type),
-            format_name(fmt));
+            fmt_name);
     json_string(f, data);
     fprintf(f, ",\n  \"seed\": %llu,\n  \"label_scale\": %d,\n", (unsigned long long)p->seed, (int)p->label_scale);
     if (fmt == COG_SYNTH_FORMAT_RAW)
@@ -160,6 +166,8 @@ static cog_status write_sidecar(cog_context *ctx, const char *json, const char *
         json_string(f, palette);
         fprintf(f, ",\n");
     }
+    if (extra)
+        fputs(extra, f);
     fprintf(f, "  \"box\": {\"lo\": ");
     json_vec(f, t->box_lo);
     fprintf(f, ", \"hi\": ");
@@ -263,5 +271,48 @@ cog_status cog_synth_write(cog_context *ctx, const char *path, const cog_synth_p
     }
     if (st != COG_OK)
         return st;
-    return write_sidecar(ctx, json, base_name(base), p, g, truth, fmt, o, colour ? base_name(palette) : NULL);
+    return write_sidecar(ctx, json, base_name(base), p, g, truth, fmt, format_name(fmt), o,
+                         colour ? base_name(palette) : NULL, NULL);
+}
+
+cog_status cog_synth_write_volume(cog_context *ctx, const char *path, const cog_synth_params *p,
+                                  const cog_labelgrid *g, const cog_synth_truth *truth,
+                                  const cog_volume_write_options *o, const float *values,
+                                  const cog_synth_intensity *s)
+{
+    static const char *const fmt_names[] = {"none", "nifti", "metaimage", "nrrd", "inr"};
+    static const char *const sample_names[] = {"uint8", "int8", "uint16", "int16",
+                                               "uint32", "int32", "float32", "float64"};
+    int path_gz = 0;
+    cog_volume_format vf = cog_volume_format_from_path(path, &path_gz);
+    if (o->format != COG_VOLUME_NONE)
+        vf = o->format;
+    if (vf == COG_VOLUME_NONE)
+        return cog_fail(ctx, COG_ERR_ARG,
+                        "%s: expected .nii, .nii.gz, .mha, .mhd, .nrrd, .nhdr, .inr or .inr.gz, or a --format", path);
+    char json[4096];
+    if (snprintf(json, sizeof json, "%s.json", path) >= (int)sizeof json)
+        return cog_fail(ctx, COG_ERR_ARG, "%s: the path is too long", path);
+    cog_status st = cog_write_volume(ctx, path, g, values, o);
+    if (st != COG_OK)
+        return st;
+    int gz = o->gzip >= 0 ? o->gzip : path_gz;
+    char extra[2048];
+    int n = snprintf(extra, sizeof extra,
+                     "  \"volume\": {\"samples\": \"%s\", \"compressed\": %s, \"endian\": \"%s\"},\n",
+                     sample_names[o->type], gz ? "true" : "false", o->big_endian ? "big" : "little");
+    cog_synth_truth phantom;
+    if (values && s) {
+        snprintf(extra + n, sizeof extra - (size_t)n,
+                 "  \"intensity\": {\"centre\": [%.17g, %.17g, %.17g], \"r1\": %.17g, \"r2\": %.17g, "
+                 "\"sigma\": %.17g, \"offset\": %.17g, \"thresholds\": [%.17g, %.17g]},\n",
+                 s->centre[0], s->centre[1], s->centre[2], s->r1, s->r2, s->sigma, s->offset, 500 + s->offset,
+                 1500 + s->offset);
+        cog_synth_intensity_truth(g, s, &phantom);
+        truth = &phantom;
+    }
+    cog_synth_write_options wo;
+    cog_synth_write_options_init(&wo);
+    return write_sidecar(ctx, json, base_name(path), p, g, truth, COG_SYNTH_FORMAT_AUTO, fmt_names[vf], &wo, NULL,
+                         extra);
 }

@@ -290,7 +290,7 @@ cog_status cog_volume_to_grid(cog_context *ctx, const char *path, const cog_volu
                                       path, INT32_MAX, v, index);
                     else
                         st = cog_fail(ctx, COG_ERR_FORMAT,
-                                      "%s: expected integral label values, found %g at sample %zu of %s%s samples "
+                                      "%s: expected integral label values, found %.9g at sample %zu of %s%s samples "
                                       "(use --threshold T or --thresholds T1,T2,... to turn intensities into labels)",
                                       path, v, index, scaled ? "rescaled " : "", cog_value_type_name(h->type));
                     break;

@@ -899,6 +899,46 @@ static void test_cli(void **state)
         if (rc != 2 || lines != 1 || !strstr(err, usage[u][1]))
             fail_msg("cogmesh info %s: exit %d, %d lines: %s", args, rc, lines, err);
     }
+    /* cogmesh-synth writes the volumes and the phantom; the sidecar tells the format. */
+    snprintf(args, sizeof args,
+             "%s/cogmesh-synth --intensity --intensity-offset -1000 --size 30,28,24 --spacing 1,1,1.5 --gzip "
+             "-o %s/../phantom.nrrd >/dev/null",
+             test_bin_dir(), dir);
+    assert_int_equal(test_run(args), 0);
+    snprintf(bad, sizeof bad, "%s/../phantom.nrrd", dir);
+    cog_read_options ro;
+    cog_read_options_init(&ro);
+    ro.nthreshold = 2;
+    ro.threshold[0] = -500;
+    ro.threshold[1] = 500;
+    cog_labelgrid *r = read_ok(bad, &ro);
+    assert_int_equal(r->nlabel, 3);
+    assert_float_equal(r->spacing[2], 1.5, 0);
+    cog_synth_intensity si;
+    cog_synth_intensity_init(r, &si);
+    double v2 = 4.0 / 3.0 * M_PI * si.r2 * si.r2 * si.r2;
+    assert_true(fabs(label_volume(r, 2) - v2) < 0.1 * v2);
+    cog_labelgrid_free(r);
+    snprintf(args, sizeof args, "grep -q '\"format\": \"nrrd\"' %s/../phantom.nrrd.json && "
+             "grep -q '\"compressed\": true' %s/../phantom.nrrd.json", dir, dir);
+    assert_int_equal(test_run(args), 0);
+    snprintf(args, sizeof args, "%s/cogmesh-synth torus --size 24,20,16 --type int16 --label-scale -7 -o %s/../t.INR.GZ "
+             ">/dev/null && %s/cogmesh-synth torus --size 24,20,16 --type int16 --label-scale -7 --format tiff "
+             "-o %s/../t.tif >/dev/null", test_bin_dir(), dir, test_bin_dir(), dir);
+    assert_int_equal(test_run(args), 0);
+    snprintf(bad, sizeof bad, "%s/../t.INR.GZ", dir);
+    r = read_ok(bad, NULL);
+    snprintf(bad, sizeof bad, "%s/../t.tif", dir);
+    cog_labelgrid *r2 = read_ok(bad, NULL);
+    assert_same_grid(bad, r2, r);
+    assert_int_equal(r->label_value[0], -7);
+    cog_labelgrid_free(r);
+    cog_labelgrid_free(r2);
+    snprintf(args, sizeof args, "%s/cogmesh-synth sphere --intensity -o %s/../x.nii 2>/dev/null", test_bin_dir(), dir);
+    assert_int_equal(test_run(args), 2);
+    snprintf(args, sizeof args, "%s/cogmesh-synth --intensity -o %s/../x.tif 2>/dev/null", test_bin_dir(), dir);
+    assert_int_equal(test_run(args), 2);
+
     snprintf(args, sizeof args, "ls -l %s | md5sum > %s/../cli_after", dir, dir);
     test_run(args);
     snprintf(listing, sizeof listing, "%s/../cli_before", dir);
