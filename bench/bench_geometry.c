@@ -4,7 +4,9 @@
  * at random points, the exact face against the default bisection face (30
  * steps) on the same random segments of a few voxels that cross at least
  * one boundary, and labels_in_box on random boxes (process CPU time, so
- * that other load on the machine matters less). The volume is a
+ * that other load on the machine matters less; each figure the best of
+ * --repeat passes, exact and bisection passes alternating, so that neither
+ * inherits caches the other warmed). The volume is a
  * synthetic multi-label phantom (data-synth). The last line is
  *   region_per_s=R face_exact_per_s=E face_bisect_per_s=B
  */
@@ -67,10 +69,12 @@ static int cmp_keyed(const void *a, const void *b)
     return x->key < y->key ? -1 : (x->key > y->key ? 1 : (x->i > y->i) - (x->i < y->i));
 }
 
-/* Seconds for the exact and the bisection face over the segments in the
- * order given by idx (NULL: as stored); the exact hits go into hit. */
-static void time_faces(cog_geometry *g, const double *seg, long nseg, const long *idx, double *hit,
-                       double *t_exact, double *t_bisect, long *found_exact, long *found_bisect)
+/* Seconds for one pass of the exact and one of the bisection face over the
+ * segments in the order given by idx (NULL: as stored); the exact hits go
+ * into hit. */
+static void time_faces_once(cog_geometry *g, const double *seg, long nseg, const long *idx,
+                            double *hit, double *t_exact, double *t_bisect, long *found_exact,
+                            long *found_bisect)
 {
     int32_t steps = g->accuracy.face_steps;
     *found_exact = *found_bisect = 0;
@@ -101,11 +105,27 @@ static void time_faces(cog_geometry *g, const double *seg, long nseg, const long
     *t_bisect = t2 - t1;
 }
 
+/* The best of `repeat` alternating passes of each: the first pass of the
+ * exact face would otherwise pay the cold caches that the bisection after
+ * it finds warm, and a shared machine's noise only ever adds time. */
+static void time_faces(cog_geometry *g, const double *seg, long nseg, const long *idx, double *hit,
+                       int repeat, double *t_exact, double *t_bisect, long *found_exact,
+                       long *found_bisect)
+{
+    for (int r = 0; r < repeat; r++) {
+        double te, tb;
+        time_faces_once(g, seg, nseg, idx, r == 0 ? hit : NULL, &te, &tb, found_exact, found_bisect);
+        *t_exact = r == 0 || te < *t_exact ? te : *t_exact;
+        *t_bisect = r == 0 || tb < *t_bisect ? tb : *t_bisect;
+    }
+}
+
 static void usage(void)
 {
     fprintf(stderr, "usage: cogmesh-bench geometry [--n N] [--shape NAME] [--points P]\n"
-                    "       [--segments S] [--seed X]\n"
-                    "  defaults: --n 256 --shape phantom --points 4000000 --segments 200000\n");
+                    "       [--segments S] [--seed X] [--repeat R]\n"
+                    "  defaults: --n 256 --shape phantom --points 4000000 --segments 200000\n"
+                    "            --repeat 3 (timings are the best of R passes)\n");
 }
 
 int bench_geometry(int argc, char **argv)
@@ -113,6 +133,7 @@ int bench_geometry(int argc, char **argv)
     int32_t n = 256;
     long npoints = 4000000, nseg = 200000;
     uint64_t seed = 1;
+    int repeat = 3;
     char shape[32] = "phantom";
     for (int i = 1; i < argc; i++) {
         if (i + 1 < argc && !strcmp(argv[i], "--n"))
@@ -125,12 +146,14 @@ int bench_geometry(int argc, char **argv)
             nseg = atol(argv[++i]);
         else if (i + 1 < argc && !strcmp(argv[i], "--seed"))
             seed = (uint64_t)atoll(argv[++i]);
+        else if (i + 1 < argc && !strcmp(argv[i], "--repeat"))
+            repeat = atoi(argv[++i]);
         else {
             usage();
             return 2;
         }
     }
-    if (n < 8 || npoints < 1 || nseg < 1) {
+    if (n < 8 || npoints < 1 || nseg < 1 || repeat < 1) {
         usage();
         return 2;
     }
@@ -178,14 +201,19 @@ int bench_geometry(int argc, char **argv)
         for (int d = 0; d < 3; d++)
             pts[3 * i + d] = g->lo[d] + uniform(&seed) * ext[d];
     int64_t checksum = 0;
-    double ta = now();
-    for (long i = 0; i < npoints; i++) {
-        cog_node nd;
-        cog_node_init(&nd, pts[3 * i], pts[3 * i + 1], pts[3 * i + 2]);
-        checksum += cog_geometry_region(g, &nd, NULL);
+    double t_region = 0;
+    for (int r = 0; r < repeat; r++) {
+        checksum = 0;
+        double ta = now();
+        for (long i = 0; i < npoints; i++) {
+            cog_node nd;
+            cog_node_init(&nd, pts[3 * i], pts[3 * i + 1], pts[3 * i + 2]);
+            checksum += cog_geometry_region(g, &nd, NULL);
+        }
+        double tb = now();
+        t_region = r == 0 || tb - ta < t_region ? tb - ta : t_region;
     }
-    double tb = now();
-    double region_rate = (double)npoints / (tb - ta);
+    double region_rate = (double)npoints / t_region;
     free(pts);
 
     /* Segments of 2..6 voxels whose ends lie in different regions. */
@@ -254,8 +282,8 @@ int bench_geometry(int argc, char **argv)
     free(keys);
     double te_r, tb_r, te_s, tb_s;
     long found_exact, found_bisect, fe2, fb2;
-    time_faces(g, seg, nseg, NULL, hit, &te_r, &tb_r, &found_exact, &found_bisect);
-    time_faces(g, seg, nseg, order, NULL, &te_s, &tb_s, &fe2, &fb2);
+    time_faces(g, seg, nseg, NULL, hit, repeat, &te_r, &tb_r, &found_exact, &found_bisect);
+    time_faces(g, seg, nseg, order, NULL, repeat, &te_s, &tb_s, &fe2, &fb2);
     /* Accuracy of bisection against the exact crossing (untimed). */
     double maxdiff = 0, sumdiff = 0;
     long ndiff = 0;
@@ -283,22 +311,35 @@ int bench_geometry(int argc, char **argv)
 
     /* labels_in_box on random boxes of 1..16 voxels per side. */
     long nbox = 200000;
-    int32_t out[64], count;
-    int64_t labsum = 0;
-    double tg = now();
-    for (long i = 0; i < nbox; i++) {
-        double lo[3], hi[3];
+    double *box = malloc((size_t)nbox * 6 * sizeof *box);
+    if (!box) {
+        fprintf(stderr, "cogmesh-bench geometry: cannot allocate %ld boxes\n", nbox);
+        cog_geometry_free(g);
+        cog_labelgrid_free(grid);
+        return 1;
+    }
+    for (long i = 0; i < nbox; i++)
         for (int d = 0; d < 3; d++) {
             double w = (1 + 15 * uniform(&seed)) * grid->spacing[d];
-            lo[d] = g->lo[d] + uniform(&seed) * (ext[d] - w);
-            hi[d] = lo[d] + w;
+            box[6 * i + d] = g->lo[d] + uniform(&seed) * (ext[d] - w);
+            box[6 * i + 3 + d] = box[6 * i + d] + w;
         }
-        cog_geometry_labels_in_box(g, lo, hi, out, 64, &count);
-        labsum += count;
+    int32_t out[64], count;
+    int64_t labsum = 0;
+    double t_box = 0;
+    for (int r = 0; r < repeat; r++) {
+        labsum = 0;
+        double tg = now();
+        for (long i = 0; i < nbox; i++) {
+            cog_geometry_labels_in_box(g, box + 6 * i, box + 6 * i + 3, out, 64, &count);
+            labsum += count;
+        }
+        double th = now();
+        t_box = r == 0 || th - tg < t_box ? th - tg : t_box;
     }
-    double th = now();
+    free(box);
 
-    printf("region: %ld random points, %.3f s (checksum %lld)\n", npoints, tb - ta, (long long)checksum);
+    printf("region: %ld random points, %.3f s (checksum %lld)\n", npoints, t_region, (long long)checksum);
     printf("face: %ld segments of 2-6 voxels with different end regions (%ld tries)\n", nseg, tries);
     printf("  random order:  exact %.3f s (%ld found), bisection 30 steps %.3f s (%ld found): %.2fx\n",
            te_r, found_exact, tb_r, found_bisect, tb_r / te_r);
@@ -307,7 +348,7 @@ int bench_geometry(int argc, char **argv)
     printf("  same crossing in %ld segments: mean |exact - bisection| %.3g, max %.3g (units of spacing)\n",
            ndiff, ndiff ? sumdiff / ndiff / grid->spacing[0] : 0.0, maxdiff / grid->spacing[0]);
     printf("labels_in_box: %ld random boxes of 1-16 voxels per side, %.3f s, %.3g per s, mean %.2f labels\n",
-           nbox, th - tg, (double)nbox / (th - tg), (double)labsum / (double)nbox);
+           nbox, t_box, (double)nbox / t_box, (double)labsum / (double)nbox);
     printf("region_per_s=%.4g face_exact_per_s=%.4g face_bisect_per_s=%.4g\n", region_rate, exact_rate,
            bisect_rate);
     cog_geometry_free(g);

@@ -387,44 +387,46 @@ static double first_change(const cubic *d, int32_t l, int32_t w, double smax)
             br[nb++] = cp[i];
     }
     br[nb++] = smax;
+    /* l wins where d < 0, and where d == 0 if it is the smaller label;
+     * the tests below are kept free of branches, their outcomes being
+     * coin tosses to a predictor. */
+    const int tie = l < w;
+#define LWINS(f) (((f) < 0) | (((f) == 0) & tie))
     for (int i = 1; i < nb; i++) {
         double hi = br[i], fhi = cubic_eval(d, hi);
-        if (!beats(-fhi, l, 0.0, w)) {
+        if (!LWINS(fhi))
             continue;
-        }
         double lo = br[i - 1], flo = cubic_eval(d, lo);
-        if (beats(-flo, l, 0.0, w))
+        if (LWINS(flo))
             return lo;
-        /* d is monotone on [lo, hi]: !beats(lo), beats(hi). Newton steps
-         * from the false-position estimate, kept inside the bracket (a
-         * bisection whenever a step leaves it). */
-        /* Newton converges quadratically: a step below 1e-13 means the root
-         * is known to rounding level. */
+        /* d is monotone on [lo, hi]: l loses at lo, wins at hi. Newton
+         * steps from the false-position estimate, kept inside the bracket
+         * (a bisection whenever a step leaves it). Newton converges
+         * quadratically: a step below 1e-13 means the root is known to
+         * rounding level. */
         double eps = 1e-13 * (1 + smax);
         double x = (lo * fhi - hi * flo) / (fhi - flo);
         if (!(x > lo && x < hi))
             x = 0.5 * (lo + hi);
         for (int it = 0; it < 100 && hi - lo > eps; it++) {
             double fx = cubic_eval(d, x);
-            if (beats(-fx, l, 0.0, w))
-                hi = x;
-            else
-                lo = x;
+            int lw = LWINS(fx);
+            hi = lw ? x : hi;
+            lo = lw ? lo : x;
             double df = cubic_slope(d, x), xn = df != 0 ? x - fx / df : 0.5 * (lo + hi);
             if (df != 0 && fabs(xn - x) < eps) {
                 /* Converged: the first point from the root on where l wins. */
                 xn = xn < lo ? lo : xn;
                 for (double step = 1e-16 * (1 + smax); xn < hi; xn += step, step *= 2)
-                    if (beats(-cubic_eval(d, xn), l, 0.0, w))
+                    if (LWINS(cubic_eval(d, xn)))
                         return xn;
                 return hi;
             }
-            if (!(xn > lo && xn < hi))
-                xn = 0.5 * (lo + hi);
-            x = xn;
+            x = xn > lo && xn < hi ? xn : 0.5 * (lo + hi);
         }
         return hi;
     }
+#undef LWINS
     return -1;
 }
 
@@ -498,8 +500,8 @@ static int mixed_cell(const voxel_geom *v, const cellpos *p, const double ua[3],
     /* Local parameter s = t' - t keeps every factor O(1). */
     double a0[3], b0[3], c0[3], c1[3];
     for (int d = 0; d < 3; d++) {
-        a0[d] = v->n[d] > 1 ? ua[d] + du[d] * t - c[d] : 0.0;
-        b0[d] = v->n[d] > 1 ? du[d] : 0.0;
+        a0[d] = ua[d] + du[d] * t - c[d];
+        b0[d] = du[d];
         c0[d] = 1 - a0[d];
         c1[d] = -b0[d];
     }
@@ -592,8 +594,13 @@ static int voxel_face(void *user, cog_node *nint, const cog_node *n1, const cog_
     cellpos p;
     to_voxel(v, n1->x, ua);
     to_voxel(v, n2->x, ub);
-    for (int d = 0; d < 3; d++)
+    for (int d = 0; d < 3; d++) {
+        /* An axis without cells contributes +0 everywhere (no -0 from the
+         * clamp), so the cell cubics need no case for it. */
+        if (v->n[d] == 1)
+            ua[d] = ub[d] = 0.0;
         du[d] = ub[d] - ua[d];
+    }
     locate(v, ua, p.c, f);
     place(v, &p);
     if (v->brick) {
