@@ -1,6 +1,20 @@
 /*
  * mesh_write.h: writers of cog_mesh in the formats solvers read (declared
  * by the files that implement them; cog_write_vtu is in cogmesh_io.h).
+ *
+ * Every format keeps the original label of each volume cell and the face id
+ * of each boundary facet (cog_mesh.facet_face: 0..nface-1 the label pairs of
+ * face_label, nface + i the domain boundary of label_value[i]). Names used
+ * throughout: a label pair is "face_<A>_<B>" (A < B), the domain boundary of
+ * label L is "boundary_<L>", a label is "label_<L>".
+ *
+ * Every writer writes to a temporary file in the target folder and renames
+ * it over the target only when complete: a failure (disk full, folder
+ * missing, a mesh the format cannot hold) leaves no file behind. Each
+ * failure writes one sentence into ctx->message ("cannot write PATH: No
+ * space left on device"). Output is deterministic: the same mesh gives the
+ * same bytes. Coordinates are written with 17 significant digits, so text
+ * formats round-trip every double exactly.
  */
 #ifndef COG_MESH_WRITE_H
 #define COG_MESH_WRITE_H
@@ -10,6 +24,108 @@
 #ifdef __cplusplus
 extern "C" {
 #endif
+
+/* ---- dispatcher (mesh_write.c) ------------------------------------------ */
+
+/* Options of cog_write_mesh_opt; zero-initialised = defaults. */
+typedef struct cog_mesh_write_options {
+    const cog_palette *palette; /* svg: colours of labels found in it (NULL = built-in) */
+    int svg_cell_edges;         /* svg: 1 = also stroke every triangle's edges */
+} cog_mesh_write_options;
+
+/* Writes m to path in `format`: "vtu", "vtk" (legacy), "msh" (= "msh4",
+ * Gmsh 4.1), "msh4", "msh2" (Gmsh 2.2), "mesh" (Medit), "inp" (Abaqus),
+ * "stl", "ply", "obj" (interface surfaces, 3D only) or "svg" (2D only);
+ * case-insensitive. format NULL: chosen by the extension of path (.vtu
+ * .vtk .msh .mesh .inp .stl .ply .obj .svg, case-insensitive). An unknown
+ * format or extension, and a format that cannot hold the mesh (svg of a 3D
+ * mesh, stl/ply/obj of a 2D one), fail with COG_ERR_ARG before anything is
+ * written. */
+cog_status cog_write_mesh(cog_context *ctx, const char *path, const cog_mesh *m, const char *format);
+/* The same with options (o NULL = defaults). */
+cog_status cog_write_mesh_opt(cog_context *ctx, const char *path, const cog_mesh *m, const char *format,
+                              const cog_mesh_write_options *o);
+/* The format name cog_write_mesh would use for path ("msh4" for .msh), or
+ * NULL if the extension is unknown. */
+const char *cog_mesh_format_of_path(const char *path);
+
+/* ---- Gmsh (msh_writer.c) ------------------------------------------------- */
+
+/* Gmsh MSH, ASCII: version 4 writes 4.1, version 2 writes 2.2. Nodes, the
+ * volume cells (3D: tetrahedra, 2D: triangles) and the boundary facets as
+ * elements one dimension lower (triangles, 2D: lines). Element tags: cell
+ * c is c + 1, facet f is ncell + f + 1; node v is v + 1.
+ * Physical groups, named in $PhysicalNames:
+ *  - cells of label L: dimension dim, name "label_<L>", tag L when every
+ *    meshed label is positive, otherwise (a label 0 or negative: physical
+ *    tags must be positive) tag = index of L in label_value + 1 for all
+ *    labels; the name always carries the value;
+ *  - facets of face id f: dimension dim - 1, tag f + 1, name "face_<A>_<B>"
+ *    or "boundary_<L>".
+ * Elementary entities (4.1 $Entities, 2.2 second tag) are one per physical
+ * group with the same tag. 4.1 lists all nodes in one block on the entity
+ * of the first label. Only groups that have elements are written. */
+cog_status cog_write_msh(cog_context *ctx, const char *path, const cog_mesh *m, int version);
+
+/* ---- Medit (medit_writer.c) ---------------------------------------------- */
+
+/* Medit .mesh, ASCII, MeshVersionFormatted 2: Vertices (ref 0); 3D:
+ * Tetrahedra with ref = label value and Triangles (the facets) with ref =
+ * face id + 1; 2D (Dimension 2, x y): Triangles with ref = label and Edges
+ * with ref = face id + 1. Indices 1-based. */
+cog_status cog_write_medit(cog_context *ctx, const char *path, const cog_mesh *m);
+
+/* ---- Abaqus (abaqus_writer.c) -------------------------------------------- */
+
+/* Abaqus .inp: *NODE, *ELEMENT TYPE=C3D4 (2D: CPS3, nodes x, y), element
+ * sets LABEL_<L> per label, and per face id an element-based surface: for
+ * each element face number k used, *ELSET FACE_<A>_<B>_S<k> (or
+ * BOUNDARY_<L>_S<k>) holds the elements whose face k lies on it, and
+ * *SURFACE, NAME=FACE_<A>_<B>, TYPE=ELEMENT lists those sets with Sk. The
+ * element of a facet is the cell of its inside label, so the surface normal
+ * points from facet_labels[2f] to facet_labels[2f+1]. Face numbers follow
+ * the Abaqus element library: C3D4 S1 = nodes 1-2-3, S2 = 1-4-2, S3 = 2-4-3,
+ * S4 = 3-4-1; CPS3 S1 = 1-2, S2 = 2-3, S3 = 3-1. Names are upper case
+ * (Abaqus folds case); a negative label -5 is written M5. Node and element
+ * numbers are 1-based (element c is c + 1). A facet without a cell of its
+ * inside label beside it is an invalid mesh: COG_ERR_ARG. */
+cog_status cog_write_abaqus(cog_context *ctx, const char *path, const cog_mesh *m);
+
+/* ---- interface surfaces (surface_writer.c), 3D meshes only --------------- */
+
+/* ASCII STL, one "solid face_<A>_<B>" (or "solid boundary_<L>") per face
+ * id present, in ascending id order; every facet with its normal,
+ * vertices in facet order (counter-clockwise seen from the beyond side). */
+cog_status cog_write_stl(cog_context *ctx, const char *path, const cog_mesh *m);
+/* ASCII PLY: the vertices used by facets (x y z double, in ascending
+ * mesh vertex order) and the facets with int properties "face",
+ * "label_inside" and "label_beyond" (-2147483648 = outside the domain). */
+cog_status cog_write_ply(cog_context *ctx, const char *path, const cog_mesh *m);
+/* Wavefront OBJ: the vertices used by facets, then one group
+ * "g face_<A>_<B>" (or "g boundary_<L>") per face id present, ascending. */
+cog_status cog_write_obj(cog_context *ctx, const char *path, const cog_mesh *m);
+
+/* ---- SVG (svg_writer.c), 2D meshes only ---------------------------------- */
+
+/* A picture of a 2D mesh in its own coordinates (user units = mesh units,
+ * y downward, so pixel row j of the image is drawn at y = origin + j*sy
+ * and the picture looks like the input image). One group per label
+ * (id "label_<L>") of filled triangles: the colour of the label's entry in
+ * o->palette if there is one, else a fixed colour of the label value (the
+ * same label always gets the same colour). One group per face id (id
+ * "face_<A>_<B>" / "boundary_<L>") of black boundary segments. */
+cog_status cog_write_svg(cog_context *ctx, const char *path, const cog_mesh *m,
+                         const cog_mesh_write_options *o);
+/* The built-in colour of a label (0xRRGGBB). */
+uint32_t cog_label_colour(int32_t label);
+
+/* ---- VTK legacy (vtk_legacy_writer.cpp) ---------------------------------- */
+
+/* Legacy .vtk (ASCII, VTK's doubles at full precision) through VTK's
+ * vtkUnstructuredGridWriter: the same grid and arrays as cog_write_vtu.
+ * ASCII because widely used readers (meshio up to 7.0) misread the
+ * legacy binary "int" arrays as 64-bit. */
+cog_status cog_write_vtk_legacy(cog_context *ctx, const char *path, const cog_mesh *m);
 
 #ifdef __cplusplus
 }

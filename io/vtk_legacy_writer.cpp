@@ -1,0 +1,160 @@
+// vtk_legacy_writer.cpp: the extern "C" shim that writes a cog_mesh as a
+// legacy VTK file (.vtk, ASCII) through vtkUnstructuredGridWriter, and
+// the pieces both VTK writers share: the grid of a cog_mesh, and storing
+// what a VTK writer wrote to memory through the checked output of
+// mesh_write.c (temporary file, every write checked, rename at the end).
+//
+// The grid holds the volume cells (tetrahedra, 2D: triangles) followed by
+// the boundary facets (triangles, 2D: segments). Cell arrays:
+//   label         volume cell: its original label; facet: the label inside
+//   label_beyond  facet: the label on the other side (-2147483648 = outside
+//                 the domain); volume cell: the same as label
+//   face          facet: its face id; volume cell: -1
+//   dimension     3 (2D: 2) for volume cells, one less for facets
+// Field data "face_labels" (nface x 2) is the face table of the ids.
+#include "cogmesh_io.h"
+#include "mesh_write_private.h"
+
+#include <vtkAlgorithm.h>
+#include <vtkCellArray.h>
+#include <vtkCellData.h>
+#include <vtkFieldData.h>
+#include <vtkIntArray.h>
+#include <vtkNew.h>
+#include <vtkPoints.h>
+#include <vtkUnstructuredGrid.h>
+#include <vtkUnstructuredGridWriter.h>
+
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <new>
+#include <string>
+
+namespace {
+
+cog_status fail(cog_context *ctx, cog_status s, const std::string &msg)
+{
+    if (ctx)
+        std::snprintf(ctx->message, sizeof ctx->message, "%s", msg.c_str());
+    return s;
+}
+
+vtkSmartPointer<vtkIntArray> int_array(const char *name, vtkIdType n, int components = 1)
+{
+    auto a = vtkSmartPointer<vtkIntArray>::New();
+    a->SetName(name);
+    a->SetNumberOfComponents(components);
+    a->SetNumberOfTuples(n);
+    return a;
+}
+
+} // namespace
+
+vtkSmartPointer<vtkUnstructuredGrid> cog_vtk_mesh_grid(const cog_mesh *m)
+{
+    const int K = m->dim + 1, F = m->dim;
+    vtkNew<vtkPoints> pts;
+    pts->SetDataTypeToDouble();
+    pts->SetNumberOfPoints(m->nvertex);
+    for (cog_index v = 0; v < m->nvertex; v++)
+        pts->SetPoint(v, m->xyz + 3 * (size_t)v);
+    auto grid = vtkSmartPointer<vtkUnstructuredGrid>::New();
+    grid->SetPoints(pts);
+    vtkIdType ncell = (vtkIdType)m->ncell + m->nfacet;
+    grid->Allocate(ncell);
+    vtkIdType ids[4];
+    int cell_type = m->dim == 3 ? VTK_TETRA : VTK_TRIANGLE;
+    int facet_type = m->dim == 3 ? VTK_TRIANGLE : VTK_LINE;
+    for (cog_index c = 0; c < m->ncell; c++) {
+        for (int i = 0; i < K; i++)
+            ids[i] = m->cells[(size_t)K * c + i];
+        grid->InsertNextCell(cell_type, K, ids);
+    }
+    for (cog_index f = 0; f < m->nfacet; f++) {
+        for (int i = 0; i < F; i++)
+            ids[i] = m->facets[(size_t)F * f + i];
+        grid->InsertNextCell(facet_type, F, ids);
+    }
+    auto label = int_array("label", ncell);
+    auto beyond = int_array("label_beyond", ncell);
+    auto face = int_array("face", ncell);
+    auto dimension = int_array("dimension", ncell);
+    for (cog_index c = 0; c < m->ncell; c++) {
+        label->SetValue(c, m->cell_label[c]);
+        beyond->SetValue(c, m->cell_label[c]);
+        face->SetValue(c, -1);
+        dimension->SetValue(c, m->dim);
+    }
+    for (cog_index f = 0; f < m->nfacet; f++) {
+        vtkIdType i = (vtkIdType)m->ncell + f;
+        label->SetValue(i, m->facet_labels[2 * (size_t)f]);
+        beyond->SetValue(i, m->facet_labels[2 * (size_t)f + 1]);
+        face->SetValue(i, m->facet_face[f]);
+        dimension->SetValue(i, m->dim - 1);
+    }
+    grid->GetCellData()->AddArray(label);
+    grid->GetCellData()->AddArray(beyond);
+    grid->GetCellData()->AddArray(face);
+    grid->GetCellData()->AddArray(dimension);
+    auto table = int_array("face_labels", m->nface, 2);
+    for (int32_t f = 0; f < m->nface; f++) {
+        table->SetComponent(f, 0, m->face_label[2 * f]);
+        table->SetComponent(f, 1, m->face_label[2 * f + 1]);
+    }
+    vtkNew<vtkFieldData> fd;
+    fd->AddArray(table);
+    grid->SetFieldData(fd);
+    return grid;
+}
+
+cog_status cog_vtk_check(cog_context *ctx, const char *path, vtkAlgorithm *w, int ok)
+{
+    unsigned long e = w->GetErrorCode();
+    if (ok && e == 0)
+        return COG_OK;
+    return fail(ctx, COG_ERR_INTERNAL, std::string("cannot write ") + path + ": the VTK writer failed in memory" +
+                                           (e ? " (VTK error code " + std::to_string(e) + ")" : std::string()));
+}
+
+cog_status cog_vtk_store(cog_context *ctx, const char *path, const char *data, size_t n)
+{
+    cog_status st;
+    auto *out = static_cast<cog_out *>(std::malloc(sizeof(cog_out)));
+    if (!out)
+        return fail(ctx, COG_ERR_NOMEM, std::string(path) + ": out of memory while writing the mesh");
+    st = cog_out_open(ctx, path, out);
+    if (st == COG_OK) {
+        cog_out_bytes(out, data, n);
+        st = cog_out_close(out, COG_OK);
+    }
+    std::free(out);
+    return st;
+}
+
+extern "C" cog_status cog_write_vtk_legacy(cog_context *ctx, const char *path, const cog_mesh *m)
+{
+    try {
+        cog_status st = cog_mesh_check_tables(ctx, path, m);
+        if (st != COG_OK)
+            return st;
+        auto grid = cog_vtk_mesh_grid(m);
+        vtkNew<vtkUnstructuredGridWriter> w;
+        w->SetInputData(grid);
+        // ASCII: common readers (meshio up to 7.0) take the legacy binary
+        // "int" type for 64-bit integers and misread every label array.
+        w->SetFileTypeToASCII();
+        w->SetHeader("cogmesh mesh: cell arrays label, label_beyond, face, dimension");
+        w->WriteToOutputStringOn();
+        st = cog_vtk_check(ctx, path, w, w->Write());
+        if (st != COG_OK)
+            return st;
+        return cog_vtk_store(ctx, path, w->GetOutputString(), (size_t)w->GetOutputStringLength());
+    } catch (const std::bad_alloc &) {
+        return fail(ctx, COG_ERR_NOMEM, std::string(path) + ": out of memory while writing the mesh");
+    } catch (const std::exception &e) {
+        return fail(ctx, COG_ERR_IO, std::string("cannot write ") + path + ": " + e.what());
+    } catch (...) {
+        return fail(ctx, COG_ERR_INTERNAL, std::string(path) + ": unexpected failure while writing the mesh");
+    }
+}
