@@ -139,30 +139,41 @@ static inline cog_index *link_slot(cog_index *cell, cog_index link)
     return cell + 2 * (size_t)link - (size_t)(link % 3) + 3;
 }
 
-/* Linking the new triangles in two passes, as in delaunay3.c: each
- * boundary vertex of the cavity is shared by exactly two new triangles. */
-static inline void hash_file(cog_dt_scratch *s, cog_index *cell, cog_index vertex, cog_index me)
+/* Linking the new triangles as in delaunay3.c: each boundary vertex of
+ * the cavity is shared by exactly two new triangles. */
+static inline void hash_file(cog_dt_scratch *s, cog_index vertex, cog_index me)
 {
     uint64_t key = (uint32_t)vertex;
     size_t mask = s->hmask;
-    size_t h = (size_t)((key * 0x9e3779b97f4a7c15ull) >> 40) & mask;
+    size_t h = (size_t)((key * 0x9e3779b97f4a7c15ull) >> s->hshift);
     cog_dt_hslot *t = s->hash;
-    const uint32_t gen = s->gen;
-    /* "&", not "&&": the loop exits on the first slot in both cases. */
-    while ((t[h].gen == gen) & (t[h].key != key))
+    uint64_t k = t[h].key;
+    /* Stop at the key or at an empty slot; the minimum makes it one
+     * branch (two would put the first-or-second coin toss on one). */
+    for (;;) {
+        uint64_t d = k ^ key, e = ~k;
+        if ((d < e ? d : e) == 0)
+            break;
         h = (h + 1) & mask;
-    int second = t[h].gen == gen;
-    t[h].gen = gen;
+        k = t[h].key;
+    }
+    int second = k == key;
     t[h].key = key;
     t[h].val[second] = me;
-    *link_slot(cell, me) = (cog_index)h;
+    s->hused[s->nhused] = (cog_index)h;
+    s->nhused += (size_t)!second;
 }
 
-static inline void hash_pair(const cog_dt_scratch *s, cog_index *cell, cog_index me)
+static inline void hash_link_all(cog_dt_scratch *s, cog_index *cell)
 {
-    cog_index *slot = link_slot(cell, me);
-    const cog_dt_hslot *e = s->hash + *slot;
-    *slot = e->val[0] ^ e->val[1] ^ me;
+    cog_dt_hslot *t = s->hash;
+    for (size_t i = 0; i < s->nhused; i++) {
+        cog_dt_hslot *e = t + s->hused[i];
+        *link_slot(cell, e->val[0]) = e->val[1];
+        *link_slot(cell, e->val[1]) = e->val[0];
+        e->key = COG_DT_HASH_EMPTY;
+    }
+    s->nhused = 0;
 }
 
 static inline const double *P(const cog_dt2 *dt, cog_index v)
@@ -260,6 +271,24 @@ static cog_index locate(cog_dt2 *dt, const double *p, cog_index c)
     return c;
 }
 
+/* One edge j of cavity triangle r, as visit() in delaunay3.c. */
+static inline void visit(const cog_dt2 *dt, cog_dt_scratch *s, const cog_index *r, int j,
+                         cog_index link, const double *p, cog_index pv, size_t *nq, size_t *nb)
+{
+    cog_index *rn = dt->cell + 6 * (size_t)(link / 3);
+    int in = rn[3] < 0, out = rn[4] < 0;
+    int conf = (in | out) ? 0 : in_conflict(dt, rn, p, pv);
+    rn[3] ^= -conf;
+    rn[4] ^= -!(conf | out | in);
+    s->queue[*nq] = link;
+    *nq += (size_t)conf;
+    cog_index *b = s->bface + 3 * *nb;
+    b[0] = r[next3(j)];
+    b[1] = r[prev3(j)];
+    b[2] = link;
+    *nb += (size_t)!(conf | in);
+}
+
 static cog_status insert_point(cog_context *ctx, cog_dt2 *dt, cog_index pv, cog_index start)
 {
     const double *p = P(dt, pv);
@@ -281,7 +310,7 @@ static cog_status insert_point(cog_context *ctx, cog_dt2 *dt, cog_index pv, cog_
 
     cog_dt_scratch *s = &dt->s;
     cog_index *cell = dt->cell;
-    size_t nq = 0, nb = 0;
+    size_t nq = 1, nb = 0;
     cog_status st;
     if (s->queue_cap < 64 &&
         (st = cog_grow(ctx, (void **)&s->queue, &s->queue_cap, 64, sizeof(cog_index),
@@ -291,42 +320,35 @@ static cog_status insert_point(cog_context *ctx, cog_dt2 *dt, cog_index pv, cog_
         (st = cog_grow(ctx, (void **)&s->bface, &s->bface_cap, 64, 3 * sizeof(cog_index),
                        "Delaunay cavity boundary")))
         return st;
-    s->queue[nq++] = c0;
+    /* As in delaunay3.c: the queue holds the entry links, the facet back to
+     * the parent is skipped, and the outcomes only advance counts. */
+    s->queue[0] = 3 * c0;
     cell[6 * (size_t)c0 + 3] = ~cell[6 * (size_t)c0 + 3];
-    cog_index ninf_removed = 0, ninf_added = 0;
-    for (size_t qi = 0; qi < nq; qi++) {
-        cog_index c = s->queue[qi];
-        const cog_index *r = cell + 6 * (size_t)c;
+    cog_index ninf_removed = !rec_finite(cell + 6 * (size_t)c0), ninf_added = 0;
+    {
+        const cog_index *r = cell + 6 * (size_t)c0;
         cog_index links[3] = {~r[3], r[4], r[5]};
         for (int j = 0; j < 3; j++)
-            __builtin_prefetch(cell + 6 * (size_t)(links[j] / 3));
+            visit(dt, s, r, j, links[j], p, pv, &nq, &nb);
+    }
+    for (size_t qi = 1; qi < nq; qi++) {
+        if (nq + 2 > s->queue_cap &&
+            (st = cog_grow(ctx, (void **)&s->queue, &s->queue_cap, nq + 2, sizeof(cog_index),
+                           "Delaunay cavity")))
+            return st;
+        if (nb + 2 > s->bface_cap &&
+            (st = cog_grow(ctx, (void **)&s->bface, &s->bface_cap, nb + 2, 3 * sizeof(cog_index),
+                           "Delaunay cavity boundary")))
+            return st;
+        cog_index entry = s->queue[qi];
+        const cog_index *r = cell + 6 * (size_t)(entry / 3);
+        cog_index links[3] = {~r[3], r[4], r[5]};
+        int back = entry % 3, j1 = next3(back), j2 = prev3(back);
+        __builtin_prefetch(cell + 6 * (size_t)(links[j1] / 3));
+        __builtin_prefetch(cell + 6 * (size_t)(links[j2] / 3));
         ninf_removed += !rec_finite(r);
-        for (int j = 0; j < 3; j++) {
-            cog_index link = links[j];
-            cog_index *rn = cell + 6 * (size_t)(link / 3);
-            if (rn[3] < 0)
-                continue;
-            if (rn[4] >= 0) {
-                if (in_conflict(dt, rn, p, pv)) {
-                    rn[3] = ~rn[3];
-                    if (nq == s->queue_cap &&
-                        (st = cog_grow(ctx, (void **)&s->queue, &s->queue_cap, nq + 1,
-                                       sizeof(cog_index), "Delaunay cavity")))
-                        return st;
-                    s->queue[nq++] = link / 3;
-                    continue;
-                }
-                rn[4] = ~rn[4];
-            }
-            if (nb == s->bface_cap &&
-                (st = cog_grow(ctx, (void **)&s->bface, &s->bface_cap, nb + 1,
-                               3 * sizeof(cog_index), "Delaunay cavity boundary")))
-                return st;
-            cog_index *b = s->bface + 3 * nb++;
-            b[0] = r[next3(j)];
-            b[1] = r[prev3(j)];
-            b[2] = link;
-        }
+        visit(dt, s, r, j1, links[j1], p, pv, &nq, &nb);
+        visit(dt, s, r, j2, links[j2], p, pv, &nq, &nb);
     }
 
     if (nb > nq) {
@@ -342,10 +364,16 @@ static cog_status insert_point(cog_context *ctx, cog_dt2 *dt, cog_index pv, cog_
     if (nb > s->queue_cap && (st = cog_grow(ctx, (void **)&s->queue, &s->queue_cap, nb,
                                             sizeof(cog_index), "Delaunay cavity")))
         return st;
+    cog_index *queue = s->queue;
+    size_t nreuse = nq < nb ? nq : nb;
+    for (size_t i = 0; i < nreuse; i++)
+        queue[i] /= 3;
+    for (size_t i = nreuse; i < nb; i++)
+        queue[i] = new_cell(dt);
     cog_index *vcell = dt->vcell;
     for (size_t i = 0; i < nb; i++) {
         const cog_index *b = s->bface + 3 * i;
-        cog_index c = i < nq ? s->queue[i] : (s->queue[i] = new_cell(dt));
+        cog_index c = queue[i];
         cog_index *r = cell + 6 * (size_t)c;
         r[0] = b[0];
         r[1] = b[1];
@@ -353,24 +381,19 @@ static cog_status insert_point(cog_context *ctx, cog_dt2 *dt, cog_index pv, cog_
         cog_index me = 3 * c;
         r[5] = b[2];
         cog_index *ro = cell + 6 * (size_t)(b[2] / 3);
-        if (ro[4] < 0)
-            ro[4] = ~ro[4];
+        ro[4] ^= ro[4] >> 31;
         *link_slot(cell, b[2]) = me + 2;
-        hash_file(s, cell, b[1], me + 0);
-        hash_file(s, cell, b[0], me + 1);
+        hash_file(s, b[1], me + 0);
+        hash_file(s, b[0], me + 1);
         for (int k = 0; k < 2; k++)
             if (b[k] >= 0)
                 vcell[b[k]] = c;
         ninf_added += (b[0] | b[1]) < 0;
     }
-    for (size_t i = 0; i < nb; i++) {
-        cog_index me = 3 * s->queue[i];
-        hash_pair(s, cell, me + 0);
-        hash_pair(s, cell, me + 1);
-    }
+    hash_link_all(s, cell);
     vcell[pv] = s->queue[0];
     for (size_t i = nb; i < nq; i++)
-        free_cell(dt, s->queue[i]);
+        free_cell(dt, s->queue[i] / 3);
     dt->nlive += (cog_index)nb - (cog_index)nq;
     dt->ninf += ninf_added - ninf_removed;
     dt->last = pv;
@@ -389,14 +412,14 @@ static cog_status make_first(cog_context *ctx, cog_dt2 *dt, cog_index a, cog_ind
         return st;
     if ((st = cog_dt_hash_begin(ctx, &dt->s, 6)))
         return st;
-    cog_index t0 = new_cell(dt), inf[3];
+    cog_index t0 = new_cell(dt);
     cog_index *v = REC(dt, t0);
     v[0] = a;
     v[1] = b;
     v[2] = c;
     for (int j = 0; j < 3; j++) {
         cog_index e0 = REC(dt, t0)[next3(j)], e1 = REC(dt, t0)[prev3(j)];
-        cog_index ic = inf[j] = new_cell(dt);
+        cog_index ic = new_cell(dt);
         cog_index *w = REC(dt, ic);
         w[0] = e1;
         w[1] = e0;
@@ -404,13 +427,10 @@ static cog_status make_first(cog_context *ctx, cog_dt2 *dt, cog_index a, cog_ind
         cog_index me = 3 * ic;
         w[5] = 3 * t0 + j;
         *link_slot(dt->cell, 3 * t0 + j) = me + 2;
-        hash_file(&dt->s, dt->cell, w[1], me + 0);
-        hash_file(&dt->s, dt->cell, w[0], me + 1);
+        hash_file(&dt->s, w[1], me + 0);
+        hash_file(&dt->s, w[0], me + 1);
     }
-    for (int j = 0; j < 3; j++) {
-        hash_pair(&dt->s, dt->cell, 3 * inf[j] + 0);
-        hash_pair(&dt->s, dt->cell, 3 * inf[j] + 1);
-    }
+    hash_link_all(&dt->s, dt->cell);
     dt->vcell[a] = dt->vcell[b] = dt->vcell[c] = t0;
     dt->nlive = 4;
     dt->ninf = 3;

@@ -38,6 +38,9 @@
  * on their positive side. */
 static const int facet3[4][3] = {{1, 3, 2}, {0, 2, 3}, {0, 3, 1}, {0, 1, 2}};
 
+/* The facets other than facet i. */
+static const int others3[4][3] = {{1, 2, 3}, {0, 2, 3}, {0, 1, 3}, {0, 1, 2}};
+
 /* ------------------------------------------------------------------------ */
 /* Scratch shared with delaunay2.c (declared there as extern helpers).        */
 
@@ -46,31 +49,38 @@ void cog_dt_scratch_free(cog_dt_scratch *s)
     free(s->queue);
     free(s->bface);
     free(s->hash);
+    free(s->hused);
     memset(s, 0, sizeof *s);
 }
 
 cog_status cog_dt_hash_begin(cog_context *ctx, cog_dt_scratch *s, size_t entries)
 {
-    size_t need = 16;
-    while (need < 2 * entries)
+    /* A load of at most 1/8: then almost every key finds its slot at the
+     * first probe. */
+    size_t need = 64;
+    int bits = 6;
+    while (need < 8 * entries) {
         need *= 2;
+        bits++;
+    }
     if (need > s->hcap) {
         cog_status st;
         free(s->hash);
+        free(s->hused);
+        s->hused = NULL;
         s->hcap = 0;
-        if (!(s->hash = cog_alloc_array(ctx, need, sizeof *s->hash, true, "Delaunay linking hash", &st)))
+        if (!(s->hash = cog_alloc_array(ctx, need, sizeof *s->hash, false, "Delaunay linking hash", &st)) ||
+            !(s->hused = cog_alloc_array(ctx, need, sizeof *s->hused, false, "Delaunay linking hash", &st)))
             return st;
+        for (size_t i = 0; i < need; i++)
+            s->hash[i].key = COG_DT_HASH_EMPTY;
         s->hcap = need;
-        s->gen = 0;
-    }
-    if (++s->gen == 0) {
-        for (size_t i = 0; i < s->hcap; i++)
-            s->hash[i].gen = 0;
-        s->gen = 1;
     }
     /* Only the part this insertion needs, so that it stays in L1 after one
      * large cavity grew the table. */
     s->hmask = need - 1;
+    s->hshift = 64 - bits;
+    s->nhused = 0;
     return COG_OK;
 }
 
@@ -114,13 +124,14 @@ static uint64_t hilbert_key(uint32_t *x, int dim, int bits)
     for (uint32_t q = m; q > 1; q >>= 1) {
         uint32_t p = q - 1;
         for (int i = 0; i < dim; i++) {
-            if (x[i] & q) {
-                x[0] ^= p;
-            } else {
-                uint32_t t = (x[0] ^ x[i]) & p;
-                x[0] ^= t;
-                x[i] ^= t;
-            }
+            /* Invert the low bits of x[0] if bit q of x[i] is set, else
+             * exchange them with those of x[i]; without a branch, whose
+             * outcome is a coin toss. */
+            uint32_t set = 0u - ((x[i] & q) != 0);
+            x[0] ^= p & set;
+            uint32_t t = (x[0] ^ x[i]) & p & ~set;
+            x[0] ^= t;
+            x[i] ^= t;
         }
     }
     for (int i = 1; i < dim; i++)
@@ -370,31 +381,44 @@ static inline void free_cell(cog_dt3 *dt, cog_index c)
 
 /* Linking the new cells: each edge of the cavity boundary is shared by
  * exactly two new cells, so a first pass files every facet link under its
- * edge (the slot index is parked in the link itself) and a second pass
- * reads the partner back. No branch depends on which of the two comes
- * first, and those branches are the unpredictable ones. */
-static inline void hash_file(cog_dt_scratch *s, cog_index *cell, uint64_t key, cog_index me)
+ * edge, and a second pass over the filled slots links the two links found
+ * there and empties the slot again. No branch depends on which of the two
+ * comes first, and those branches are the unpredictable ones. */
+static inline void hash_file(cog_dt_scratch *s, uint64_t key, cog_index me)
 {
     size_t mask = s->hmask;
-    size_t h = (size_t)((key * 0x9e3779b97f4a7c15ull) >> 40) & mask;
+    size_t h = (size_t)((key * 0x9e3779b97f4a7c15ull) >> s->hshift);
     cog_dt_hslot *t = s->hash;
-    const uint32_t gen = s->gen;
-    /* "&", not "&&": the loop exits on the first slot in both cases. */
-    while ((t[h].gen == gen) & (t[h].key != key))
+    uint64_t k = t[h].key;
+    /* Stop at the key or at an empty slot; the minimum makes it one
+     * branch (two would put the first-or-second coin toss on one). */
+    for (;;) {
+        uint64_t d = k ^ key, e = ~k;
+        if ((d < e ? d : e) == 0)
+            break;
         h = (h + 1) & mask;
-    int second = t[h].gen == gen;
-    t[h].gen = gen;
+        k = t[h].key;
+    }
+    int second = k == key;
     t[h].key = key;
     t[h].val[second] = me;
-    /* Link 4*c + j is stored at 8*c + 4 + j. */
-    cell[2 * (size_t)me - (size_t)(me & 3) + 4] = (cog_index)h;
+    s->hused[s->nhused] = (cog_index)h;
+    s->nhused += (size_t)!second;
 }
 
-static inline void hash_pair(const cog_dt_scratch *s, cog_index *cell, cog_index me)
+/* Links the pairs filed since the last call; link 4*c + j is stored at
+ * 8*c + 4 + j. */
+static inline void hash_link_all(cog_dt_scratch *s, cog_index *cell)
 {
-    cog_index *slot = cell + 2 * (size_t)me - (size_t)(me & 3) + 4;
-    const cog_dt_hslot *e = s->hash + *slot;
-    *slot = e->val[0] ^ e->val[1] ^ me;
+    cog_dt_hslot *t = s->hash;
+    for (size_t i = 0; i < s->nhused; i++) {
+        cog_dt_hslot *e = t + s->hused[i];
+        cog_index a = e->val[0], b = e->val[1];
+        cell[2 * (size_t)a - (size_t)(a & 3) + 4] = b;
+        cell[2 * (size_t)b - (size_t)(b & 3) + 4] = a;
+        e->key = COG_DT_HASH_EMPTY;
+    }
+    s->nhused = 0;
 }
 
 /* The unordered pair {a, b}, without a branch on which is smaller. */
@@ -520,6 +544,28 @@ static cog_index locate(cog_dt3 *dt, const double *p, cog_index c)
 /* ------------------------------------------------------------------------ */
 /* Insertion.                                                               */
 
+/* One facet j of cavity cell r, whose neighbour link is `link`: the
+ * neighbour joins the cavity (queue), or the facet joins the boundary
+ * (bface). The queue and boundary have room for one more entry each. */
+static inline void visit(const cog_dt3 *dt, cog_dt_scratch *s, const cog_index *r, int j,
+                         cog_index link, const double *p, cog_index pv, size_t *nq, size_t *nb)
+{
+    cog_index *rn = dt->cell + 8 * (size_t)(link >> 2);
+    int in = rn[4] < 0, out = rn[5] < 0;
+    int conf = (in | out) ? 0 : in_conflict(dt, rn, p, pv);
+    rn[4] ^= -conf;
+    rn[5] ^= -!(conf | out | in);
+    s->queue[*nq] = link;
+    *nq += (size_t)conf;
+    cog_index *b = s->bface + 4 * *nb;
+    const int *f = facet3[j];
+    b[0] = r[f[0]];
+    b[1] = r[f[1]];
+    b[2] = r[f[2]];
+    b[3] = link;
+    *nb += (size_t)!(conf | in);
+}
+
 static cog_status insert_point(cog_context *ctx, cog_dt3 *dt, cog_index pv, cog_index start)
 {
     const double *p = P(dt, pv);
@@ -541,8 +587,16 @@ static cog_status insert_point(cog_context *ctx, cog_dt3 *dt, cog_index pv, cog_
 
     cog_dt_scratch *s = &dt->s;
     cog_index *cell = dt->cell;
-    size_t nq = 0, nb = 0;
     cog_status st;
+    /* Marks: an in-cavity cell has link 0 complemented, a cell tested and
+     * found outside has link 1 complemented (see the file comment). The
+     * queue holds, for each cavity cell but the first, the link through
+     * which it was entered, so that the facet back to its parent (known to
+     * be interior) is not looked at again. Every decision that depends on
+     * the geometry is kept out of the branches: the queue and the boundary
+     * list are written unconditionally and their counts advanced by the
+     * outcome, which the processor cannot predict. */
+    size_t nq = 1, nb = 0;
     if (s->queue_cap < 64 &&
         (st = cog_grow(ctx, (void **)&s->queue, &s->queue_cap, 64, sizeof(cog_index),
                        "Delaunay cavity")))
@@ -551,46 +605,34 @@ static cog_status insert_point(cog_context *ctx, cog_dt3 *dt, cog_index pv, cog_
         (st = cog_grow(ctx, (void **)&s->bface, &s->bface_cap, 64, 4 * sizeof(cog_index),
                        "Delaunay cavity boundary")))
         return st;
-    /* Marks: an in-cavity cell has link 0 complemented, a cell tested and
-     * found outside has link 1 complemented (see the file comment). */
-    s->queue[nq++] = c0;
+    s->queue[0] = 4 * c0;
     cell[8 * (size_t)c0 + 4] = ~cell[8 * (size_t)c0 + 4];
-    cog_index ninf_removed = 0, ninf_added = 0;
-    for (size_t qi = 0; qi < nq; qi++) {
-        cog_index c = s->queue[qi];
-        const cog_index *r = cell + 8 * (size_t)c;
+    cog_index ninf_removed = !rec_finite(cell + 8 * (size_t)c0);
+    {
+        cog_index *r = cell + 8 * (size_t)c0;
         cog_index links[4] = {~r[4], r[5], r[6], r[7]};
         for (int j = 0; j < 4; j++)
-            __builtin_prefetch(cell + 8 * (size_t)(links[j] >> 2));
+            visit(dt, s, r, j, links[j], p, pv, &nq, &nb);
+    }
+    for (size_t qi = 1; qi < nq; qi++) {
+        if (nq + 3 > s->queue_cap &&
+            (st = cog_grow(ctx, (void **)&s->queue, &s->queue_cap, nq + 3, sizeof(cog_index),
+                           "Delaunay cavity")))
+            return st;
+        if (nb + 3 > s->bface_cap &&
+            (st = cog_grow(ctx, (void **)&s->bface, &s->bface_cap, nb + 3, 4 * sizeof(cog_index),
+                           "Delaunay cavity boundary")))
+            return st;
+        cog_index entry = s->queue[qi];
+        const cog_index *r = cell + 8 * (size_t)(entry >> 2);
+        cog_index links[4] = {~r[4], r[5], r[6], r[7]};
+        const int *o = others3[entry & 3];
+        for (int t = 0; t < 3; t++)
+            __builtin_prefetch(cell + 8 * (size_t)(links[o[t]] >> 2));
         ninf_removed += !rec_finite(r);
-        for (int j = 0; j < 4; j++) {
-            cog_index link = links[j];
-            cog_index *rn = cell + 8 * (size_t)(link >> 2);
-            if (rn[4] < 0)
-                continue;
-            if (rn[5] >= 0) {
-                if (in_conflict(dt, rn, p, pv)) {
-                    rn[4] = ~rn[4];
-                    if (nq == s->queue_cap &&
-                        (st = cog_grow(ctx, (void **)&s->queue, &s->queue_cap, nq + 1,
-                                       sizeof(cog_index), "Delaunay cavity")))
-                        return st;
-                    s->queue[nq++] = link >> 2;
-                    continue;
-                }
-                rn[5] = ~rn[5];
-            }
-            if (nb == s->bface_cap &&
-                (st = cog_grow(ctx, (void **)&s->bface, &s->bface_cap, nb + 1,
-                               4 * sizeof(cog_index), "Delaunay cavity boundary")))
-                return st;
-            cog_index *b = s->bface + 4 * nb++;
-            const int *f = facet3[j];
-            b[0] = r[f[0]];
-            b[1] = r[f[1]];
-            b[2] = r[f[2]];
-            b[3] = link;
-        }
+        visit(dt, s, r, o[0], links[o[0]], p, pv, &nq, &nb);
+        visit(dt, s, r, o[1], links[o[1]], p, pv, &nq, &nb);
+        visit(dt, s, r, o[2], links[o[2]], p, pv, &nq, &nb);
     }
 
     /* Room for the new cells beyond the recycled ones, and for the hash. */
@@ -608,11 +650,19 @@ static cog_status insert_point(cog_context *ctx, cog_dt3 *dt, cog_index pv, cog_
                                             sizeof(cog_index), "Delaunay cavity")))
         return st;
 
-    /* New cell i goes into the i-th cavity cell, or a fresh slot beyond. */
+    cog_index ninf_added = 0;
+    /* New cell i goes into the i-th cavity cell, or a fresh slot beyond;
+     * the queue then lists the new cells. */
+    cog_index *queue = s->queue;
+    size_t nreuse = nq < nb ? nq : nb;
+    for (size_t i = 0; i < nreuse; i++)
+        queue[i] >>= 2;
+    for (size_t i = nreuse; i < nb; i++)
+        queue[i] = new_cell(dt);
     cog_index *vcell = dt->vcell;
     for (size_t i = 0; i < nb; i++) {
         const cog_index *b = s->bface + 4 * i;
-        cog_index c = i < nq ? s->queue[i] : (s->queue[i] = new_cell(dt));
+        cog_index c = queue[i];
         cog_index *r = cell + 8 * (size_t)c;
         r[0] = b[0];
         r[1] = b[1];
@@ -621,26 +671,20 @@ static cog_status insert_point(cog_context *ctx, cog_dt3 *dt, cog_index pv, cog_
         cog_index me = 4 * c;
         r[7] = b[3];
         cog_index *ro = cell + 8 * (size_t)(b[3] >> 2);
-        if (ro[5] < 0)
-            ro[5] = ~ro[5];
+        ro[5] ^= ro[5] >> 31;
         ro[4 + (b[3] & 3)] = me + 3;
-        hash_file(s, cell, edge_key(b[1], b[2]), me + 0);
-        hash_file(s, cell, edge_key(b[2], b[0]), me + 1);
-        hash_file(s, cell, edge_key(b[0], b[1]), me + 2);
+        hash_file(s, edge_key(b[1], b[2]), me + 0);
+        hash_file(s, edge_key(b[2], b[0]), me + 1);
+        hash_file(s, edge_key(b[0], b[1]), me + 2);
         for (int k = 0; k < 3; k++)
             if (b[k] >= 0)
                 vcell[b[k]] = c;
         ninf_added += (b[0] | b[1] | b[2]) < 0;
     }
-    for (size_t i = 0; i < nb; i++) {
-        cog_index me = 4 * s->queue[i];
-        hash_pair(s, cell, me + 0);
-        hash_pair(s, cell, me + 1);
-        hash_pair(s, cell, me + 2);
-    }
-    vcell[pv] = s->queue[0];
+    hash_link_all(s, cell);
+    vcell[pv] = queue[0];
     for (size_t i = nb; i < nq; i++)
-        free_cell(dt, s->queue[i]);
+        free_cell(dt, queue[i] >> 2);
     dt->nlive += (cog_index)nb - (cog_index)nq;
     dt->ninf += ninf_added - ninf_removed;
     dt->last = pv;
@@ -661,7 +705,7 @@ static cog_status make_first(cog_context *ctx, cog_dt3 *dt, cog_index a, cog_ind
         return st;
     if ((st = cog_dt_hash_begin(ctx, &dt->s, 8)))
         return st;
-    cog_index t0 = new_cell(dt), inf[4];
+    cog_index t0 = new_cell(dt);
     cog_index *v = REC(dt, t0);
     v[0] = a;
     v[1] = b;
@@ -671,7 +715,7 @@ static cog_status make_first(cog_context *ctx, cog_dt3 *dt, cog_index a, cog_ind
         const int *f = facet3[j];
         const cog_index *tv = REC(dt, t0);
         cog_index fv[3] = {tv[f[0]], tv[f[1]], tv[f[2]]};
-        cog_index ic = inf[j] = new_cell(dt);
+        cog_index ic = new_cell(dt);
         cog_index *w = REC(dt, ic);
         /* The finite vertex lies on the positive side of fv: reverse it so
          * that the infinite vertex is on the positive side. */
@@ -682,13 +726,11 @@ static cog_status make_first(cog_context *ctx, cog_dt3 *dt, cog_index a, cog_ind
         cog_index me = 4 * ic;
         w[7] = 4 * t0 + j;
         *link_slot(dt, 4 * t0 + j) = me + 3;
-        hash_file(&dt->s, dt->cell, edge_key(w[1], w[2]), me + 0);
-        hash_file(&dt->s, dt->cell, edge_key(w[2], w[0]), me + 1);
-        hash_file(&dt->s, dt->cell, edge_key(w[0], w[1]), me + 2);
+        hash_file(&dt->s, edge_key(w[1], w[2]), me + 0);
+        hash_file(&dt->s, edge_key(w[2], w[0]), me + 1);
+        hash_file(&dt->s, edge_key(w[0], w[1]), me + 2);
     }
-    for (int j = 0; j < 4; j++)
-        for (cog_index k = 0; k < 3; k++)
-            hash_pair(&dt->s, dt->cell, 4 * inf[j] + k);
+    hash_link_all(&dt->s, dt->cell);
     dt->vcell[a] = dt->vcell[b] = dt->vcell[c] = dt->vcell[d] = t0;
     dt->nlive = 5;
     dt->ninf = 4;

@@ -59,10 +59,11 @@
 
 /* Scratch of the cavity computation; internal. */
 typedef struct cog_dt_hslot {
-    uint64_t key;             /* edge (3D) / vertex (2D) */
-    uint32_t gen;             /* live when equal to the scratch's gen */
+    uint64_t key;             /* edge (3D) / vertex (2D); COG_DT_HASH_EMPTY if free */
     cog_index val[2];         /* the two facet links that share the key */
 } cog_dt_hslot;
+
+#define COG_DT_HASH_EMPTY UINT64_MAX
 
 typedef struct cog_dt_scratch {
     cog_index *queue;         /* conflict cells of the current insertion */
@@ -70,9 +71,11 @@ typedef struct cog_dt_scratch {
     cog_index *bface;         /* boundary facets: K-1 vertices + outer link each */
     size_t bface_cap;         /* in records */
     cog_dt_hslot *hash;       /* for linking the new cells to each other */
+    cog_index *hused;         /* the slots filled since the last linking */
+    size_t nhused;
     size_t hcap;              /* power of two */
     size_t hmask;             /* the current insertion's part: a power of two minus 1 */
-    uint32_t gen;
+    int hshift;               /* 64 - log2(hmask + 1): multiplicative hash from the top bits */
 } cog_dt_scratch;
 
 /* ------------------------------------------------------------------------ */
@@ -216,8 +219,8 @@ cog_status cog_dt_spatial_order(cog_context *ctx, const double *pts, int dim, si
 
 void cog_dt_scratch_free(cog_dt_scratch *s);
 
-/* Makes room in the scratch hash for `entries` keys and starts a new
- * generation (all slots empty). */
+/* Makes room in the scratch hash for `entries` keys (all slots are empty
+ * between insertions). */
 cog_status cog_dt_hash_begin(cog_context *ctx, cog_dt_scratch *s, size_t entries);
 
 /* Grows an array of cell records of rec bytes each from *cap to at least

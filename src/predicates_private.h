@@ -94,10 +94,9 @@ static inline int cog_orient2d_inline(const double *a, const double *b, const do
     double dl = acx * bcy, dr = acy * bcx;
     double det = dl - dr;
     double bound = COG_O2D_BOUND * (cog_pred_abs(dl) + cog_pred_abs(dr));
-    if (det > bound)
-        return 1;
-    if (-det > bound)
-        return -1;
+    /* One predictable branch; the sign itself is computed, not branched on. */
+    if (cog_pred_abs(det) > bound)
+        return (det > 0.0) - (det < 0.0);
     return cog_orient2d_adapt(a, b, c);
 }
 
@@ -116,10 +115,8 @@ static inline int cog_orient3d_inline(const double *a, const double *b, const do
                   (cog_pred_abs(cdxady) + cog_pred_abs(adxcdy)) * cog_pred_abs(bdz) +
                   (cog_pred_abs(adxbdy) + cog_pred_abs(bdxady)) * cog_pred_abs(cdz);
     double bound = COG_O3D_BOUND * perm;
-    if (det > bound)
-        return -1;
-    if (-det > bound)
-        return 1;
+    if (cog_pred_abs(det) > bound)
+        return (det < 0.0) - (det > 0.0);
     return cog_orient3d_adapt(a, b, c, d, perm);
 }
 
@@ -140,10 +137,8 @@ static inline int cog_incircle_inline(const double *a, const double *b, const do
                   (cog_pred_abs(cdxady) + cog_pred_abs(adxcdy)) * blift +
                   (cog_pred_abs(adxbdy) + cog_pred_abs(bdxady)) * clift;
     double bound = COG_ICC_BOUND * perm;
-    if (det > bound)
-        return 1;
-    if (-det > bound)
-        return -1;
+    if (cog_pred_abs(det) > bound)
+        return (det > 0.0) - (det < 0.0);
     return cog_incircle_adapt(a, b, c, d);
 }
 
@@ -182,10 +177,8 @@ static inline int cog_insphere_inline(const double *a, const double *b, const do
                   (pab * dz + pbd * az + pda * bz) * clift +
                   (pbc * az + pac * bz + pab * cz) * dlift;
     double bound = COG_ISP_BOUND * perm;
-    if (det > bound)
-        return -1;
-    if (-det > bound)
-        return 1;
+    if (cog_pred_abs(det) > bound)
+        return (det < 0.0) - (det > 0.0);
     return cog_insphere_adapt(a, b, c, d, e, perm);
 }
 
