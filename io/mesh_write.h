@@ -121,10 +121,10 @@ uint32_t cog_label_colour(int32_t label);
 
 /* ---- VTK legacy (vtk_legacy_writer.cpp) ---------------------------------- */
 
-/* Legacy .vtk (ASCII, VTK's doubles at full precision) through VTK's
+/* Legacy .vtk (binary, file version 4.2) through VTK's
  * vtkUnstructuredGridWriter: the same grid and arrays as cog_write_vtu.
- * ASCII because widely used readers (meshio up to 7.0) misread the
- * legacy binary "int" arrays as 64-bit. */
+ * Version 4.2 because widely used readers of 5.1 (meshio up to 7.0)
+ * misread its binary "int" arrays as 64-bit. */
 cog_status cog_write_vtk_legacy(cog_context *ctx, const char *path, const cog_mesh *m);
 
 #ifdef __cplusplus

@@ -1,8 +1,9 @@
 // vtk_legacy_writer.cpp: the extern "C" shim that writes a cog_mesh as a
-// legacy VTK file (.vtk, ASCII) through vtkUnstructuredGridWriter, and
-// the pieces both VTK writers share: the grid of a cog_mesh, and storing
-// what a VTK writer wrote to memory through the checked output of
-// mesh_write.c (temporary file, every write checked, rename at the end).
+// legacy VTK file (.vtk, binary, version 4.2) through
+// vtkUnstructuredGridWriter, and the pieces both VTK writers share: the
+// grid of a cog_mesh, and storing what a VTK writer wrote to memory through
+// the checked output of mesh_write.c (temporary file, every write checked,
+// rename at the end).
 //
 // The grid holds the volume cells (tetrahedra, 2D: triangles) followed by
 // the boundary facets (triangles, 2D: segments). Cell arrays:
@@ -141,9 +142,11 @@ extern "C" cog_status cog_write_vtk_legacy(cog_context *ctx, const char *path, c
         auto grid = cog_vtk_mesh_grid(m);
         vtkNew<vtkUnstructuredGridWriter> w;
         w->SetInputData(grid);
-        // ASCII: common readers (meshio up to 7.0) take the legacy binary
-        // "int" type for 64-bit integers and misread every label array.
-        w->SetFileTypeToASCII();
+        // Binary, so coordinates are exact (ASCII has 11 digits), in the
+        // 4.2 layout that every legacy reader knows: readers of 5.1
+        // (meshio up to 7.0) take its binary "int" for 64-bit integers.
+        w->SetFileTypeToBinary();
+        w->SetFileVersion(vtkDataWriter::VTK_LEGACY_READER_VERSION_4_2);
         w->SetHeader("cogmesh mesh: cell arrays label, label_beyond, face, dimension");
         w->WriteToOutputStringOn();
         st = cog_vtk_check(ctx, path, w, w->Write());

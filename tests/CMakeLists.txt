@@ -3,13 +3,15 @@
 find_path(CMOCKA_INCLUDE_DIR cmocka.h REQUIRED)
 find_library(CMOCKA_LIBRARY cmocka REQUIRED)
 
-file(GLOB COG_TESTLIB_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/testlib_*.c)
+file(GLOB COG_TESTLIB_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/testlib_*.c
+  ${CMAKE_CURRENT_SOURCE_DIR}/testlib_*.cpp)
 add_library(cogmesh-testlib STATIC ${COG_TESTLIB_SOURCES})
 target_include_directories(cogmesh-testlib PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}
   ${CMOCKA_INCLUDE_DIR} ${CMAKE_SOURCE_DIR}/src)
-target_compile_options(cogmesh-testlib PRIVATE ${COG_WARNINGS})
+target_compile_options(cogmesh-testlib PRIVATE $<$<COMPILE_LANGUAGE:C>:${COG_WARNINGS}>
+  $<$<COMPILE_LANGUAGE:CXX>:${COG_CXX_WARNINGS}>)
 target_link_libraries(cogmesh-testlib PUBLIC cogmesh-synthlib cogmesh-io cogmesh
-  TIFF::TIFF ${CMOCKA_LIBRARY} m)
+  TIFF::TIFF ${CMOCKA_LIBRARY} m PRIVATE ${VTK_LIBRARIES})
 
 file(GLOB COG_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/test_*.c)
 foreach(src ${COG_TEST_SOURCES})

@@ -25,6 +25,7 @@
 #include "synth.h"
 #include "testlib_mesh.h"
 #include "testlib_scratch.h"
+#include "testlib_vtk.h"
 
 #include <dirent.h>
 #include <errno.h>
@@ -741,6 +742,48 @@ static void check_msh_names(const char *what, const readback *r, const cog_mesh 
     }
 }
 
+/* VTK's own reader sees exactly the mesh: every coordinate bit for bit,
+ * the cells then the facets with their VTK types and vertices, every
+ * value of the four cell arrays and the face table. */
+static void check_vtk_exact(const char *path, const cog_mesh *m)
+{
+    test_vtk_grid g;
+    char err[512];
+    if (test_vtk_read(path, &g, err, sizeof err) != 0)
+        fail_msg("%s", err);
+    assert_int_equal(g.npoint, m->nvertex);
+    assert_int_equal(g.ncell, (long long)m->ncell + m->nfacet);
+    for (long long i = 0; i < 3 * g.npoint; i++)
+        if (g.xyz[i] != m->xyz[i])
+            fail_msg("%s: coordinate %lld is %.17g, the mesh has %.17g", path, i, g.xyz[i], m->xyz[i]);
+    int K = m->dim + 1, F = m->dim;
+    int cell_type = m->dim == 3 ? 10 : 5, facet_type = m->dim == 3 ? 5 : 3; /* VTK_TETRA, _TRIANGLE, _LINE */
+    if (!g.label || !g.label_beyond || !g.face || !g.dimension || g.nface_table != m->nface)
+        fail_msg("%s: a cell array or the face table is missing", path);
+    for (long long c = 0; c < g.ncell; c++) {
+        int is_cell = c < m->ncell;
+        long long f = c - m->ncell;
+        int n = is_cell ? K : F;
+        const cog_index *v = is_cell ? m->cells + (size_t)K * (size_t)c : m->facets + (size_t)F * (size_t)f;
+        if (g.type[c] != (is_cell ? cell_type : facet_type) || g.offset[c + 1] - g.offset[c] != n)
+            fail_msg("%s: cell %lld has type %d with %lld points", path, c, g.type[c], g.offset[c + 1] - g.offset[c]);
+        for (int k = 0; k < n; k++)
+            if (g.conn[g.offset[c] + k] != v[k])
+                fail_msg("%s: cell %lld point %d is %lld, the mesh has %lld", path, c, k, g.conn[g.offset[c] + k],
+                         (long long)v[k]);
+        int label = is_cell ? m->cell_label[c] : m->facet_labels[2 * f];
+        int beyond = is_cell ? m->cell_label[c] : m->facet_labels[2 * f + 1];
+        int face = is_cell ? -1 : m->facet_face[f];
+        if (g.label[c] != label || g.label_beyond[c] != beyond || g.face[c] != face ||
+            g.dimension[c] != (is_cell ? m->dim : m->dim - 1))
+            fail_msg("%s: cell %lld has arrays %d %d %d %d, the mesh %d %d %d %d", path, c, g.label[c],
+                     g.label_beyond[c], g.face[c], g.dimension[c], label, beyond, face, is_cell ? m->dim : m->dim - 1);
+    }
+    for (int i = 0; i < 2 * m->nface; i++)
+        assert_int_equal(g.face_table[i], m->face_label[i]);
+    test_vtk_grid_free(&g);
+}
+
 enum {
     J_VTU, J_VTK, J_MSH4, J_MSH4_GMSH, J_MSH2, J_MSH2_GMSH, J_MESH, J_MESH_GMSH, J_INP, J_STL, J_PLY, J_OBJ,
     J_COUNT
@@ -783,6 +826,7 @@ static void check_all_formats(const char *tag, const cog_mesh *m)
         switch (j) {
         case J_VTU:
         case J_VTK:
+            check_vtk_exact(jobs[j].path, m);
             check_counts(what, r, m, m->nvertex);
             check_cells(what, r, m, &e, key_label_value);
             check_facets(what, r, m, &e, key_face_id);
