@@ -268,8 +268,6 @@ cog_status cog_meta_header_read(cog_context *ctx, const char *path, cog_text_hea
             }
             break;
         }
-        if (st == COG_OK && strcmp(key, "DimSize") == 0 && nsize > 0 && ndims > 0 && nsize != ndims)
-            st = cog_fail(ctx, COG_ERR_FORMAT, "%s: expected %d sizes in DimSize (NDims), found %d", path, ndims, nsize);
     }
     fclose(r.f);
     if (st != COG_OK)
@@ -281,6 +279,8 @@ cog_status cog_meta_header_read(cog_context *ctx, const char *path, cog_text_hea
     if (!have_size || !have_type)
         return cog_fail(ctx, COG_ERR_FORMAT, "%s: expected DimSize and ElementType in the MetaImage header, found %s",
                         path, have_size ? "no ElementType" : "no DimSize");
+    if (ndims > 0 && nsize != ndims)
+        return cog_fail(ctx, COG_ERR_FORMAT, "%s: expected %d sizes in DimSize (NDims), found %d", path, ndims, nsize);
     if (ndims == 0)
         ndims = nsize;
     /* ElementSpacing is the grid step; ElementSize (the voxel's extent) stands in without it. */

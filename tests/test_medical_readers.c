@@ -427,7 +427,9 @@ static void test_thresholds_integer(void **state)
         g->labels[i] = (int32_t)v[i];
     }
     g->type = COG_SAMPLE_I16;
-    const double t[3] = {-500, 0, 500};
+    /* Thresholds at values that occur: the centre's (bone) and the corner's (air) plus one. */
+    const double t[3] = {-999, 0, v[(size_t)g->nx * (g->ny * (g->nz / 2) + g->ny / 2) + g->nx / 2]};
+    assert_true(t[2] > 500);
     static const char *const files[] = {"hu.nii", "hu.mha", "hu.nrrd", "hu.inr.gz", "hu.tif", "hu.raw"};
     for (size_t f = 0; f < sizeof files / sizeof files[0]; f++) {
         test_scratch_path(files[f], path, sizeof path);
@@ -463,6 +465,22 @@ static void test_thresholds_integer(void **state)
         assert_int_equal(r->nlabel, 4);
         cog_labelgrid_free(r);
     }
+    /* A folder of 16-bit PNG slices (unsigned: air shifted to 0). */
+    for (size_t i = 0; i < n; i++) {
+        v[i] += 1000;
+        g->labels[i] += 1000;
+    }
+    test_scratch_path("hu_png", path, sizeof path);
+    assert_int_equal(cog_write_slice_folder(NULL, path, "png", g, COG_SAMPLE_U16, 0), COG_OK);
+    cog_read_options ro;
+    cog_read_options_init(&ro);
+    const double tp[3] = {500, 1000, 1500};
+    ro.nthreshold = 3;
+    memcpy(ro.threshold, tp, sizeof tp);
+    cog_labelgrid *r = read_ok(path, &ro);
+    check_classes(path, r, v, tp, 3);
+    assert_int_equal(r->nlabel, 4);
+    cog_labelgrid_free(r);
     free(v);
     cog_labelgrid_free(g);
 }
@@ -487,7 +505,8 @@ static void test_threshold_options(void **state)
 {
     (void)state;
     char path[4096];
-    cog_labelgrid *g = make_grid("sphere", 10, 10, 10, COG_SAMPLE_U8, 1);
+    cog_labelgrid *g = make_grid("shells", 24, 22, 12, COG_SAMPLE_U8, 1);
+    assert_int_equal(g->nlabel, 4);
     test_scratch_path("t.nii", path, sizeof path);
     cog_volume_write_options o;
     cog_volume_write_options_init(&o);
@@ -504,12 +523,21 @@ static void test_threshold_options(void **state)
     expect_fail(path, &ro, COG_ERR_ARG, "finite");
     ro.nthreshold = COG_READ_MAX_THRESHOLDS + 1;
     expect_fail(path, &ro, COG_ERR_ARG, "thresholds: expected 0 to");
-    /* A threshold on labels: 0 below, 1 at or above. */
+    /* Thresholds equal to values present: a value at a threshold is above it. */
     ro.nthreshold = 1;
     ro.threshold[0] = 1;
     cog_labelgrid *r = read_ok(path, &ro);
     for (size_t i = 0; i < cog_labelgrid_voxels(g); i++)
         assert_int_equal(r->labels[i], g->labels[i] >= 1);
+    assert_int_equal(r->nlabel, 2);
+    cog_labelgrid_free(r);
+    ro.nthreshold = 2;
+    ro.threshold[0] = 1;
+    ro.threshold[1] = 3;
+    r = read_ok(path, &ro);
+    for (size_t i = 0; i < cog_labelgrid_voxels(g); i++)
+        assert_int_equal(r->labels[i], (g->labels[i] >= 1) + (g->labels[i] >= 3));
+    assert_int_equal(r->nlabel, 3);
     cog_labelgrid_free(r);
     /* Colour images have no intensity to threshold. */
     uint8_t rgb[3 * 64];
@@ -723,6 +751,7 @@ static void test_bad_inputs(void **state)
         {"ObjectType = Image", "ObjectType = Tube", "expected ObjectType = Image", COG_ERR_FORMAT},
         {"ElementDataFile = LOCAL", "ElementDataFile = LIST", "found a list of slices", COG_ERR_FORMAT},
         {"NDims = 3", "NDims = 4", "expected NDims = 2 or 3", COG_ERR_FORMAT},
+        {"NDims = 3", "NDims = 2", "expected 2 sizes in DimSize (NDims), found 3", COG_ERR_FORMAT},
     };
     for (size_t m = 0; m < sizeof meta / sizeof meta[0]; m++) {
         test_scratch_path("bad.mha", bad, sizeof bad);
