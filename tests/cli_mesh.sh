@@ -30,6 +30,15 @@ grep -q '"non_delaunay_facets": 0' "$dir/sphere.json" && ok || bad "stats: not D
 "$bin/cogmesh" "$dir/in/profile.png" --palette "$dir/in/profile.png.palette" -o "$dir/profile.vtu" -q \
   && [ -s "$dir/profile.vtu" ] && ok || bad "2D profile failed"
 
+# Every format by extension, and by --format in a batch.
+for ext in vtk msh mesh inp stl ply obj; do
+  "$bin/cogmesh" "$dir/in/sphere.tif" -o "$dir/fmt.$ext" -q && [ -s "$dir/fmt.$ext" ] && ok || bad "cannot write .$ext"
+done
+"$bin/cogmesh" "$dir/in/profile.png" --palette "$dir/in/profile.png.palette" -o "$dir/profile.svg" -q \
+  && grep -q "<svg" "$dir/profile.svg" && ok || bad "cannot write the 2D profile as SVG"
+"$bin/cogmesh" -o "$dir/m2/" "$dir/in/sphere.tif" --format msh2 -q && head -3 "$dir/m2/sphere.msh" | grep -q "^2.2" \
+  && ok || bad "--format msh2 in a batch"
+
 # Batch with a broken file: the others convert, exit 1, summary names it.
 "$bin/cogmesh" -o "$dir/out/" "$dir/in/sphere.tif" "$dir/in/broken.tif" "$dir/in/shells.tif" > "$dir/batch.txt" 2>/dev/null
 [ $? = 1 ] && ok || bad "batch with a broken file did not exit 1"
@@ -71,8 +80,11 @@ expect_fail() {   # code fragment args...
   if [ "$(printf '%s\n' "$err" | wc -l)" != 1 ]; then bad "cogmesh $*: expected one line, found: $err"; return; fi
   case "$err" in "cogmesh: "*"$frag"*) ok ;; *) bad "cogmesh $*: message '$err' lacks '$frag'" ;; esac
 }
-expect_fail 1 "expected an output other than the input" "$dir/in/sphere.tif" -o "$dir/in/sphere.tif"
-expect_fail 1 "expected an output ending in .vtu" "$dir/in/sphere.tif" -o "$dir/sphere.xyz"
+expect_fail 2 "expected an output other than the input" "$dir/in/sphere.tif" -o "$dir/in/sphere.tif"
+expect_fail 2 "expected an output ending in .vtu, .vtk, .msh" "$dir/in/sphere.tif" -o "$dir/sphere.xyz"
+expect_fail 2 "--format: expected vtu, vtk" "$dir/in/sphere.tif" -o "$dir/sphere.vtu" --format off
+expect_fail 1 "expected a 2D input for an SVG picture" "$dir/in/sphere.tif" -o "$dir/sphere.svg"
+expect_fail 1 "expected a 3D input for stl" "$dir/in/profile.png" --palette "$dir/in/profile.png.palette" -o "$dir/p.stl"
 expect_fail 2 "--shard: expected K/N" "$dir/in/sphere.tif" -o "$dir/x/" --shard 3/2
 expect_fail 2 "--shard: expected K/N" "$dir/in/sphere.tif" -o "$dir/x/" --shard 0/2
 expect_fail 2 "--jobs: expected 1 positive integers" "$dir/in/sphere.tif" -o "$dir/x/" --jobs 0

@@ -172,6 +172,26 @@ bad:
     return false;
 }
 
+/* Refuses an output that is the input (or the same file by another name). */
+static bool same_file(const char *a, const char *b)
+{
+    if (strcmp(a, b) == 0)
+        return true;
+    struct stat sa, sb;
+    return stat(a, &sa) == 0 && stat(b, &sb) == 0 && sa.st_dev == sb.st_dev && sa.st_ino == sb.st_ino;
+}
+
+static const char *const known_formats[] = {"vtu", "vtk", "msh", "msh4", "msh2", "mesh",
+                                            "inp", "stl", "ply", "obj", "svg"};
+
+static bool known_format(const char *f)
+{
+    for (size_t i = 0; i < sizeof known_formats / sizeof known_formats[0]; i++)
+        if (strcasecmp(f, known_formats[i]) == 0)
+            return true;
+    return false;
+}
+
 static const char *value_of(int argc, char **argv, int *i)
 {
     if (*i + 1 >= argc) {
@@ -309,16 +329,26 @@ static int parse(int argc, char **argv, mesh_args *a)
         cli_error("%s: expected different files for --stats and -o, found the same", a->stats);
         return COG_EXIT_USAGE;
     }
+    if (a->format && !known_format(a->format)) {
+        cli_error("--format: expected vtu, vtk, msh (msh4), msh2, mesh, inp, stl, ply, obj or svg, found \"%s\"",
+                  a->format);
+        return COG_EXIT_USAGE;
+    }
+    size_t ol = strlen(a->output);
+    bool dir_output = a->ninput > 1 || a->list || (ol && a->output[ol - 1] == '/');
+    struct stat sb;
+    dir_output |= stat(a->output, &sb) == 0 && S_ISDIR(sb.st_mode);
+    if (!dir_output && (same_file(a->inputs[0], a->output) || (a->stats && same_file(a->inputs[0], a->stats)))) {
+        cli_error("%s: expected an output other than the input, found the input itself", a->output);
+        return COG_EXIT_USAGE;
+    }
+    if (!dir_output && !a->format && !cog_mesh_format_of_path(a->output)) {
+        cli_error("%s: expected an output ending in .vtu, .vtk, .msh, .mesh, .inp, .stl, .ply, .obj or .svg "
+                  "(or --format F), found another extension",
+                  a->output);
+        return COG_EXIT_USAGE;
+    }
     return COG_EXIT_OK;
-}
-
-/* Refuses an output that is the input (or the same file by another name). */
-static bool same_file(const char *a, const char *b)
-{
-    if (strcmp(a, b) == 0)
-        return true;
-    struct stat sa, sb;
-    return stat(a, &sa) == 0 && stat(b, &sb) == 0 && sa.st_dev == sb.st_dev && sa.st_ino == sb.st_ino;
 }
 
 static void print_report(const char *input, const char *output, const cog_labelgrid *g, const cog_mesh *m)
@@ -479,14 +509,29 @@ typedef struct job_result {
     double seconds;
 } job_result;
 
-static cog_status write_output(cog_context *ctx, const char *path, const cog_mesh *m, const char *format)
+/* The format an output gets, or NULL (unknown). */
+static const char *output_format(const mesh_args *a, const char *output)
 {
-    const char *dot = strrchr(path, '.');
-    bool vtu = format ? strcmp(format, "vtu") == 0 : dot && strcasecmp(dot, ".vtu") == 0;
-    if (!vtu)
-        return cog_fail(ctx, COG_ERR_ARG, "%s: expected an output ending in .vtu (--format vtu), found %s", path,
-                        format ? format : (dot ? dot : "no extension"));
-    return cog_write_vtu(ctx, path, m);
+    return a->format ? a->format : cog_mesh_format_of_path(output);
+}
+
+/* Formats that cannot hold a mesh of this dimension, found before meshing. */
+static cog_status check_dimension(cog_context *ctx, const char *output, const char *format, int dim)
+{
+    bool surface = strcasecmp(format, "stl") == 0 || strcasecmp(format, "ply") == 0 || strcasecmp(format, "obj") == 0;
+    if (dim == 3 && strcasecmp(format, "svg") == 0)
+        return cog_fail(ctx, COG_ERR_ARG, "%s: expected a 2D input for an SVG picture, found a 3D volume", output);
+    if (dim == 2 && surface)
+        return cog_fail(ctx, COG_ERR_ARG, "%s: expected a 3D input for %s interface surfaces, found a 2D image",
+                        output, format);
+    return COG_OK;
+}
+
+static cog_status write_output(cog_context *ctx, const char *path, const cog_mesh *m, const char *format,
+                               const cog_palette *pal)
+{
+    cog_mesh_write_options wo = {.palette = pal};
+    return cog_write_mesh_opt(ctx, path, m, format, &wo);
 }
 
 /* Reads, meshes, writes input to output (and stats). With report, the
@@ -516,6 +561,12 @@ static void convert_one(const mesh_args *a, const char *input, const char *outpu
     }
     cog_status st = cog_read_labels(&ctx, input, &a->in.read, &g);
     double read_s = cli_now() - t0;
+    const char *format = output_format(a, output);
+    if (st == COG_OK)
+        st = check_dimension(&ctx, output, format, g->nz == 1 ? 2 : 3);
+    cog_palette pal = {0};
+    if (st == COG_OK && a->in.read.palette_path && strcasecmp(format, "svg") == 0)
+        st = cog_palette_read(&ctx, a->in.read.palette_path, &pal);
     if (st == COG_OK && (g->nx < 2 || g->ny < 2))
         st = cog_fail(&ctx, COG_ERR_FORMAT, "%s: expected at least 2 voxels along x and y, found %d x %d", input,
                       (int)g->nx, (int)g->ny);
@@ -531,7 +582,7 @@ static void convert_one(const mesh_args *a, const char *input, const char *outpu
     }
     if (st == COG_OK || st == COG_PARTIAL) {
         double t1 = cli_now();
-        st = write_output(&ctx, output, m, a->format);
+        st = write_output(&ctx, output, m, format, pal.n ? &pal : NULL);
         double write_s = cli_now() - t1;
         if (st == COG_OK && stats && (st = write_stats(&ctx, stats, input, output, g, m, read_s, write_s)) != COG_OK)
             remove(output);
@@ -549,6 +600,7 @@ static void convert_one(const mesh_args *a, const char *input, const char *outpu
             print_report(input, output, g, m);
     }
     r->seconds = cli_now() - t0;
+    cog_palette_free(&pal);
     cog_mesh_free(m);
     cog_geometry_free(geo);
     cog_labelgrid_free(g);
@@ -595,7 +647,7 @@ static const char *format_extension(const char *format)
 {
     if (!format)
         return "vtu";
-    if (strcmp(format, "msh2") == 0 || strcmp(format, "msh4") == 0)
+    if (strcasecmp(format, "msh2") == 0 || strcasecmp(format, "msh4") == 0)
         return "msh";
     return format;
 }
