@@ -40,6 +40,7 @@ cog_status cog_dt2_create(cog_context *ctx, cog_dt2 **out)
         return st;
     dt->free_head = COG_NONE;
     dt->last = COG_NONE;
+    dt->integral = true;
     dt->rng = 0x2545f4914f6cdd1dull;
     *out = dt;
     return COG_OK;
@@ -200,7 +201,7 @@ static inline cog_index uid(const cog_dt2 *dt, cog_index v)
 static inline int incircle_rec(const cog_dt2 *dt, const cog_index *r, const double *p, cog_index pv)
 {
     const double *a = P(dt, r[0]), *b = P(dt, r[1]), *c = P(dt, r[2]);
-    int s = cog_incircle_inline(a, b, c, p);
+    int s = dt->integral ? cog_incircle_lattice(a, b, c, p) : cog_incircle_inline(a, b, c, p);
     if (s != 0)
         return s;
     return cog_incircle_sos_tie(a, b, c, p, uid(dt, r[0]), uid(dt, r[1]), uid(dt, r[2]), uid(dt, pv));
@@ -212,7 +213,8 @@ static inline bool in_conflict(const cog_dt2 *dt, const cog_index *r, const doub
     if (rec_finite(r))
         return incircle_rec(dt, r, p, pv) > 0;
     int k = infinite_at(r);
-    int o = cog_orient2d_inline(P(dt, r[next3(k)]), P(dt, r[prev3(k)]), p);
+    int o = dt->integral ? cog_orient2d_lattice(P(dt, r[next3(k)]), P(dt, r[prev3(k)]), p)
+                         : cog_orient2d_inline(P(dt, r[next3(k)]), P(dt, r[prev3(k)]), p);
     if (o != 0)
         return o > 0;
     return incircle_rec(dt, REC(dt, r[3 + k] / 3), p, pv) > 0;
@@ -241,6 +243,7 @@ static cog_index locate(cog_dt2 *dt, const double *p, cog_index c)
 {
     cog_index prev = COG_NONE;
     uint64_t rng = dt->rng;
+    const bool integral = dt->integral;
     for (;;) {
         const cog_index *r = REC(dt, c);
         if (!rec_finite(r))
@@ -256,7 +259,9 @@ static cog_index locate(cog_dt2 *dt, const double *p, cog_index c)
             cog_index n = r[3 + j] / 3;
             if (n == prev)
                 continue;
-            if (cog_orient2d_inline(q[next3(j)], q[prev3(j)], p) < 0) {
+            int o = integral ? cog_orient2d_lattice(q[next3(j)], q[prev3(j)], p)
+                             : cog_orient2d_inline(q[next3(j)], q[prev3(j)], p);
+            if (o < 0) {
                 next = n;
                 break;
             }
@@ -507,6 +512,9 @@ cog_status cog_dt2_insert(cog_context *ctx, cog_dt2 *dt, size_t n, const double 
     cog_status st = cog_dt2_reserve(ctx, dt, n);
     if (st)
         return st;
+    bool integral = dt->integral;
+    for (size_t i = 0; i < 2 * n && integral; i++)
+        integral = fabs(xy[i]) < 0x1p51 && xy[i] == (double)(int64_t)xy[i];
     bool renumber = renumber_call(dt, n, hint);
     cog_index *order = cog_alloc_array(ctx, n, sizeof(cog_index), false, "Delaunay insertion order", &st);
     if (!order)
@@ -546,6 +554,7 @@ cog_status cog_dt2_insert(cog_context *ctx, cog_dt2 *dt, size_t n, const double 
         dt->vdup[first + i] = (cog_index)(first + i);
     }
     cog_index dup0 = dt->nduplicate;
+    dt->integral = integral;
     size_t skip[3] = {n, n, n};
     if (dt->nlive == 0) {
         if ((st = find_first(ctx, dt, order, n, skip)) ||

@@ -288,6 +288,7 @@ cog_status cog_dt3_create(cog_context *ctx, cog_dt3 **out)
         return st;
     dt->free_head = COG_NONE;
     dt->last = COG_NONE;
+    dt->integral = true;
     dt->rng = 0x2545f4914f6cdd1dull;
     *out = dt;
     return COG_OK;
@@ -458,7 +459,7 @@ static inline cog_index uid(const cog_dt3 *dt, cog_index v)
 static inline int insphere_rec(const cog_dt3 *dt, const cog_index *r, const double *p, cog_index pv)
 {
     const double *a = P(dt, r[0]), *b = P(dt, r[1]), *c = P(dt, r[2]), *d = P(dt, r[3]);
-    int s = cog_insphere_inline(a, b, c, d, p);
+    int s = dt->integral ? cog_insphere_lattice(a, b, c, d, p) : cog_insphere_inline(a, b, c, d, p);
     if (s != 0)
         return s;
     return cog_insphere_sos_tie(a, b, c, d, p, uid(dt, r[0]), uid(dt, r[1]), uid(dt, r[2]),
@@ -474,7 +475,8 @@ static inline bool in_conflict(const cog_dt3 *dt, const cog_index *r, const doub
     const double *q[4];
     for (int i = 0; i < 4; i++)
         q[i] = i == k ? p : P(dt, r[i]);
-    int o = cog_orient3d_inline(q[0], q[1], q[2], q[3]);
+    int o = dt->integral ? cog_orient3d_lattice(q[0], q[1], q[2], q[3])
+                         : cog_orient3d_inline(q[0], q[1], q[2], q[3]);
     if (o != 0)
         return o > 0;
     return insphere_rec(dt, REC(dt, r[4 + k] >> 2), p, pv) > 0;
@@ -510,6 +512,7 @@ static cog_index locate(cog_dt3 *dt, const double *p, cog_index c)
 {
     cog_index prev = COG_NONE;
     uint64_t rng = dt->rng;
+    const bool integral = dt->integral;
     for (;;) {
         const cog_index *r = REC(dt, c);
         if (!rec_finite(r))
@@ -526,7 +529,9 @@ static cog_index locate(cog_dt3 *dt, const double *p, cog_index c)
             if (n == prev)
                 continue;
             const int *f = facet3[j];
-            if (cog_orient3d_inline(q[f[0]], q[f[1]], q[f[2]], p) < 0) {
+            int o = integral ? cog_orient3d_lattice(q[f[0]], q[f[1]], q[f[2]], p)
+                             : cog_orient3d_inline(q[f[0]], q[f[1]], q[f[2]], p);
+            if (o < 0) {
                 next = n;
                 break;
             }
@@ -837,6 +842,9 @@ cog_status cog_dt3_insert(cog_context *ctx, cog_dt3 *dt, size_t n, const double 
     cog_status st = cog_dt3_reserve(ctx, dt, n);
     if (st)
         return st;
+    bool integral = dt->integral;
+    for (size_t i = 0; i < 3 * n && integral; i++)
+        integral = fabs(xyz[i]) < 0x1p51 && xyz[i] == (double)(int64_t)xyz[i];
     bool renumber = renumber_call(dt, n, hint);
     /* order[i]: the vertex inserted i-th (internal numbers if renumbered);
      * map[i]: the call's point behind internal vertex first + i. */
@@ -878,6 +886,7 @@ cog_status cog_dt3_insert(cog_context *ctx, cog_dt3 *dt, size_t n, const double 
         dt->vdup[first + i] = (cog_index)(first + i);
     }
     cog_index dup0 = dt->nduplicate;
+    dt->integral = integral;
     size_t skip[4] = {n, n, n, n};
     if (dt->nlive == 0) {
         if ((st = find_first(ctx, dt, order, n, skip)) ||

@@ -101,6 +101,9 @@ typedef struct cog_dt3 {
      * call's point imap[i] (user vertex ifirst + imap[i]); NULL otherwise. */
     const cog_index *imap;
     cog_index ifirst;
+    /* All coordinates so far are integers below 2^51 in magnitude: the
+     * predicates' lattice forms apply. */
+    bool integral;
     cog_dt_scratch s;
 } cog_dt3;
 
@@ -177,6 +180,9 @@ typedef struct cog_dt2 {
     uint64_t rng;
     const cog_index *imap;
     cog_index ifirst;
+    /* All coordinates so far are integers below 2^51 in magnitude: the
+     * predicates' lattice forms apply. */
+    bool integral;
     cog_dt_scratch s;
 } cog_dt2;
 

@@ -353,10 +353,14 @@ static int insphere_exact_tr(const double *a, const double *b, const double *c, 
  * are far faster than expansions, and they are the lattice case. */
 static bool small_integers(const double *v, int n, double lim)
 {
-    for (int i = 0; i < n; i++)
-        if (!(fabs(v[i]) <= lim) || v[i] != (double)(int64_t)v[i])
-            return false;
-    return true;
+    int ok = 1;
+    for (int i = 0; i < n; i++) {
+        double x = v[i];
+        int in = fabs(x) <= lim;
+        double y = in ? x : 0.0;
+        ok &= in & (y == (double)(int64_t)y);
+    }
+    return ok;
 }
 
 static i128 det3_int(const int64_t *p, const int64_t *q, const int64_t *r)
@@ -587,18 +591,22 @@ int cog_insphere_adapt(const double *a, const double *b, const double *c, const 
 /* ------------------------------------------------------------------------ */
 /* Symbolic perturbation.                                                   */
 
-/* Positions 0..n-1 ordered by decreasing index (n <= 5, insertion sort). */
+/* Positions 0..n-1 ordered by decreasing index (n <= 5, distinct indices):
+ * each position's rank is counted and scattered, which needs no branch
+ * (an insertion sort's branches are coin tosses here). */
 static void order_by_index(const cog_index *idx, int n, int *ord)
 {
     for (int i = 0; i < n; i++) {
-        int j = i;
-        while (j > 0 && idx[ord[j - 1]] < idx[i]) {
-            ord[j] = ord[j - 1];
-            j--;
-        }
-        ord[j] = i;
+        int rank = 0;
+        for (int j = 0; j < n; j++)
+            rank += idx[j] > idx[i];
+        ord[rank] = i;
     }
 }
+
+/* The positions other than k, in order. */
+static const int others4[4][3] = {{1, 2, 3}, {0, 2, 3}, {0, 1, 3}, {0, 1, 2}};
+static const int others5[5][4] = {{1, 2, 3, 4}, {0, 2, 3, 4}, {0, 1, 3, 4}, {0, 1, 2, 4}, {0, 1, 2, 3}};
 
 int cog_incircle_sos(const double *a, const double *b, const double *c, const double *d,
                      cog_index ia, cog_index ib, cog_index ic, cog_index id)
@@ -615,13 +623,9 @@ int cog_incircle_sos_tie(const double *a, const double *b, const double *c, cons
     order_by_index(idx, 4, ord);
     for (int r = 0; r < 4; r++) {
         int k = ord[r];
-        const double *q[3];
-        int nq = 0;
-        for (int i = 0; i < 4; i++)
-            if (i != k)
-                q[nq++] = p[i];
+        const int *q = others4[k];
         /* d(incircle)/d(lift_k) = (-1)^k orient2d(others). */
-        int o = cog_orient2d(q[0], q[1], q[2]);
+        int o = cog_orient2d_inline(p[q[0]], p[q[1]], p[q[2]]);
         if (o != 0)
             return (k & 1) ? -o : o;
     }
@@ -645,13 +649,9 @@ int cog_insphere_sos_tie(const double *a, const double *b, const double *c, cons
     order_by_index(idx, 5, ord);
     for (int r = 0; r < 5; r++) {
         int k = ord[r];
-        const double *q[4];
-        int nq = 0;
-        for (int i = 0; i < 5; i++)
-            if (i != k)
-                q[nq++] = p[i];
+        const int *q = others5[k];
         /* d(insphere)/d(lift_k) = (-1)^(k+1) orient3d(others). */
-        int o = cog_orient3d(q[0], q[1], q[2], q[3]);
+        int o = cog_orient3d_inline(p[q[0]], p[q[1]], p[q[2]], p[q[3]]);
         if (o != 0)
             return (k & 1) ? o : -o;
     }

@@ -87,6 +87,12 @@ static inline double cog_pred_abs(double x)
     return fabs(x);
 }
 
+/* The larger of two numbers that are not NaN (one instruction, unlike fmax). */
+static inline double cog_pred_max(double x, double y)
+{
+    return x > y ? x : y;
+}
+
 static inline int cog_orient2d_inline(const double *a, const double *b, const double *c)
 {
     double acx = a[0] - c[0], bcx = b[0] - c[0];
@@ -196,6 +202,79 @@ static inline int cog_incircle_sos_inline(const double *a, const double *b, cons
 {
     int s = cog_incircle_inline(a, b, c, d);
     return s != 0 ? s : cog_incircle_sos_tie(a, b, c, d, ia, ib, ic, id);
+}
+
+/* Lattice forms, for points whose coordinates are all integers of
+ * magnitude below 2^51 (so that every coordinate difference is exact).
+ * When the differences are at most 2^9 (insphere), 2^16 (orient3d), 2^12
+ * (incircle) or 2^25 (orient2d) in magnitude, every product and sum of the
+ * double evaluation is an integer below 2^53, so the determinant is exact
+ * and no filter is needed; otherwise they defer to the general forms. */
+static inline int cog_orient3d_lattice(const double *a, const double *b, const double *c,
+                                       const double *d)
+{
+    double adx = a[0] - d[0], bdx = b[0] - d[0], cdx = c[0] - d[0];
+    double ady = a[1] - d[1], bdy = b[1] - d[1], cdy = c[1] - d[1];
+    double adz = a[2] - d[2], bdz = b[2] - d[2], cdz = c[2] - d[2];
+    double m = cog_pred_max(cog_pred_max(cog_pred_max(fabs(adx), fabs(bdx)), cog_pred_max(fabs(cdx), fabs(ady))),
+                    cog_pred_max(cog_pred_max(fabs(bdy), fabs(cdy)), cog_pred_max(cog_pred_max(fabs(adz), fabs(bdz)), fabs(cdz))));
+    if (m > 65536.0)
+        return cog_orient3d_inline(a, b, c, d);
+    double det = adz * (bdx * cdy - cdx * bdy) + bdz * (cdx * ady - adx * cdy) +
+                 cdz * (adx * bdy - bdx * ady);
+    return (det < 0.0) - (det > 0.0);
+}
+
+static inline int cog_insphere_lattice(const double *a, const double *b, const double *c,
+                                       const double *d, const double *e)
+{
+    double aex = a[0] - e[0], bex = b[0] - e[0], cex = c[0] - e[0], dex = d[0] - e[0];
+    double aey = a[1] - e[1], bey = b[1] - e[1], cey = c[1] - e[1], dey = d[1] - e[1];
+    double aez = a[2] - e[2], bez = b[2] - e[2], cez = c[2] - e[2], dez = d[2] - e[2];
+    double mx = cog_pred_max(cog_pred_max(fabs(aex), fabs(bex)), cog_pred_max(fabs(cex), fabs(dex)));
+    double my = cog_pred_max(cog_pred_max(fabs(aey), fabs(bey)), cog_pred_max(fabs(cey), fabs(dey)));
+    double mz = cog_pred_max(cog_pred_max(fabs(aez), fabs(bez)), cog_pred_max(fabs(cez), fabs(dez)));
+    if (cog_pred_max(cog_pred_max(mx, my), mz) > 512.0)
+        return cog_insphere_inline(a, b, c, d, e);
+    double ab = aex * bey - bex * aey, bc = bex * cey - cex * bey;
+    double cd = cex * dey - dex * cey, da = dex * aey - aex * dey;
+    double ac = aex * cey - cex * aey, bd = bex * dey - dex * bey;
+    double abc = aez * bc - bez * ac + cez * ab;
+    double bcd = bez * cd - cez * bd + dez * bc;
+    double cda = cez * da + dez * ac + aez * cd;
+    double dab = dez * ab + aez * bd + bez * da;
+    double alift = aex * aex + aey * aey + aez * aez;
+    double blift = bex * bex + bey * bey + bez * bez;
+    double clift = cex * cex + cey * cey + cez * cez;
+    double dlift = dex * dex + dey * dey + dez * dez;
+    double det = (dlift * abc - clift * dab) + (blift * cda - alift * bcd);
+    return (det < 0.0) - (det > 0.0);
+}
+
+static inline int cog_orient2d_lattice(const double *a, const double *b, const double *c)
+{
+    double acx = a[0] - c[0], bcx = b[0] - c[0];
+    double acy = a[1] - c[1], bcy = b[1] - c[1];
+    if (cog_pred_max(cog_pred_max(fabs(acx), fabs(bcx)), cog_pred_max(fabs(acy), fabs(bcy))) > 33554432.0)
+        return cog_orient2d_inline(a, b, c);
+    double det = acx * bcy - acy * bcx;
+    return (det > 0.0) - (det < 0.0);
+}
+
+static inline int cog_incircle_lattice(const double *a, const double *b, const double *c,
+                                       const double *d)
+{
+    double adx = a[0] - d[0], bdx = b[0] - d[0], cdx = c[0] - d[0];
+    double ady = a[1] - d[1], bdy = b[1] - d[1], cdy = c[1] - d[1];
+    if (cog_pred_max(cog_pred_max(cog_pred_max(fabs(adx), fabs(bdx)), fabs(cdx)), cog_pred_max(cog_pred_max(fabs(ady), fabs(bdy)), fabs(cdy))) >
+        4096.0)
+        return cog_incircle_inline(a, b, c, d);
+    double alift = adx * adx + ady * ady;
+    double blift = bdx * bdx + bdy * bdy;
+    double clift = cdx * cdx + cdy * cdy;
+    double det = alift * (bdx * cdy - cdx * bdy) + blift * (cdx * ady - adx * cdy) +
+                 clift * (adx * bdy - bdx * ady);
+    return (det > 0.0) - (det < 0.0);
 }
 
 /* The exact evaluations without the filter, on the raw coordinates (no

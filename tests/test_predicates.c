@@ -4,7 +4,8 @@
  * an exact integer reference (__int128) on random inputs, on constructed
  * ties (lattice points: cospherical cube corners, collinear, coplanar), on
  * points one ulp apart, and on exact ties whose coordinate differences are
- * not representable (the raw exact path).
+ * not representable (the raw exact path); the lattice forms on integer
+ * points near and far from the origin, inside and beyond their exact range.
  */
 #include <stdarg.h>
 #include <stddef.h>
@@ -146,6 +147,42 @@ static void to_double(const int64_t *p, double *q, int dim)
 }
 
 /* ------------------------------------------------------------------------ */
+
+/* The lattice forms (integer coordinates, exact double evaluation for
+ * small differences, the general path beyond) against the reference: small
+ * lattices full of ties, far from the origin, and differences around the
+ * limits of the exact range. */
+static void check_lattice(int64_t base, int64_t range, int rounds)
+{
+    for (int r = 0; r < rounds; r++) {
+        int64_t p[5][3];
+        double q[5][3];
+        for (int i = 0; i < 5; i++) {
+            for (int k = 0; k < 3; k++)
+                p[i][k] = base + irand(range);
+            to_double(p[i], q[i], 3);
+        }
+        assert_int_equal(cog_orient3d_lattice(q[0], q[1], q[2], q[3]),
+                         ref_orient3d(p[0], p[1], p[2], p[3]));
+        assert_int_equal(cog_insphere_lattice(q[0], q[1], q[2], q[3], q[4]),
+                         ref_insphere(p[0], p[1], p[2], p[3], p[4]));
+        assert_int_equal(cog_orient2d_lattice(q[0], q[1], q[2]), ref_orient2d(p[0], p[1], p[2]));
+        assert_int_equal(cog_incircle_lattice(q[0], q[1], q[2], q[3]),
+                         ref_incircle(p[0], p[1], p[2], p[3]));
+    }
+}
+
+static void test_lattice_forms(void **state)
+{
+    (void)state;
+    check_lattice(0, 1, 20000);
+    check_lattice(0, 3, 20000);
+    check_lattice((int64_t)1 << 40, 2, 20000);
+    check_lattice(-((int64_t)1 << 45), 256, 20000); /* differences up to 512 */
+    check_lattice(0, 300, 20000);                   /* some beyond 512: general path */
+    check_lattice(12345, 1 << 15, 20000);           /* orient3d up to 2^16 */
+    check_lattice(0, 1 << 20, 20000);
+}
 
 static void test_conventions(void **state)
 {
@@ -424,6 +461,7 @@ int main(void)
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_conventions),
         cmocka_unit_test(test_random_integer),
+        cmocka_unit_test(test_lattice_forms),
         cmocka_unit_test(test_ulp_apart),
         cmocka_unit_test(test_inexact_differences),
         cmocka_unit_test(test_insphere_sos),
