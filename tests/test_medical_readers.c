@@ -220,6 +220,12 @@ static void test_orientation(void **state)
     static const char *const files[] = {"o.nii", "o.nii.gz", "o.mha", "o.nrrd"};
     char path[4096];
     cog_labelgrid *g = make_grid("touching", 21, 16, 11, COG_SAMPLE_U8, 1);
+    /* Labels without any mirror symmetry, so that every lost flip shows. */
+    for (int32_t k = 0; k < g->nz; k++)
+        for (int32_t j = 0; j < g->ny; j++)
+            for (int32_t i = 0; i < g->nx; i++)
+                g->labels[i + g->nx * (j + g->ny * k)] = (i + 3 * j + 7 * k + i * j * k) % 13;
+    assert_int_equal(cog_labelgrid_analyze(NULL, g), COG_OK);
     int cases = 0;
     for (size_t a = 0; a < sizeof axes / sizeof axes[0]; a++) {
         for (size_t f = 0; f < sizeof files / sizeof files[0]; f++) {
