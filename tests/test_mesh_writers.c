@@ -1175,6 +1175,25 @@ static void test_deterministic(void **state)
     assert_no_partial();
 }
 
+/* A crashed earlier run may have left temporary files in the persistent
+ * scratch folder; start from none so that assert_no_partial judges this run. */
+static int setup(void **state)
+{
+    (void)state;
+    DIR *d = opendir(test_scratch_dir());
+    if (!d)
+        return -1;
+    struct dirent *de;
+    char path[8192];
+    while ((de = readdir(d)))
+        if (strstr(de->d_name, ".part")) {
+            snprintf(path, sizeof path, "%s/%s", test_scratch_dir(), de->d_name);
+            remove(path);
+        }
+    closedir(d);
+    return 0;
+}
+
 static int teardown(void **state)
 {
     (void)state;
@@ -1196,5 +1215,5 @@ int main(void)
         cmocka_unit_test(test_size_limit),
         cmocka_unit_test(test_deterministic),
     };
-    return cmocka_run_group_tests(tests, NULL, teardown);
+    return cmocka_run_group_tests(tests, setup, teardown);
 }
