@@ -6,6 +6,8 @@
  * trips doubles exactly, and the names of labels and faces (DESIGN.md,
  * "Outputs": every format keeps labels and face ids).
  */
+/* O_TMPFILE and linkat are Linux extensions. */
+#define _GNU_SOURCE
 #include "mesh_write_private.h"
 
 #include "cogmesh_io.h"
@@ -18,6 +20,7 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <fcntl.h>
 #include <strings.h>
 #include <unistd.h>
 
@@ -41,6 +44,27 @@ static void out_flush(cog_out *o)
     o->len = 0;
 }
 
+/* An unnamed file in the folder of path (Linux O_TMPFILE): a run killed
+ * while writing leaves nothing at all behind, not even a temporary name.
+ * Returns -1 where the file system cannot do it. */
+static int open_anonymous(const char *path)
+{
+#ifdef O_TMPFILE
+    char dir[4096];
+    const char *slash = strrchr(path, '/');
+    if (!slash)
+        snprintf(dir, sizeof dir, ".");
+    else if (slash == path)
+        snprintf(dir, sizeof dir, "/");
+    else
+        snprintf(dir, sizeof dir, "%.*s", (int)(slash - path), path);
+    return open(dir, O_TMPFILE | O_WRONLY | O_CLOEXEC, 0666);
+#else
+    (void)path;
+    return -1;
+#endif
+}
+
 cog_status cog_out_open(cog_context *ctx, const char *path, cog_out *o)
 {
     o->ctx = ctx;
@@ -48,6 +72,22 @@ cog_status cog_out_open(cog_context *ctx, const char *path, cog_out *o)
     o->path = path;
     o->tmp[0] = 0;
     o->len = 0;
+    o->anon = open_anonymous(path);
+    if (o->anon >= 0) {
+        int dupfd = dup(o->anon);
+        o->f = dupfd >= 0 ? fdopen(dupfd, "wb") : NULL;
+        if (!o->f) {
+            if (dupfd >= 0)
+                close(dupfd);
+            close(o->anon);
+            o->anon = -1;
+        } else {
+            /* Named only once complete: see cog_out_close. */
+            snprintf(o->tmp, sizeof o->tmp, "%s", "(unnamed)");
+            o->st = COG_OK;
+            return o->st;
+        }
+    }
     int fd = -1;
     o->st = cog_temp_create(ctx, path, o->tmp, sizeof o->tmp, &fd);
     if (o->st != COG_OK) {
@@ -67,6 +107,7 @@ cog_status cog_out_open(cog_context *ctx, const char *path, cog_out *o)
 void cog_out_stream(cog_context *ctx, FILE *f, const char *path, cog_out *o)
 {
     o->ctx = ctx;
+    o->anon = -1;
     o->f = f;
     o->path = path;
     o->tmp[0] = 0;
@@ -92,6 +133,29 @@ cog_status cog_out_close(cog_out *o, cog_status st)
     if (fclose(o->f) != 0)
         out_failed(o, errno ? errno : EIO);
     o->f = NULL;
+    if (o->anon >= 0) {
+        /* Give the complete file a temporary name, then rename it over the
+         * target (linkat cannot replace an existing file). */
+        if (o->st == COG_OK) {
+            char proc[64], named[4096 + 16];
+            snprintf(proc, sizeof proc, "/proc/self/fd/%d", o->anon);
+            int made = 0;
+            for (int attempt = 0; attempt < 100 && !made; attempt++) {
+                snprintf(named, sizeof named, "%s.part%d_%d", o->path, (int)getpid(), attempt);
+                if (linkat(AT_FDCWD, proc, AT_FDCWD, named, AT_SYMLINK_FOLLOW) == 0)
+                    made = 1;
+                else if (errno != EEXIST)
+                    break;
+            }
+            if (!made)
+                out_failed(o, errno ? errno : EIO);
+            else
+                o->st = cog_temp_commit(o->ctx, named, o->path);
+        }
+        close(o->anon);
+        o->anon = -1;
+        return o->st;
+    }
     if (o->st != COG_OK) {
         remove(o->tmp);
         return o->st;

@@ -24,6 +24,7 @@ typedef struct cog_out {
     FILE *f;
     const char *path;          /* the target, named in messages */
     char tmp[4096];            /* temporary file, "" for a caller's stream */
+    int anon;                  /* an unnamed file (O_TMPFILE) kept open until linked, or -1 */
     cog_status st;             /* first failure; later writes are skipped */
     size_t len;
     char buf[COG_OUT_BUFFER];
