@@ -12,7 +12,7 @@
 static void usage(FILE *f)
 {
     fputs("usage: cogmesh info INPUT [--json] [--spacing SX,SY,SZ] [--origin X,Y,Z]\n"
-          "                     [--palette FILE] [--palette-nearest]\n"
+          "                     [--palette FILE] [--palette-nearest] [--threshold T | --thresholds T1,T2,...]\n"
           "                     [--dims NX,NY,NZ --type T [--big-endian] [--header-bytes N]]\n",
           f);
 }

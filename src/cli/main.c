@@ -10,9 +10,11 @@ static void usage(FILE *f)
     cli_mesh_usage(f);
     fputs("       cogmesh info INPUT [--json]   describe a label image: size, spacing, labels, pairs\n"
           "       cogmesh --version\n"
-          "INPUT is a (multi-page) TIFF stack, a folder or pattern of slices, a 2D image\n"
-          "(PNG, JPEG, BMP, ...; colours map to labels with --palette FILE), or a raw\n"
-          "volume with --dims NX,NY,NZ --type T. Sizes are in the physical units of the spacing.\n",
+          "INPUT is a (multi-page) TIFF stack, a folder or pattern of slices, NIfTI (.nii,\n"
+          ".nii.gz), MetaImage (.mha, .mhd), NRRD (.nrrd, .nhdr), INR (.inr, .inr.gz), a 2D\n"
+          "image (PNG, JPEG, BMP, ...; colours map to labels with --palette FILE), or a raw\n"
+          "volume with --dims NX,NY,NZ --type T. Intensities become labels with --threshold T\n"
+          "or --thresholds T1,T2,... Sizes are in the physical units of the spacing.\n",
           f);
 }
 

@@ -57,7 +57,8 @@ void cli_mesh_usage(FILE *f)
           "       --skip-existing   keep outputs that exist (outputs are complete or absent)\n"
           "       --shard K/N       convert only inputs K, K+N, K+2N, ... (1 <= K <= N)\n"
           "  input options: --spacing SX,SY,SZ --origin X,Y,Z --palette FILE --palette-nearest\n"
-          "                 --dims NX,NY,NZ --type T --big-endian --header-bytes N\n",
+          "                 --threshold T --thresholds T1,T2,... --dims NX,NY,NZ --type T\n"
+          "                 --big-endian --header-bytes N\n",
           f);
 }
 
