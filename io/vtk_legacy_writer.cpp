@@ -19,10 +19,13 @@
 #include <vtkAlgorithm.h>
 #include <vtkCellArray.h>
 #include <vtkCellData.h>
+#include <vtkDoubleArray.h>
 #include <vtkFieldData.h>
+#include <vtkIdTypeArray.h>
 #include <vtkIntArray.h>
 #include <vtkNew.h>
 #include <vtkPoints.h>
+#include <vtkUnsignedCharArray.h>
 #include <vtkUnstructuredGrid.h>
 #include <vtkUnstructuredGridWriter.h>
 
@@ -55,44 +58,62 @@ vtkSmartPointer<vtkIntArray> int_array(const char *name, vtkIdType n, int compon
 vtkSmartPointer<vtkUnstructuredGrid> cog_vtk_mesh_grid(const cog_mesh *m)
 {
     const int K = m->dim + 1, F = m->dim;
+    // Whole arrays handed to VTK at once: inserting cell by cell costs
+    // more than writing the file.
+    vtkNew<vtkDoubleArray> xyz;
+    xyz->SetNumberOfComponents(3);
+    xyz->SetNumberOfTuples(m->nvertex);
+    if (m->nvertex > 0)
+        std::memcpy(xyz->GetPointer(0), m->xyz, sizeof(double) * 3 * (size_t)m->nvertex);
     vtkNew<vtkPoints> pts;
-    pts->SetDataTypeToDouble();
-    pts->SetNumberOfPoints(m->nvertex);
-    for (cog_index v = 0; v < m->nvertex; v++)
-        pts->SetPoint(v, m->xyz + 3 * (size_t)v);
+    pts->SetData(xyz);
     auto grid = vtkSmartPointer<vtkUnstructuredGrid>::New();
     grid->SetPoints(pts);
     vtkIdType ncell = (vtkIdType)m->ncell + m->nfacet;
-    grid->Allocate(ncell);
-    vtkIdType ids[4];
-    int cell_type = m->dim == 3 ? VTK_TETRA : VTK_TRIANGLE;
-    int facet_type = m->dim == 3 ? VTK_TRIANGLE : VTK_LINE;
+    vtkNew<vtkIdTypeArray> offsets, conn;
+    vtkNew<vtkUnsignedCharArray> types;
+    offsets->SetNumberOfValues(ncell + 1);
+    conn->SetNumberOfValues((vtkIdType)K * m->ncell + (vtkIdType)F * m->nfacet);
+    types->SetNumberOfValues(ncell);
+    vtkIdType *off = offsets->GetPointer(0), *con = conn->GetPointer(0);
+    unsigned char *type = types->GetPointer(0);
+    unsigned char cell_type = m->dim == 3 ? VTK_TETRA : VTK_TRIANGLE;
+    unsigned char facet_type = m->dim == 3 ? VTK_TRIANGLE : VTK_LINE;
+    vtkIdType at = 0;
     for (cog_index c = 0; c < m->ncell; c++) {
+        off[c] = at;
+        type[c] = cell_type;
         for (int i = 0; i < K; i++)
-            ids[i] = m->cells[(size_t)K * c + i];
-        grid->InsertNextCell(cell_type, K, ids);
+            con[at++] = m->cells[(size_t)K * c + i];
     }
     for (cog_index f = 0; f < m->nfacet; f++) {
+        off[(vtkIdType)m->ncell + f] = at;
+        type[(vtkIdType)m->ncell + f] = facet_type;
         for (int i = 0; i < F; i++)
-            ids[i] = m->facets[(size_t)F * f + i];
-        grid->InsertNextCell(facet_type, F, ids);
+            con[at++] = m->facets[(size_t)F * f + i];
     }
+    off[ncell] = at;
+    vtkNew<vtkCellArray> cells;
+    cells->SetData(offsets, conn);
+    grid->SetCells(types, cells);
     auto label = int_array("label", ncell);
     auto beyond = int_array("label_beyond", ncell);
     auto face = int_array("face", ncell);
     auto dimension = int_array("dimension", ncell);
+    int *lab = label->GetPointer(0), *bey = beyond->GetPointer(0), *fac = face->GetPointer(0),
+        *dim = dimension->GetPointer(0);
     for (cog_index c = 0; c < m->ncell; c++) {
-        label->SetValue(c, m->cell_label[c]);
-        beyond->SetValue(c, m->cell_label[c]);
-        face->SetValue(c, -1);
-        dimension->SetValue(c, m->dim);
+        lab[c] = m->cell_label[c];
+        bey[c] = m->cell_label[c];
+        fac[c] = -1;
+        dim[c] = m->dim;
     }
     for (cog_index f = 0; f < m->nfacet; f++) {
         vtkIdType i = (vtkIdType)m->ncell + f;
-        label->SetValue(i, m->facet_labels[2 * (size_t)f]);
-        beyond->SetValue(i, m->facet_labels[2 * (size_t)f + 1]);
-        face->SetValue(i, m->facet_face[f]);
-        dimension->SetValue(i, m->dim - 1);
+        lab[i] = m->facet_labels[2 * (size_t)f];
+        bey[i] = m->facet_labels[2 * (size_t)f + 1];
+        fac[i] = m->facet_face[f];
+        dim[i] = m->dim - 1;
     }
     grid->GetCellData()->AddArray(label);
     grid->GetCellData()->AddArray(beyond);
