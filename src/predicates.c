@@ -83,6 +83,54 @@ static inline void two_prod(double a, double b, double *x, double *y)
     *y = alo * blo - e3;
 }
 
+/* ------------------------------------------------------------------------ */
+/* Double-double numbers (hi + lo, |lo| <= ulp(hi)/2): about 106 bits, for */
+/* the stage between the double filter and the expansions. With u = 2^-53, */
+/* the sum below has a relative error of at most 3u^2 + 13u^3 and the     */
+/* product at most 7u^2 (Joldes, Muller, Popescu, "Tight and rigorous error */
+/* bounds for basic building blocks of double-word arithmetic", 2017); both */
+/* are taken as 8u^2 here.                                                  */
+
+typedef struct ddn {
+    double hi, lo;
+} ddn;
+
+static inline ddn fast_two_sum(double a, double b)
+{
+    double s = a + b;
+    ddn r = {s, b - (s - a)};
+    return r;
+}
+
+static inline ddn dd_add(ddn x, ddn y)
+{
+    double sh, sl, th, tl;
+    two_sum(x.hi, y.hi, &sh, &sl);
+    two_sum(x.lo, y.lo, &th, &tl);
+    ddn v = fast_two_sum(sh, sl + th);
+    return fast_two_sum(v.hi, tl + v.lo);
+}
+
+static inline ddn dd_neg(ddn x)
+{
+    ddn r = {-x.hi, -x.lo};
+    return r;
+}
+
+static inline ddn dd_mul(ddn x, ddn y)
+{
+    double ph, pl;
+    two_prod(x.hi, y.hi, &ph, &pl);
+    double t = x.hi * y.lo + x.lo * y.hi;
+    return fast_two_sum(ph, pl + t);
+}
+
+/* x_p y_q - x_q y_p */
+static inline ddn dd_minor(const ddn *p, const ddn *q)
+{
+    return dd_add(dd_mul(p[0], q[1]), dd_neg(dd_mul(q[0], p[1])));
+}
+
 /* a*b as an expansion of at most 2 components. */
 static inline int prod2(double a, double b, double *h)
 {
@@ -422,7 +470,7 @@ int cog_insphere_exact_raw(const double *a, const double *b, const double *c, co
             if (i != skip)
                 q[nq++] = i;
         /* D4(q0..q3) = z0 T(123) - z1 T(023) + z2 T(013) - z3 T(012). */
-        double x[24], y[24], w[48], u[24], v[72], dd[96];
+        double x[24], y[24], w[48], u[24], v[72], d4[96];
         int t0 = tid[q[1]][q[2]][q[3]], t1 = tid[q[0]][q[2]][q[3]];
         int t2 = tid[q[0]][q[1]][q[3]], t3 = tid[q[0]][q[1]][q[2]];
         int nx = escale(nt[t0], t[t0], p[q[0]][2], x);
@@ -431,12 +479,12 @@ int cog_insphere_exact_raw(const double *a, const double *b, const double *c, co
         int nu = escale(nt[t2], t[t2], p[q[2]][2], u);
         int nv = esum(nw, w, nu, u, v);
         nx = escale(nt[t3], t[t3], -p[q[3]][2], x);
-        int nd = esum(nv, v, nx, x, dd);
+        int nd = esum(nv, v, nx, x, d4);
         double l[6];
         int nl = lift(p[skip], 3, l);
         if (skip & 1)
             eneg(nl, l);
-        eaddmul(&pa, &pb, &n, nd, dd, nl, l, s);
+        eaddmul(&pa, &pb, &n, nd, d4, nl, l, s);
     }
     return esign(n, pa);
 }
@@ -505,6 +553,11 @@ int cog_orient3d_adapt(const double *a, const double *b, const double *c, const 
             p[i / 3][i % 3] = (int64_t)pv[i];
         return -sign128(det3_int(p[0], p[1], p[2]));
     }
+    if (perm > 0x1p-800) {
+        int sg = cog_orient3d_dd_stage(a, b, c, d, perm);
+        if (sg != 0)
+            return sg;
+    }
     double h[24];
     int n = det3_tr(pv, pv + 3, pv + 6, h);
     if (exact)
@@ -553,6 +606,80 @@ static double insphere_float(const double *pa, const double *pb, const double *p
     return (dl * abc - cl * dab) + (bl * cda - al * bcd);
 }
 
+/* The in-sphere determinant (classical sign, e at the origin) in
+ * double-double arithmetic on the exact differences p[4][3]. Each product
+ * of the expansion passes through at most 8 operations, each with a
+ * relative error of at most 8u^2, so the result is within
+ * gamma_8 = 64u^2 / (1 - 64u^2) of the permanent of the exact differences;
+ * that permanent exceeds the filter's `perm` (computed from the rounded
+ * differences) by a factor below 1 + 64u. 128u^2 * perm covers both with
+ * room to spare. */
+static int insphere_dd(ddn p[4][3], double perm)
+{
+    ddn m[4][4];
+    for (int i = 0; i < 4; i++)
+        for (int j = i + 1; j < 4; j++)
+            m[i][j] = dd_minor(p[i], p[j]);
+    /* D3(i,j,k) = z_i m(j,k) - z_j m(i,k) + z_k m(i,j) */
+    ddn d3[4];
+    static const int tri[4][3] = {{1, 2, 3}, {0, 2, 3}, {0, 1, 3}, {0, 1, 2}};
+    for (int t = 0; t < 4; t++) {
+        int i = tri[t][0], j = tri[t][1], k = tri[t][2];
+        d3[t] = dd_add(dd_add(dd_mul(p[i][2], m[j][k]), dd_neg(dd_mul(p[j][2], m[i][k]))),
+                       dd_mul(p[k][2], m[i][j]));
+    }
+    ddn l[4];
+    for (int i = 0; i < 4; i++)
+        l[i] = dd_add(dd_add(dd_mul(p[i][0], p[i][0]), dd_mul(p[i][1], p[i][1])),
+                      dd_mul(p[i][2], p[i][2]));
+    /* sum_i (-1)^i l_i D3(others) is the 4x4 determinant of rows
+     * (x, y, z, l) up to the sign: det(x,y,z,l) = -l_a D3(bcd) + l_b D3(acd)
+     * - l_c D3(abd) + l_d D3(abc), which is the classical form. */
+    ddn det = dd_add(dd_add(dd_mul(l[3], d3[3]), dd_neg(dd_mul(l[2], d3[2]))),
+                    dd_add(dd_mul(l[1], d3[1]), dd_neg(dd_mul(l[0], d3[0]))));
+    double bound = 128.0 * EPS * EPS * perm;
+    if (fabs(det.hi) > bound)
+        return det.hi > 0.0 ? -1 : 1;
+    return 0;
+}
+
+/* The same for orient3d (classical sign det(a-d, b-d, c-d)): at most 5
+ * operations per product, so 64u^2 * perm. */
+static int orient3d_dd(ddn p[3][3], double perm)
+{
+    ddn m01 = dd_minor(p[0], p[1]), m02 = dd_minor(p[0], p[2]), m12 = dd_minor(p[1], p[2]);
+    ddn det = dd_add(dd_add(dd_mul(p[0][2], m12), dd_neg(dd_mul(p[1][2], m02))),
+                    dd_mul(p[2][2], m01));
+    double bound = 64.0 * EPS * EPS * perm;
+    if (fabs(det.hi) > bound)
+        return det.hi > 0.0 ? -1 : 1;
+    return 0;
+}
+
+/* Exposed for the tests: the double-double stage alone on raw points, 0
+ * when it cannot decide. */
+int cog_insphere_dd_stage(const double *a, const double *b, const double *c, const double *d,
+                          const double *e, double perm)
+{
+    const double *q[4] = {a, b, c, d};
+    ddn p[4][3];
+    for (int i = 0; i < 4; i++)
+        for (int k = 0; k < 3; k++)
+            two_diff(q[i][k], e[k], &p[i][k].hi, &p[i][k].lo);
+    return insphere_dd(p, perm);
+}
+
+int cog_orient3d_dd_stage(const double *a, const double *b, const double *c, const double *d,
+                          double perm)
+{
+    const double *q[3] = {a, b, c};
+    ddn p[3][3];
+    for (int i = 0; i < 3; i++)
+        for (int k = 0; k < 3; k++)
+            two_diff(q[i][k], d[k], &p[i][k].hi, &p[i][k].lo);
+    return orient3d_dd(p, perm);
+}
+
 int cog_insphere_adapt(const double *a, const double *b, const double *c, const double *d,
                        const double *e, double perm)
 {
@@ -581,6 +708,14 @@ int cog_insphere_adapt(const double *a, const double *b, const double *c, const 
     }
     if (exact && small_integers(pv, 12, 1048576.0))
         return insphere_int(pv);
+    /* Nearly cospherical points (the differences need not be exact): the
+     * double-double stage decides all but the exact ties, which need the
+     * expansions. Below 2^-800 products could underflow. */
+    if (perm > 0x1p-800) {
+        int sg = cog_insphere_dd_stage(a, b, c, d, e, perm);
+        if (sg != 0)
+            return sg;
+    }
     double est;
     int sg = insphere_exact_tr(pa, pb, pc, pd, &est);
     if (exact || fabs(est) > isp_bound_b * perm)

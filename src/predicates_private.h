@@ -277,6 +277,15 @@ static inline int cog_incircle_lattice(const double *a, const double *b, const d
     return (det > 0.0) - (det < 0.0);
 }
 
+/* The double-double stage of the _adapt functions alone: the sign of the
+ * determinant, or 0 where that stage cannot decide; perm is the filter's
+ * permanent. Exposed so that tests can check it against the exact
+ * reference. */
+int cog_insphere_dd_stage(const double *a, const double *b, const double *c, const double *d,
+                          const double *e, double perm);
+int cog_orient3d_dd_stage(const double *a, const double *b, const double *c, const double *d,
+                          double perm);
+
 /* The exact evaluations without the filter, on the raw coordinates (no
  * translation shortcut). Slow; exposed so that tests can check the two
  * exact paths against each other and against an integer reference. */

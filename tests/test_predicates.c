@@ -5,7 +5,8 @@
  * ties (lattice points: cospherical cube corners, collinear, coplanar), on
  * points one ulp apart, and on exact ties whose coordinate differences are
  * not representable (the raw exact path); the lattice forms on integer
- * points near and far from the origin, inside and beyond their exact range.
+ * points near and far from the origin, inside and beyond their exact range;
+ * the double-double stage on nearly cospherical and coplanar points.
  */
 #include <stdarg.h>
 #include <stddef.h>
@@ -182,6 +183,122 @@ static void test_lattice_forms(void **state)
     check_lattice(0, 300, 20000);                   /* some beyond 512: general path */
     check_lattice(12345, 1 << 15, 20000);           /* orient3d up to 2^16 */
     check_lattice(0, 1 << 20, 20000);
+}
+
+/* The filter's permanents (predicates_private.h), for the stage tests. */
+static double perm_insphere(const double *a, const double *b, const double *c, const double *d,
+                            const double *e)
+{
+    const double *p[4] = {a, b, c, d};
+    double x[4], y[4], z[4], l[4];
+    for (int i = 0; i < 4; i++) {
+        x[i] = p[i][0] - e[0];
+        y[i] = p[i][1] - e[1];
+        z[i] = p[i][2] - e[2];
+        l[i] = x[i] * x[i] + y[i] * y[i] + z[i] * z[i];
+    }
+    double perm = 0;
+    for (int i = 0; i < 4; i++) {
+        double s3 = 0;
+        for (int j = 0; j < 4; j++)
+            for (int k = 0; k < 4; k++) {
+                if (j == i || k == i || k == j)
+                    continue;
+                for (int m = 0; m < 4; m++)
+                    if (m != i && m != j && m != k)
+                        s3 += fabs(z[m]) * fabs(x[j] * y[k]);
+            }
+        perm += l[i] * s3;
+    }
+    return perm;
+}
+
+static double perm_orient3d(const double *a, const double *b, const double *c, const double *d)
+{
+    const double *p[3] = {a, b, c};
+    double perm = 0;
+    for (int i = 0; i < 3; i++)
+        for (int j = 0; j < 3; j++)
+            for (int k = 0; k < 3; k++)
+                if (i != j && j != k && i != k)
+                    perm += fabs(p[i][2] - d[2]) * fabs((p[j][0] - d[0]) * (p[k][1] - d[1]));
+    return perm;
+}
+
+/* The in-sphere determinant in plain doubles, classical sign. */
+static double det_insphere(const double *a, const double *b, const double *c, const double *d,
+                           const double *e)
+{
+    const double *p[4] = {a, b, c, d};
+    double m[4][4];
+    for (int i = 0; i < 4; i++)
+        for (int k = 0; k < 3; k++)
+            m[i][k] = p[i][k] - e[k];
+    for (int i = 0; i < 4; i++)
+        m[i][3] = m[i][0] * m[i][0] + m[i][1] * m[i][1] + m[i][2] * m[i][2];
+    double det = 0;
+    for (int i = 0; i < 4; i++) {
+        const double *r[3];
+        int t = 0;
+        for (int j = 0; j < 4; j++)
+            if (j != i)
+                r[t++] = m[j];
+        double d3 = r[0][0] * (r[1][1] * r[2][2] - r[1][2] * r[2][1]) -
+                    r[0][1] * (r[1][0] * r[2][2] - r[1][2] * r[2][0]) +
+                    r[0][2] * (r[1][0] * r[2][1] - r[1][1] * r[2][0]);
+        det += ((i & 1) ? 1 : -1) * m[i][3] * d3;
+    }
+    return det;
+}
+
+/* The double-double stage on nearly cospherical and nearly coplanar
+ * points, where the double filter gives up: whenever it decides, it must
+ * agree with the exact expansion, and it must decide almost always. */
+static void test_double_double_stage(void **state)
+{
+    (void)state;
+    int decided_s = 0, decided_o = 0, hard = 0, rounds = 20000;
+    for (int r = 0; r < rounds; r++) {
+        double q[5][3];
+        double scale = r % 3 == 0 ? 1.0 : r % 3 == 1 ? 1e-7 : 3e5;
+        for (int i = 0; i < 5; i++) {
+            double v[3], len;
+            do {
+                for (int k = 0; k < 3; k++)
+                    v[k] = 2 * urand() - 1;
+                len = sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2]);
+            } while (len < 0.1 || len > 1);
+            for (int k = 0; k < 3; k++)
+                q[i][k] = scale * (v[k] / len) + 0.25 * scale;
+        }
+        double perm = perm_insphere(q[0], q[1], q[2], q[3], q[4]);
+        /* A tenth of the double filter's bound: the filter cannot decide. */
+        hard += fabs(det_insphere(q[0], q[1], q[2], q[3], q[4])) < 0.1 * COG_ISP_BOUND * perm;
+        int exact = cog_insphere_exact_raw(q[0], q[1], q[2], q[3], q[4]);
+        int s = cog_insphere_dd_stage(q[0], q[1], q[2], q[3], q[4], perm);
+        if (s != 0) {
+            assert_int_equal(s, exact);
+            decided_s++;
+        }
+        assert_int_equal(cog_insphere(q[0], q[1], q[2], q[3], q[4]), exact);
+        /* Nearly coplanar: the fourth point on the plane of the first three,
+         * up to the rounding of its construction. */
+        double u = urand(), w = urand();
+        double pd[3];
+        for (int k = 0; k < 3; k++)
+            pd[k] = q[0][k] + u * (q[1][k] - q[0][k]) + w * (q[2][k] - q[0][k]);
+        double po = perm_orient3d(q[0], q[1], q[2], pd);
+        int oexact = cog_orient3d_exact_raw(q[0], q[1], q[2], pd);
+        int o = cog_orient3d_dd_stage(q[0], q[1], q[2], pd, po);
+        if (o != 0) {
+            assert_int_equal(o, oexact);
+            decided_o++;
+        }
+        assert_int_equal(cog_orient3d(q[0], q[1], q[2], pd), oexact);
+    }
+    assert_true(hard > rounds / 2);
+    assert_true(decided_s > rounds * 9 / 10);
+    assert_true(decided_o > rounds * 8 / 10);
 }
 
 static void test_conventions(void **state)
@@ -462,6 +579,7 @@ int main(void)
         cmocka_unit_test(test_conventions),
         cmocka_unit_test(test_random_integer),
         cmocka_unit_test(test_lattice_forms),
+        cmocka_unit_test(test_double_double_stage),
         cmocka_unit_test(test_ulp_apart),
         cmocka_unit_test(test_inexact_differences),
         cmocka_unit_test(test_insphere_sos),
