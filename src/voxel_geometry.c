@@ -112,48 +112,55 @@ static inline int64_t brick_slot(const voxel_geom *v, int d, int32_t i)
     return (int64_t)(i >> 2) * v->bstride[d] + (i & 3) * inner[d];
 }
 
-/* A lattice cell c with the brick slots of its two voxel layers along each
- * axis (corner q at a[0][q & 1] + a[1][(q >> 1) & 1] + a[2][q >> 2]) and
- * the grid index of its corner 0. A step of the walk updates one axis. */
+/* A lattice cell c: the brick slot s0 of its corner 0 and the slot steps
+ * dl[d] from its lower to its upper voxel layer along each axis (0 on an
+ * axis with one voxel), so that corner q lies at s0 + (q & 1) dl[0] +
+ * ((q >> 1) & 1) dl[1] + (q >> 2) dl[2]; and the grid index of corner 0.
+ * A step of the walk updates one axis. */
 typedef struct cellpos {
     int32_t c[3];
-    int64_t a[3][2];
+    int64_t s0, dl[3];
     int64_t base;
 } cellpos;
 
-static inline void set_axis(const voxel_geom *v, cellpos *p, int d)
+/* Slot step from voxel layer i to i + 1 along axis d (one with cells). */
+static inline int64_t layer_step(const voxel_geom *v, int d, int32_t i)
 {
-    p->a[d][0] = brick_slot(v, d, p->c[d]);
-    p->a[d][1] = v->n[d] > 1 ? brick_slot(v, d, p->c[d] + 1) : p->a[d][0];
+    static const int inner[3] = {1, 4, 16};
+    int64_t across = -(int64_t)((i & 3) == 3); /* all ones where the step leaves the brick */
+    return inner[d] + (across & (v->bstride[d] - 4 * inner[d]));
 }
 
 static inline void place(const voxel_geom *v, cellpos *p)
 {
-    for (int d = 0; d < 3; d++)
-        set_axis(v, p, d);
+    p->s0 = 0;
+    for (int d = 0; d < 3; d++) {
+        p->s0 += brick_slot(v, d, p->c[d]);
+        p->dl[d] = v->n[d] > 1 ? layer_step(v, d, p->c[d]) : 0;
+    }
     p->base = (int64_t)p->c[0] + (int64_t)v->n[0] * ((int64_t)p->c[1] + (int64_t)v->n[1] * p->c[2]);
 }
 
-/* Moves p one cell along axis d (an axis with cells), up or down. */
-static inline void step_axis(const voxel_geom *v, cellpos *p, int d, int up)
+/* Moves p one cell along axis d (an axis with cells), up (sg = 1) or down
+ * (sg = -1), without branches. */
+static inline void step_axis(const voxel_geom *v, cellpos *p, int d, int32_t sg)
 {
-    if (up) {
-        p->c[d]++;
-        p->a[d][0] = p->a[d][1];
-        p->a[d][1] = brick_slot(v, d, p->c[d] + 1);
-        p->base += v->stride[d];
-    } else {
-        p->c[d]--;
-        p->a[d][1] = p->a[d][0];
-        p->a[d][0] = brick_slot(v, d, p->c[d]);
-        p->base -= v->stride[d];
-    }
+    int64_t old = p->dl[d];
+    p->c[d] += sg;
+    p->dl[d] = layer_step(v, d, p->c[d]);
+    p->s0 += sg > 0 ? old : -p->dl[d];
+    p->base += sg * v->stride[d];
+}
+
+static inline int64_t corner_slot(const cellpos *p, int q)
+{
+    return p->s0 + ((q & 1) ? p->dl[0] : 0) + ((q & 2) ? p->dl[1] : 0) + ((q & 4) ? p->dl[2] : 0);
 }
 
 /* 1 and the label code of the cell if all its corners carry one label. */
 static inline int uniform_code(const voxel_geom *v, const cellpos *p, int32_t *code)
 {
-    int64_t s = p->a[0][0] + p->a[1][0] + p->a[2][0];
+    int64_t s = p->s0;
     if (v->brick) {
         int cb = v->cell_brick[s >> 6];
         if (cb != MIXED) {
@@ -173,7 +180,7 @@ static inline void load_codes(const voxel_geom *v, const cellpos *p, int32_t out
     if (v->brick) {
         const uint8_t *b = v->brick;
         for (int q = 0; q < 8; q++)
-            out[q] = b[p->a[0][q & 1] + p->a[1][(q >> 1) & 1] + p->a[2][q >> 2]];
+            out[q] = b[corner_slot(p, q)];
     } else {
         const int32_t *L = v->grid->labels + p->base;
         for (int q = 0; q < 8; q++)
@@ -222,7 +229,7 @@ static inline int split_two(const voxel_geom *v, const cellpos *p, int32_t l[2],
         const uint8_t *b = v->brick;
         uint64_t k = 0;
         for (int q = 0; q < 8; q++)
-            k |= (uint64_t)b[p->a[0][q & 1] + p->a[1][(q >> 1) & 1] + p->a[2][q >> 2]] << (8 * q);
+            k |= (uint64_t)b[corner_slot(p, q)] << (8 * q);
         l[0] = (int32_t)(k & 0xff);
         m[0] = byte_mask(k, l[0]);
         unsigned rest = ~m[0] & 0xffu;
@@ -257,11 +264,10 @@ static int32_t classify_cell(const voxel_geom *v, const cellpos *p, const double
         /* Each sum in corner order, as in the general case. */
         double s0 = 0, s1 = 0;
         for (int q = 0; q < 8; q++) {
-            double w = px[q & 1] * py[(q >> 1) & 1] * pz[q >> 2];
-            if ((mk[0] >> q) & 1)
-                s0 += w;
-            else
-                s1 += w;
+            /* Adding +0 leaves a sum of non-negative terms as it is. */
+            double w = px[q & 1] * py[(q >> 1) & 1] * pz[q >> 2], in0 = (double)((mk[0] >> q) & 1);
+            s0 += w * in0;
+            s1 += w * (1 - in0);
         }
         return beats(s1, l[1], s0, l[0]) ? l[1] : l[0];
     }
@@ -410,9 +416,10 @@ static double first_change(const cubic *d, int32_t l, int32_t w, double smax)
             x = 0.5 * (lo + hi);
         for (int it = 0; it < 100 && hi - lo > eps; it++) {
             double fx = cubic_eval(d, x);
-            int lw = LWINS(fx);
-            hi = lw ? x : hi;
-            lo = lw ? lo : x;
+            double lh[2] = {lo, hi};
+            lh[LWINS(fx)] = x;
+            lo = lh[0];
+            hi = lh[1];
             double df = cubic_slope(d, x), xn = df != 0 ? x - fx / df : 0.5 * (lo + hi);
             if (df != 0 && fabs(xn - x) < eps) {
                 /* Converged: the first point from the root on where l wins. */
@@ -473,15 +480,16 @@ static int face_hit(const voxel_geom *v, cog_node *nint, const cog_node *n1, con
 }
 
 /* Adds to o the cubic in s of the trilinear weight of corner q along the
- * local line a0 + s b0, and the complements p0 = 1 - a0, p1 = -b0. */
-static inline void add_corner(cubic *o, int q, const double a0[3], const double b0[3],
-                              const double c0[3], const double c1[3])
+ * local line: factor (f0[d][bit] + s f1[d][bit]) per axis, where bit 1 is
+ * the line a0 + s b0 and bit 0 its complement 1 - a0 - s b0. Indexing
+ * rather than choosing keeps the corner loop free of branches. */
+static inline void add_corner(cubic *o, int q, double f0[3][2], double f1[3][2])
 {
     double p0[3], p1[3];
     for (int d = 0; d < 3; d++) {
         int bit = (q >> d) & 1;
-        p0[d] = bit ? a0[d] : c0[d];
-        p1[d] = bit ? b0[d] : c1[d];
+        p0[d] = f0[d][bit];
+        p1[d] = f1[d][bit];
     }
     double q0 = p0[0] * p0[1], q1 = p0[0] * p1[1] + p1[0] * p0[1], q2 = p1[0] * p1[1];
     o->c[0] += q0 * p0[2];
@@ -498,16 +506,16 @@ static int mixed_cell(const voxel_geom *v, const cellpos *p, const double ua[3],
 {
     const int32_t *c = p->c;
     /* Local parameter s = t' - t keeps every factor O(1). */
-    double a0[3], b0[3], c0[3], c1[3];
+    double f0[3][2], f1[3][2];
     for (int d = 0; d < 3; d++) {
-        a0[d] = ua[d] + du[d] * t - c[d];
-        b0[d] = du[d];
-        c0[d] = 1 - a0[d];
-        c1[d] = -b0[d];
+        f0[d][1] = ua[d] + du[d] * t - c[d];
+        f1[d][1] = du[d];
+        f0[d][0] = 1 - f0[d][1];
+        f1[d][0] = -f1[d][1];
     }
     int32_t two[2];
     unsigned tm[2];
-    if (split_two(v, p, two, tm) && tm[1] && (two[0] == w || two[1] == w)) {
+    if (split_two(v, p, two, tm) && tm[1] && ((two[0] == w) | (two[1] == w))) {
         /* Two labels: the other's cubic from its corners, the winner's from
          * the unit sum (the same sums as the general case below). */
         int li = two[0] == w;
@@ -515,7 +523,7 @@ static int mixed_cell(const voxel_geom *v, const cellpos *p, const double ua[3],
         int32_t l = two[li];
         cubic sl = {{0, 0, 0, 0}}, sw;
         for (; ml; ml &= ml - 1)
-            add_corner(&sl, __builtin_ctz(ml), a0, b0, c0, c1);
+            add_corner(&sl, __builtin_ctz(ml), f0, f1);
         sw.c[0] = 1 - sl.c[0];
         for (int k = 1; k < 4; k++)
             sw.c[k] = 0.0 - sl.c[k];
@@ -548,7 +556,7 @@ static int mixed_cell(const voxel_geom *v, const cellpos *p, const double ua[3],
     memset(S, 0, (size_t)m * sizeof *S);
     for (int q = 0; q < 8; q++)
         if (slot[q] != wp)
-            add_corner(&S[slot[q]], q, a0, b0, c0, c1);
+            add_corner(&S[slot[q]], q, f0, f1);
     if (wp >= 0) {
         S[wp].c[0] = 1;
         for (int r = 0; r < m; r++)
@@ -587,6 +595,23 @@ static int mixed_cell(const voxel_geom *v, const cellpos *p, const double ua[3],
     return 1;
 }
 
+/* uniform_code for the walk: with bricks all three words are read and
+ * combined without branches (the walk's cells are in lines it fetched
+ * ahead), leaving one branch on uniform or mixed. */
+static inline int walk_code(const voxel_geom *v, const cellpos *p, int32_t *code)
+{
+    if (!v->brick)
+        return uniform_code(v, p, code);
+    int64_t s = p->s0;
+    int32_t cb = v->cell_brick[s >> 6];
+    int32_t bit = (int32_t)((v->umask[s >> 6] >> (s & 63)) & 1);
+    int32_t c = v->brick[s];
+    int32_t u = (c & -bit) | (MIXED & (bit - 1)); /* c if the cell is uniform, else MIXED */
+    int32_t inb = -(int32_t)(cb != MIXED); /* all ones if the brick's cells are one label */
+    *code = (cb & inb) | (u & ~inb);
+    return *code != MIXED;
+}
+
 static int voxel_face(void *user, cog_node *nint, const cog_node *n1, const cog_node *n2)
 {
     const voxel_geom *v = user;
@@ -613,28 +638,19 @@ static int voxel_face(void *user, cog_node *nint, const cog_node *n1, const cog_
             ce = ce > v->ncell[d] - 1 ? v->ncell[d] - 1 : ce;
             se += brick_slot(v, d, ce);
         }
-        int64_t s0 = p.a[0][0] + p.a[1][0] + p.a[2][0];
+        int64_t s0 = p.s0;
         __builtin_prefetch(v->brick + (se & ~(int64_t)63));
         __builtin_prefetch(v->umask + (se >> 6));
         __builtin_prefetch(v->cell_brick + (se >> 6));
         __builtin_prefetch(v->brick + (s0 & ~(int64_t)63));
         __builtin_prefetch(v->umask + (s0 >> 6));
     }
-    /* What the start classification learnt about the first cell of the
-     * walk: 1 uniform (of w), 2 mixed, 0 nothing. */
-    int32_t w;
-    int known = 1;
-    if (!uniform_code(v, &p, &w)) {
-        w = classify_cell(v, &p, f);
-        known = 2;
-    }
-    const int32_t r0 = w;
+    const int32_t w = classify_at(v, &p, f), r0 = w;
     /* On a cell wall and moving down: the cell below holds the segment. */
-    for (int d = 0; d < 3; d++)
-        if (du[d] < 0 && f[d] == 0 && p.c[d] > 0) {
-            step_axis(v, &p, d, 0);
-            known = 0;
-        }
+    for (int d = 0; d < 3; d++) {
+        if (f[d] == 0 && du[d] < 0 && p.c[d] > 0)
+            step_axis(v, &p, d, -1);
+    }
     /* Per axis: the step direction sg, and the wall parameter of cell ci
      * as ((ci + off) - ua) / du where lo <= ci <= hi (else 2: no wall, or
      * the domain's). The walk below keeps its choices free of branches:
@@ -643,11 +659,12 @@ static int voxel_face(void *user, cog_node *nint, const cog_node *n1, const cog_
     double off[3], den[3];
     for (int d = 0; d < 3; d++) {
         int up = du[d] > 0, down = du[d] < 0;
+        const int32_t lo_of[2] = {1, INT32_MIN}, hi_of[3] = {0, INT32_MAX, v->ncell[d] - 2};
         sg[d] = up - down;
-        off[d] = up ? 1.0 : 0.0;
-        den[d] = up || down ? du[d] : 1.0;
-        wlo[d] = up ? INT32_MIN : (down ? 1 : 1);
-        whi[d] = up ? v->ncell[d] - 2 : (down ? INT32_MAX : 0);
+        off[d] = (double)up;
+        den[d] = du[d] + (double)!(up | down);
+        wlo[d] = lo_of[up];
+        whi[d] = hi_of[2 * up + down];
     }
 #define WALL(d, ci)                                                                              \
     ((ci) >= wlo[d] && (ci) <= whi[d] ? (((double)(ci) + off[d]) - ua[d]) / den[d] : 2.0)
@@ -664,28 +681,18 @@ static int voxel_face(void *user, cog_node *nint, const cog_node *n1, const cog_
     for (int64_t step = 0; step < guard; step++) {
         /* The first axis of the smallest wall parameter, if below 1. */
         int a1 = tb[1] < tb[0];
-        double m = a1 ? tb[1] : tb[0];
-        int a2 = tb[2] < m;
-        m = a2 ? tb[2] : m;
-        int axis = a2 ? 2 : a1;
+        int axis = tb[2] < tb[a1] ? 2 : a1;
+        double m = tb[axis];
         int inside = m < 1;
         double tnext = inside ? m : 1;
         if (tnext < t)
             tnext = t;
-        int kind = known;
-        known = 0;
-        if (kind == 0) {
-            int32_t code;
-            if (uniform_code(v, &p, &code)) {
-                /* A uniform cell of another label: the crossing is its wall. */
-                if (code != w)
-                    return face_hit(v, nint, n1, n2, t, r0, code, p.base);
-                kind = 1;
-            } else {
-                kind = 2;
-            }
-        }
-        if (kind == 2) {
+        int32_t code;
+        if (walk_code(v, &p, &code)) {
+            /* A uniform cell of another label: the crossing is its wall. */
+            if (code != w)
+                return face_hit(v, nint, n1, n2, t, r0, code, p.base);
+        } else {
             double s;
             int32_t to;
             if (mixed_cell(v, &p, ua, du, t, tnext - t, w, &s, &to))
@@ -694,13 +701,9 @@ static int voxel_face(void *user, cog_node *nint, const cog_node *n1, const cog_
         if (!inside || tnext >= 1)
             break;
         t = tnext;
-        int32_t ci = p.c[axis] + sg[axis];
-        p.c[axis] = ci;
-        p.a[axis][0] = brick_slot(v, axis, ci);
-        p.a[axis][1] = brick_slot(v, axis, ci + 1);
-        p.base += sg[axis] * v->stride[axis];
+        step_axis(v, &p, axis, sg[axis]);
         tb[axis] = tn[axis];
-        tn[axis] = WALL(axis, ci + sg[axis]);
+        tn[axis] = WALL(axis, p.c[axis] + sg[axis]);
     }
 #undef WALL
     /* §3.6: different end regions must give a crossing. */

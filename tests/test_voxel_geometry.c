@@ -678,6 +678,252 @@ static void test_2d_grid(void **state)
     cog_labelgrid_free(grid);
 }
 
+/* ------------------------------------------------------------------------ */
+/* The fast paths of the walk against a brute-force oracle.                  */
+
+typedef struct plane {
+    int axis;
+    int32_t at; /* voxels with coordinate >= at along axis get label 2 */
+} plane;
+
+static int32_t plane_fn(void *user, int32_t i, int32_t j, int32_t k)
+{
+    const plane *p = user;
+    int32_t u[3] = {i, j, k};
+    return u[p->axis] >= p->at ? 2 : 1;
+}
+
+/* A plane label change at every offset within the 4x4x4 bricks the walk
+ * reads, along each axis: the cells just before it straddle two bricks of
+ * which the first is uniform in its own voxels, so neither a brick's label
+ * nor a per-brick summary may stand for them. The boundary is u = at - 0.5,
+ * label 1 winning the tie there. */
+static void test_brick_phases(void **state)
+{
+    (void)state;
+    int32_t n[3] = {17, 15, 13};
+    tg_rng r = {77};
+    for (int axis = 0; axis < 3; axis++) {
+        for (int32_t at = 4; at <= 8; at++) {
+            plane pl = {axis, at};
+            cog_labelgrid *grid = tg_grid(n[0], n[1], n[2], plane_fn, &pl);
+            cog_geometry *g = voxel(grid);
+            double b = at - 0.5;
+            for (int it = 0; it < 300; it++) {
+                double x[3];
+                for (int d = 0; d < 3; d++)
+                    x[d] = tg_range(&r, 0, n[d] - 1);
+                x[axis] = b + tg_range(&r, -1e-9, 1e-9);
+                assert_int_equal(region_at(g, x), x[axis] > b ? 2 : 1);
+                x[axis] = b;
+                assert_int_equal(region_at(g, x), 1);
+                x[axis] = tg_range(&r, 0, n[axis] - 1);
+                assert_int_equal(region_at(g, x), tg_classify(grid, x));
+            }
+            for (int it = 0; it < 300; it++) {
+                /* From well inside label 1 (across uniform bricks) to label
+                 * 2, and back. */
+                double a[3], e[3];
+                for (int d = 0; d < 3; d++) {
+                    a[d] = tg_range(&r, 0, n[d] - 1);
+                    e[d] = tg_range(&r, 0, n[d] - 1);
+                }
+                a[axis] = tg_range(&r, 0, b - 0.7);
+                e[axis] = tg_range(&r, b + 0.7, n[axis] - 1);
+                for (int dir = 0; dir < 2; dir++) {
+                    const double *s = dir ? e : a, *t = dir ? a : e;
+                    cog_node n1, n2, ni;
+                    cog_node_init(&n1, s[0], s[1], s[2]);
+                    cog_node_init(&n2, t[0], t[1], t[2]);
+                    cog_node_init(&ni, 0, 0, 0);
+                    assert_int_equal(cog_geometry_face(g, &ni, &n1, &n2), 1);
+                    assert_true(fabs(ni.x[axis] - b) < 1e-9);
+                    assert_int_equal(ni.region, dir ? 1 : 2);
+                    assert_int_equal(ni.face, cog_labelgrid_face_id(grid, 1, 2));
+                }
+                /* Up to the last uniform cell before the boundary: none. */
+                double c[3] = {a[0], a[1], a[2]};
+                c[axis] = at - 1;
+                cog_node n1, n2, ni;
+                cog_node_init(&n1, a[0], a[1], a[2]);
+                cog_node_init(&n2, c[0], c[1], c[2]);
+                cog_node_init(&ni, 0, 0, 0);
+                assert_int_equal(cog_geometry_face(g, &ni, &n1, &n2), 0);
+            }
+            cog_geometry_free(g);
+            cog_labelgrid_free(grid);
+        }
+    }
+}
+
+/* Large uniform regions (so that the walk passes whole bricks of uniform
+ * cells) with curved interfaces, in a grid whose sizes are not multiples of
+ * the brick size. */
+static int32_t big_balls_fn(void *user, int32_t i, int32_t j, int32_t k)
+{
+    (void)user;
+    double dx = i - 14.3, dy = j - 12.1, dz = k - 15.7, ex = i - 25.2, ey = j - 17.9, ez = k - 9.4;
+    if (ex * ex + ey * ey + ez * ez < 7.3 * 7.3)
+        return 4;
+    if (dx * dx + dy * dy + dz * dz < 9.6 * 9.6)
+        return dx > 2.5 ? 9 : 2;
+    return 0;
+}
+
+/* random_segment for grids with an axis of one voxel anywhere. */
+static void oracle_segment(tg_rng *r, const cog_labelgrid *grid, double len, double a[3],
+                           double b[3])
+{
+    int32_t n[3] = {grid->nx, grid->ny, grid->nz};
+    for (;;) {
+        double dir[3], nn = 0;
+        for (int d = 0; d < 3; d++) {
+            a[d] = tg_range(r, 0, n[d] - 1);
+            dir[d] = n[d] > 1 ? tg_range(r, -1, 1) : 0;
+            nn += dir[d] * dir[d];
+        }
+        nn = sqrt(nn);
+        if (nn < 0.1)
+            continue;
+        int ok = 1;
+        for (int d = 0; d < 3; d++) {
+            b[d] = a[d] + dir[d] / nn * len;
+            ok &= b[d] >= 0 && b[d] <= n[d] - 1;
+        }
+        if (ok)
+            return;
+    }
+}
+
+static int32_t thin_fn(void *user, int32_t i, int32_t j, int32_t k)
+{
+    (void)j;
+    return big_balls_fn(user, i, 12, k);
+}
+
+/* The oracle: the first change of tg_classify along a -> b by 1000 samples
+ * and 80 bisection steps; -1 if the samples see none. *beyond gets the
+ * class just past it. */
+static double oracle_root(const cog_labelgrid *grid, const double a[3], const double b[3],
+                          int32_t *beyond)
+{
+    int32_t r0 = tg_classify(grid, a);
+    const int ns = 1000;
+    for (int k = 1; k <= ns; k++) {
+        double x[3], t = (double)k / ns;
+        for (int d = 0; d < 3; d++)
+            x[d] = a[d] + t * (b[d] - a[d]);
+        if (tg_classify(grid, x) == r0)
+            continue;
+        double lo = (double)(k - 1) / ns, hi = t;
+        for (int s = 0; s < 80; s++) {
+            double m = 0.5 * (lo + hi);
+            for (int d = 0; d < 3; d++)
+                x[d] = a[d] + m * (b[d] - a[d]);
+            if (tg_classify(grid, x) == r0)
+                lo = m;
+            else
+                hi = m;
+        }
+        for (int d = 0; d < 3; d++)
+            x[d] = a[d] + hi * (b[d] - a[d]);
+        *beyond = tg_classify(grid, x);
+        return hi;
+    }
+    return -1;
+}
+
+/* The exact face on random segments (from lattice points and cell walls
+ * too) against the oracle, which reads the grid in the plainest way and so
+ * shares none of the walk's shortcuts: uniform-cell bits, per-brick labels,
+ * the compact brick copy, the two-label case, the face table by index. */
+static void check_against_oracle(const cog_labelgrid *grid, int nseg, double maxlen,
+                                 uint64_t seed)
+{
+    cog_geometry *g = voxel(grid);
+    tg_rng r = {seed};
+    int compared = 0, crossings = 0;
+    for (int it = 0; it < nseg; it++) {
+        double a[3], e[3];
+        oracle_segment(&r, grid, tg_range(&r, 0.3, maxlen), a, e);
+        if (it % 4 == 1)
+            for (int d = 0; d < 3; d++)
+                a[d] = floor(a[d] + 0.5);
+        else if (it % 4 == 2)
+            a[it % 3] = floor(a[it % 3]);
+        assert_int_equal(region_at(g, a), tg_classify(grid, a));
+        int32_t beyond = 0;
+        double tr = oracle_root(grid, a, e, &beyond);
+        cog_node n1, n2, ni;
+        cog_node_init(&n1, a[0], a[1], a[2]);
+        cog_node_init(&n2, e[0], e[1], e[2]);
+        cog_node_init(&ni, 0, 0, 0);
+        int hit = cog_geometry_face(g, &ni, &n1, &n2);
+        int32_t r0 = tg_classify(grid, a);
+        if (tg_classify(grid, e) != r0)
+            assert_int_equal(hit, 1);
+        if (hit) {
+            int32_t fa = grid->face_label[2 * ni.face], fb = grid->face_label[2 * ni.face + 1];
+            assert_true(fa == r0 || fb == r0);
+            assert_int_equal(ni.region, fa == r0 ? fb : fa);
+        }
+        if (tr < 0)
+            continue; /* a sliver between samples; the rules above still hold */
+        crossings++;
+        assert_int_equal(hit, 1);
+        double len = 0, tn = 0, big = 0;
+        for (int d = 0; d < 3; d++) {
+            len += (e[d] - a[d]) * (e[d] - a[d]);
+            if (fabs(e[d] - a[d]) > big) {
+                big = fabs(e[d] - a[d]);
+                tn = (ni.x[d] - a[d]) / (e[d] - a[d]);
+            }
+        }
+        len = sqrt(len);
+        /* Never later than the oracle; an earlier crossing only where the
+         * samples can have skipped it. */
+        assert_true(tn <= tr + 1e-9 / len);
+        if (tr - tn < 1.0 / 1000) {
+            assert_true(fabs(tn - tr) * len < 1e-9);
+            assert_int_equal(ni.region, beyond);
+            compared++;
+        }
+    }
+    print_message("oracle: %d segments, %d crossings, %d compared\n", nseg, crossings, compared);
+    assert_true(compared > crossings * 9 / 10);
+    assert_true(crossings > nseg / 10);
+    cog_geometry_free(g);
+}
+
+static void test_face_against_oracle(void **state)
+{
+    (void)state;
+    cog_labelgrid *big = tg_grid(37, 29, 33, big_balls_fn, NULL);
+    check_against_oracle(big, 3000, 9, 101);
+    cog_labelgrid_free(big);
+    uint64_t seed[2] = {21, 3};
+    cog_labelgrid *noisy = tg_grid(13, 11, 10, random_fn, seed);
+    check_against_oracle(noisy, 2000, 4, 102);
+    cog_labelgrid_free(noisy);
+    balls b = many_balls();
+    cog_labelgrid *six = tg_grid(24, 26, 25, balls_fn, &b);
+    check_against_oracle(six, 2000, 8, 103);
+    cog_labelgrid_free(six);
+    /* 255 labels or more: the walk reads the grid itself. */
+    uint64_t wide[2] = {22, 300};
+    cog_labelgrid *many = tg_grid(11, 10, 9, random_fn, wide);
+    assert_true(many->nlabel >= 255);
+    check_against_oracle(many, 1000, 3, 104);
+    cog_labelgrid_free(many);
+    /* 2D, and an axis of one voxel that is not z. */
+    cog_labelgrid *flat = tg_grid(23, 18, 1, half_plane_fn, NULL);
+    check_against_oracle(flat, 1000, 6, 105);
+    cog_labelgrid_free(flat);
+    cog_labelgrid *thin = tg_grid(21, 1, 19, thin_fn, NULL);
+    check_against_oracle(thin, 1000, 6, 106);
+    cog_labelgrid_free(thin);
+}
+
 static void test_bad_input(void **state)
 {
     (void)state;
@@ -704,6 +950,8 @@ int main(void)
         cmocka_unit_test(test_triple_line_of_touching_balls),
         cmocka_unit_test(test_labels_in_box),
         cmocka_unit_test(test_2d_grid),
+        cmocka_unit_test(test_brick_phases),
+        cmocka_unit_test(test_face_against_oracle),
         cmocka_unit_test(test_bad_input),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
