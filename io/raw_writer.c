@@ -61,9 +61,13 @@ cog_status cog_temp_create(cog_context *ctx, const char *path, char *tmp, size_t
                  (uint64_t)(uintptr_t)tmp;
     for (int attempt = 0; attempt < 100; attempt++) {
         x = x * 6364136223846793005ull + 1442695040888963407ull;
-        int len = snprintf(tmp, tmp_size, "%s.part%06llx", path, (unsigned long long)(x >> 40));
-        if (len < 0 || (size_t)len >= tmp_size)
+        char suffix[32];
+        int sl = snprintf(suffix, sizeof suffix, ".part%06llx", (unsigned long long)(x >> 40));
+        size_t pl = strlen(path);
+        if (sl < 0 || pl + (size_t)sl + 1 > tmp_size)
             return cog_fail(ctx, COG_ERR_ARG, "%s: the path is too long", path);
+        memcpy(tmp, path, pl);
+        memcpy(tmp + pl, suffix, (size_t)sl + 1);
         *fd = open(tmp, O_RDWR | O_CREAT | O_EXCL | O_CLOEXEC, 0666);
         if (*fd >= 0)
             return COG_OK;
