@@ -356,18 +356,18 @@ static int critical_points(const cubic *p, double lo, double hi, double out[2])
     return m;
 }
 
-/* First s in (0, smax] where label l beats the winner w, given the cubic
- * d = S_w - S_l (w wins at 0). Returns -1 if there is none. */
+/* d/ds of the cubic. */
 static inline double cubic_slope(const cubic *p, double s)
 {
     return (3 * p->c[3] * s + 2 * p->c[2]) * s + p->c[1];
 }
 
-static double first_change(const cubic *d, int32_t l, int32_t w, double smax)
+/* Bernstein coefficients on [0, smax] bound the cubic from below: if all
+ * are clearly positive the winner keeps winning (the common case for a
+ * boundary cell that the segment only grazes). Inline: most mixed cells
+ * end here. */
+static inline int keeps_winning(const cubic *d, double smax)
 {
-    /* Bernstein coefficients on [0, smax] bound the cubic from below: if
-     * all are clearly positive the winner keeps winning (the common case
-     * for a boundary cell that the segment only grazes). */
     const double third = 1.0 / 3;
     double s2 = smax * smax;
     double a1 = d->c[1] * smax, a2 = d->c[2] * s2, a3 = d->c[3] * s2 * smax;
@@ -376,14 +376,22 @@ static double first_change(const cubic *d, int32_t l, int32_t w, double smax)
     double bmin = d->c[0] < b1 ? d->c[0] : b1;
     bmin = b2 < bmin ? b2 : bmin;
     bmin = b3 < bmin ? b3 : bmin;
-    if (bmin > 1e-13 * mag)
-        return -1;
+    return bmin > 1e-13 * mag;
+}
+
+/* First s in (0, smax] where label l beats the winner w, given the cubic
+ * d = S_w - S_l (w wins at 0) that keeps_winning could not clear. Returns
+ * -1 if there is none. */
+static double first_change(const cubic *d, int32_t l, int32_t w, double smax)
+{
+    double s2 = smax * smax;
+    double a1 = d->c[1] * smax, a2 = d->c[2] * s2, a3 = d->c[3] * s2 * smax;
     double br[4];
     int nb = 0;
     br[nb++] = 0;
-    /* The same for the derivative (times smax): one clear sign of its
-     * Bernstein coefficients a1, a1 + a2, a1 + 2 a2 + 3 a3 means no
-     * critical point in the cell, one bracket, and no square root. */
+    /* One clear sign of the Bernstein coefficients of the derivative
+     * (times smax), a1, a1 + a2, a1 + 2 a2 + 3 a3, means no critical point
+     * in the cell: one bracket, and no square root. */
     double e1 = a1 + a2, e2 = a1 + 2 * a2 + 3 * a3, emag = 1e-12 * (fabs(a1) + fabs(a2) + fabs(a3));
     int monotone = (a1 > emag && e1 > emag && e2 > emag) || (a1 < -emag && e1 < -emag && e2 < -emag);
     if (!monotone) {
@@ -535,6 +543,8 @@ static int mixed_cell(const voxel_geom *v, const cellpos *p, const double ua[3],
         cubic dd;
         for (int k = 0; k < 4; k++)
             dd.c[k] = sw.c[k] - sl.c[k];
+        if (keeps_winning(&dd, smax))
+            return 0;
         double s = first_change(&dd, l, w, smax);
         if (s < 0)
             return 0;
@@ -582,7 +592,7 @@ static int mixed_cell(const voxel_geom *v, const cellpos *p, const double ua[3],
         cubic dd;
         for (int k = 0; k < 4; k++)
             dd.c[k] = S[wi].c[k] - S[r].c[k];
-        double s = first_change(&dd, lab[r], w, smax);
+        double s = keeps_winning(&dd, smax) ? -1 : first_change(&dd, lab[r], w, smax);
         if (s >= 0 && (bi < 0 || s < best || (s == best && lab[r] < lab[bi]))) {
             best = s;
             bi = r;
