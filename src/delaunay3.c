@@ -224,7 +224,11 @@ cog_status cog_dt_spatial_order(cog_context *ctx, const double *pts, int dim, si
 {
     if (n == 0)
         return COG_OK;
-    const int bits = dim == 3 ? 16 : 24;
+    /* Enough resolution for a few cells per point (finer only costs key
+     * bits, Hilbert steps and radix passes): 2^(dim*bits) >= 8n. */
+    int bits = 2;
+    while (bits < (dim == 3 ? 16 : 24) && ((size_t)1 << (dim * bits)) < 8 * n)
+        bits++;
     double lo[3] = {INFINITY, INFINITY, INFINITY}, hi[3] = {-INFINITY, -INFINITY, -INFINITY};
     for (size_t i = 0; i < n; i++)
         for (int k = 0; k < dim; k++) {
@@ -456,7 +460,11 @@ static inline cog_index uid(const cog_dt3 *dt, cog_index v)
     return dt->imap && v >= dt->ifirst ? dt->ifirst + dt->imap[v - dt->ifirst] : v;
 }
 
-static inline int insphere_rec(const cog_dt3 *dt, const cog_index *r, const double *p, cog_index pv)
+/* Inlined into the cavity search, where the call overhead was a tenth of
+ * the test. */
+__attribute__((always_inline)) static inline int insphere_rec(const cog_dt3 *dt,
+                                                               const cog_index *r,
+                                                               const double *p, cog_index pv)
 {
     const double *a = P(dt, r[0]), *b = P(dt, r[1]), *c = P(dt, r[2]), *d = P(dt, r[3]);
     int s = dt->integral ? cog_insphere_lattice(a, b, c, d, p) : cog_insphere_inline(a, b, c, d, p);
@@ -635,9 +643,8 @@ static cog_status insert_point(cog_context *ctx, cog_dt3 *dt, cog_index pv, cog_
         for (int t = 0; t < 3; t++)
             __builtin_prefetch(cell + 8 * (size_t)(links[o[t]] >> 2));
         ninf_removed += !rec_finite(r);
-        visit(dt, s, r, o[0], links[o[0]], p, pv, &nq, &nb);
-        visit(dt, s, r, o[1], links[o[1]], p, pv, &nq, &nb);
-        visit(dt, s, r, o[2], links[o[2]], p, pv, &nq, &nb);
+        for (int t = 0; t < 3; t++)
+            visit(dt, s, r, o[t], links[o[t]], p, pv, &nq, &nb);
     }
 
     /* Room for the new cells beyond the recycled ones, and for the hash. */
