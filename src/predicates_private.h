@@ -170,18 +170,22 @@ static inline int cog_insphere_inline(const double *a, const double *b, const do
     double dlift = dex * dex + dey * dey + dez * dez;
     /* The classical form, whose sign is opposite to ours. */
     double det = (dlift * abc - clift * dab) + (blift * cda - alift * bcd);
-    double az = cog_pred_abs(aez), bz = cog_pred_abs(bez), cz = cog_pred_abs(cez),
-           dz = cog_pred_abs(dez);
-    double pab = cog_pred_abs(aexbey) + cog_pred_abs(bexaey);
-    double pbc = cog_pred_abs(bexcey) + cog_pred_abs(cexbey);
-    double pcd = cog_pred_abs(cexdey) + cog_pred_abs(dexcey);
-    double pda = cog_pred_abs(dexaey) + cog_pred_abs(aexdey);
-    double pac = cog_pred_abs(aexcey) + cog_pred_abs(cexaey);
-    double pbd = cog_pred_abs(bexdey) + cog_pred_abs(dexbey);
-    double perm = (pcd * bz + pbd * cz + pbc * dz) * alift +
-                  (pda * cz + pac * dz + pcd * az) * blift +
-                  (pab * dz + pbd * az + pda * bz) * clift +
-                  (pbc * az + pac * bz + pab * cz) * dlift;
+    /* The bound is taken on a majorant of the permanent built with the
+     * permanent's own expression tree (sum over i of lift_i times sums of
+     * |z| (|x y| + |y x|)), each leaf replaced by the maximum over the four
+     * points: rounding is monotonic, so the computed majorant is at least
+     * the computed permanent, and it costs half the operations. */
+    double mx = cog_pred_max(cog_pred_max(cog_pred_abs(aex), cog_pred_abs(bex)),
+                             cog_pred_max(cog_pred_abs(cex), cog_pred_abs(dex)));
+    double my = cog_pred_max(cog_pred_max(cog_pred_abs(aey), cog_pred_abs(bey)),
+                             cog_pred_max(cog_pred_abs(cey), cog_pred_abs(dey)));
+    double mz = cog_pred_max(cog_pred_max(cog_pred_abs(aez), cog_pred_abs(bez)),
+                             cog_pred_max(cog_pred_abs(cez), cog_pred_abs(dez)));
+    double mxy = mx * my;
+    double pxy = mxy + mxy;
+    double pz = pxy * mz;
+    double inner = pz + pz + pz;
+    double perm = inner * alift + inner * blift + inner * clift + inner * dlift;
     double bound = COG_ISP_BOUND * perm;
     if (cog_pred_abs(det) > bound)
         return (det < 0.0) - (det > 0.0);
