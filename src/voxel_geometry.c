@@ -23,7 +23,8 @@
  *
  * labels_in_box: a per-block summary (8^3 voxels, a sorted list of label
  * indices per block) built once in O(voxels); a query takes the lists of
- * blocks inside the box and scans only partial blocks that could add a label.
+ * blocks inside the box and scans only partial blocks that could add a
+ * label, brick by brick where the brick copy exists.
  */
 #include "geometry_private.h"
 
@@ -1082,6 +1083,43 @@ static cog_status build_blocks(cog_context *ctx, voxel_geom *v)
     return COG_OK;
 }
 
+/* Labels of the voxels x0..x1 (inclusive) set in bits, from the brick
+ * copy: a brick whose cells are all of one label gives it at once, others
+ * are read as label indices, no lookup of values. Returns the number of
+ * bits newly set. */
+static int32_t scan_bricks(const voxel_geom *v, const int32_t x0[3], const int32_t x1[3],
+                           uint64_t *bits)
+{
+    int32_t added = 0;
+    for (int32_t bz = x0[2] >> 2; bz <= x1[2] >> 2; bz++)
+        for (int32_t by = x0[1] >> 2; by <= x1[1] >> 2; by++)
+            for (int32_t bx = x0[0] >> 2; bx <= x1[0] >> 2; bx++) {
+                int64_t b = (int64_t)bx + (v->bstride[1] >> 6) * by + (v->bstride[2] >> 6) * bz;
+                int cb = v->cell_brick[b];
+                if (cb != MIXED) {
+                    uint64_t m = 1ULL << (cb & 63);
+                    added += !(bits[cb >> 6] & m);
+                    bits[cb >> 6] |= m;
+                    continue;
+                }
+                int32_t lo[3] = {bx * 4, by * 4, bz * 4}, hi[3];
+                for (int d = 0; d < 3; d++) {
+                    hi[d] = lo[d] + 3 < x1[d] ? lo[d] + 3 : x1[d];
+                    lo[d] = lo[d] > x0[d] ? lo[d] : x0[d];
+                }
+                const uint8_t *q = v->brick + 64 * b;
+                for (int32_t z = lo[2]; z <= hi[2]; z++)
+                    for (int32_t y = lo[1]; y <= hi[1]; y++)
+                        for (int32_t x = lo[0]; x <= hi[0]; x++) {
+                            int li = q[(x & 3) + 4 * (y & 3) + 16 * (z & 3)];
+                            uint64_t m = 1ULL << (li & 63);
+                            added += !(bits[li >> 6] & m);
+                            bits[li >> 6] |= m;
+                        }
+            }
+    return added;
+}
+
 static cog_status voxel_labels_in_box(void *user, const double lo[3], const double hi[3],
                                       int32_t *out, int32_t max, int32_t *count)
 {
@@ -1151,6 +1189,10 @@ static cog_status voxel_labels_in_box(void *user, const double lo[3], const doub
                                 found++;
                             }
                         }
+                        continue;
+                    }
+                    if (v->brick) {
+                        found += scan_bricks(v, x0, x1, bits);
                         continue;
                     }
                     int32_t last_value = 0, last_index = -1;
