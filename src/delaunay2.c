@@ -21,14 +21,18 @@
 #include <stdlib.h>
 #include <string.h>
 
+/* j + 1 and j - 1 modulo 3, from tables: the branches of j == 2 ? 0 : j + 1
+ * mispredict whenever j is data. */
+static const int next3tab[3] = {1, 2, 0}, prev3tab[3] = {2, 0, 1};
+
 static inline int next3(int j)
 {
-    return j == 2 ? 0 : j + 1;
+    return next3tab[j];
 }
 
 static inline int prev3(int j)
 {
-    return j == 0 ? 2 : j - 1;
+    return prev3tab[j];
 }
 
 cog_status cog_dt2_create(cog_context *ctx, cog_dt2 **out)

@@ -117,6 +117,29 @@ cog_status cog_dt_grow_records(cog_context *ctx, void **p, size_t *cap, size_t u
 /* ------------------------------------------------------------------------ */
 /* Spatial order: Hilbert keys, LSD radix sort, multiscale rounds.           */
 
+/* Bit i of v moved to bit 2i (spread2, v < 2^32) or 3i (spread3, v < 2^21). */
+static inline uint64_t spread2(uint64_t v)
+{
+    v &= 0xffffffffull;
+    v = (v | (v << 16)) & 0x0000ffff0000ffffull;
+    v = (v | (v << 8)) & 0x00ff00ff00ff00ffull;
+    v = (v | (v << 4)) & 0x0f0f0f0f0f0f0f0full;
+    v = (v | (v << 2)) & 0x3333333333333333ull;
+    v = (v | (v << 1)) & 0x5555555555555555ull;
+    return v;
+}
+
+static inline uint64_t spread3(uint64_t v)
+{
+    v &= 0x1fffffull;
+    v = (v | (v << 32)) & 0x1f00000000ffffull;
+    v = (v | (v << 16)) & 0x1f0000ff0000ffull;
+    v = (v | (v << 8)) & 0x100f00f00f00f00full;
+    v = (v | (v << 4)) & 0x10c30c30c30c30c3ull;
+    v = (v | (v << 2)) & 0x1249249249249249ull;
+    return v;
+}
+
 static uint64_t hilbert_key(uint32_t *x, int dim, int bits)
 {
     uint32_t m = 1u << (bits - 1);
@@ -142,11 +165,10 @@ static uint64_t hilbert_key(uint32_t *x, int dim, int bits)
             t ^= q - 1;
     for (int i = 0; i < dim; i++)
         x[i] ^= t;
-    uint64_t key = 0;
-    for (int b = bits - 1; b >= 0; b--)
-        for (int i = 0; i < dim; i++)
-            key = (key << 1) | ((x[i] >> b) & 1u);
-    return key;
+    /* Interleave the bits, x[0] most significant in each group. */
+    if (dim == 3)
+        return (spread3(x[0]) << 2) | (spread3(x[1]) << 1) | spread3(x[2]);
+    return (spread2(x[0]) << 1) | spread2(x[1]);
 }
 
 /* Sorts order[0..n) by keys[order[i]], using kb/kt (n keys) and ot (n). */
@@ -560,8 +582,10 @@ static cog_index locate(cog_dt3 *dt, const double *p, cog_index c)
 /* One facet j of cavity cell r, whose neighbour link is `link`: the
  * neighbour joins the cavity (queue), or the facet joins the boundary
  * (bface). The queue and boundary have room for one more entry each. */
-static inline void visit(const cog_dt3 *dt, cog_dt_scratch *s, const cog_index *r, int j,
-                         cog_index link, const double *p, cog_index pv, size_t *nq, size_t *nb)
+__attribute__((always_inline)) static inline void visit(const cog_dt3 *dt, cog_dt_scratch *s,
+                                                        const cog_index *r, int j, cog_index link,
+                                                        const double *p, cog_index pv, size_t *nq,
+                                                        size_t *nb)
 {
     cog_index *rn = dt->cell + 8 * (size_t)(link >> 2);
     int in = rn[4] < 0, out = rn[5] < 0;
@@ -618,16 +642,16 @@ static cog_status insert_point(cog_context *ctx, cog_dt3 *dt, cog_index pv, cog_
         (st = cog_grow(ctx, (void **)&s->bface, &s->bface_cap, 64, 4 * sizeof(cog_index),
                        "Delaunay cavity boundary")))
         return st;
+    /* The first cell's facet 0 is looked at here; the loop then takes its
+     * other three as if it had been entered through facet 0. */
+    nq = 0;
+    visit(dt, s, cell + 8 * (size_t)c0, 0, cell[8 * (size_t)c0 + 4], p, pv, &nq, &nb);
+    memmove(s->queue + 1, s->queue, nq * sizeof *s->queue);
+    nq++;
     s->queue[0] = 4 * c0;
     cell[8 * (size_t)c0 + 4] = ~cell[8 * (size_t)c0 + 4];
-    cog_index ninf_removed = !rec_finite(cell + 8 * (size_t)c0);
-    {
-        cog_index *r = cell + 8 * (size_t)c0;
-        cog_index links[4] = {~r[4], r[5], r[6], r[7]};
-        for (int j = 0; j < 4; j++)
-            visit(dt, s, r, j, links[j], p, pv, &nq, &nb);
-    }
-    for (size_t qi = 1; qi < nq; qi++) {
+    cog_index ninf_removed = 0;
+    for (size_t qi = 0; qi < nq; qi++) {
         if (nq + 3 > s->queue_cap &&
             (st = cog_grow(ctx, (void **)&s->queue, &s->queue_cap, nq + 3, sizeof(cog_index),
                            "Delaunay cavity")))
@@ -643,8 +667,9 @@ static cog_status insert_point(cog_context *ctx, cog_dt3 *dt, cog_index pv, cog_
         for (int t = 0; t < 3; t++)
             __builtin_prefetch(cell + 8 * (size_t)(links[o[t]] >> 2));
         ninf_removed += !rec_finite(r);
-        for (int t = 0; t < 3; t++)
-            visit(dt, s, r, o[t], links[o[t]], p, pv, &nq, &nb);
+        visit(dt, s, r, o[0], links[o[0]], p, pv, &nq, &nb);
+        visit(dt, s, r, o[1], links[o[1]], p, pv, &nq, &nb);
+        visit(dt, s, r, o[2], links[o[2]], p, pv, &nq, &nb);
     }
 
     /* Room for the new cells beyond the recycled ones, and for the hash. */
