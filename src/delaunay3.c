@@ -25,6 +25,17 @@
  * memory traffic. Freed cells are reused through a free list threaded
  * through link 0. The insertion loop allocates nothing once the arrays have
  * grown.
+ *
+ * Speed comes from three more things. The outcome of an in-sphere test is
+ * a coin toss for the branch predictor, so the cavity search writes the
+ * queue and boundary entries unconditionally and lets the outcome advance
+ * their counts; the new cells are linked through a hash at load 1/8 whose
+ * probe loop has one branch. Large calls without hints work on internal
+ * vertex numbers in insertion order (coordinates copied in that order),
+ * restored to the user's numbers at the end, so that a cavity's vertices lie
+ * close together in memory; the perturbation still follows the user's
+ * numbers. Integer inputs use the predicates' lattice forms, exact in
+ * plain doubles.
  */
 #include "delaunay_private.h"
 #include "predicates_private.h"

@@ -5,15 +5,21 @@
  * ties are the normal case).
  *
  * Method (after Shewchuk, "Adaptive precision floating-point arithmetic and
- * fast robust geometric predicates"): each predicate is first evaluated in
- * doubles together with a bound on its rounding error, computed from the
- * permanent of the same expression (a semi-static filter). When the bound
- * does not certify the sign, the determinant is evaluated exactly as a
- * floating-point expansion (a sum of non-overlapping doubles, built with
- * error-free two-sum and two-product). If the coordinate differences that
- * the filter used are themselves exact, which is the common case for
- * lattice points, the exact evaluation works on the translated points and
- * stays short; otherwise it expands the determinant on the raw coordinates.
+ * fast robust geometric predicates"), in stages that stop at the first
+ * certain answer:
+ *  1. the determinant in doubles with a bound on its rounding error from
+ *     the permanent of the same expression (inline, predicates_private.h);
+ *  2. if the coordinate differences are exact small integers (lattice
+ *     points), the same expression in doubles, or in 128-bit integers, is
+ *     exact;
+ *  3. the determinant in double-double arithmetic on the exact differences,
+ *     with a bound of order 2^-100 times the permanent: nearly cospherical
+ *     or coplanar points, which defeat stage 1, end here;
+ *  4. exact floating-point expansions (sums of non-overlapping doubles built
+ *     with error-free two-sum and two-product), on the translated points if
+ *     their differences are exact, else first the expansion of the rounded
+ *     differences with a second bound, and last the raw coordinates.
+ * Only exact ties and constructed cases get to stage 4.
  *
  * The perturbation for ties treats the lifted point (p, |p|^2 + eps_i) with
  * eps_i infinitesimal and growing with the index i. The in-sphere

@@ -417,6 +417,72 @@ static void test_duplicates_incremental(void **state)
     free(p);
 }
 
+/* Successive large calls without hints (internal renumbering on a
+ * non-empty triangulation): integer points first, then repeats of some of
+ * them and non-integer points; numbering, duplicates and the triangulation
+ * match one call over all points. */
+static const double *sort_xy;
+static int cmp_xy_index(const void *a, const void *b)
+{
+    cog_index x = *(const cog_index *)a, y = *(const cog_index *)b;
+    const double *p = sort_xy + 2 * (size_t)x, *q = sort_xy + 2 * (size_t)y;
+    for (int k = 0; k < 2; k++)
+        if (p[k] != q[k])
+            return p[k] < q[k] ? -1 : 1;
+    return x < y ? -1 : x > y;
+}
+
+static void test_bulk_calls(void **state)
+{
+    (void)state;
+    rng_state = 17;
+    size_t n0 = SMALL_RUN ? 2000 : 10000, n1 = SMALL_RUN ? 2000 : 10000, n = n0 + n1;
+    double *p = malloc(2 * n * sizeof *p);
+    for (size_t i = 0; i < n0; i++)
+        for (int k = 0; k < 2; k++)
+            p[2 * i + k] = (double)(int)(urand() * 150);
+    for (size_t i = n0; i < n; i++) {
+        if (i % 5 == 0) {
+            memcpy(p + 2 * i, p + 2 * (size_t)(urand() * (double)n0), 2 * sizeof *p);
+        } else {
+            for (int k = 0; k < 2; k++)
+                p[2 * i + k] = urand() * 150;
+        }
+    }
+    /* The lowest-numbered vertex at each position, and the distinct count. */
+    cog_index *idx = malloc(n * sizeof *idx), *low = malloc(n * sizeof *low);
+    for (size_t i = 0; i < n; i++)
+        idx[i] = (cog_index)i;
+    sort_xy = p;
+    qsort(idx, n, sizeof *idx, cmp_xy_index);
+    size_t distinct = 0, distinct0 = 0;
+    for (size_t i = 0; i < n; i++) {
+        bool same = i > 0 && memcmp(p + 2 * (size_t)idx[i], p + 2 * (size_t)idx[i - 1], 2 * sizeof *p) == 0;
+        low[idx[i]] = same ? low[idx[i - 1]] : idx[i];
+        distinct += !same;
+        distinct0 += !same && (size_t)idx[i] < n0;
+    }
+    cog_dt2 *dt = build(p, n0, NULL);
+    check_dt2(dt, distinct0);
+    assert_int_equal(cog_dt2_insert(NULL, dt, n1, p + 2 * n0, NULL, NULL), COG_OK);
+    assert_memory_equal(dt->xy, p, 2 * n * sizeof *p);
+    check_dt2(dt, distinct);
+    for (size_t i = 0; i < n; i++)
+        assert_int_equal(dt->vdup[i], low[i]);
+    cog_dt2 *all = build(p, n, NULL);
+    size_t na, nb;
+    uint64_t *sa = tri_signature(dt, &na), *sb = tri_signature(all, &nb);
+    assert_int_equal(na, nb);
+    assert_memory_equal(sa, sb, na * sizeof *sa);
+    free(sa);
+    free(sb);
+    free(idx);
+    free(low);
+    cog_dt2_destroy(all);
+    cog_dt2_destroy(dt);
+    free(p);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -428,6 +494,7 @@ int main(void)
         cmocka_unit_test(test_collinear_subsets),
         cmocka_unit_test(test_degenerate_input),
         cmocka_unit_test(test_duplicates_incremental),
+        cmocka_unit_test(test_bulk_calls),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

@@ -67,6 +67,15 @@ static int cmp_pt(const void *a, const void *b)
     return 0;
 }
 
+static int cmp_pt_index(const void *a, const void *b)
+{
+    int c = cmp_pt(a, b);
+    if (c)
+        return c;
+    cog_index x = *(const cog_index *)a, y = *(const cog_index *)b;
+    return x < y ? -1 : x > y;
+}
+
 static size_t count_distinct(const double *xyz, size_t n)
 {
     cog_index *idx = malloc(n * sizeof *idx);
@@ -586,6 +595,64 @@ static void test_incremental(void **state)
     free(p);
 }
 
+/* Successive large calls without hints (internal renumbering on a
+ * non-empty triangulation): integer points first, then points that repeat
+ * some of them and add non-integers; the numbering, the duplicates and the
+ * triangulation match one call over all points. */
+static void test_bulk_calls(void **state)
+{
+    (void)state;
+    rng_state = 13;
+    size_t n0 = SMALL_RUN ? 1500 : 6000, n1 = SMALL_RUN ? 1500 : 6000, n = n0 + n1;
+    double *p = malloc(3 * n * sizeof *p);
+    for (size_t i = 0; i < n0; i++)
+        for (int k = 0; k < 3; k++)
+            p[3 * i + k] = (double)(int)(urand() * 40);
+    size_t repeats = 0;
+    for (size_t i = n0; i < n; i++) {
+        if (i % 7 == 0) {
+            memcpy(p + 3 * i, p + 3 * (size_t)(urand() * (double)n0), 3 * sizeof *p);
+            repeats++;
+        } else {
+            for (int k = 0; k < 3; k++)
+                p[3 * i + k] = urand() * 40;
+        }
+    }
+    size_t distinct = count_distinct(p, n);
+    cog_dt3 *dt = build(p, n0, NULL);
+    check_dt3(dt, count_distinct(p, n0));
+    size_t dup = 0;
+    assert_int_equal(cog_dt3_insert(NULL, dt, n1, p + 3 * n0, NULL, &dup), COG_OK);
+    assert_int_equal(dt->nv, (cog_index)n);
+    assert_true(dup >= repeats);
+    assert_memory_equal(dt->xyz, p, 3 * n * sizeof *p);
+    check_dt3(dt, distinct);
+    /* Every duplicate names the lowest-numbered vertex at its position:
+     * sorted by position, then number, each run starts with that vertex. */
+    cog_index *idx = malloc(n * sizeof *idx);
+    for (size_t i = 0; i < n; i++)
+        idx[i] = (cog_index)i;
+    sort_pts = p;
+    qsort(idx, n, sizeof *idx, cmp_pt_index);
+    for (size_t i = 0; i < n; i++) {
+        size_t first = i;
+        while (first > 0 && cmp_pt(&idx[first - 1], &idx[i]) == 0)
+            first--;
+        assert_int_equal(dt->vdup[idx[i]], idx[first]);
+    }
+    free(idx);
+    cog_dt3 *all = build(p, n, NULL);
+    size_t na, nb;
+    uint64_t *sa = tet_signature(dt, &na), *sb = tet_signature(all, &nb);
+    assert_int_equal(na, nb);
+    assert_memory_equal(sa, sb, na * sizeof *sa);
+    free(sa);
+    free(sb);
+    cog_dt3_destroy(all);
+    cog_dt3_destroy(dt);
+    free(p);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -598,6 +665,7 @@ int main(void)
         cmocka_unit_test(test_degenerate_input),
         cmocka_unit_test(test_duplicates),
         cmocka_unit_test(test_incremental),
+        cmocka_unit_test(test_bulk_calls),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }
