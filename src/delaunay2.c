@@ -546,8 +546,12 @@ cog_status cog_dt2_insert(cog_context *ctx, cog_dt2 *dt, size_t n, const double 
     }
     double *dst = dt->xy + 2 * first;
     if (map) {
-        for (size_t i = 0; i < n; i++)
+        /* A gather from the input's order: fetch ahead. */
+        for (size_t i = 0; i < n; i++) {
+            if (i + 16 < n)
+                __builtin_prefetch(xy + 2 * (size_t)map[i + 16]);
             memcpy(dst + 2 * i, xy + 2 * (size_t)map[i], 2 * sizeof(double));
+        }
         dt->imap = map;
         dt->ifirst = (cog_index)first;
     } else {

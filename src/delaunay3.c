@@ -917,8 +917,12 @@ cog_status cog_dt3_insert(cog_context *ctx, cog_dt3 *dt, size_t n, const double 
     }
     double *dst = dt->xyz + 3 * first;
     if (map) {
-        for (size_t i = 0; i < n; i++)
+        /* A gather from the input's order: fetch ahead. */
+        for (size_t i = 0; i < n; i++) {
+            if (i + 16 < n)
+                __builtin_prefetch(xyz + 3 * (size_t)map[i + 16]);
             memcpy(dst + 3 * i, xyz + 3 * (size_t)map[i], 3 * sizeof(double));
+        }
         dt->imap = map;
         dt->ifirst = (cog_index)first;
     } else {
