@@ -2,12 +2,6 @@
 # (every .c but the CLI's main) and the cogmesh-synth executable.
 file(GLOB COG_SYNTH_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.c)
 list(REMOVE_ITEM COG_SYNTH_SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/synth_main.c)
-if(NOT COG_SYNTH_SOURCES)
-  # Until the generators exist, an interface target keeps dependants linking.
-  add_library(cogmesh-synthlib INTERFACE)
-  target_link_libraries(cogmesh-synthlib INTERFACE cogmesh cogmesh-io m)
-  return()
-endif()
 add_library(cogmesh-synthlib STATIC ${COG_SYNTH_SOURCES})
 target_include_directories(cogmesh-synthlib PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_compile_options(cogmesh-synthlib PRIVATE ${COG_WARNINGS})
