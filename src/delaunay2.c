@@ -507,18 +507,28 @@ cog_status cog_dt2_insert(cog_context *ctx, cog_dt2 *dt, size_t n, const double 
         *nduplicate = 0;
     if (n == 0)
         return COG_OK;
-    for (size_t i = 0; i < 2 * n; i++)
-        if (!isfinite(xy[i]) || fabs(xy[i]) > 0x1p150)
-            return cog_fail(ctx, COG_ERR_ARG,
-                            "2D Delaunay triangulation: point %zu has coordinate %g, expected a "
-                            "finite value below 2^150 in magnitude", i / 2, xy[i]);
+    /* One branch-free pass: the range check (NaN fails it too) and whether
+     * every coordinate is an integer below 2^51; the offending point is
+     * looked up only on failure. */
+    int ok = 1, whole = 1;
+    for (size_t i = 0; i < 2 * n; i++) {
+        double x = xy[i], a = fabs(x);
+        int in = a <= 0x1p150;
+        ok &= in;
+        double y = a < 0x1p51 ? x : 0.5;
+        whole &= y == (double)(int64_t)y;
+    }
+    if (!ok)
+        for (size_t i = 0; i < 2 * n; i++)
+            if (!(fabs(xy[i]) <= 0x1p150))
+                return cog_fail(ctx, COG_ERR_ARG,
+                                "2D Delaunay triangulation: point %zu has coordinate %g, expected "
+                                "a finite value below 2^150 in magnitude", i / 2, xy[i]);
     size_t first = (size_t)dt->nv;
     cog_status st = cog_dt2_reserve(ctx, dt, n);
     if (st)
         return st;
-    bool integral = dt->integral;
-    for (size_t i = 0; i < 2 * n && integral; i++)
-        integral = fabs(xy[i]) < 0x1p51 && xy[i] == (double)(int64_t)xy[i];
+    bool integral = dt->integral && whole;
     bool renumber = renumber_call(dt, n, hint);
     cog_index *order = cog_alloc_array(ctx, n, sizeof(cog_index), false, "Delaunay insertion order", &st);
     if (!order)

@@ -638,13 +638,13 @@ static cog_status insert_point(cog_context *ctx, cog_dt3 *dt, cog_index pv, cog_
     cog_status st;
     /* Marks: an in-cavity cell has link 0 complemented, a cell tested and
      * found outside has link 1 complemented (see the file comment). The
-     * queue holds, for each cavity cell but the first, the link through
-     * which it was entered, so that the facet back to its parent (known to
-     * be interior) is not looked at again. Every decision that depends on
+     * queue holds, for each cavity cell, the link through which it was
+     * entered, so that the facet back to its parent (known to be interior)
+     * is not looked at again. Every decision that depends on
      * the geometry is kept out of the branches: the queue and the boundary
      * list are written unconditionally and their counts advanced by the
      * outcome, which the processor cannot predict. */
-    size_t nq = 1, nb = 0;
+    size_t nq = 0, nb = 0;
     if (s->queue_cap < 64 &&
         (st = cog_grow(ctx, (void **)&s->queue, &s->queue_cap, 64, sizeof(cog_index),
                        "Delaunay cavity")))
@@ -655,7 +655,6 @@ static cog_status insert_point(cog_context *ctx, cog_dt3 *dt, cog_index pv, cog_
         return st;
     /* The first cell's facet 0 is looked at here; the loop then takes its
      * other three as if it had been entered through facet 0. */
-    nq = 0;
     visit(dt, s, cell + 8 * (size_t)c0, 0, cell[8 * (size_t)c0 + 4], p, pv, &nq, &nb);
     memmove(s->queue + 1, s->queue, nq * sizeof *s->queue);
     nq++;
@@ -876,18 +875,28 @@ cog_status cog_dt3_insert(cog_context *ctx, cog_dt3 *dt, size_t n, const double 
         *nduplicate = 0;
     if (n == 0)
         return COG_OK;
-    for (size_t i = 0; i < 3 * n; i++)
-        if (!isfinite(xyz[i]) || fabs(xyz[i]) > 0x1p150)
-            return cog_fail(ctx, COG_ERR_ARG,
-                            "3D Delaunay triangulation: point %zu has coordinate %g, expected a "
-                            "finite value below 2^150 in magnitude", i / 3, xyz[i]);
+    /* One branch-free pass: the range check (NaN fails it too) and whether
+     * every coordinate is an integer below 2^51; the offending point is
+     * looked up only on failure. */
+    int ok = 1, whole = 1;
+    for (size_t i = 0; i < 3 * n; i++) {
+        double x = xyz[i], a = fabs(x);
+        int in = a <= 0x1p150;
+        ok &= in;
+        double y = a < 0x1p51 ? x : 0.5;
+        whole &= y == (double)(int64_t)y;
+    }
+    if (!ok)
+        for (size_t i = 0; i < 3 * n; i++)
+            if (!(fabs(xyz[i]) <= 0x1p150))
+                return cog_fail(ctx, COG_ERR_ARG,
+                                "3D Delaunay triangulation: point %zu has coordinate %g, expected "
+                                "a finite value below 2^150 in magnitude", i / 3, xyz[i]);
     size_t first = (size_t)dt->nv;
     cog_status st = cog_dt3_reserve(ctx, dt, n);
     if (st)
         return st;
-    bool integral = dt->integral;
-    for (size_t i = 0; i < 3 * n && integral; i++)
-        integral = fabs(xyz[i]) < 0x1p51 && xyz[i] == (double)(int64_t)xyz[i];
+    bool integral = dt->integral && whole;
     bool renumber = renumber_call(dt, n, hint);
     /* order[i]: the vertex inserted i-th (internal numbers if renumbered);
      * map[i]: the call's point behind internal vertex first + i. */
