@@ -50,7 +50,6 @@ typedef struct cog_keymap {
     size_t cap, count;
 } cog_keymap;
 
-cog_status cog_keymap_reserve(cog_context *ctx, cog_keymap *m, size_t n);
 /* The value of k, or COG_NONE. */
 cog_index cog_keymap_get(const cog_keymap *m, uint64_t k);
 /* Inserts k -> v unless k is present; returns the value now stored in *out. */

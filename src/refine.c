@@ -70,14 +70,6 @@ static cog_status keymap_rehash(cog_context *ctx, cog_keymap *m, size_t ncap)
     return COG_OK;
 }
 
-cog_status cog_keymap_reserve(cog_context *ctx, cog_keymap *m, size_t n)
-{
-    size_t need = 64;
-    while (need < 2 * n)
-        need *= 2;
-    return need > m->cap ? keymap_rehash(ctx, m, need) : COG_OK;
-}
-
 cog_index cog_keymap_get(const cog_keymap *m, uint64_t k)
 {
     if (!m->cap)

@@ -37,6 +37,9 @@ void cli_error(const char *fmt, ...) __attribute__((format(printf, 1, 2)));
 bool cli_parse_doubles(const char *opt, const char *s, int n, bool allow_one, bool positive, double *v);
 bool cli_parse_ints(const char *opt, const char *s, int n, int32_t *v);
 
+/* Writes s as a JSON string literal (quoted, escaped). */
+void cli_json_string(FILE *f, const char *s);
+
 /* Monotonic clock in seconds. */
 double cli_now(void);
 

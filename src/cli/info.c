@@ -17,31 +17,16 @@ static void usage(FILE *f)
           f);
 }
 
-static void print_json_string(const char *s)
-{
-    putchar('"');
-    for (; *s; s++) {
-        unsigned char c = (unsigned char)*s;
-        if (c == '"' || c == '\\')
-            printf("\\%c", c);
-        else if (c < 0x20)
-            printf("\\u%04x", c);
-        else
-            putchar(c);
-    }
-    putchar('"');
-}
-
 static void print_json(const char *input, const cog_labelgrid *g, double cell)
 {
     printf("{\n  \"input\": ");
-    print_json_string(input);
+    cli_json_string(stdout, input);
     printf(",\n  \"dims\": [%d, %d, %d],\n", (int)g->nx, (int)g->ny, (int)g->nz);
     printf("  \"dimension\": %d,\n", g->nz == 1 ? 2 : 3);
     printf("  \"spacing\": [%.17g, %.17g, %.17g],\n", g->spacing[0], g->spacing[1], g->spacing[2]);
     printf("  \"origin\": [%.17g, %.17g, %.17g],\n", g->origin[0], g->origin[1], g->origin[2]);
     printf("  \"unit\": ");
-    print_json_string(g->unit);
+    cli_json_string(stdout, g->unit);
     printf(",\n  \"type\": \"%s\",\n  \"voxels\": %zu,\n", cog_sample_type_name(g->type), cog_labelgrid_voxels(g));
     printf("  \"labels\": [");
     for (int32_t i = 0; i < g->nlabel; i++)

@@ -392,21 +392,6 @@ static void print_report(const char *input, const char *output, const cog_labelg
            s->seconds_extract, s->seconds_quality, s->seconds_total);
 }
 
-static void json_string(FILE *f, const char *s)
-{
-    fputc('"', f);
-    for (; *s; s++) {
-        unsigned char c = (unsigned char)*s;
-        if (c == '"' || c == '\\')
-            fprintf(f, "\\%c", c);
-        else if (c < 0x20)
-            fprintf(f, "\\u%04x", c);
-        else
-            fputc(c, f);
-    }
-    fputc('"', f);
-}
-
 static cog_status write_stats(cog_context *ctx, const char *path, const char *input, const char *output,
                               const cog_labelgrid *g, const cog_mesh *m, double read_s, double write_s)
 {
@@ -424,9 +409,9 @@ static cog_status write_stats(cog_context *ctx, const char *path, const char *in
     }
     const cog_mesh_stats *s = &m->stats;
     fprintf(f, "{\n  \"input\": ");
-    json_string(f, input);
+    cli_json_string(f, input);
     fprintf(f, ",\n  \"output\": ");
-    json_string(f, output);
+    cli_json_string(f, output);
     fprintf(f, ",\n  \"dimension\": %d,\n", m->dim);
     fprintf(f, "  \"dims\": [%d, %d, %d],\n  \"spacing\": [%.17g, %.17g, %.17g],\n", (int)g->nx, (int)g->ny,
             (int)g->nz, g->spacing[0], g->spacing[1], g->spacing[2]);
