@@ -2,7 +2,7 @@
  * bench_mesh.c: the mesher against its peers on data-synth volumes.
  *
  *   cogmesh-bench mesh --shape S --n N [--spacing SX,SY,SZ] [--size H]
- *                      [--boundary-size H] [--isotropic] [--dump-raw FILE]
+ *                      [--boundary-size H] [--isotropic] [--repeat K] [--dump-raw FILE]
  *       generates the shape, meshes it (timing cog_mesh_generate alone) and
  *       prints the figures below; --dump-raw writes the label image as raw
  *       uint8 (i fastest) for a peer and exits.
@@ -50,6 +50,7 @@ typedef struct bench_args {
     cog_synth_params p;
     double size, boundary;
     int isotropic;
+    int repeat;
     const char *dump, *file;
 } bench_args;
 
@@ -80,6 +81,9 @@ static int parse(int argc, char **argv, bench_args *a)
             i++;
         } else if (strcmp(o, "--isotropic") == 0) {
             a->isotropic = 1;
+        } else if (strcmp(o, "--repeat") == 0 && v) {
+            a->repeat = atoi(v);
+            i++;
         } else if (strcmp(o, "--dump-raw") == 0 && v) {
             a->dump = v;
             i++;
@@ -286,12 +290,27 @@ static void figures(const char *who, const tet_mesh *m, const cog_synth_shape *s
            100 * worst, 100 * mean, 100.0 * (double)agree / (double)N, mind);
 }
 
+static cog_status mesh_once(cog_context *ctx, const cog_labelgrid *g, cog_geometry *geo, const bench_args *a,
+                            cog_mesh **m)
+{
+    cog_mesh_options o;
+    cog_mesh_options_init(&o);
+    for (int d = 0; d < 3; d++)
+        o.boundary_axis[d] = g->spacing[d];
+    o.boundary_size = a->boundary;
+    o.size = a->size;
+    o.isotropic = a->isotropic;
+    o.face_table = g;
+    o.quality = 0;
+    return cog_mesh_generate(ctx, geo, &o, m);
+}
+
 int bench_mesh(int argc, char **argv)
 {
     bench_args a;
     if (parse(argc, argv, &a) != 0) {
         fprintf(stderr, "usage: cogmesh-bench mesh --shape S --n N [--spacing SX,SY,SZ] [--size H] "
-                        "[--boundary-size H] [--isotropic] [--dump-raw FILE]\n");
+                        "[--boundary-size H] [--isotropic] [--repeat K] [--dump-raw FILE]\n");
         return 2;
     }
     cog_context ctx;
@@ -317,36 +336,53 @@ int bench_mesh(int argc, char **argv)
                a.p.spacing[1], a.p.spacing[2]);
         return ok ? 0 : 1;
     }
+    /* Timed like the peer, from the label array to the mesh: the label
+     * analysis (counts, face table), the geometry's summaries and the
+     * meshing; the best of --repeat runs. Memory: the geometry's summaries
+     * (a function of the image) and the growth while meshing, apart. */
     cog_geometry *geo = NULL;
-    if (cog_voxel_geometry_create(&ctx, g, &geo) != COG_OK) {
-        fprintf(stderr, "cogmesh-bench: %s\n", ctx.message);
-        return 1;
-    }
-    double mb0 = peak_mb();
-    cog_mesh_options o;
-    cog_mesh_options_init(&o);
-    for (int d = 0; d < 3; d++)
-        o.boundary_axis[d] = g->spacing[d];
-    o.boundary_size = a.boundary;
-    o.size = a.size;
-    o.isotropic = a.isotropic;
-    o.face_table = g;
-    o.quality = 0;
     cog_mesh *m = NULL;
-    double t0 = now();
-    cog_status st = cog_mesh_generate(&ctx, geo, &o, &m);
-    double secs = now() - t0;
-    if (st != COG_OK && st != COG_PARTIAL) {
-        fprintf(stderr, "cogmesh-bench: %s\n", ctx.message);
-        return 1;
+    double best = INFINITY, best_an = 0, best_geo = 0, geo_mb = 0, mb = 0;
+    for (int rep = 0; rep < (a.repeat > 0 ? a.repeat : 1); rep++) {
+        cog_mesh_free(m);
+        cog_geometry_free(geo);
+        m = NULL;
+        geo = NULL;
+        double mb0 = peak_mb();
+        double t0 = now();
+        if (cog_labelgrid_analyze(&ctx, g) != COG_OK) {
+            fprintf(stderr, "cogmesh-bench: %s\n", ctx.message);
+            return 1;
+        }
+        double t1 = now();
+        if (cog_voxel_geometry_create(&ctx, g, &geo) != COG_OK) {
+            fprintf(stderr, "cogmesh-bench: %s\n", ctx.message);
+            return 1;
+        }
+        double t2 = now(), mb1 = peak_mb();
+        cog_status st = mesh_once(&ctx, g, geo, &a, &m);
+        double t3 = now();
+        if (st != COG_OK && st != COG_PARTIAL) {
+            fprintf(stderr, "cogmesh-bench: %s\n", ctx.message);
+            return 1;
+        }
+        if (rep == 0) {
+            geo_mb = mb1 - mb0;
+            mb = peak_mb() - mb1;
+        }
+        if (t3 - t0 < best) {
+            best = t3 - t0;
+            best_an = t1 - t0;
+            best_geo = t2 - t1;
+        }
     }
-    double mb = peak_mb() - mb0;
     const cog_mesh_stats *s = &m->stats;
-    printf("stages refine=%.3f shift=%.3f delaunay=%.3f correct=%.3f tag=%.3f extract=%.3f lattice_nodes=%lld\n",
-           s->seconds_refine, s->seconds_shift, s->seconds_delaunay, s->seconds_correct, s->seconds_tag,
-           s->seconds_extract, (long long)s->nodes);
+    printf("stages analyze=%.3f geometry=%.3f refine=%.3f shift=%.3f delaunay=%.3f correct=%.3f tag=%.3f "
+           "extract=%.3f lattice_nodes=%lld geometry_mb=%.1f\n",
+           best_an, best_geo, s->seconds_refine, s->seconds_shift, s->seconds_delaunay, s->seconds_correct,
+           s->seconds_tag, s->seconds_extract, (long long)s->nodes, geo_mb);
     tet_mesh tm = {m->nvertex, m->ncell, m->xyz, m->cells, m->cell_label};
-    figures("cogmesh", &tm, &shape, g, secs, mb);
+    figures("cogmesh", &tm, &shape, g, best, mb);
     cog_mesh_free(m);
     cog_geometry_free(geo);
     cog_labelgrid_free(g);

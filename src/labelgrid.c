@@ -119,9 +119,30 @@ static int32_t unkey(uint32_t u)
     return (int32_t)(u ^ 0x80000000u);
 }
 
-/* Labels present and their counts. Types of at most 16 bits use a direct
- * histogram; wider ones a set of distinct values, then counting with a
- * binary search behind a last-value cache (label images come in runs). */
+/* End of the run of equal values that starts at i: label images are long
+ * runs, so whole blocks are compared at once (a loop the compiler turns
+ * into vector compares) and only the block holding the end is searched. */
+static size_t run_end(const int32_t *L, size_t i, size_t n)
+{
+    enum { RUN_BLOCK = 16 };
+    uint32_t v = (uint32_t)L[i];
+    size_t j = i + 1;
+    while (j + RUN_BLOCK <= n) {
+        uint32_t diff = 0;
+        for (int q = 0; q < RUN_BLOCK; q++)
+            diff |= (uint32_t)L[j + q] ^ v;
+        if (diff)
+            break;
+        j += RUN_BLOCK;
+    }
+    while (j < n && (uint32_t)L[j] == v)
+        j++;
+    return j;
+}
+
+/* Labels present and their counts, run by run. Types of at most 16 bits
+ * use a direct histogram; wider ones a set of distinct values, then
+ * counting with a binary search behind a last-value cache. */
 static cog_status count_labels(cog_context *ctx, cog_labelgrid *g)
 {
     size_t n = cog_labelgrid_voxels(g);
@@ -136,13 +157,15 @@ static cog_status count_labels(cog_context *ctx, cog_labelgrid *g)
             return st;
         int32_t off = (g->type == COG_SAMPLE_I8 || g->type == COG_SAMPLE_I16) ? 32768 : 0;
         bool fits = true;
-        for (size_t i = 0; i < n; i++) {
+        for (size_t i = 0; i < n;) {
             int64_t b = (int64_t)L[i] + off;
             if (b < 0 || b > 65535) {
                 fits = false;
                 break;
             }
-            hist[b]++;
+            size_t j = run_end(L, i, n);
+            hist[b] += (int64_t)(j - i);
+            i = j;
         }
         if (fits) {
             int32_t m = 0;
@@ -174,7 +197,7 @@ static cog_status count_labels(cog_context *ctx, cog_labelgrid *g)
     cog_u64set set = {0};
     int32_t last = 0;
     bool have_last = false;
-    for (size_t i = 0; i < n; i++) {
+    for (size_t i = 0; i < n; i = run_end(L, i, n)) {
         if (have_last && L[i] == last)
             continue;
         last = L[i];
@@ -209,10 +232,12 @@ static cog_status count_labels(cog_context *ctx, cog_labelgrid *g)
     free(keys);
     g->nlabel = (int32_t)m;
     cog_index li = 0;
-    for (size_t i = 0; i < n; i++) {
+    for (size_t i = 0; i < n;) {
         if (g->label_value[li] != L[i])
             li = cog_labelgrid_label_index(g, L[i]);
-        g->label_voxels[li]++;
+        size_t j = run_end(L, i, n);
+        g->label_voxels[li] += (int64_t)(j - i);
+        i = j;
     }
     return COG_OK;
 }
@@ -263,6 +288,8 @@ cog_index cog_labelgrid_face_id(const cog_labelgrid *g, int32_t a, int32_t b)
     return COG_NONE;
 }
 
+enum { FACE_BLOCK = 16 };
+
 /* Collects the pairs of distinct labels among the corners of every cell.
  * An axis with one voxel has no cells along it: corners there coincide. */
 static cog_status collect_faces(cog_context *ctx, cog_labelgrid *g)
@@ -280,6 +307,19 @@ static cog_status collect_faces(cog_context *ctx, cog_labelgrid *g)
             const int32_t *r0 = L + nx * (j + ny * k);
             const int32_t *r1 = r0 + dy, *r2 = r0 + dz, *r3 = r0 + dy + dz;
             for (size_t i = 0; i < cx; i++) {
+                /* Uniform stretches (most of a label image) are passed a
+                 * block of cells at a time: no difference along the four
+                 * rows nor across them over the block's corners. */
+                if (dx && (i & (FACE_BLOCK - 1)) == 0 && i + FACE_BLOCK < nx) {
+                    uint32_t v0 = (uint32_t)r0[i], diff = 0;
+                    for (int q = 0; q <= FACE_BLOCK; q++)
+                        diff |= ((uint32_t)r0[i + q] ^ v0) | ((uint32_t)r1[i + q] ^ v0) |
+                                ((uint32_t)r2[i + q] ^ v0) | ((uint32_t)r3[i + q] ^ v0);
+                    if (!diff) {
+                        i += FACE_BLOCK - 1;
+                        continue;
+                    }
+                }
                 int32_t c[8] = {r0[i], r0[i + dx], r1[i], r1[i + dx],
                                 r2[i], r2[i + dx], r3[i], r3[i + dx]};
                 int32_t v = c[0];

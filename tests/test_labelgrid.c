@@ -112,6 +112,40 @@ static void test_random_blocks(void **state)
     }
 }
 
+static void test_long_runs(void **state)
+{
+    (void)state;
+    /* Rows long enough for the block-wise skipping of uniform stretches
+     * (runs and cells are passed 16 at a time): a uniform background with
+     * lone voxels at random places, some on the first or last column of a
+     * block, and short runs across block borders; narrow and wide types. */
+    static const int32_t values[] = {0, 5, 9, 300};
+    for (int trial = 0; trial < 24; trial++) {
+        int nx = trial % 3 ? 17 + (int)(rnd() % 60) : 16 * (1 + (int)(rnd() % 4)) + 1, ny = 1 + (int)(rnd() % 5), nz = 1 + (int)(rnd() % 4);
+        cog_labelgrid *g = NULL;
+        assert_int_equal(cog_labelgrid_create(NULL, nx, ny, nz, &g), COG_OK);
+        g->type = trial & 1 ? COG_SAMPLE_I32 : COG_SAMPLE_U16;
+        size_t n = cog_labelgrid_voxels(g);
+        for (size_t i = 0; i < n; i++)
+            g->labels[i] = 0;
+        int islands = (int)(rnd() % 4);
+        for (int k = 0; k < islands; k++) {
+            size_t at = rnd() % n;
+            size_t row = (at / (size_t)nx) * (size_t)nx;
+            if (rnd() % 3 == 0)
+                at = row + 16 * (rnd() % (size_t)(nx / 16 + 1)) + rnd() % 2;
+            else if (rnd() % 2)
+                at = row + (size_t)nx - 1;
+            size_t len = rnd() % 3 ? 1 : 1 + rnd() % 20;
+            int32_t v = values[1 + rnd() % 3];
+            for (size_t q = at; q < at + len && q < n; q++)
+                g->labels[q] = v;
+        }
+        check_summary(g, values, 4);
+        cog_labelgrid_free(g);
+    }
+}
+
 static void test_narrow_types(void **state)
 {
     (void)state;
@@ -196,6 +230,7 @@ int main(void)
 {
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_random_blocks),
+        cmocka_unit_test(test_long_runs),
         cmocka_unit_test(test_narrow_types),
         cmocka_unit_test(test_diagonal_contact),
         cmocka_unit_test(test_limits),
