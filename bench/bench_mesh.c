@@ -378,9 +378,9 @@ int bench_mesh(int argc, char **argv)
     }
     const cog_mesh_stats *s = &m->stats;
     printf("stages analyze=%.3f geometry=%.3f refine=%.3f shift=%.3f delaunay=%.3f correct=%.3f tag=%.3f "
-           "extract=%.3f lattice_nodes=%lld geometry_mb=%.1f\n",
+           "extract=%.3f lattice_nodes=%lld geometry_mb=%.1f physical_delaunay=%d\n",
            best_an, best_geo, s->seconds_refine, s->seconds_shift, s->seconds_delaunay, s->seconds_correct,
-           s->seconds_tag, s->seconds_extract, (long long)s->nodes, geo_mb);
+           s->seconds_tag, s->seconds_extract, (long long)s->nodes, geo_mb, (int)s->physical_delaunay);
     tet_mesh tm = {m->nvertex, m->ncell, m->xyz, m->cells, m->cell_label};
     figures("cogmesh", &tm, &shape, g, best, mb);
     cog_mesh_free(m);

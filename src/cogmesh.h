@@ -440,6 +440,9 @@ typedef struct cog_mesh_options {
     const cog_labelgrid *face_table; /* face ids from this grid's face table (labels never
                                    renumbered), or NULL: ids of the label pairs met, sorted */
     int quality;                /* 1 = compute the quality report (default) */
+    int physical_delaunay;      /* 1 = triangulate in physical coordinates from the start
+                                   (slower; by default lattice units, and physical
+                                   coordinates only where those disagree in sign) */
     /* Optional progress report, called from the calling thread with the
      * stage ("refine", "shift", "delaunay", "correct", "tag", "extract",
      * "quality") and the fraction of it done (0 at its start, 1 at its end). */
@@ -455,6 +458,9 @@ typedef struct cog_mesh_stats {
     int64_t octree_cells, nodes, crossings, shifted, inserted, line_points, vertex_points;
     int64_t corrected;          /* points inserted by the correction */
     int64_t correction_left;    /* violations left when the budget ran out (then COG_PARTIAL) */
+    int32_t physical_delaunay;  /* 1: triangulated again in physical coordinates, where the
+                                   lattice-unit triangulation had a cell of rounding-size
+                                   volume with the other sign */
     int64_t retagged;           /* sliver cells retagged so that interfaces are manifold */
     int64_t region_calls, face_calls;
     double seconds_refine, seconds_shift, seconds_delaunay, seconds_correct, seconds_tag,

@@ -51,6 +51,7 @@ static double now(void)
 /* The Delaunay triangulation of either dimension, seen as flat arrays. */
 typedef struct dt_any {
     int dim, K;
+    bool physical; /* points in physical coordinates, not lattice units */
     cog_dt2 *d2;
     cog_dt3 *d3;
 } dt_any;
@@ -77,12 +78,21 @@ static bool dt_finite(const dt_any *t, cog_index c)
     return t->dim == 3 ? cog_dt3_cell_finite(t->d3, c) : cog_dt2_cell_finite(t->d2, c);
 }
 
+/* Fixed-point resolution of boundary points in the Delaunay stage: 2^-24
+ * lattice units, far below the accuracy of any boundary position. */
+#define FIX_BITS 24
+
+static double physical_to_units(const cog_lattice *L, int d, double x)
+{
+    return (x - L->lo[d]) / L->unit[d];
+}
+
 /* Inserts nodes [first, t->nnode) of the octree: in a spatial order, or in
  * creation order walking from each node's father (a few boundary points
  * added to a triangulation are found faster from there). The lattice nodes
  * go in spatial order: on the octree point sets here that measured faster
  * than creation order with father hints (DESIGN: whichever is faster). */
-static cog_status dt_insert_nodes(cog_context *ctx, dt_any *dt, const cog_octree *t, cog_index first,
+static cog_status dt_insert_nodes(cog_context *ctx, dt_any *dt, cog_octree *t, cog_index first,
                                   bool use_hints)
 {
     size_t n = (size_t)(t->nnode - first);
@@ -99,14 +109,83 @@ static cog_status dt_insert_nodes(cog_context *ctx, dt_any *dt, const cog_octree
     const cog_lattice *L = &t->lat;
     for (size_t i = 0; i < n; i++) {
         size_t v = first + i;
+        const int32_t *ijk = t->node_ijk + 3 * v;
+        double *x = t->node_xyz + 3 * v;
+        double y[3];
+        cog_lattice_point(L, ijk, y);
         for (int d = 0; d < D; d++) {
-            int32_t ijk = t->node_ijk[3 * v + d];
-            p[D * i + d] = t->node_flags[v] || ijk >= L->n[d] ? (t->node_xyz[3 * v + d] - L->lo[d]) / L->unit[d]
-                                                               : (double)ijk;
+            double *q = p + D * i + d;
+            if (dt->physical) {
+                *q = x[d];
+            } else if (x[d] == y[d] || x[d] == L->hi[d]) {
+                /* A coordinate on a lattice plane (one a shift left alone,
+                 * or that of a point found on an edge within the plane)
+                 * keeps its lattice value: points of one plane stay
+                 * exactly on it. */
+                *q = x[d] == y[d] && ijk[d] < L->n[d] ? (double)ijk[d] : physical_to_units(L, d, L->hi[d]);
+            } else {
+                /* Elsewhere the point moves to the nearest multiple of
+                 * 2^-FIX_BITS units, in both frames: boundary points that
+                 * coincide in exact arithmetic (symmetric lattice edges
+                 * crossing one flat interface) but not in rounding then
+                 * coincide exactly, so the kernel sees the degeneracy in
+                 * either frame instead of a cell of rounding-size volume
+                 * whose sign the two frames may disagree on. */
+                double u = nearbyint(ldexp(physical_to_units(L, d, x[d]), FIX_BITS));
+                *q = ldexp(u, -FIX_BITS);
+                double xs = L->lo[d] + *q * L->unit[d];
+                x[d] = xs < L->lo[d] ? L->lo[d] : xs > L->hi[d] ? L->hi[d] : xs;
+            }
         }
     }
     st = D == 3 ? cog_dt3_insert(ctx, dt->d3, n, p, hint, NULL) : cog_dt2_insert(ctx, dt->d2, n, p, hint, NULL);
     free(p);
+    return st;
+}
+
+/* Every finite cell positively oriented in physical coordinates too? In
+ * lattice units the scaled coordinates of boundary points are rounded
+ * anew; where points that are exactly coplanar in space (a flat interface
+ * crossed by correction points) come out off the plane by a rounding, the
+ * kernel builds a cell of rounding-size volume whose sign may differ in
+ * physical coordinates. Checked exactly, cell by cell. */
+static bool physically_oriented(const cog_octree *t, const dt_any *dt)
+{
+    cog_index nslot = dt_nslot(dt);
+    for (cog_index c = 0; c < nslot; c++) {
+        if (!dt_finite(dt, c))
+            continue;
+        const cog_index *v = cell_v(dt, c);
+        const double *x[4] = {NULL, NULL, NULL, NULL};
+        for (int i = 0; i < 4; i++)
+            x[i] = t->node_xyz + 3 * (size_t)v[i < dt->K ? i : 0];
+        int o;
+        if (dt->dim == 3) {
+            o = cog_orient3d(x[0], x[1], x[2], x[3]);
+        } else {
+            double q[3][2] = {{x[0][0], x[0][1]}, {x[1][0], x[1][1]}, {x[2][0], x[2][1]}};
+            o = cog_orient2d(q[0], q[1], q[2]);
+        }
+        if (o <= 0)
+            return false;
+    }
+    return true;
+}
+
+static cog_status dt_start(cog_context *ctx, dt_any *dt, size_t reserve)
+{
+    cog_dt3_destroy(dt->d3);
+    cog_dt2_destroy(dt->d2);
+    dt->d3 = NULL;
+    dt->d2 = NULL;
+    cog_status st;
+    if (dt->dim == 3) {
+        if ((st = cog_dt3_create(ctx, &dt->d3)) == COG_OK)
+            st = cog_dt3_reserve(ctx, dt->d3, reserve);
+    } else {
+        if ((st = cog_dt2_create(ctx, &dt->d2)) == COG_OK)
+            st = cog_dt2_reserve(ctx, dt->d2, reserve);
+    }
     return st;
 }
 
@@ -208,8 +287,14 @@ static cog_status tag(cog_context *ctx, cog_octree *t, dt_any *dt, int32_t **lab
                 p[i] = t->node_xyz + 3 * (size_t)v[i];
             double cc[3];
             bool ok = circumcentre(t->lat.dim, p, cc);
-            for (int d = 0; d < t->lat.dim && ok; d++)
-                ok = cc[d] >= t->lat.lo[d] && cc[d] <= t->lat.hi[d];
+            for (int d = 0; d < t->lat.dim && ok; d++) {
+                double lo = p[0][d], hi = p[0][d];
+                for (int i = 1; i < K; i++) {
+                    lo = fmin(lo, p[i][d]);
+                    hi = fmax(hi, p[i][d]);
+                }
+                ok = cc[d] >= lo && cc[d] <= hi;
+            }
             if (ok)
                 memcpy(x, cc, sizeof x);
         }
@@ -536,10 +621,19 @@ static cog_status add_fix(cog_context *ctx, cog_octree *t, fix_list *f, cog_inde
     na.hint = t->node_hint[a];
     cog_node_init(&nb, x[0], x[1], x[2]);
     nb.region = xregion;
+    if (xregion < 0) {
+        /* A boundary point: its region where it lies. */
+        t->region_calls++;
+        cog_geometry_region(t->geo, &nb, &na);
+    }
     cog_node_init(&ni, 0, 0, 0);
     t->face_calls++;
     if (!cog_geometry_face(t->geo, &ni, &na, &nb))
         return COG_OK;
+    /* On the edge's axis planes exactly (see the shift's keep_planes). */
+    for (int d = 0; d < 3; d++)
+        if (xa[d] == x[d])
+            ni.x[d] = xa[d];
     double unit = t->lat.unit[0];
     for (int d = 1; d < t->lat.dim; d++)
         unit = fmin(unit, t->lat.unit[d]);
@@ -580,19 +674,31 @@ static cog_status correct(cog_context *ctx, cog_octree *t, dt_any *dt, int64_t b
                 continue;
             const cog_index *v = cell_v(dt, c);
             for (int i = 0; i < K && st == COG_OK; i++) {
-                if (t->node_flags[v[i]])
-                    continue;
                 for (int j = i + 1; j < K && st == COG_OK; j++) {
                     cog_index a = v[i] < v[j] ? v[i] : v[j], b = v[i] < v[j] ? v[j] : v[i];
-                    if (t->node_flags[v[j]] || t->node_region[a] == t->node_region[b])
+                    bool sa = t->node_flags[a] != 0, sb = t->node_flags[b] != 0;
+                    if ((sa && sb) || t->node_region[a] == t->node_region[b])
                         continue;
                     bool added;
                     st = cog_u64set_insert(ctx, &seen, ((uint64_t)(uint32_t)a << 32) | (uint32_t)b, &added);
                     if (st != COG_OK || !added)
                         continue;
-                    violations++;
-                    if ((int64_t)f.n + ms->corrected < budget)
-                        st = add_fix(ctx, t, &f, a, t->node_xyz + 3 * (size_t)b, t->node_region[b], v, K);
+                    if (!sa && !sb) {
+                        violations++;
+                        if ((int64_t)f.n + ms->corrected < budget)
+                            st = add_fix(ctx, t, &f, a, t->node_xyz + 3 * (size_t)b, t->node_region[b], v, K);
+                        continue;
+                    }
+                    /* From an unshifted node to a boundary point that did
+                     * not come from its region: the edge may cross another
+                     * boundary before it (a layer thinner than the cell
+                     * between them); then that crossing is a violation. */
+                    if ((int64_t)f.n + ms->corrected >= budget)
+                        continue;
+                    cog_index u = sa ? b : a, w = sa ? a : b;
+                    size_t before = f.n;
+                    st = add_fix(ctx, t, &f, u, t->node_xyz + 3 * (size_t)w, -1, v, K);
+                    violations += f.n > before;
                 }
             }
         }
@@ -1068,7 +1174,7 @@ cog_status cog_mesh_generate(cog_context *ctx, const cog_geometry *g, const cog_
     cog_mesh_stats *ms = &m->stats;
     cog_octree t;
     memset(&t, 0, sizeof t);
-    dt_any dt = {.dim = g->dim, .K = g->dim + 1};
+    dt_any dt = {.dim = g->dim, .K = g->dim + 1, .physical = opt->physical_delaunay != 0};
     int32_t *labels = NULL;
 
     double hb[3], size;
@@ -1111,13 +1217,8 @@ cog_status cog_mesh_generate(cog_context *ctx, const cog_geometry *g, const cog_
     ms->seconds_shift = now() - t1;
     t1 = now();
 
-    if (g->dim == 3) {
-        if ((st = cog_dt3_create(ctx, &dt.d3)) != COG_OK || (st = cog_dt3_reserve(ctx, dt.d3, (size_t)t.nnode * 5 / 4)) != COG_OK)
-            goto done;
-    } else {
-        if ((st = cog_dt2_create(ctx, &dt.d2)) != COG_OK || (st = cog_dt2_reserve(ctx, dt.d2, (size_t)t.nnode * 5 / 4)) != COG_OK)
-            goto done;
-    }
+    if ((st = dt_start(ctx, &dt, (size_t)t.nnode * 5 / 4)) != COG_OK)
+        goto done;
     stage(opt, "delaunay", 0);
     if ((st = dt_insert_nodes(ctx, &dt, &t, 0, false)) != COG_OK)
         goto done;
@@ -1130,6 +1231,21 @@ cog_status cog_mesh_generate(cog_context *ctx, const cog_geometry *g, const cog_
     stage(opt, "correct", 0);
     if ((st = correct(ctx, &t, &dt, budget, ms)) != COG_OK)
         goto done;
+    ms->physical_delaunay = dt.physical;
+    if (!physically_oriented(&t, &dt)) {
+        /* Rare: the triangulation again, in physical coordinates (slower:
+         * no integer lattice), then the correction of what changed. */
+        dt.physical = true;
+        ms->physical_delaunay = 1;
+        if ((st = dt_start(ctx, &dt, (size_t)t.nnode * 5 / 4)) != COG_OK ||
+            (st = dt_insert_nodes(ctx, &dt, &t, 0, false)) != COG_OK ||
+            (st = correct(ctx, &t, &dt, budget, ms)) != COG_OK)
+            goto done;
+        if (!physically_oriented(&t, &dt)) {
+            st = cog_fail(ctx, COG_ERR_INTERNAL, "mesher: a cell of the physical triangulation is not positive");
+            goto done;
+        }
+    }
     stage(opt, "correct", 1);
     ms->seconds_correct = now() - t1;
     t1 = now();

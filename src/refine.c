@@ -128,6 +128,30 @@ cog_status cog_lattice_init(cog_context *ctx, cog_lattice *lat, const cog_geomet
             return cog_fail(ctx, COG_ERR_ARG, "mesher: expected positive sizes, found %g and %g", hb[d], size);
         u = fmin(u, hb[d]);
     }
+    /* The unit is shrunk (slightly: less than one part in the number of
+     * units) so that as many axes as possible span a whole number of units.
+     * Then the far faces of the box, like the rest of the lattice, have
+     * integer coordinates in the Delaunay stage, where integer points take
+     * the predicates' exact integer path instead of expansion arithmetic;
+     * on the (flat, cospherical-rich) box faces that matters. */
+    double best_u = u;
+    int best_whole = -1;
+    for (int a = 0; a < lat->dim; a++) {
+        double len = geo->hi[a] - geo->lo[a];
+        if (!(len > 0) || !isfinite(len))
+            continue;
+        double ua = len / ceil(len / u - 1e-9);
+        int whole = 0;
+        for (int d = 0; d < lat->dim; d++) {
+            double q = (geo->hi[d] - geo->lo[d]) / ua;
+            whole += fabs(q - nearbyint(q)) <= 1e-9 * q;
+        }
+        if (whole > best_whole) {
+            best_whole = whole;
+            best_u = ua;
+        }
+    }
+    u = best_u;
     for (int d = 0; d < lat->dim; d++) {
         double len = geo->hi[d] - geo->lo[d];
         if (!(len > 0) || !isfinite(len))

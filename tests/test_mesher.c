@@ -15,6 +15,7 @@
 
 #include "cogmesh.h"
 #include "synth.h"
+#include "testlib_geometry.h"
 #include "testlib_mesh.h"
 
 #include <math.h>
@@ -453,6 +454,107 @@ static void test_grading_and_sizes(void **state)
     release(&base);
 }
 
+static int32_t flat_layers(void *user, int32_t i, int32_t j, int32_t k)
+{
+    const int32_t *top = user;
+    (void)i;
+    (void)j;
+    return k <= top[0] ? 1 : k <= top[1] ? 2 : 0;
+}
+
+/* Layers thinner than the coarse cells, meshed at coarse sizes: cells whose
+ * vertices all lie on a layer's two boundaries span the layer, and their
+ * circumcentres may lie beyond it; such a cell still belongs to the layer.
+ * Flat interfaces halfway between voxel planes are meshed exactly. */
+static void test_coarse_thin_layers(void **state)
+{
+    (void)state;
+    static const int32_t tops[][2] = {{27, 45}, {10, 19}, {6, 12}, {15, 19}, {27, 45}};
+    static const double sizes[][2] = {{7, 32}, {4, 24}, {7, 32}, {3, 20}, {5, 32}};
+    for (int c = 0; c < 6; c++) {
+        /* The last case again triangulated in physical coordinates. */
+        cog_labelgrid *g = tg_grid(96, 88, 64, flat_layers, (void *)tops[c % 5]);
+        assert_non_null(g);
+        cog_context ctx;
+        cog_context_init(&ctx);
+        cog_geometry *geo = NULL;
+        assert_int_equal(cog_voxel_geometry_create(&ctx, g, &geo), COG_OK);
+        cog_mesh_options o;
+        cog_mesh_options_init(&o);
+        o.boundary_size = sizes[c % 5][0];
+        o.size = sizes[c % 5][1];
+        o.face_table = g;
+        o.physical_delaunay = c == 5;
+        cog_mesh *m = NULL;
+        cog_status st = cog_mesh_generate(&ctx, geo, &o, &m);
+        if (st != COG_OK)
+            fail_msg("layers %d/%d: %s: %s", (int)tops[c % 5][0], (int)tops[c % 5][1], cog_status_string(st), ctx.message);
+        assert_int_equal(m->stats.physical_delaunay, c == 5);
+        assert_int_equal(mesh_count_inverted(m), 0);
+        assert_null(mesh_check_conforming(m));
+        assert_int_equal(m->stats.non_delaunay, 0);
+        double area = 95.0 * 87.0;
+        const int32_t *top = tops[c % 5];
+        double want[2] = {area * (top[0] + 0.5), area * (top[1] - top[0])};
+        assert_int_equal(m->nlabel, 2);
+        for (int32_t l = 0; l < 2; l++) {
+            assert_int_equal(m->label_value[l], l + 1);
+            double err = fabs(m->label_volume[l] - want[l]) / want[l];
+            if (err > 1e-6)
+                fail_msg("layers %d/%d at sizes %g/%g: label %d volume %g, expected %g", (int)tops[c % 5][0],
+                         (int)tops[c % 5][1], sizes[c % 5][0], sizes[c % 5][1], (int)l + 1, m->label_volume[l], want[l]);
+            assert_int_equal(mesh_label_components(m, l + 1), 1);
+        }
+        cog_mesh_free(m);
+        cog_geometry_free(geo);
+        cog_labelgrid_free(g);
+    }
+}
+
+/* The phantom's two slabs (flat, 12 and 7 voxels thick here) under coarse
+ * cells with the rest of the phantom around: cells reaching from above the
+ * upper slab down to boundary points of the lower interface cross the
+ * upper interface between an unshifted node and a boundary point; that
+ * crossing gets a node too, else those cells take the region above. */
+static void test_coarse_phantom_slabs(void **state)
+{
+    (void)state;
+    static const struct {
+        int n;
+        double boundary, size;
+    } cases[] = {{96, 3.5, 16}, {128, 5, 24}};
+    for (int c = 0; c < 2; c++) {
+        mesh_case mc;
+        memset(&mc, 0, sizeof mc);
+        cog_synth_params_init(&mc.p);
+        snprintf(mc.p.shape, sizeof mc.p.shape, "phantom");
+        mc.p.n[0] = mc.p.n[1] = mc.p.n[2] = cases[c].n;
+        cog_context ctx;
+        cog_context_init(&ctx);
+        if (cog_synth_shape_init(&ctx, &mc.p, &mc.shape) != COG_OK ||
+            cog_synth_generate(&ctx, &mc.p, &mc.grid, NULL) != COG_OK ||
+            cog_voxel_geometry_create(&ctx, mc.grid, &mc.geo) != COG_OK)
+            fail_msg("phantom: %s", ctx.message);
+        cog_mesh_options o;
+        cog_mesh_options_init(&o);
+        o.boundary_size = cases[c].boundary;
+        o.size = cases[c].size;
+        o.face_table = mc.grid;
+        assert_int_equal(cog_mesh_generate(&ctx, mc.geo, &o, &mc.mesh), COG_OK);
+        check_structure(&mc);
+        for (int32_t i = 0; i < mc.mesh->nlabel; i++) {
+            int32_t l = mc.mesh->label_value[i];
+            if (l != 1 && l != 2)
+                continue;
+            double want = truth_of(&mc, l)->volume, err = fabs(mc.mesh->label_volume[i] - want) / want;
+            if (err > 1e-3)
+                fail_msg("phantom %d at sizes %g/%g: slab %d volume %g, analytic %g", cases[c].n, cases[c].boundary,
+                         cases[c].size, (int)l, mc.mesh->label_volume[i], want);
+        }
+        release(&mc);
+    }
+}
+
 static void test_determinism_and_background(void **state)
 {
     (void)state;
@@ -509,6 +611,8 @@ int main(void)
         cmocka_unit_test(test_profile_2d),
         cmocka_unit_test(test_node_economy),
         cmocka_unit_test(test_grading_and_sizes),
+        cmocka_unit_test(test_coarse_thin_layers),
+        cmocka_unit_test(test_coarse_phantom_slabs),
         cmocka_unit_test(test_determinism_and_background),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
