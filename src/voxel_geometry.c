@@ -28,6 +28,7 @@
  */
 #include "geometry_private.h"
 
+#include <float.h>
 #include <stdlib.h>
 #include <string.h>
 
@@ -64,6 +65,10 @@ typedef struct voxel_geom {
     uint8_t *brick;
     uint8_t *cell_brick;
     int32_t *face_of;      /* [nlabel^2] face id of two label indices, with bricks and few labels */
+    /* Per corner mask m: the coefficients of the trilinear interpolant of
+     * -1 at the corners in m and +1 at the others, in the monomials
+     * x^(k&1) y^((k>>1)&1) z^(k>>2), k = 0..7 (integers in [-8, 8]). */
+    double sign_coef[256][8];
     /* Line (triple) and vertex (quadruple) tables, label values ascending. */
     cog_index nline, nvertex;
     int32_t *line_label;   /* [3*nline] */
@@ -380,6 +385,49 @@ static inline int keeps_winning(const cubic *d, double smax)
     return bmin > 1e-13 * mag;
 }
 
+/* The first s in [lo, hi] where d < thr, given d monotone there, d(lo) =
+ * flo >= thr > fhi = d(hi). Halley steps from the false-position estimate,
+ * kept inside the bracket (a bisection whenever a step leaves it). Halley
+ * converges cubically, the error after a step e being about
+ * (M^2 + |c3 / d'|) e^3 with M = |d''| / (2 |d'|); once that bound (with
+ * d'' bounded on the whole step) or the step itself is below rounding
+ * level, the root is known. From there the first point on where l wins is
+ * found by steps that double, two points at a time. */
+static double refine_root(const cubic *d, double thr, double lo, double hi, double flo,
+                          double fhi, double smax)
+{
+    double eps = 1e-13 * (1 + smax), tiny = 1e-16 * (1 + smax);
+    double c3 = fabs(d->c[3]);
+    double x = (lo * fhi - hi * flo) / (fhi - flo);
+    x = x > lo && x < hi ? x : 0.5 * (lo + hi);
+    for (int it = 0; it < 100 && hi - lo > eps; it++) {
+        double fx = cubic_eval(d, x);
+        int win = fx < thr;
+        lo = win ? lo : x;
+        hi = win ? x : hi;
+        double df = cubic_slope(d, x), d2 = 6 * d->c[3] * x + 2 * d->c[2];
+        double den = df * df - 0.5 * fx * d2;
+        int ok = (df != 0) & (den > 0);
+        double step = ok ? fx * df / den : 0.0, xn = x - step;
+        double a = fabs(step), ad = fabs(df), k = fabs(d2) + 6 * c3 * a;
+        /* 2 (M^2 + c3 / |d'|) a^3 <= tiny, without dividing. */
+        int done = ok & ((a < eps) | ((k * k + 4 * c3 * ad) * a * a * a <= 2 * tiny * ad * ad));
+        if (done) {
+            xn = xn < lo ? lo : xn;
+            for (double h = tiny; xn < hi; xn += 2 * h, h *= 4) {
+                /* Both points at once: their evaluations overlap. */
+                double x2 = xn + h;
+                int w1 = cubic_eval(d, xn) < thr, w2 = cubic_eval(d, x2) < thr;
+                if (w1 | w2)
+                    return w1 ? xn : (x2 < hi ? x2 : hi);
+            }
+            return hi;
+        }
+        x = ok && xn > lo && xn < hi ? xn : 0.5 * (lo + hi);
+    }
+    return hi;
+}
+
 /* First s in (0, smax] where label l beats the winner w, given the cubic
  * d = S_w - S_l (w wins at 0) that keeps_winning could not clear. Returns
  * -1 if there is none. */
@@ -402,47 +450,21 @@ static double first_change(const cubic *d, int32_t l, int32_t w, double smax)
             br[nb++] = cp[i];
     }
     br[nb++] = smax;
-    /* l wins where d < 0, and where d == 0 if it is the smaller label;
-     * the tests below are kept free of branches, their outcomes being
-     * coin tosses to a predictor. */
-    const int tie = l < w;
-#define LWINS(f) (((f) < 0) | (((f) == 0) & tie))
+    /* l wins where d < 0, and where d == 0 if it is the smaller label:
+     * one comparison with a threshold, the least positive double in the
+     * second case (nothing lies between it and 0). The comparisons below
+     * feed selects, not branches: their outcomes are coin tosses to a
+     * predictor. */
+    const double thr = l < w ? DBL_TRUE_MIN : 0.0;
     for (int i = 1; i < nb; i++) {
         double hi = br[i], fhi = cubic_eval(d, hi);
-        if (!LWINS(fhi))
+        if (!(fhi < thr))
             continue;
         double lo = br[i - 1], flo = cubic_eval(d, lo);
-        if (LWINS(flo))
+        if (flo < thr)
             return lo;
-        /* d is monotone on [lo, hi]: l loses at lo, wins at hi. Newton
-         * steps from the false-position estimate, kept inside the bracket
-         * (a bisection whenever a step leaves it). Newton converges
-         * quadratically: a step below 1e-13 means the root is known to
-         * rounding level. */
-        double eps = 1e-13 * (1 + smax);
-        double x = (lo * fhi - hi * flo) / (fhi - flo);
-        if (!(x > lo && x < hi))
-            x = 0.5 * (lo + hi);
-        for (int it = 0; it < 100 && hi - lo > eps; it++) {
-            double fx = cubic_eval(d, x);
-            double lh[2] = {lo, hi};
-            lh[LWINS(fx)] = x;
-            lo = lh[0];
-            hi = lh[1];
-            double df = cubic_slope(d, x), xn = df != 0 ? x - fx / df : 0.5 * (lo + hi);
-            if (df != 0 && fabs(xn - x) < eps) {
-                /* Converged: the first point from the root on where l wins. */
-                xn = xn < lo ? lo : xn;
-                for (double step = 1e-16 * (1 + smax); xn < hi; xn += step, step *= 2)
-                    if (LWINS(cubic_eval(d, xn)))
-                        return xn;
-                return hi;
-            }
-            x = xn > lo && xn < hi ? xn : 0.5 * (lo + hi);
-        }
-        return hi;
+        return refine_root(d, thr, lo, hi, flo, fhi, smax);
     }
-#undef LWINS
     return -1;
 }
 
@@ -515,35 +537,35 @@ static int mixed_cell(const voxel_geom *v, const cellpos *p, const double ua[3],
 {
     const int32_t *c = p->c;
     /* Local parameter s = t' - t keeps every factor O(1). */
-    double f0[3][2], f1[3][2];
-    for (int d = 0; d < 3; d++) {
-        f0[d][1] = ua[d] + du[d] * t - c[d];
-        f1[d][1] = du[d];
-        f0[d][0] = 1 - f0[d][1];
-        f1[d][0] = -f1[d][1];
-    }
+    double g[3];
+    for (int d = 0; d < 3; d++)
+        g[d] = ua[d] + du[d] * t - c[d];
     int32_t two[2];
     unsigned tm[2];
     if (split_two(v, p, two, tm) && tm[1] && ((two[0] == w) | (two[1] == w))) {
-        /* Two labels: the other's cubic from its corners, the winner's from
-         * the unit sum (the same sums as the general case below). */
+        /* Two labels: d = S_w - S_l is the trilinear interpolant of +1 at
+         * w's corners and -1 at l's, whose monomial coefficients come from
+         * a table by l's corner mask; along the line it is a cubic in s. */
         int li = two[0] == w;
-        unsigned ml = tm[li];
         int32_t l = two[li];
-        cubic sl = {{0, 0, 0, 0}}, sw;
-        for (; ml; ml &= ml - 1)
-            add_corner(&sl, __builtin_ctz(ml), f0, f1);
-        sw.c[0] = 1 - sl.c[0];
-        for (int k = 1; k < 4; k++)
-            sw.c[k] = 0.0 - sl.c[k];
-        if (beats(sl.c[0], l, sw.c[0], w)) {
+        const double *a = v->sign_coef[tm[li]];
+        double a0 = a[0], a1 = a[1], a2 = a[2], a3 = a[3], a4 = a[4], a5 = a[5], a6 = a[6],
+               a7 = a[7];
+        double fx = g[0], fy = g[1], fz = g[2], dx = du[0], dy = du[1], dz = du[2];
+        double kxy = a3 + a7 * fz, kxz = a5 + a7 * fy, kyz = a6 + a7 * fx;
+        double gx = a1 + a3 * fy + kxz * fz, gy = a2 + a6 * fz + kxy * fx, gz = a4 + a5 * fx + kyz * fy;
+        double dxy = dx * dy;
+        cubic dd;
+        dd.c[0] = a0 + a1 * fx + fy * (a2 + a3 * fx) + fz * gz;
+        dd.c[1] = gx * dx + gy * dy + gz * dz;
+        dd.c[2] = kxy * dxy + (kxz * dx + kyz * dy) * dz;
+        dd.c[3] = a7 * dxy * dz;
+        /* l wins where d < 0, and where d == 0 if it is the smaller label. */
+        if (dd.c[0] < 0 || (dd.c[0] == 0 && l < w)) {
             *s_out = 0;
             *to = l;
             return 1;
         }
-        cubic dd;
-        for (int k = 0; k < 4; k++)
-            dd.c[k] = sw.c[k] - sl.c[k];
         if (keeps_winning(&dd, smax))
             return 0;
         double s = first_change(&dd, l, w, smax);
@@ -552,6 +574,13 @@ static int mixed_cell(const voxel_geom *v, const cellpos *p, const double ua[3],
         *s_out = s;
         *to = l;
         return 1;
+    }
+    double f0[3][2], f1[3][2];
+    for (int d = 0; d < 3; d++) {
+        f0[d][1] = g[d];
+        f1[d][1] = du[d];
+        f0[d][0] = 1 - f0[d][1];
+        f1[d][0] = -f1[d][1];
     }
     int32_t vals[8], lab[8];
     int slot[8];
@@ -657,47 +686,41 @@ static int voxel_face(void *user, cog_node *nint, const cog_node *n1, const cog_
         __builtin_prefetch(v->umask + (s0 >> 6));
     }
     const int32_t w = classify_at(v, &p, f), r0 = w;
-    /* On a cell wall and moving down: the cell below holds the segment. */
-    for (int d = 0; d < 3; d++) {
-        if (f[d] == 0 && du[d] < 0 && p.c[d] > 0)
-            step_axis(v, &p, d, -1);
-    }
-    /* Per axis: the step direction sg, and the wall parameter of cell ci
-     * as ((ci + off) - ua) / du where lo <= ci <= hi (else 2: no wall, or
-     * the domain's). The walk below keeps its choices free of branches:
-     * which axis comes next is a coin toss to a predictor. */
-    int32_t sg[3], wlo[3], whi[3];
-    double off[3], den[3];
+    /* Per axis: the step direction sg, the number of walls the segment
+     * crosses before its end (counted on the lattice, so that the walk ends
+     * in the end's cell and never leaves the grid), and the parameter of
+     * the next one, tb (at least 3 when none is left, so that an axis with
+     * walls left always comes first). Walls are at integer coordinates,
+     * their parameters products with 1 / du. The walk below
+     * keeps its choices free of branches: which axis comes next is a coin
+     * toss to a predictor. */
+    int32_t sg[3], cnt[3];
+    double off[3], rdu[3], tb[3];
     for (int d = 0; d < 3; d++) {
         int up = du[d] > 0, down = du[d] < 0;
-        const int32_t lo_of[2] = {1, INT32_MIN}, hi_of[3] = {0, INT32_MAX, v->ncell[d] - 2};
+        /* On a cell wall and moving down: the cell below holds the segment. */
+        if ((f[d] == 0) & down & (p.c[d] > 0))
+            step_axis(v, &p, d, -1);
+        int32_t fl = (int32_t)ub[d];
+        /* Up: the cell below ub's wall if ub lies on one; down: ub's cell. */
+        int32_t ce = fl - (up & ((double)fl == ub[d]));
+        int32_t k = (up - down) * (ce - p.c[d]);
+        cnt[d] = k > 0 ? k : 0;
         sg[d] = up - down;
         off[d] = (double)up;
-        den[d] = du[d] + (double)!(up | down);
-        wlo[d] = lo_of[up];
-        whi[d] = hi_of[2 * up + down];
+        rdu[d] = 1 / (du[d] + (double)!(up | down));
+        tb[d] = (((double)p.c[d] + off[d]) - ua[d]) * rdu[d] + 4.0 * (double)!cnt[d];
     }
-#define WALL(d, ci)                                                                              \
-    ((ci) >= wlo[d] && (ci) <= whi[d] ? (((double)(ci) + off[d]) - ua[d]) / den[d] : 2.0)
     double t = 0;
-    int64_t guard = (int64_t)v->ncell[0] + v->ncell[1] + v->ncell[2] + 8;
-    /* tb: where the segment leaves the current cell across each axis; tn:
-     * where it will leave the next one along that axis, computed a step
-     * ahead so that no step waits for a division. */
-    double tb[3], tn[3];
-    for (int d = 0; d < 3; d++) {
-        tb[d] = WALL(d, p.c[d]);
-        tn[d] = WALL(d, p.c[d] + sg[d]);
-    }
-    for (int64_t step = 0; step < guard; step++) {
-        /* The first axis of the smallest wall parameter, if below 1. */
+    for (;;) {
+        /* The first axis of the smallest wall parameter. */
         int a1 = tb[1] < tb[0];
         int axis = tb[2] < tb[a1] ? 2 : a1;
         double m = tb[axis];
-        int inside = m < 1;
-        double tnext = inside ? m : 1;
-        if (tnext < t)
-            tnext = t;
+        /* Counts, not parameters, end the walk: it cannot leave the grid. */
+        int last = !cnt[axis];
+        double tnext = m < 1 ? m : 1;
+        tnext = tnext < t ? t : tnext;
         int32_t code;
         if (walk_code(v, &p, &code)) {
             /* A uniform cell of another label: the crossing is its wall. */
@@ -709,14 +732,13 @@ static int voxel_face(void *user, cog_node *nint, const cog_node *n1, const cog_
             if (mixed_cell(v, &p, ua, du, t, tnext - t, w, &s, &to))
                 return face_hit(v, nint, n1, n2, t + s, r0, to, p.base);
         }
-        if (!inside || tnext >= 1)
+        if (last)
             break;
         t = tnext;
         step_axis(v, &p, axis, sg[axis]);
-        tb[axis] = tn[axis];
-        tn[axis] = WALL(axis, p.c[axis] + sg[axis]);
+        int32_t k = --cnt[axis];
+        tb[axis] = (((double)p.c[axis] + off[axis]) - ua[axis]) * rdu[axis] + 4.0 * (double)!k;
     }
-#undef WALL
     /* §3.6: different end regions must give a crossing. */
     cog_node e;
     cog_node_init(&e, n2->x[0], n2->x[1], n2->x[2]);
@@ -1309,6 +1331,23 @@ static cog_status build_face_table(cog_context *ctx, voxel_geom *v)
     return COG_OK;
 }
 
+/* Moebius inversion on the cube: the coefficient of monomial k is the
+ * alternating sum of the corner values at the subsets q of k. */
+static void build_sign_coef(voxel_geom *v)
+{
+    for (int m = 0; m < 256; m++)
+        for (int k = 0; k < 8; k++) {
+            int sum = 0;
+            for (int q = 0; q < 8; q++) {
+                if ((q & k) != q)
+                    continue;
+                int val = (m >> q) & 1 ? -1 : 1;
+                sum += __builtin_parity((unsigned)(k ^ q)) ? -val : val;
+            }
+            v->sign_coef[m][k] = sum;
+        }
+}
+
 static void voxel_free(void *user)
 {
     voxel_geom *v = user;
@@ -1369,6 +1408,7 @@ cog_status cog_voxel_geometry_create(cog_context *ctx, const cog_labelgrid *grid
     for (int q = 0; q < 8; q++)
         v->corner[q] = ((q & 1) ? v->stride[0] : 0) + ((q & 2) ? v->stride[1] : 0) +
                        ((q & 4) ? v->stride[2] : 0);
+    build_sign_coef(v);
     st = build_tuples(ctx, v);
     if (!st)
         st = build_blocks(ctx, v);
