@@ -358,11 +358,110 @@ static bool all_on_boundary(const cog_octree *t, const cog_index *v, int K)
     return true;
 }
 
+/* Interface facets, each once (from its lower-numbered cell): the cell and
+ * the facet's three vertices. Both repairs below look only at the edges and
+ * vertices these touch, and only at those that can be pinched at all. */
+typedef struct iface_rec {
+    uint64_t key;   /* what the records are sorted by */
+    cog_index cell; /* a cell of the interface facet */
+    cog_index p, q; /* vertex pinches: the facet's other two vertices */
+} iface_rec;
+
+static int cmp_iface_cell(const void *a, const void *b)
+{
+    const iface_rec *x = a, *y = b;
+    if (x->cell != y->cell)
+        return x->cell < y->cell ? -1 : 1;
+    return x->key < y->key ? -1 : x->key > y->key;
+}
+
+/* Stable radix sort of the records by key, 11 bits a pass, as many passes
+ * as the largest key needs (records come in cell order, and stay so within
+ * a key). */
+static bool sort_records(cog_context *ctx, iface_rec *r, size_t n)
+{
+    enum { BITS = 11, BUCKETS = 1 << BITS };
+    uint64_t top = 0;
+    for (size_t i = 0; i < n; i++)
+        top |= r[i].key;
+    cog_status st;
+    iface_rec *tmp = cog_alloc_array(ctx, n, sizeof *tmp, false, "retagging", &st);
+    if (!tmp)
+        return false;
+    iface_rec *src = r, *dst = tmp;
+    for (int shift = 0; shift < 64 && (top >> shift) != 0; shift += BITS) {
+        size_t count[BUCKETS + 1] = {0};
+        for (size_t i = 0; i < n; i++)
+            count[((src[i].key >> shift) & (BUCKETS - 1)) + 1]++;
+        for (int b = 0; b < BUCKETS; b++)
+            count[b + 1] += count[b];
+        for (size_t i = 0; i < n; i++)
+            dst[count[(src[i].key >> shift) & (BUCKETS - 1)]++] = src[i];
+        iface_rec *x = src;
+        src = dst;
+        dst = x;
+    }
+    if (src != r)
+        memcpy(r, src, n * sizeof *r);
+    free(tmp);
+    return true;
+}
+
+/* Records of the interface facets: per facet its three edges (edges) or its
+ * three vertices with the opposite edge (vertices). */
+static iface_rec *interface_records(cog_context *ctx, const dt_any *dt, const int32_t *lab, bool vertices,
+                                    size_t *count)
+{
+    cog_index nslot = dt_nslot(dt);
+    size_t n = 0, cap = 0;
+    iface_rec *r = NULL;
+    for (cog_index c = 0; c < nslot; c++) {
+        if (!dt_finite(dt, c))
+            continue;
+        const cog_index *v = cell_v(dt, c);
+        for (int j = 0; j < 4; j++) {
+            cog_index nb = cell_n(dt, c)[j] / 4;
+            if (nb < c || !dt_finite(dt, nb) || lab[nb] == lab[c])
+                continue;
+            if (n + 3 > cap && cog_grow(ctx, (void **)&r, &cap, n + 3, sizeof *r, "retagging") != COG_OK) {
+                free(r);
+                return NULL;
+            }
+            cog_index f[3];
+            for (int i = 0, k = 0; i < 4; i++)
+                if (i != j)
+                    f[k++] = v[i];
+            for (int e = 0; e < 3; e++) {
+                cog_index a = f[e], b = f[(e + 1) % 3], o = f[(e + 2) % 3];
+                iface_rec *x = r + n++;
+                x->cell = c;
+                if (vertices) {
+                    x->key = (uint64_t)(uint32_t)o;
+                    x->p = a;
+                    x->q = b;
+                } else {
+                    x->key = a < b ? ((uint64_t)(uint32_t)a << 32) | (uint32_t)b
+                                   : ((uint64_t)(uint32_t)b << 32) | (uint32_t)a;
+                    x->p = x->q = COG_NONE;
+                }
+            }
+        }
+    }
+    if (n > 1 && !sort_records(ctx, r, n)) {
+        free(r);
+        return NULL;
+    }
+    *count = n;
+    return r ? r : malloc(1);
+}
+
 /* Interfaces of the mesh must be 2-manifolds: around an edge, the cells of
  * one label form one fan. Cells of boundary points only (slivers along a
  * curved interface, tagged by their centroid) can split a fan; then the
  * shortest run of such cells between two runs of one label takes that
- * label. Returns the number of cells retagged. */
+ * label. A split fan has at least four label changes around the edge, so
+ * only edges on four or more interface facets are walked. Returns the
+ * number of cells retagged. */
 static int64_t repair_pinches(cog_context *ctx, const cog_octree *t, const dt_any *dt, int32_t *lab)
 {
     enum { MAXRING = 256 };
@@ -372,233 +471,275 @@ static int64_t repair_pinches(cog_context *ctx, const cog_octree *t, const dt_an
     uint8_t *frozen = cog_alloc_array(ctx, (size_t)dt_nslot(dt), 1, true, "retagging", &st);
     if (!frozen)
         return 0;
-    cog_index nslot = dt_nslot(dt);
     int64_t changed = 0;
     cog_index ring[MAXRING];
-    cog_u64set done = {0};
     for (int pass = 0; pass < 4; pass++) {
         int64_t before = changed;
-        cog_u64set_free(&done);
-        for (cog_index c = 0; c < nslot; c++) {
-            if (!dt_finite(dt, c))
+        size_t nrec = 0;
+        iface_rec *rec = interface_records(ctx, dt, lab, false, &nrec);
+        if (!rec)
+            break;
+        /* Candidate edges, in the order of their first cell. */
+        size_t ncand = 0;
+        for (size_t i = 0; i < nrec;) {
+            size_t j = i + 1;
+            while (j < nrec && rec[j].key == rec[i].key)
+                j++;
+            if (j - i >= 4)
+                rec[ncand++] = rec[i];
+            i = j;
+        }
+        qsort(rec, ncand, sizeof *rec, cmp_iface_cell);
+        for (size_t k0 = 0; k0 < ncand; k0++) {
+            cog_index a = (cog_index)(rec[k0].key >> 32), b = (cog_index)(uint32_t)rec[k0].key;
+            int n = edge_ring(dt, rec[k0].cell, a, b, ring, MAXRING);
+            if (n < 4)
                 continue;
-            /* Only edges of interface facets of c matter. */
-            bool interface = false;
-            for (int j = 0; j < 4 && !interface; j++) {
-                cog_index nb = cell_n(dt, c)[j] / 4;
-                interface = dt_finite(dt, nb) && lab[nb] != lab[c];
-            }
-            if (!interface)
+            /* Runs of equal labels, cyclically; start after a change. */
+            int start = -1;
+            for (int k = 0; k < n && start < 0; k++)
+                if (lab[ring[k]] != lab[ring[(k + n - 1) % n]])
+                    start = k;
+            if (start < 0)
                 continue;
-            const cog_index *v = cell_v(dt, c);
-            bool on[4];
-            for (int j = 0; j < 4; j++) {
-                cog_index nb = cell_n(dt, c)[j] / 4;
-                on[j] = dt_finite(dt, nb) && lab[nb] != lab[c];
+            int32_t rl[MAXRING];
+            int rs[MAXRING], rn[MAXRING], nr = 0;
+            for (int k = 0; k < n; k++) {
+                int idx = (start + k) % n;
+                if (k == 0 || lab[ring[idx]] != rl[nr - 1]) {
+                    rl[nr] = lab[ring[idx]];
+                    rs[nr] = idx;
+                    rn[nr] = 0;
+                    nr++;
+                }
+                rn[nr - 1]++;
             }
-            for (int i = 0; i < 4; i++) {
-                for (int j = i + 1; j < 4; j++) {
-                    /* Edge i-j lies on the facets opposite the other two
-                     * vertices; it matters only on an interface facet. */
-                    int oa = 0;
-                    while (oa == i || oa == j)
-                        oa++;
-                    int ob = 6 - i - j - oa;
-                    if (!on[oa] && !on[ob])
+            /* The shortest run of boundary-only cells flanked by one label
+             * on both sides, if that label has two runs; failing that, the
+             * shortest such run of any cells not yet retagged. */
+            int best = -1;
+            for (int strict = 1; strict >= 0 && best < 0; strict--) {
+                for (int r = 0; r < nr; r++) {
+                    int32_t left = rl[(r + nr - 1) % nr], right = rl[(r + 1) % nr];
+                    if (nr < 4 || left != right)
                         continue;
-                    cog_index a = v[i] < v[j] ? v[i] : v[j], b = v[i] < v[j] ? v[j] : v[i];
-                    bool added;
-                    if (cog_u64set_insert(ctx, &done, ((uint64_t)(uint32_t)a << 32) | (uint32_t)b, &added) != COG_OK)
-                        goto out;
-                    if (!added)
-                        continue;
-                    int n = edge_ring(dt, c, a, b, ring, MAXRING);
-                    if (n < 4) {
-                        continue;
+                    bool eligible = true;
+                    for (int k = 0; k < rn[r] && eligible; k++) {
+                        cog_index x = ring[(rs[r] + k) % n];
+                        eligible = !frozen[x] && (!strict || all_on_boundary(t, cell_v(dt, x), 4));
                     }
-                    /* Runs of equal labels, cyclically; start after a change. */
-                    int start = -1;
-                    for (int k = 0; k < n && start < 0; k++)
-                        if (lab[ring[k]] != lab[ring[(k + n - 1) % n]])
-                            start = k;
-                    if (start < 0)
-                        continue;
-                    int32_t rl[MAXRING];
-                    int rs[MAXRING], rn[MAXRING], nr = 0;
-                    for (int k = 0; k < n; k++) {
-                        int idx = (start + k) % n;
-                        if (k == 0 || lab[ring[idx]] != rl[nr - 1]) {
-                            rl[nr] = lab[ring[idx]];
-                            rs[nr] = idx;
-                            rn[nr] = 0;
-                            nr++;
-                        }
-                        rn[nr - 1]++;
-                    }
-                    /* A run whose two neighbouring runs carry the same label,
-                     * which also appears nowhere else... simplest sound rule:
-                     * the shortest run of boundary-only cells flanked by one
-                     * label on both sides, if that label has two runs. */
-                    int best = -1;
-                    for (int strict = 1; strict >= 0 && best < 0; strict--) {
-                        for (int r = 0; r < nr; r++) {
-                            int32_t left = rl[(r + nr - 1) % nr], right = rl[(r + 1) % nr];
-                            if (nr < 4 || left != right)
-                                continue;
-                            bool eligible = true;
-                            for (int k = 0; k < rn[r] && eligible; k++) {
-                                cog_index x = ring[(rs[r] + k) % n];
-                                eligible = !frozen[x] && (!strict || all_on_boundary(t, cell_v(dt, x), 4));
-                            }
-                            if (eligible && (best < 0 || rn[r] < rn[best]))
-                                best = r;
-                        }
-                    }
-                    if (best < 0)
-                        continue;
-                    int32_t to = rl[(best + nr - 1) % nr];
-                    for (int k = 0; k < rn[best]; k++) {
-                        lab[ring[(rs[best] + k) % n]] = to;
-                        frozen[ring[(rs[best] + k) % n]] = 1;
-                    }
-                    changed += rn[best];
+                    if (eligible && (best < 0 || rn[r] < rn[best]))
+                        best = r;
                 }
             }
+            if (best < 0)
+                continue;
+            int32_t to = rl[(best + nr - 1) % nr];
+            for (int k = 0; k < rn[best]; k++) {
+                lab[ring[(rs[best] + k) % n]] = to;
+                frozen[ring[(rs[best] + k) % n]] = 1;
+            }
+            changed += rn[best];
         }
+        free(rec);
         if (changed == before)
             break;
     }
-out:
-    cog_u64set_free(&done);
     free(frozen);
     return changed;
 }
 
+/* Could the star of vertex v, whose interface facets give the link edges
+ * e[0..m) (pairs of vertices), hold a label in two groups? Its link is a
+ * sphere cut by these edges; if they form one simple cycle (every link
+ * vertex on two of them, one component), or none, each side is one label
+ * and nothing is pinched. */
+static bool star_may_pinch(const iface_rec *e, size_t m)
+{
+    enum { MAXLINK = 128 };
+    if (m > MAXLINK / 2)
+        return true;
+    cog_index id[MAXLINK];
+    int deg[MAXLINK], up[MAXLINK], nv = 0;
+    for (size_t i = 0; i < m; i++) {
+        int ends[2];
+        for (int s = 0; s < 2; s++) {
+            cog_index w = s ? e[i].q : e[i].p;
+            int k = 0;
+            while (k < nv && id[k] != w)
+                k++;
+            if (k == nv) {
+                id[nv] = w;
+                deg[nv] = 0;
+                up[nv] = nv;
+                nv++;
+            }
+            deg[k]++;
+            ends[s] = k;
+        }
+        int x = ends[0], y = ends[1];
+        while (up[x] != x)
+            x = up[x];
+        while (up[y] != y)
+            y = up[y];
+        up[x] = y;
+    }
+    int roots = 0;
+    for (int k = 0; k < nv; k++) {
+        if (deg[k] != 2)
+            return true;
+        roots += up[k] == k;
+    }
+    return roots > 1;
+}
+
 /* The same around a vertex: the cells of one label in its star must be one
  * face-connected group, else two cones of the label touch at the vertex.
- * The smallest group takes the label around it. */
+ * The smallest group takes the label around it. Only vertices whose
+ * interface facets do not form one simple cycle around them are looked at,
+ * and the vertices of retagged cells again. */
 static int64_t repair_vertex_pinches(cog_context *ctx, const cog_octree *t, const dt_any *dt, int32_t *lab)
 {
     enum { MAXSTAR = 512 };
     cog_index nslot = dt_nslot(dt);
     cog_status st;
-    uint8_t *seen = cog_alloc_array(ctx, (size_t)t->nnode, 1, true, "retagging", &st);
+    size_t nrec = 0;
+    iface_rec *rec = interface_records(ctx, dt, lab, true, &nrec);
+    /* Per vertex: 0 untouched, 1 queued, 2 done (once more allowed: 3). */
+    uint8_t *state = rec ? cog_alloc_array(ctx, (size_t)t->nnode, 1, true, "retagging", &st) : NULL;
     /* Per slot: the vertex whose star it was last put in (+1), and its
-     * place there. */
-    cog_index *mark = seen ? cog_alloc_array(ctx, (size_t)nslot, sizeof *mark, true, "retagging", &st) : NULL;
+     * place there; a cell of each queued vertex to start from. */
+    cog_index *mark = state ? cog_alloc_array(ctx, (size_t)nslot, sizeof *mark, true, "retagging", &st) : NULL;
     int16_t *place = mark ? cog_alloc_array(ctx, (size_t)nslot, sizeof *place, false, "retagging", &st) : NULL;
-    if (!place) {
-        free(seen);
-        free(mark);
-        return 0;
+    cog_index *queue_v = NULL, *queue_c = NULL;
+    size_t nq = 0, qcap = 0, qcap2 = 0;
+    int64_t changed = 0;
+    if (!place)
+        goto out;
+    for (size_t i = 0; i < nrec;) {
+        size_t j = i + 1;
+        while (j < nrec && rec[j].key == rec[i].key)
+            j++;
+        if (star_may_pinch(rec + i, j - i)) {
+            if (cog_grow(ctx, (void **)&queue_v, &qcap, nq + 1, sizeof *queue_v, "retagging") != COG_OK ||
+                cog_grow(ctx, (void **)&queue_c, &qcap2, nq + 1, sizeof *queue_c, "retagging") != COG_OK)
+                goto out;
+            queue_v[nq] = (cog_index)rec[i].key;
+            queue_c[nq++] = rec[i].cell;
+            state[rec[i].key] = 1;
+        }
+        i = j;
     }
     cog_index star[MAXSTAR];
     int comp[MAXSTAR], queue[MAXSTAR], group_size[MAXSTAR];
     int32_t group_label[MAXSTAR];
-    int64_t changed = 0;
-    for (cog_index c = 0; c < nslot; c++) {
-        if (!dt_finite(dt, c))
-            continue;
-        bool interface = false;
-        for (int j = 0; j < 4 && !interface; j++) {
-            cog_index nb = cell_n(dt, c)[j] / 4;
-            interface = dt_finite(dt, nb) && lab[nb] != lab[c];
+    for (size_t qi = 0; qi < nq; qi++) {
+        cog_index v = queue_v[qi], c = queue_c[qi];
+        state[v] = state[v] == 1 ? 2 : 3;
+        /* The star of v: cells through facets containing v. */
+        int ns = 0;
+        bool open = false;
+        star[ns] = c;
+        mark[c] = v + 1;
+        place[c] = (int16_t)ns++;
+        for (int h = 0; h < ns && !open; h++) {
+            cog_index x = star[h];
+            for (int j = 0; j < 4; j++) {
+                if (cell_v(dt, x)[j] == v)
+                    continue;
+                cog_index nb = cell_n(dt, x)[j] / 4;
+                if (!dt_finite(dt, nb) || ns == MAXSTAR) {
+                    open = true;
+                    break;
+                }
+                if (mark[nb] != v + 1) {
+                    mark[nb] = v + 1;
+                    place[nb] = (int16_t)ns;
+                    star[ns++] = nb;
+                }
+            }
         }
-        if (!interface)
+        if (open)
             continue;
-        for (int iv = 0; iv < 4; iv++) {
-            cog_index v = cell_v(dt, c)[iv];
-            if (seen[v])
+        /* Groups of equal labels within the star. */
+        for (int k = 0; k < ns; k++)
+            comp[k] = -1;
+        int ngroup = 0;
+        for (int k = 0; k < ns; k++) {
+            if (comp[k] >= 0)
                 continue;
-            seen[v] = 1;
-            /* The star of v: cells through facets containing v. */
-            int ns = 0;
-            bool open = false;
-            star[ns] = c;
-            mark[c] = v + 1;
-            place[c] = (int16_t)ns++;
-            for (int h = 0; h < ns && !open; h++) {
-                cog_index x = star[h];
+            int qh = 0, qt = 0;
+            queue[qt++] = k;
+            comp[k] = ngroup;
+            while (qh < qt) {
+                cog_index x = star[queue[qh++]];
                 for (int j = 0; j < 4; j++) {
                     if (cell_v(dt, x)[j] == v)
                         continue;
                     cog_index nb = cell_n(dt, x)[j] / 4;
-                    if (!dt_finite(dt, nb) || ns == MAXSTAR) {
-                        open = true;
-                        break;
-                    }
-                    if (mark[nb] != v + 1) {
-                        mark[nb] = v + 1;
-                        place[nb] = (int16_t)ns;
-                        star[ns++] = nb;
+                    int m = place[nb];
+                    if (comp[m] < 0 && lab[nb] == lab[star[k]]) {
+                        comp[m] = ngroup;
+                        queue[qt++] = m;
                     }
                 }
             }
-            if (open)
+            group_label[ngroup] = lab[star[k]];
+            group_size[ngroup] = qt;
+            ngroup++;
+        }
+        /* A label split into several groups: retag its smallest group. */
+        int victim = -1;
+        for (int gi = 0; gi < ngroup; gi++)
+            for (int gj = 0; gj < ngroup; gj++)
+                if (gi != gj && group_label[gi] == group_label[gj] &&
+                    (victim < 0 || group_size[gi] < group_size[victim]))
+                    victim = gi;
+        if (victim < 0)
+            continue;
+        /* Its new label: that of the largest group next to it. */
+        int32_t best = group_label[victim];
+        int best_size = 0;
+        for (int k = 0; k < ns; k++) {
+            if (comp[k] != victim)
                 continue;
-            /* Groups of equal labels within the star. */
-            for (int k = 0; k < ns; k++)
-                comp[k] = -1;
-            int ngroup = 0;
-            for (int k = 0; k < ns; k++) {
-                if (comp[k] >= 0)
+            for (int j = 0; j < 4; j++) {
+                if (cell_v(dt, star[k])[j] == v)
                     continue;
-                int qh = 0, qt = 0;
-                queue[qt++] = k;
-                comp[k] = ngroup;
-                while (qh < qt) {
-                    cog_index x = star[queue[qh++]];
-                    for (int j = 0; j < 4; j++) {
-                        if (cell_v(dt, x)[j] == v)
-                            continue;
-                        cog_index nb = cell_n(dt, x)[j] / 4;
-                        int m = place[nb];
-                        if (comp[m] < 0 && lab[nb] == lab[star[k]]) {
-                            comp[m] = ngroup;
-                            queue[qt++] = m;
-                        }
-                    }
+                int m = place[cell_n(dt, star[k])[j] / 4];
+                int gsz = group_size[comp[m]];
+                if (comp[m] != victim && gsz > best_size) {
+                    best_size = gsz;
+                    best = group_label[comp[m]];
                 }
-                group_label[ngroup] = lab[star[k]];
-                group_size[ngroup] = qt;
-                ngroup++;
             }
-            /* A label split into several groups: retag its smallest group. */
-            int victim = -1;
-            for (int gi = 0; gi < ngroup; gi++)
-                for (int gj = 0; gj < ngroup; gj++)
-                    if (gi != gj && group_label[gi] == group_label[gj] &&
-                        (victim < 0 || group_size[gi] < group_size[victim]))
-                        victim = gi;
-            if (victim < 0)
+        }
+        for (int k = 0; k < ns; k++) {
+            if (comp[k] != victim)
                 continue;
-            /* Its new label: that of the largest group next to it. */
-            int32_t best = group_label[victim];
-            int best_size = 0;
-            for (int k = 0; k < ns; k++) {
-                if (comp[k] != victim)
+            lab[star[k]] = best;
+            changed++;
+            /* The other vertices of a retagged cell are looked at (again). */
+            for (int i = 0; i < 4; i++) {
+                cog_index w = cell_v(dt, star[k])[i];
+                if (w == v || state[w] == 1 || state[w] == 3)
                     continue;
-                for (int j = 0; j < 4; j++) {
-                    if (cell_v(dt, star[k])[j] == v)
-                        continue;
-                    int m = place[cell_n(dt, star[k])[j] / 4];
-                    int gsz = group_size[comp[m]];
-                    if (comp[m] != victim && gsz > best_size) {
-                        best_size = gsz;
-                        best = group_label[comp[m]];
-                    }
-                }
+                if (cog_grow(ctx, (void **)&queue_v, &qcap, nq + 1, sizeof *queue_v, "retagging") != COG_OK ||
+                    cog_grow(ctx, (void **)&queue_c, &qcap2, nq + 1, sizeof *queue_c, "retagging") != COG_OK)
+                    goto out;
+                state[w] = state[w] == 0 ? 1 : 3;
+                queue_v[nq] = w;
+                queue_c[nq++] = star[k];
             }
-            for (int k = 0; k < ns; k++)
-                if (comp[k] == victim) {
-                    lab[star[k]] = best;
-                    changed++;
-                }
         }
     }
-    free(seen);
+out:
+    free(rec);
+    free(state);
     free(mark);
     free(place);
+    free(queue_v);
+    free(queue_c);
     return changed;
 }
 
@@ -679,6 +820,10 @@ static cog_status correct(cog_context *ctx, cog_octree *t, dt_any *dt, int64_t b
                     bool sa = t->node_flags[a] != 0, sb = t->node_flags[b] != 0;
                     if ((sa && sb) || t->node_region[a] == t->node_region[b])
                         continue;
+                    /* A boundary point placed on a face of the unshifted
+                     * end's region needs no check. */
+                    if (sa != sb && t->node_beyond[sa ? a : b] == t->node_region[sa ? b : a])
+                        continue;
                     bool added;
                     st = cog_u64set_insert(ctx, &seen, ((uint64_t)(uint32_t)a << 32) | (uint32_t)b, &added);
                     if (st != COG_OK || !added)
@@ -693,9 +838,9 @@ static cog_status correct(cog_context *ctx, cog_octree *t, dt_any *dt, int64_t b
                      * not come from its region: the edge may cross another
                      * boundary before it (a layer thinner than the cell
                      * between them); then that crossing is a violation. */
+                    cog_index u = sa ? b : a, w = sa ? a : b;
                     if ((int64_t)f.n + ms->corrected >= budget)
                         continue;
-                    cog_index u = sa ? b : a, w = sa ? a : b;
                     size_t before = f.n;
                     st = add_fix(ctx, t, &f, u, t->node_xyz + 3 * (size_t)w, -1, v, K);
                     violations += f.n > before;

@@ -78,6 +78,9 @@ typedef struct cog_octree {
     int64_t *node_hint;       /* [cap] search hint of the geometry */
     cog_index *node_father;   /* [cap] an earlier node close by, or COG_NONE */
     uint8_t *node_flags;      /* [cap] COG_NODE_* */
+    int32_t *node_beyond;     /* [cap] a boundary point's region on the far side of
+                                 the face it was placed on, or COG_NONE (unknown,
+                                 or several: line and vertex points) */
     cog_keymap node_of;       /* lattice key -> node */
 
     int64_t region_calls, box_calls, face_calls, line_calls, vertex_calls;

@@ -219,7 +219,8 @@ static cog_status grow_nodes(cog_context *ctx, cog_octree *t, size_t need)
         size_t per, sz;
     } arr[] = {{(void **)&t->node_ijk, 3, sizeof(int32_t)},   {(void **)&t->node_xyz, 3, sizeof(double)},
                {(void **)&t->node_region, 1, sizeof(int32_t)}, {(void **)&t->node_hint, 1, sizeof(int64_t)},
-               {(void **)&t->node_father, 1, sizeof(cog_index)}, {(void **)&t->node_flags, 1, sizeof(uint8_t)}};
+               {(void **)&t->node_father, 1, sizeof(cog_index)}, {(void **)&t->node_flags, 1, sizeof(uint8_t)},
+               {(void **)&t->node_beyond, 1, sizeof(int32_t)}};
     for (size_t i = 0; i < sizeof arr / sizeof arr[0]; i++) {
         size_t c0 = t->node_cap * arr[i].per;
         cog_status st = cog_grow(ctx, arr[i].p, &c0, cap * arr[i].per, arr[i].sz, "octree nodes");
@@ -266,6 +267,7 @@ void cog_octree_free(cog_octree *t)
     free(t->node_hint);
     free(t->node_father);
     free(t->node_flags);
+    free(t->node_beyond);
     cog_keymap_free(&t->node_of);
     memset(t, 0, sizeof *t);
 }
@@ -293,6 +295,7 @@ static cog_index append_node(cog_context *ctx, cog_octree *t, const double x[3],
     t->node_hint[v] = nn.hint;
     t->node_father[v] = father;
     t->node_flags[v] = 0;
+    t->node_beyond[v] = COG_NONE;
     return v;
 }
 

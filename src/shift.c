@@ -52,9 +52,10 @@ static bool is_free(const cog_octree *t, cog_index v)
     return !(t->node_flags[v] & COG_NODE_SHIFTED);
 }
 
-static void move_node(shift_state *s, cog_index v, const double x[3])
+static void move_node(shift_state *s, cog_index v, const double x[3], int32_t beyond)
 {
     memcpy(s->t->node_xyz + 3 * (size_t)v, x, 3 * sizeof(double));
+    s->t->node_beyond[v] = beyond;
     s->t->node_flags[v] |= COG_NODE_SHIFTED;
     s->stats->shifted++;
 }
@@ -107,7 +108,7 @@ static cog_status place(cog_context *ctx, shift_state *s, const double x[3], con
         }
     }
     if (best >= 0) {
-        move_node(s, cand[best], x);
+        move_node(s, cand[best], x, COG_NONE);
         return COG_OK;
     }
     return insert_point(ctx, s, x, cand[0], cand, n, near);
@@ -139,22 +140,21 @@ static cog_status shift_edge(cog_context *ctx, shift_state *s, cog_index a, cog_
         /* One crossing: the nearer end moves, else the farther, else insert. */
         cog_index first = t1 <= 0.5 ? a : b, second = first == a ? b : a;
         if (is_free(t, first)) {
-            move_node(s, first, p1.x);
+            move_node(s, first, p1.x, t->node_region[second]);
             return COG_OK;
         }
-        (void)second;
         return insert_point(ctx, s, p1.x, first, ends, 2, near);
     }
     /* Several crossings: each end takes the crossing nearest to it. */
     cog_status st = COG_OK;
     if (t1 <= 0.5 && is_free(t, a))
-        move_node(s, a, p1.x);
+        move_node(s, a, p1.x, p1.region);
     else
         st = insert_point(ctx, s, p1.x, a, ends, 2, near);
     if (st != COG_OK)
         return st;
     if (t2 >= 0.5 && is_free(t, b))
-        move_node(s, b, p2.x);
+        move_node(s, b, p2.x, p2.region);
     else
         st = insert_point(ctx, s, p2.x, b, ends, 2, near);
     return st;
@@ -344,7 +344,7 @@ static void snap_close_nodes(shift_state *s)
                 if (cog_geometry_face(t->geo, &ni, &nv, &np)) {
                     const cog_node *on[2] = {&nv, &np};
                     keep_planes(on, 2, ni.x);
-                    move_node(s, v, ni.x);
+                    move_node(s, v, ni.x, ni.region);
                     moved = true;
                 }
             }
