@@ -555,11 +555,26 @@ static cog_status decide(cog_context *ctx, refine_state *s, cog_index c, int *ax
     bool differ = false;
     for (int q = 1; q < ncorner; q++)
         differ |= reg[q] != reg[0];
+    /* Without per-label sizes, a cell longer than the size is split whatever
+     * the labels in it; the box query is spared. */
+    if (p->nlabel_size == 0) {
+        int best = -1;
+        for (int d = 0; d < dim; d++)
+            if (can[d] && e[d] > p->size * (1 + 1e-9) && (best < 0 || e[d] > e[best]))
+                best = d;
+        if (best >= 0) {
+            *axis_out = best;
+            return COG_OK;
+        }
+    }
     int32_t labels[64];
-    int32_t lo_ijk[3], hi_ijk[3];
-    corner_ijk(t, c, 0, lo_ijk);
-    corner_ijk(t, c, ncorner - 1, hi_ijk);
-    int32_t nl = box_labels(s, lo_ijk, hi_ijk, labels, 64);
+    int32_t nl = 0;
+    if (!differ || p->nlabel_size > 0) {
+        int32_t lo_ijk[3], hi_ijk[3];
+        corner_ijk(t, c, 0, lo_ijk);
+        corner_ijk(t, c, ncorner - 1, hi_ijk);
+        nl = box_labels(s, lo_ijk, hi_ijk, labels, 64);
+    }
     bool multi = differ || nl > 1;
 
     /* Size: the local maximal edge length is the smallest of the labels met. */
@@ -607,10 +622,13 @@ static cog_status decide(cog_context *ctx, refine_state *s, cog_index c, int *ax
             }
         }
         /* Topology guard: a label whose voxels lie in the cell, found at no
-         * corner. */
-        bool missing = false;
+         * corner. It can only add axes; when every axis that may be split
+         * already is a candidate, it is not asked. */
+        bool missing = false, all = true;
+        for (int d = 0; d < dim; d++)
+            all &= cand[d] || !can[d];
         int32_t gl[64];
-        int32_t ng = guard_labels(s, c, gl, 64);
+        int32_t ng = all ? 0 : guard_labels(s, c, gl, 64);
         if (ng > 64) {
             missing = true;
         } else {
