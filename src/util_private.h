@@ -16,23 +16,6 @@
 #define COG_PRINTF(a, b) __attribute__((format(printf, a, b)))
 #else
 #define COG_PRINTF(a, b)
-/* Open-addressing set of 64-bit keys (all values allowed), for label pairs,
- * triples and the like. Zero-initialise, then insert; free with
- * cog_u64set_free. Iteration: slots [0, cap) where used[i] != 0. */
-typedef struct cog_u64set {
-    uint64_t *key;
-    uint8_t *used;
-    size_t cap;   /* power of two or 0 */
-    size_t count;
-} cog_u64set;
-
-/* Inserts k; *added (may be NULL) tells whether it was new. */
-cog_status cog_u64set_insert(cog_context *ctx, cog_u64set *s, uint64_t k, bool *added);
-bool cog_u64set_contains(const cog_u64set *s, uint64_t k);
-/* Writes the keys sorted ascending into out[count] (caller allocates). */
-void cog_u64set_sorted(const cog_u64set *s, uint64_t *out);
-void cog_u64set_free(cog_u64set *s);
-
 #endif
 
 /* Writes the sentence into ctx->message (if ctx) and returns s. Use at the
