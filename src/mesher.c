@@ -800,50 +800,116 @@ static cog_status add_fix(cog_context *ctx, cog_octree *t, fix_list *f, cog_inde
  * regions crosses a boundary without a node on it; its crossing is inserted
  * (Delaunay insertion is incremental), until no such edge is left or the
  * budget is spent. */
+/* One edge (a, b) of cell v[K] for the correction: a violation if it joins
+ * unshifted nodes of different regions, or if it runs from an unshifted
+ * node to a boundary point that did not come from that node's region and
+ * crosses another boundary before it (a layer thinner than the cell between
+ * them). Fixes go into f while the budget lasts; *violations counts. */
+static cog_status correct_edge(cog_context *ctx, cog_octree *t, fix_list *f, cog_index a, cog_index b,
+                               const cog_index *v, int K, int64_t budget, const cog_mesh_stats *ms,
+                               int64_t *violations)
+{
+    bool sa = t->node_flags[a] != 0, sb = t->node_flags[b] != 0;
+    if (!sa && !sb) {
+        (*violations)++;
+        if ((int64_t)f->n + ms->corrected < budget)
+            return add_fix(ctx, t, f, a, t->node_xyz + 3 * (size_t)b, t->node_region[b], v, K);
+        return COG_OK;
+    }
+    if ((int64_t)f->n + ms->corrected >= budget)
+        return COG_OK;
+    cog_index u = sa ? b : a, w = sa ? a : b;
+    size_t before = f->n;
+    cog_status st = add_fix(ctx, t, f, u, t->node_xyz + 3 * (size_t)w, -1, v, K);
+    *violations += f->n > before;
+    return st;
+}
+
+/* Needs the edge (a, b) a look at all? */
+static bool edge_suspect(const cog_octree *t, cog_index a, cog_index b)
+{
+    bool sa = t->node_flags[a] != 0, sb = t->node_flags[b] != 0;
+    if ((sa && sb) || t->node_region[a] == t->node_region[b])
+        return false;
+    /* A boundary point placed on a face of the unshifted end's region needs
+     * no check. */
+    return sa == sb || t->node_beyond[sa ? a : b] != t->node_region[sa ? b : a];
+}
+
+static cog_index dt_vertex_cell(const dt_any *dt, cog_index v)
+{
+    return dt->dim == 3 ? dt->d3->vcell[v] : dt->d2->vcell[v];
+}
+
+/* Boundary correction: an edge between two unshifted nodes of different
+ * regions crosses a boundary without a node on it; its crossing is inserted
+ * (Delaunay insertion is incremental), until no such edge is left or the
+ * budget is spent. The first round looks at every edge; an insertion makes
+ * new edges only at the inserted point, so later rounds look at the stars
+ * of the points inserted by the round before. */
 static cog_status correct(cog_context *ctx, cog_octree *t, dt_any *dt, int64_t budget, cog_mesh_stats *ms)
 {
+    enum { MAXSTAR = 1024 };
     int K = dt->K;
     cog_u64set seen = {0};
     fix_list f = {0};
     cog_status st = COG_OK;
+    cog_index *stamp = NULL, star[MAXSTAR];
+    cog_index fresh = t->nnode, fresh_end = t->nnode;
     for (int round = 0; round < 32 && st == COG_OK; round++) {
         f.n = 0;
-            cog_index nslot = dt_nslot(dt);
         int64_t violations = 0;
-        for (cog_index c = 0; c < nslot && st == COG_OK; c++) {
-            if (!dt_finite(dt, c))
-                continue;
-            const cog_index *v = cell_v(dt, c);
-            for (int i = 0; i < K && st == COG_OK; i++) {
-                for (int j = i + 1; j < K && st == COG_OK; j++) {
-                    cog_index a = v[i] < v[j] ? v[i] : v[j], b = v[i] < v[j] ? v[j] : v[i];
-                    bool sa = t->node_flags[a] != 0, sb = t->node_flags[b] != 0;
-                    if ((sa && sb) || t->node_region[a] == t->node_region[b])
-                        continue;
-                    /* A boundary point placed on a face of the unshifted
-                     * end's region needs no check. */
-                    if (sa != sb && t->node_beyond[sa ? a : b] == t->node_region[sa ? b : a])
-                        continue;
-                    bool added;
-                    st = cog_u64set_insert(ctx, &seen, ((uint64_t)(uint32_t)a << 32) | (uint32_t)b, &added);
-                    if (st != COG_OK || !added)
-                        continue;
-                    if (!sa && !sb) {
-                        violations++;
-                        if ((int64_t)f.n + ms->corrected < budget)
-                            st = add_fix(ctx, t, &f, a, t->node_xyz + 3 * (size_t)b, t->node_region[b], v, K);
-                        continue;
+        if (round == 0) {
+            cog_index nslot = dt_nslot(dt);
+            for (cog_index c = 0; c < nslot && st == COG_OK; c++) {
+                if (!dt_finite(dt, c))
+                    continue;
+                const cog_index *v = cell_v(dt, c);
+                for (int i = 0; i < K && st == COG_OK; i++) {
+                    for (int j = i + 1; j < K && st == COG_OK; j++) {
+                        cog_index a = v[i] < v[j] ? v[i] : v[j], b = v[i] < v[j] ? v[j] : v[i];
+                        if (!edge_suspect(t, a, b))
+                            continue;
+                        bool added;
+                        st = cog_u64set_insert(ctx, &seen, ((uint64_t)(uint32_t)a << 32) | (uint32_t)b, &added);
+                        if (st == COG_OK && added)
+                            st = correct_edge(ctx, t, &f, a, b, v, K, budget, ms, &violations);
                     }
-                    /* From an unshifted node to a boundary point that did
-                     * not come from its region: the edge may cross another
-                     * boundary before it (a layer thinner than the cell
-                     * between them); then that crossing is a violation. */
-                    cog_index u = sa ? b : a, w = sa ? a : b;
-                    if ((int64_t)f.n + ms->corrected >= budget)
+                }
+            }
+            cog_u64set_free(&seen);
+        } else {
+            for (cog_index p = fresh; p < fresh_end && st == COG_OK; p++) {
+                cog_index c0 = dt_vertex_cell(dt, p);
+                if (c0 == COG_NONE)
+                    continue;
+                /* The star of p, breadth first over facets through p. */
+                int ns = 0;
+                star[ns++] = c0;
+                for (int h = 0; h < ns && st == COG_OK; h++) {
+                    cog_index x = star[h];
+                    const cog_index *v = cell_v(dt, x);
+                    for (int j = 0; j < K; j++) {
+                        if (v[j] == p)
+                            continue;
+                        cog_index nb = cell_n(dt, x)[j] / K;
+                        if (dt_finite(dt, nb) && ns < MAXSTAR) {
+                            bool in = false;
+                            for (int q = 0; q < ns && !in; q++)
+                                in = star[q] == nb;
+                            if (!in)
+                                star[ns++] = nb;
+                        }
+                    }
+                    if (!dt_finite(dt, x))
                         continue;
-                    size_t before = f.n;
-                    st = add_fix(ctx, t, &f, u, t->node_xyz + 3 * (size_t)w, -1, v, K);
-                    violations += f.n > before;
+                    for (int j = 0; j < K && st == COG_OK; j++) {
+                        cog_index u = v[j];
+                        if (u == p || stamp[u] == p + 1 || !edge_suspect(t, p, u))
+                            continue;
+                        stamp[u] = p + 1;
+                        st = correct_edge(ctx, t, &f, u < p ? u : p, u < p ? p : u, v, K, budget, ms, &violations);
+                    }
                 }
             }
         }
@@ -862,8 +928,13 @@ static cog_status correct(cog_context *ctx, cog_octree *t, dt_any *dt, int64_t b
         if (st == COG_OK)
             st = dt_insert_nodes(ctx, dt, t, first, true);
         ms->corrected += (int64_t)f.n;
+        fresh = first;
+        fresh_end = t->nnode;
+        free(stamp);
+        stamp = st == COG_OK ? cog_alloc_array(ctx, (size_t)t->nnode, sizeof *stamp, true, "correction", &st) : NULL;
     }
     cog_u64set_free(&seen);
+    free(stamp);
     free(f.pts);
     free(f.father);
     return st;
