@@ -1432,6 +1432,8 @@ cog_status cog_mesh_generate(cog_context *ctx, const cog_geometry *g, const cog_
     ms->vertex_points = ss.vertex_points;
     ms->seconds_shift = now() - t1;
     t1 = now();
+    /* The octree's cells and lattice map are done with: only its nodes go on. */
+    cog_octree_drop_cells(&t);
 
     if ((st = dt_start(ctx, &dt, (size_t)t.nnode * 5 / 4)) != COG_OK)
         goto done;

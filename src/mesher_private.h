@@ -129,6 +129,9 @@ cog_status cog_lattice_init(cog_context *ctx, cog_lattice *lat, const cog_geomet
 
 cog_status cog_octree_init(cog_context *ctx, cog_octree *t, const cog_lattice *lat,
                            const cog_geometry *geo);
+/* Frees the cells and the lattice map, keeping the nodes (after the shift,
+ * points are only added with cog_octree_add_point). */
+void cog_octree_drop_cells(cog_octree *t);
 void cog_octree_free(cog_octree *t);
 
 /* The node at lattice point ijk, created (and classified, with father as the

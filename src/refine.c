@@ -256,6 +256,19 @@ cog_status cog_octree_init(cog_context *ctx, cog_octree *t, const cog_lattice *l
     return COG_OK;
 }
 
+void cog_octree_drop_cells(cog_octree *t)
+{
+    free(t->cell_lo);
+    free(t->cell_ex);
+    free(t->cell_child);
+    t->cell_lo = NULL;
+    t->cell_ex = NULL;
+    t->cell_child = NULL;
+    t->ncell = 0;
+    t->cell_cap = 0;
+    cog_keymap_free(&t->node_of);
+}
+
 void cog_octree_free(cog_octree *t)
 {
     free(t->cell_lo);
