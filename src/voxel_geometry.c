@@ -69,6 +69,10 @@ typedef struct voxel_geom {
      * -1 at the corners in m and +1 at the others, in the monomials
      * x^(k&1) y^((k>>1)&1) z^(k>>2), k = 0..7 (integers in [-8, 8]). */
     double sign_coef[256][8];
+    /* Per axis, the brick slot component of each voxel layer, with one
+     * entry more (a copy of the last) so that a cell's upper layer can be
+     * read on an axis with one voxel. */
+    int64_t *slot_of[3];
     /* Line (triple) and vertex (quadruple) tables, label values ascending. */
     cog_index nline, nvertex;
     int32_t *line_label;   /* [3*nline] */
@@ -121,8 +125,7 @@ static inline int64_t brick_slot(const voxel_geom *v, int d, int32_t i)
 /* A lattice cell c: the brick slot s0 of its corner 0 and the slot steps
  * dl[d] from its lower to its upper voxel layer along each axis (0 on an
  * axis with one voxel), so that corner q lies at s0 + (q & 1) dl[0] +
- * ((q >> 1) & 1) dl[1] + (q >> 2) dl[2]; and the grid index of corner 0.
- * A step of the walk updates one axis. */
+ * ((q >> 1) & 1) dl[1] + (q >> 2) dl[2]; and the grid index of corner 0. */
 typedef struct cellpos {
     int32_t c[3];
     int64_t s0, dl[3];
@@ -145,17 +148,6 @@ static inline void place(const voxel_geom *v, cellpos *p)
         p->dl[d] = v->n[d] > 1 ? layer_step(v, d, p->c[d]) : 0;
     }
     p->base = (int64_t)p->c[0] + (int64_t)v->n[0] * ((int64_t)p->c[1] + (int64_t)v->n[1] * p->c[2]);
-}
-
-/* Moves p one cell along axis d (an axis with cells), up (sg = 1) or down
- * (sg = -1), without branches. */
-static inline void step_axis(const voxel_geom *v, cellpos *p, int d, int32_t sg)
-{
-    int64_t old = p->dl[d];
-    p->c[d] += sg;
-    p->dl[d] = layer_step(v, d, p->c[d]);
-    p->s0 += sg > 0 ? old : -p->dl[d];
-    p->base += sg * v->stride[d];
 }
 
 static inline int64_t corner_slot(const cellpos *p, int q)
@@ -320,9 +312,11 @@ typedef struct cubic {
     double c[4];
 } cubic;
 
+/* In two halves that do not wait for each other (a shorter chain than
+ * Horner's: the root search is a sequence of these). */
 static inline double cubic_eval(const cubic *p, double s)
 {
-    return ((p->c[3] * s + p->c[2]) * s + p->c[1]) * s + p->c[0];
+    return (p->c[0] + p->c[1] * s) + (s * s) * (p->c[2] + p->c[3] * s);
 }
 
 /* Sorted roots of p' in (lo, hi); returns their number. */
@@ -365,7 +359,7 @@ static int critical_points(const cubic *p, double lo, double hi, double out[2])
 /* d/ds of the cubic. */
 static inline double cubic_slope(const cubic *p, double s)
 {
-    return (3 * p->c[3] * s + 2 * p->c[2]) * s + p->c[1];
+    return (p->c[1] + 2 * p->c[2] * s) + (3 * p->c[3]) * (s * s);
 }
 
 /* Bernstein coefficients on [0, smax] bound the cubic from below: if all
@@ -529,52 +523,64 @@ static inline void add_corner(cubic *o, int q, double f0[3][2], double f1[3][2])
     o->c[3] += q2 * p1[2];
 }
 
-/* Result of the walk in one mixed cell: the winner w (code) keeps winning
- * up to the cell's exit (-1), or loses at local parameter *s to *to. */
-static int mixed_cell(const voxel_geom *v, const cellpos *p, const double ua[3],
-                      const double du[3], double t, double smax, int32_t w, double *s_out,
-                      int32_t *to)
+/* A cell of the walk: per axis the slot components (brick order, or grid
+ * index steps without bricks) of its lower and upper voxel layer, so that
+ * corner q lies at k[0][q & 1] + k[1][(q >> 1) & 1] + k[2][q >> 2]; and
+ * s, the slot of corner 0, for the uniform-cell bits. */
+typedef struct walkcell {
+    int32_t c[3];
+    int64_t k[3][2];
+    int64_t s;
+} walkcell;
+
+static inline void walk_layers(const voxel_geom *v, int bricked, walkcell *wc, int d)
 {
-    const int32_t *c = p->c;
-    /* Local parameter s = t' - t keeps every factor O(1). */
-    double g[3];
-    for (int d = 0; d < 3; d++)
-        g[d] = ua[d] + du[d] * t - c[d];
-    int32_t two[2];
-    unsigned tm[2];
-    if (split_two(v, p, two, tm) && tm[1] && ((two[0] == w) | (two[1] == w))) {
-        /* Two labels: d = S_w - S_l is the trilinear interpolant of +1 at
-         * w's corners and -1 at l's, whose monomial coefficients come from
-         * a table by l's corner mask; along the line it is a cubic in s. */
-        int li = two[0] == w;
-        int32_t l = two[li];
-        const double *a = v->sign_coef[tm[li]];
-        double a0 = a[0], a1 = a[1], a2 = a[2], a3 = a[3], a4 = a[4], a5 = a[5], a6 = a[6],
-               a7 = a[7];
-        double fx = g[0], fy = g[1], fz = g[2], dx = du[0], dy = du[1], dz = du[2];
-        double kxy = a3 + a7 * fz, kxz = a5 + a7 * fy, kyz = a6 + a7 * fx;
-        double gx = a1 + a3 * fy + kxz * fz, gy = a2 + a6 * fz + kxy * fx, gz = a4 + a5 * fx + kyz * fy;
-        double dxy = dx * dy;
-        cubic dd;
-        dd.c[0] = a0 + a1 * fx + fy * (a2 + a3 * fx) + fz * gz;
-        dd.c[1] = gx * dx + gy * dy + gz * dz;
-        dd.c[2] = kxy * dxy + (kxz * dx + kyz * dy) * dz;
-        dd.c[3] = a7 * dxy * dz;
-        /* l wins where d < 0, and where d == 0 if it is the smaller label. */
-        if (dd.c[0] < 0 || (dd.c[0] == 0 && l < w)) {
-            *s_out = 0;
-            *to = l;
-            return 1;
-        }
-        if (keeps_winning(&dd, smax))
-            return 0;
-        double s = first_change(&dd, l, w, smax);
-        if (s < 0)
-            return 0;
-        *s_out = s;
-        *to = l;
-        return 1;
+    int32_t i = wc->c[d];
+    if (bricked) {
+        wc->k[d][0] = v->slot_of[d][i];
+        wc->k[d][1] = v->slot_of[d][i + 1];
+    } else {
+        wc->k[d][0] = i * v->stride[d];
+        wc->k[d][1] = wc->k[d][0] + v->stride[d];
     }
+}
+
+static inline void walk_slot(const voxel_geom *v, int bricked, walkcell *wc)
+{
+    if (bricked)
+        wc->s = wc->k[0][0] + wc->k[1][0] + wc->k[2][0];
+    else
+        wc->s = v->slot_of[0][wc->c[0]] + v->slot_of[1][wc->c[1]] + v->slot_of[2][wc->c[2]];
+}
+
+/* The 8 corner codes of a cell as the bytes of one word (with bricks). */
+static inline uint64_t corner_word(const voxel_geom *v, const walkcell *wc)
+{
+    const uint8_t *b = v->brick;
+    int64_t xy[4] = {wc->k[0][0] + wc->k[1][0], wc->k[0][1] + wc->k[1][0],
+                     wc->k[0][0] + wc->k[1][1], wc->k[0][1] + wc->k[1][1]};
+    uint64_t w = 0;
+    for (int q = 0; q < 8; q++)
+        w |= (uint64_t)b[xy[q & 3] + wc->k[2][q >> 2]] << (8 * q);
+    return w;
+}
+
+/* The 8 corner codes of a cell (label values, without bricks). */
+static inline void corner_values(const voxel_geom *v, const walkcell *wc, int32_t out[8])
+{
+    const int32_t *L = v->grid->labels;
+    for (int q = 0; q < 8; q++)
+        out[q] = L[wc->k[0][q & 1] + wc->k[1][(q >> 1) & 1] + wc->k[2][q >> 2]];
+}
+
+/* A cell with three or more labels, or without the winner w among its
+ * two: every label's cubic S_l(s) along the local line g + s du; the
+ * first s in [0, smax] where one beats w, ties to the smaller label (s = 0
+ * if w does not win at the entry). Returns 0 if w keeps winning. */
+static __attribute__((noinline)) int mixed_general(const int32_t vals[8], const double g[3],
+                                                   const double du[3], double smax, int32_t w,
+                                                   double *s_out, int32_t *to)
+{
     double f0[3][2], f1[3][2];
     for (int d = 0; d < 3; d++) {
         f0[d][1] = g[d];
@@ -582,9 +588,8 @@ static int mixed_cell(const voxel_geom *v, const cellpos *p, const double ua[3],
         f0[d][0] = 1 - f0[d][1];
         f1[d][0] = -f1[d][1];
     }
-    int32_t vals[8], lab[8];
+    int32_t lab[8];
     int slot[8];
-    load_codes(v, p, vals);
     int m = cell_labels(vals, lab, slot);
     int wp = -1;
     for (int r = 0; r < m; r++)
@@ -635,14 +640,93 @@ static int mixed_cell(const voxel_geom *v, const cellpos *p, const double ua[3],
     return 1;
 }
 
-/* uniform_code for the walk: with bricks all three words are read and
- * combined without branches (the walk's cells are in lines it fetched
- * ahead), leaving one branch on uniform or mixed. */
-static inline int walk_code(const voxel_geom *v, const cellpos *p, int32_t *code)
+/* Two labels, w and l (l's corners in mask ml): d = S_w - S_l is the
+ * trilinear interpolant of +1 at w's corners and -1 at l's, whose monomial
+ * coefficients come from a table by the mask; along the local line g +
+ * s du it is a cubic in s. The first s in [0, smax] where l wins (d < 0,
+ * or d == 0 if l is the smaller label), or -1. */
+static inline double two_label_change(const voxel_geom *v, unsigned ml, int32_t l, int32_t w,
+                                      const double g[3], const double du[3], double smax)
 {
-    if (!v->brick)
-        return uniform_code(v, p, code);
-    int64_t s = p->s0;
+    const double *a = v->sign_coef[ml];
+    double fx = g[0], fy = g[1], fz = g[2], dx = du[0], dy = du[1], dz = du[2];
+    double kxy = a[3] + a[7] * fz, kxz = a[5] + a[7] * fy, kyz = a[6] + a[7] * fx;
+    double gx = a[1] + a[3] * fy + kxz * fz, gy = a[2] + a[6] * fz + kxy * fx;
+    double gz = a[4] + a[5] * fx + kyz * fy;
+    double dxy = dx * dy;
+    cubic dd;
+    dd.c[0] = a[0] + a[1] * fx + fy * (a[2] + a[3] * fx) + fz * gz;
+    dd.c[1] = gx * dx + gy * dy + gz * dz;
+    dd.c[2] = kxy * dxy + (kxz * dx + kyz * dy) * dz;
+    dd.c[3] = a[7] * dxy * dz;
+    if (dd.c[0] < 0 || (dd.c[0] == 0 && l < w))
+        return 0;
+    if (keeps_winning(&dd, smax))
+        return -1;
+    return first_change(&dd, l, w, smax);
+}
+
+/* Result of the walk in one mixed cell: the winner w (code) keeps winning
+ * up to the cell's exit (0), or loses at local parameter *s to *to (1). */
+static inline int mixed_cell(const voxel_geom *v, int bricked, const walkcell *wc,
+                             const double ua[3], const double du[3], double t, double smax,
+                             int32_t w, double *s_out, int32_t *to)
+{
+    /* Local parameter s = t' - t keeps every factor O(1). */
+    double g[3];
+    for (int d = 0; d < 3; d++)
+        g[d] = ua[d] + du[d] * t - wc->c[d];
+    int32_t vals[8];
+    int32_t l0, l1;
+    unsigned m0, m1;
+    uint64_t k = 0;
+    if (bricked) {
+        k = corner_word(v, wc);
+        l0 = (int32_t)(k & 0xff);
+        m0 = byte_mask(k, l0);
+        unsigned rest = ~m0 & 0xffu;
+        l1 = (int32_t)((k >> (8 * __builtin_ctz(rest | 0x80u))) & 0xff);
+        m1 = byte_mask(k, l1);
+    } else {
+        corner_values(v, wc, vals);
+        m0 = 0;
+        l0 = vals[0];
+        for (int q = 0; q < 8; q++)
+            m0 |= (unsigned)(vals[q] == l0) << q;
+        unsigned rest = ~m0 & 0xffu;
+        l1 = rest ? vals[__builtin_ctz(rest)] : l0;
+        m1 = 0;
+        for (int q = 0; q < 8; q++)
+            m1 |= (unsigned)(vals[q] == l1) << q;
+    }
+    /* Two labels, one of them w (a mixed cell has a second label, but the
+     * masks are kept from reading all corners as one). */
+    if ((m0 | m1) == 0xffu && m0 != 0xffu && ((l0 == w) | (l1 == w))) {
+        int li = l0 == w;
+        int32_t l = li ? l1 : l0;
+        double s = two_label_change(v, li ? m1 : m0, l, w, g, du, smax);
+        *s_out = s;
+        *to = l;
+        return s >= 0;
+    }
+    if (bricked)
+        for (int q = 0; q < 8; q++)
+            vals[q] = (int32_t)((k >> (8 * q)) & 0xff);
+    return mixed_general(vals, g, du, smax, w, s_out, to);
+}
+
+/* The uniform-cell test for the walk: with bricks all three words are
+ * read and combined without branches (the walk's cells are in lines it
+ * fetched ahead), leaving one branch on uniform or mixed. */
+static inline int walk_code(const voxel_geom *v, int bricked, const walkcell *wc, int32_t *code)
+{
+    int64_t s = wc->s;
+    if (!bricked) {
+        if (!((v->umask[s >> 6] >> (s & 63)) & 1))
+            return 0;
+        *code = v->grid->labels[wc->k[0][0] + wc->k[1][0] + wc->k[2][0]];
+        return 1;
+    }
     int32_t cb = v->cell_brick[s >> 6];
     int32_t bit = (int32_t)((v->umask[s >> 6] >> (s & 63)) & 1);
     int32_t c = v->brick[s];
@@ -650,6 +734,102 @@ static inline int walk_code(const voxel_geom *v, const cellpos *p, int32_t *code
     int32_t inb = -(int32_t)(cb != MIXED); /* all ones if the brick's cells are one label */
     *code = (cb & inb) | (u & ~inb);
     return *code != MIXED;
+}
+
+static inline int64_t grid_index(const voxel_geom *v, const int32_t c[3])
+{
+    return (int64_t)c[0] + (int64_t)v->n[0] * ((int64_t)c[1] + (int64_t)v->n[1] * c[2]);
+}
+
+/* The walk from the start's cell p (local coordinates f) to the end's;
+ * bricked is a constant in each of the two copies. */
+static inline __attribute__((always_inline)) int
+face_walk(const voxel_geom *v, int bricked, cog_node *nint, const cog_node *n1,
+          const cog_node *n2, const double ua[3], const double ub[3], const double du[3],
+          const double f[3], const cellpos *p)
+{
+    const int32_t *c = p->c;
+    /* Per axis: the step direction sg, the number of walls the segment
+     * crosses before its end (counted on the lattice, so that the walk ends
+     * in the end's cell and never leaves the grid), and the parameter of
+     * the next one, tb (at least 3 when none is left, so that an axis with
+     * walls left always comes first). Walls are at integer coordinates:
+     * the first one's parameter is a product with 1 / du, the following
+     * ones lie dt = 1 / |du| further each, so that a step of the walk
+     * waits for one addition only. Choices are kept free of branches:
+     * which axis comes next is a coin toss to a predictor. */
+    walkcell wc;
+    int32_t sg[3], cnt[3];
+    double tb[3], dt[3];
+    for (int d = 0; d < 3; d++) {
+        int up = du[d] > 0, down = du[d] < 0;
+        /* On a cell wall and moving down: the cell below holds the segment. */
+        int32_t ci = c[d] - ((f[d] == 0) & down & (c[d] > 0));
+        int32_t fl = (int32_t)ub[d];
+        /* Up: the cell below ub's wall if ub lies on one; down: ub's cell. */
+        int32_t ce = fl - (up & ((double)fl == ub[d]));
+        int32_t k = (up - down) * (ce - ci);
+        cnt[d] = k > 0 ? k : 0;
+        sg[d] = up - down;
+        double rdu = 1 / (du[d] + (double)!(up | down));
+        dt[d] = fabs(rdu);
+        tb[d] = (((double)ci + (double)up) - ua[d]) * rdu + (double)((cnt[d] - 1) >> 31 & 4);
+        wc.c[d] = ci;
+        walk_layers(v, bricked, &wc, d);
+    }
+    walk_slot(v, bricked, &wc);
+    /* The start's region, exactly as region classifies it, once the work
+     * above has overlapped the wait for its cell's data; with bricks its
+     * three words are read at once. */
+    int32_t w;
+    if (bricked) {
+        int64_t s0 = p->s0;
+        int32_t cb = v->cell_brick[s0 >> 6];
+        int32_t bit = (int32_t)((v->umask[s0 >> 6] >> (s0 & 63)) & 1);
+        int32_t c0 = v->brick[s0];
+        int32_t u = (c0 & -bit) | (MIXED & (bit - 1));
+        int32_t inb = -(int32_t)(cb != MIXED);
+        w = (cb & inb) | (u & ~inb);
+        if (w == MIXED)
+            w = classify_cell(v, p, f);
+    } else {
+        w = classify_at(v, p, f);
+    }
+    double t = 0;
+    for (;;) {
+        /* The first axis of the smallest wall parameter. */
+        int a1 = tb[1] < tb[0];
+        int axis = tb[2] < tb[a1] ? 2 : a1;
+        double m = tb[axis];
+        double tnext = m < 1 ? m : 1;
+        tnext = tnext < t ? t : tnext;
+        int32_t code;
+        if (walk_code(v, bricked, &wc, &code)) {
+            /* A uniform cell of another label: the crossing is its wall. */
+            if (code != w)
+                return face_hit(v, nint, n1, n2, t, w, code, grid_index(v, wc.c));
+        } else {
+            double s;
+            int32_t to;
+            if (mixed_cell(v, bricked, &wc, ua, du, t, tnext - t, w, &s, &to))
+                return face_hit(v, nint, n1, n2, t + s, w, to, grid_index(v, wc.c));
+        }
+        /* Counts, not parameters, end the walk: it cannot leave the grid. */
+        if (!cnt[axis])
+            break;
+        t = tnext;
+        wc.c[axis] += sg[axis];
+        walk_layers(v, bricked, &wc, axis);
+        walk_slot(v, bricked, &wc);
+        int32_t k = --cnt[axis];
+        tb[axis] += dt[axis] + (double)((k - 1) >> 31 & 4);
+    }
+    /* §3.6: different end regions must give a crossing. */
+    cog_node e;
+    cog_node_init(&e, n2->x[0], n2->x[1], n2->x[2]);
+    if (voxel_region((void *)v, &e, NULL) != code_value(v, w))
+        return face_fallback(v, nint, n1, n2, w);
+    return 0;
 }
 
 static int voxel_face(void *user, cog_node *nint, const cog_node *n1, const cog_node *n2)
@@ -668,83 +848,24 @@ static int voxel_face(void *user, cog_node *nint, const cog_node *n1, const cog_
     }
     locate(v, ua, p.c, f);
     place(v, &p);
-    if (v->brick) {
-        /* The segment is short next to the grid: start fetching the data
-         * of its end cell now, so that its cache misses overlap the
-         * start's rather than follow them. */
-        int64_t se = 0;
-        for (int d = 0; d < 3; d++) {
-            int32_t ce = (int32_t)ub[d];
-            ce = ce > v->ncell[d] - 1 ? v->ncell[d] - 1 : ce;
-            se += brick_slot(v, d, ce);
-        }
-        int64_t s0 = p.s0;
-        __builtin_prefetch(v->brick + (se & ~(int64_t)63));
-        __builtin_prefetch(v->umask + (se >> 6));
-        __builtin_prefetch(v->cell_brick + (se >> 6));
-        __builtin_prefetch(v->brick + (s0 & ~(int64_t)63));
-        __builtin_prefetch(v->umask + (s0 >> 6));
-    }
-    const int32_t w = classify_at(v, &p, f), r0 = w;
-    /* Per axis: the step direction sg, the number of walls the segment
-     * crosses before its end (counted on the lattice, so that the walk ends
-     * in the end's cell and never leaves the grid), and the parameter of
-     * the next one, tb (at least 3 when none is left, so that an axis with
-     * walls left always comes first). Walls are at integer coordinates,
-     * their parameters products with 1 / du. The walk below
-     * keeps its choices free of branches: which axis comes next is a coin
-     * toss to a predictor. */
-    int32_t sg[3], cnt[3];
-    double off[3], rdu[3], tb[3];
+    if (!v->brick)
+        return face_walk(v, 0, nint, n1, n2, ua, ub, du, f, &p);
+    /* The segment is short next to the grid: start fetching the data of
+     * its end cell now, so that its cache misses overlap the start's
+     * rather than follow them. */
+    int64_t se = 0;
     for (int d = 0; d < 3; d++) {
-        int up = du[d] > 0, down = du[d] < 0;
-        /* On a cell wall and moving down: the cell below holds the segment. */
-        if ((f[d] == 0) & down & (p.c[d] > 0))
-            step_axis(v, &p, d, -1);
-        int32_t fl = (int32_t)ub[d];
-        /* Up: the cell below ub's wall if ub lies on one; down: ub's cell. */
-        int32_t ce = fl - (up & ((double)fl == ub[d]));
-        int32_t k = (up - down) * (ce - p.c[d]);
-        cnt[d] = k > 0 ? k : 0;
-        sg[d] = up - down;
-        off[d] = (double)up;
-        rdu[d] = 1 / (du[d] + (double)!(up | down));
-        tb[d] = (((double)p.c[d] + off[d]) - ua[d]) * rdu[d] + 4.0 * (double)!cnt[d];
+        int32_t ce = (int32_t)ub[d];
+        ce = ce > v->ncell[d] - 1 ? v->ncell[d] - 1 : ce;
+        se += v->slot_of[d][ce];
     }
-    double t = 0;
-    for (;;) {
-        /* The first axis of the smallest wall parameter. */
-        int a1 = tb[1] < tb[0];
-        int axis = tb[2] < tb[a1] ? 2 : a1;
-        double m = tb[axis];
-        /* Counts, not parameters, end the walk: it cannot leave the grid. */
-        int last = !cnt[axis];
-        double tnext = m < 1 ? m : 1;
-        tnext = tnext < t ? t : tnext;
-        int32_t code;
-        if (walk_code(v, &p, &code)) {
-            /* A uniform cell of another label: the crossing is its wall. */
-            if (code != w)
-                return face_hit(v, nint, n1, n2, t, r0, code, p.base);
-        } else {
-            double s;
-            int32_t to;
-            if (mixed_cell(v, &p, ua, du, t, tnext - t, w, &s, &to))
-                return face_hit(v, nint, n1, n2, t + s, r0, to, p.base);
-        }
-        if (last)
-            break;
-        t = tnext;
-        step_axis(v, &p, axis, sg[axis]);
-        int32_t k = --cnt[axis];
-        tb[axis] = (((double)p.c[axis] + off[axis]) - ua[axis]) * rdu[axis] + 4.0 * (double)!k;
-    }
-    /* §3.6: different end regions must give a crossing. */
-    cog_node e;
-    cog_node_init(&e, n2->x[0], n2->x[1], n2->x[2]);
-    if (voxel_region(user, &e, NULL) != code_value(v, r0))
-        return face_fallback(v, nint, n1, n2, r0);
-    return 0;
+    int64_t s0 = p.s0;
+    __builtin_prefetch(v->brick + (se & ~(int64_t)63));
+    __builtin_prefetch(v->umask + (se >> 6));
+    __builtin_prefetch(v->cell_brick + (se >> 6));
+    __builtin_prefetch(v->brick + (s0 & ~(int64_t)63));
+    __builtin_prefetch(v->umask + (s0 >> 6));
+    return face_walk(v, 1, nint, n1, n2, ua, ub, du, f, &p);
 }
 
 /* ------------------------------------------------------------------------ */
@@ -1264,6 +1385,8 @@ static cog_status build_bricks(cog_context *ctx, voxel_geom *v)
     v->brick = cog_alloc_array(ctx, v->nbrick, 64, true, "voxel geometry bricks", &st);
     if (!v->brick)
         return st;
+    /* Random access over many megabytes: huge pages spare the TLB. */
+    cog_advise_huge(v->brick, v->nbrick * 64);
     int32_t last_value = 0, last_index = -1;
     for (int32_t k = 0; k < v->n[2]; k++)
         for (int32_t j = 0; j < v->n[1]; j++) {
@@ -1361,6 +1484,7 @@ static void voxel_free(void *user)
     free(v->brick);
     free(v->cell_brick);
     free(v->face_of);
+    free(v->slot_of[0]);
     cog_labelgrid_free(v->owned);
     free(v);
 }
@@ -1409,6 +1533,19 @@ cog_status cog_voxel_geometry_create(cog_context *ctx, const cog_labelgrid *grid
         v->corner[q] = ((q & 1) ? v->stride[0] : 0) + ((q & 2) ? v->stride[1] : 0) +
                        ((q & 4) ? v->stride[2] : 0);
     build_sign_coef(v);
+    v->slot_of[0] = cog_alloc_array(ctx, (size_t)n[0] + (size_t)n[1] + (size_t)n[2] + 3,
+                                    sizeof *v->slot_of[0], false, "voxel geometry slot tables", &st);
+    if (!v->slot_of[0]) {
+        voxel_free(v);
+        return st;
+    }
+    v->slot_of[1] = v->slot_of[0] + n[0] + 1;
+    v->slot_of[2] = v->slot_of[1] + n[1] + 1;
+    for (int d = 0; d < 3; d++) {
+        for (int32_t i = 0; i < n[d]; i++)
+            v->slot_of[d][i] = brick_slot(v, d, i);
+        v->slot_of[d][n[d]] = v->slot_of[d][n[d] - 1];
+    }
     st = build_tuples(ctx, v);
     if (!st)
         st = build_blocks(ctx, v);
