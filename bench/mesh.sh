@@ -6,10 +6,14 @@
 # analytic truth, agreement with the image at 200000 random points,
 # tetrahedron count and smallest dihedral angle, then the ratios.
 # Sizes: COG_BENCH_SIZES="cogmesh-boundary,cogmesh-size,peer-cell,peer-facet,peer-distance ..."
+# (defaults: about 10^5 and 10^6 tetrahedra on both sides). cogmesh's time
+# runs from the label array to the mesh (label analysis, the geometry's
+# summaries, meshing), best of 3 runs; the peer's is generate_from_array,
+# one run (it takes minutes at the larger size).
 set -euo pipefail
 build=${1:-build}
 n=${2:-256}
-sizes=${COG_BENCH_SIZES:-"6,32,8,5,1 2.5,16,4,3,0.5"}
+sizes=${COG_BENCH_SIZES:-"7,32,8,5,1 2.2,16,3,2.5,0.4"}
 work=$(mktemp -d "${TMPDIR:-/tmp}/cogmesh-bench-mesh.XXXXXX")
 trap 'rm -rf "$work"' EXIT
 [ -x /usr/bin/time ] || { echo "mesh.sh: /usr/bin/time not found (Debian package time)" >&2; exit 2; }
@@ -33,7 +37,7 @@ for s in $sizes; do
   psec=$(sed -n 's/^seconds=\([0-9.]*\).*/\1/p' "$work/peer.out")
   pmb=$(peak_mb "$work/peer.time")
   peer=$(COG_PEER_SECONDS=$psec COG_PEER_PEAK_MB=$pmb "$bench" meshstats --shape phantom --n "$n" "$work/peer.bin" | tail -1)
-  /usr/bin/time -v "$bench" mesh --shape phantom --n "$n" --boundary-size "$cb" --size "$cs" > "$work/cog.out" 2> "$work/cog.time"
+  /usr/bin/time -v "$bench" mesh --shape phantom --n "$n" --boundary-size "$cb" --size "$cs" --repeat 3 > "$work/cog.out" 2> "$work/cog.time"
   cog=$(tail -1 "$work/cog.out")
   cmb=$(peak_mb "$work/cog.time")
   echo "$peer (peak_mb: whole python process)"
