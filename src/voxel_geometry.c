@@ -379,19 +379,55 @@ static inline int keeps_winning(const cubic *d, double smax)
     return bmin > 1e-13 * mag;
 }
 
+/* A Halley step from x, where d = fx, d' = df, d'' = d2 (|c3| the cubic's
+ * third coefficient): sets *xn and returns 1 if the result is the root to
+ * rounding level. The distance to the root is about the Newton step
+ * a = |fx / df| (not the Halley step, which is short wherever d' is, as at
+ * a bracket's critical point); Halley converges cubically, the error after
+ * the step being about (M^2 + |c3 / d'|) a^3 with M = |d''| / (2 |d'|),
+ * d'' bounded on the whole step; or a itself is below eps. */
+static inline int halley(double x, double fx, double df, double d2, double c3, double eps,
+                         double tiny, double *xn)
+{
+    double den = df * df - 0.5 * fx * d2;
+    int ok = (df != 0) & (den > 0);
+    double step = ok ? fx * df / den : 0.0, a = ok ? fabs(fx / df) : 1.0;
+    *xn = x - step;
+    double ad = fabs(df), k = fabs(d2) + 6 * c3 * a;
+    /* 2 (M^2 + c3 / |d'|) a^3 <= tiny, without dividing. */
+    return ok & ((a < eps) | ((k * k + 4 * c3 * ad) * a * a * a <= 2 * tiny * ad * ad));
+}
+
+/* The first point from xn (the root to rounding level) on in [lo, hi]
+ * where d < thr, by steps that double, two points at a time: their
+ * evaluations overlap. */
+static inline double first_below(const cubic *d, double thr, double xn, double lo, double hi,
+                                 double tiny)
+{
+    xn = xn < lo ? lo : xn;
+    for (double h = tiny; xn < hi; xn += 2 * h, h *= 4) {
+        double x2 = xn + h;
+        int w1 = cubic_eval(d, xn) < thr, w2 = cubic_eval(d, x2) < thr;
+        double pick[2] = {x2 < hi ? x2 : hi, xn};
+        if (w1 | w2)
+            return pick[w1];
+    }
+    return hi;
+}
+
 /* The first s in [lo, hi] where d < thr, given d monotone there, d(lo) =
- * flo >= thr > fhi = d(hi). Halley steps from the false-position estimate,
- * kept inside the bracket (a bisection whenever a step leaves it). Halley
- * converges cubically, the error after a step e being about
- * (M^2 + |c3 / d'|) e^3 with M = |d''| / (2 |d'|); once that bound (with
- * d'' bounded on the whole step) or the step itself is below rounding
- * level, the root is known. From there the first point on where l wins is
- * found by steps that double, two points at a time. */
+ * flo >= thr > fhi = d(hi) and d'(lo) = dlo, d''(lo) = d2lo. Halley steps
+ * kept inside the bracket (a bisection whenever a step leaves it): the
+ * first from lo itself, which needs no evaluation and for a cubic of low
+ * curvature (a linear one: exactly) is already the root; then from the
+ * false-position estimate on. */
 static double refine_root(const cubic *d, double thr, double lo, double hi, double flo,
-                          double fhi, double smax)
+                          double fhi, double dlo, double d2lo, double smax)
 {
     double eps = 1e-13 * (1 + smax), tiny = 1e-16 * (1 + smax);
-    double c3 = fabs(d->c[3]);
+    double c3 = fabs(d->c[3]), xn;
+    if (halley(lo, flo, dlo, d2lo, c3, eps, tiny, &xn) && xn > lo && xn < hi)
+        return first_below(d, thr, xn, lo, hi, tiny);
     double x = (lo * fhi - hi * flo) / (fhi - flo);
     x = x > lo && x < hi ? x : 0.5 * (lo + hi);
     for (int it = 0; it < 100 && hi - lo > eps; it++) {
@@ -400,24 +436,9 @@ static double refine_root(const cubic *d, double thr, double lo, double hi, doub
         lo = win ? lo : x;
         hi = win ? x : hi;
         double df = cubic_slope(d, x), d2 = 6 * d->c[3] * x + 2 * d->c[2];
-        double den = df * df - 0.5 * fx * d2;
-        int ok = (df != 0) & (den > 0);
-        double step = ok ? fx * df / den : 0.0, xn = x - step;
-        double a = fabs(step), ad = fabs(df), k = fabs(d2) + 6 * c3 * a;
-        /* 2 (M^2 + c3 / |d'|) a^3 <= tiny, without dividing. */
-        int done = ok & ((a < eps) | ((k * k + 4 * c3 * ad) * a * a * a <= 2 * tiny * ad * ad));
-        if (done) {
-            xn = xn < lo ? lo : xn;
-            for (double h = tiny; xn < hi; xn += 2 * h, h *= 4) {
-                /* Both points at once: their evaluations overlap. */
-                double x2 = xn + h;
-                int w1 = cubic_eval(d, xn) < thr, w2 = cubic_eval(d, x2) < thr;
-                if (w1 | w2)
-                    return w1 ? xn : (x2 < hi ? x2 : hi);
-            }
-            return hi;
-        }
-        x = ok && xn > lo && xn < hi ? xn : 0.5 * (lo + hi);
+        if (halley(x, fx, df, d2, c3, eps, tiny, &xn))
+            return first_below(d, thr, xn, lo, hi, tiny);
+        x = xn > lo && xn < hi ? xn : 0.5 * (lo + hi);
     }
     return hi;
 }
@@ -429,27 +450,33 @@ static double first_change(const cubic *d, int32_t l, int32_t w, double smax)
 {
     double s2 = smax * smax;
     double a1 = d->c[1] * smax, a2 = d->c[2] * s2, a3 = d->c[3] * s2 * smax;
-    double br[4];
-    int nb = 0;
-    br[nb++] = 0;
-    /* One clear sign of the Bernstein coefficients of the derivative
-     * (times smax), a1, a1 + a2, a1 + 2 a2 + 3 a3, means no critical point
-     * in the cell: one bracket, and no square root. */
-    double e1 = a1 + a2, e2 = a1 + 2 * a2 + 3 * a3, emag = 1e-12 * (fabs(a1) + fabs(a2) + fabs(a3));
-    int monotone = (a1 > emag && e1 > emag && e2 > emag) || (a1 < -emag && e1 < -emag && e2 < -emag);
-    if (!monotone) {
-        double cp[2];
-        int nc = critical_points(d, 0, smax, cp);
-        for (int i = 0; i < nc; i++)
-            br[nb++] = cp[i];
-    }
-    br[nb++] = smax;
     /* l wins where d < 0, and where d == 0 if it is the smaller label:
      * one comparison with a threshold, the least positive double in the
      * second case (nothing lies between it and 0). The comparisons below
      * feed selects, not branches: their outcomes are coin tosses to a
      * predictor. */
-    const double thr = l < w ? DBL_TRUE_MIN : 0.0;
+    const double thr = DBL_TRUE_MIN * (double)(l < w);
+    /* One clear sign of the Bernstein coefficients of the derivative
+     * (times smax), a1, a1 + a2, a1 + 2 a2 + 3 a3, means no critical point
+     * in the cell: one bracket, and no square root. This is the common
+     * case; d(0) is c[0], as cubic_eval has it. */
+    double e1 = a1 + a2, e2 = a1 + 2 * a2 + 3 * a3, emag = 1e-12 * (fabs(a1) + fabs(a2) + fabs(a3));
+    int monotone = (a1 > emag && e1 > emag && e2 > emag) || (a1 < -emag && e1 < -emag && e2 < -emag);
+    if (monotone) {
+        double fhi = cubic_eval(d, smax), flo = d->c[0];
+        if (!(fhi < thr))
+            return -1;
+        if (flo < thr)
+            return 0;
+        return refine_root(d, thr, 0, smax, flo, fhi, d->c[1], 2 * d->c[2], smax);
+    }
+    double br[4], cp[2];
+    int nb = 0;
+    br[nb++] = 0;
+    int nc = critical_points(d, 0, smax, cp);
+    for (int i = 0; i < nc; i++)
+        br[nb++] = cp[i];
+    br[nb++] = smax;
     for (int i = 1; i < nb; i++) {
         double hi = br[i], fhi = cubic_eval(d, hi);
         if (!(fhi < thr))
@@ -457,11 +484,11 @@ static double first_change(const cubic *d, int32_t l, int32_t w, double smax)
         double lo = br[i - 1], flo = cubic_eval(d, lo);
         if (flo < thr)
             return lo;
-        return refine_root(d, thr, lo, hi, flo, fhi, smax);
+        return refine_root(d, thr, lo, hi, flo, fhi, cubic_slope(d, lo),
+                           6 * d->c[3] * lo + 2 * d->c[2], smax);
     }
     return -1;
 }
-
 
 static int face_between(const voxel_geom *v, int32_t from, int32_t to)
 {
@@ -701,7 +728,7 @@ static inline int mixed_cell(const voxel_geom *v, int bricked, const walkcell *w
     }
     /* Two labels, one of them w (a mixed cell has a second label, but the
      * masks are kept from reading all corners as one). */
-    if ((m0 | m1) == 0xffu && m0 != 0xffu && ((l0 == w) | (l1 == w))) {
+    if (((m0 | m1) == 0xffu) & (m0 != 0xffu) & ((l0 == w) | (l1 == w))) {
         int li = l0 == w;
         int32_t l = li ? l1 : l0;
         double s = two_label_change(v, li ? m1 : m0, l, w, g, du, smax);
