@@ -456,6 +456,7 @@ void cog_mesh_options_init(cog_mesh_options *o);
  * degrees: 3D dihedral angles, 2D triangle angles. */
 typedef struct cog_mesh_stats {
     int64_t octree_cells, nodes, crossings, shifted, inserted, line_points, vertex_points;
+    int64_t merged;             /* boundary points made one with a point a hair away */
     int64_t corrected;          /* points inserted by the correction */
     int64_t correction_left;    /* violations left when the budget ran out (then COG_PARTIAL) */
     int32_t physical_delaunay;  /* 1: triangulated again in physical coordinates, where the

@@ -109,20 +109,21 @@ static cog_status dt_insert_nodes(cog_context *ctx, dt_any *dt, cog_octree *t, c
     const cog_lattice *L = &t->lat;
     for (size_t i = 0; i < n; i++) {
         size_t v = first + i;
-        const int32_t *ijk = t->node_ijk + 3 * v;
         double *x = t->node_xyz + 3 * v;
-        double y[3];
-        cog_lattice_point(L, ijk, y);
         for (int d = 0; d < D; d++) {
             double *q = p + D * i + d;
+            /* From the position alone: points at one place get one
+             * position in lattice units too. */
+            double k = nearbyint(physical_to_units(L, d, x[d]));
+            bool on_plane = k >= 0 && k < L->n[d] && x[d] == L->lo[d] + L->unit[d] * (int32_t)k;
             if (dt->physical) {
                 *q = x[d];
-            } else if (x[d] == y[d] || x[d] == L->hi[d]) {
+            } else if (on_plane || x[d] == L->hi[d]) {
                 /* A coordinate on a lattice plane (one a shift left alone,
                  * or that of a point found on an edge within the plane)
                  * keeps its lattice value: points of one plane stay
                  * exactly on it. */
-                *q = x[d] == y[d] && ijk[d] < L->n[d] ? (double)ijk[d] : physical_to_units(L, d, L->hi[d]);
+                *q = on_plane ? k : physical_to_units(L, d, L->hi[d]);
             } else {
                 /* Elsewhere the point moves to the nearest multiple of
                  * 2^-FIX_BITS units, in both frames: boundary points that
@@ -1430,6 +1431,7 @@ cog_status cog_mesh_generate(cog_context *ctx, const cog_geometry *g, const cog_
     ms->inserted = ss.inserted;
     ms->line_points = ss.line_points;
     ms->vertex_points = ss.vertex_points;
+    ms->merged = ss.merged;
     ms->seconds_shift = now() - t1;
     t1 = now();
     /* The octree's cells and lattice map are done with: only its nodes go on. */

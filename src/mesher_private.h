@@ -153,6 +153,7 @@ cog_status cog_octree_leaves_in_box(cog_context *ctx, const cog_octree *t, const
 /* Boundary shift (§7.2): faces, then triple lines, then quadruple points. */
 typedef struct cog_shift_stats {
     int64_t crossings, shifted, inserted, line_points, vertex_points;
+    int64_t merged; /* boundary points made one with a point a hair away */
 } cog_shift_stats;
 cog_status cog_shift(cog_context *ctx, cog_octree *t, cog_shift_stats *st);
 

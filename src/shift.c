@@ -354,6 +354,112 @@ static void snap_close_nodes(shift_state *s)
     }
 }
 
+/* Boundary points of different origin (a face shift, a triple point, an
+ * insertion) can land a hair apart on the same spot: two mesh vertices
+ * there make cells of no angle. Points closer than a hundredth of the
+ * finest lattice unit are made one: the later moves exactly onto the
+ * earlier (the Delaunay stage then drops it as a duplicate), triple and
+ * inserted points (no single face beyond) taking precedence over face
+ * points. Neighbours are found among the points sorted by grid cell. */
+typedef struct close_rec {
+    uint64_t key;
+    cog_index v;
+} close_rec;
+
+static int cmp_close(const void *a, const void *b)
+{
+    const close_rec *x = a, *y = b;
+    if (x->key != y->key)
+        return x->key < y->key ? -1 : 1;
+    return x->v < y->v ? -1 : x->v > y->v;
+}
+
+static uint64_t close_key(const int64_t c[3])
+{
+    return ((uint64_t)(c[0] & 0x1fffff) << 42) | ((uint64_t)(c[1] & 0x1fffff) << 21) | (uint64_t)(c[2] & 0x1fffff);
+}
+
+static void close_cell(const cog_octree *t, const double *x, double eps, int64_t c[3])
+{
+    for (int d = 0; d < 3; d++)
+        c[d] = d < t->lat.dim ? (int64_t)floor((x[d] - t->lat.lo[d]) / eps) : 0;
+}
+
+static cog_status merge_close_points(cog_context *ctx, shift_state *s)
+{
+    cog_octree *t = s->t;
+    const cog_lattice *L = &t->lat;
+    double eps = L->unit[0];
+    for (int d = 1; d < L->dim; d++)
+        eps = fmin(eps, L->unit[d]);
+    eps *= 0.01;
+    size_t n = 0;
+    for (cog_index v = 0; v < t->nnode; v++)
+        n += t->node_flags[v] != 0;
+    if (n < 2)
+        return COG_OK;
+    cog_status st;
+    close_rec *r = cog_alloc_array(ctx, n, sizeof *r, false, "boundary points", &st);
+    cog_index *order = r ? cog_alloc_array(ctx, n, sizeof *order, false, "boundary points", &st) : NULL;
+    uint8_t *kept = order ? cog_alloc_array(ctx, (size_t)t->nnode, 1, true, "boundary points", &st) : NULL;
+    if (!kept) {
+        free(r);
+        free(order);
+        return st;
+    }
+    size_t k = 0, first = 0;
+    for (cog_index v = 0; v < t->nnode; v++) {
+        if (!t->node_flags[v])
+            continue;
+        int64_t c[3];
+        close_cell(t, t->node_xyz + 3 * (size_t)v, eps, c);
+        r[k].key = close_key(c);
+        r[k++].v = v;
+    }
+    qsort(r, n, sizeof *r, cmp_close);
+    /* Precedence: points with no single face beyond first, then by index. */
+    for (int pass = 0; pass < 2; pass++)
+        for (cog_index v = 0; v < t->nnode; v++)
+            if (t->node_flags[v] && (t->node_beyond[v] == COG_NONE) == (pass == 0))
+                order[first++] = v;
+    for (size_t i = 0; i < n; i++) {
+        cog_index v = order[i];
+        double *x = t->node_xyz + 3 * (size_t)v;
+        int64_t c[3];
+        close_cell(t, x, eps, c);
+        cog_index to = COG_NONE;
+        for (int dz = L->dim == 3 ? -1 : 0; dz <= (L->dim == 3 ? 1 : 0) && to == COG_NONE; dz++)
+            for (int dy = -1; dy <= 1 && to == COG_NONE; dy++)
+                for (int dx = -1; dx <= 1 && to == COG_NONE; dx++) {
+                    int64_t q[3] = {c[0] + dx, c[1] + dy, c[2] + dz};
+                    close_rec key = {close_key(q), -1};
+                    size_t lo = 0, hi = n;
+                    while (lo < hi) {
+                        size_t mid = lo + (hi - lo) / 2;
+                        if (cmp_close(&r[mid], &key) < 0)
+                            lo = mid + 1;
+                        else
+                            hi = mid;
+                    }
+                    for (size_t j = lo; j < n && r[j].key == key.key && to == COG_NONE; j++) {
+                        cog_index w = r[j].v;
+                        if (w != v && kept[w] && dist(x, t->node_xyz + 3 * (size_t)w) < eps)
+                            to = w;
+                    }
+                }
+        if (to == COG_NONE) {
+            kept[v] = 1;
+            continue;
+        }
+        memcpy(x, t->node_xyz + 3 * (size_t)to, 3 * sizeof *x);
+        s->stats->merged++;
+    }
+    free(r);
+    free(order);
+    free(kept);
+    return COG_OK;
+}
+
 cog_status cog_shift(cog_context *ctx, cog_octree *t, cog_shift_stats *stats)
 {
     memset(stats, 0, sizeof *stats);
@@ -440,5 +546,7 @@ cog_status cog_shift(cog_context *ctx, cog_octree *t, cog_shift_stats *stats)
     }
     if (st == COG_OK)
         snap_close_nodes(&s);
+    if (st == COG_OK)
+        st = merge_close_points(ctx, &s);
     return st;
 }

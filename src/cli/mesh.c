@@ -437,11 +437,11 @@ static cog_status write_stats(cog_context *ctx, const char *path, const char *in
     fprintf(f, "  \"counters\": {\"octree_cells\": %lld, \"lattice_and_boundary_nodes\": %lld, \"crossings\": %lld, "
                "\"shifted\": %lld, \"inserted\": %lld, \"line_points\": %lld, \"vertex_points\": %lld, "
                "\"corrected\": %lld, \"correction_left\": %lld, \"retagged\": %lld, \"region_calls\": %lld, "
-               "\"face_calls\": %lld, \"physical_delaunay\": %d},\n",
+               "\"face_calls\": %lld, \"merged\": %lld, \"physical_delaunay\": %d},\n",
             (long long)s->octree_cells, (long long)s->nodes, (long long)s->crossings, (long long)s->shifted,
             (long long)s->inserted, (long long)s->line_points, (long long)s->vertex_points, (long long)s->corrected,
             (long long)s->correction_left, (long long)s->retagged, (long long)s->region_calls,
-            (long long)s->face_calls, (int)s->physical_delaunay);
+            (long long)s->face_calls, (long long)s->merged, (int)s->physical_delaunay);
     fprintf(f, "  \"quality\": {\"non_delaunay_facets\": %lld, \"min_angle\": %.6f, \"max_angle\": %.6f, "
                "\"max_radius_edge\": %.6g, \"mean_radius_edge\": %.6f, \"slivers\": %lld, "
                "\"circumcentre_inside\": %.6f, \"min_angle_histogram\": [",
