@@ -477,11 +477,17 @@ static double first_change(const cubic *d, int32_t l, int32_t w, double smax)
     for (int i = 0; i < nc; i++)
         br[nb++] = cp[i];
     br[nb++] = smax;
+    /* At a critical point where d is zero to rounding, d touches zero (a
+     * double root, where its value is all rounding): there it is taken as
+     * an exact tie, which the smaller label wins. */
+    double noise = 1e-14 * (fabs(d->c[0]) + fabs(a1) + fabs(a2) + fabs(a3));
     for (int i = 1; i < nb; i++) {
         double hi = br[i], fhi = cubic_eval(d, hi);
+        fhi = i < nb - 1 && fabs(fhi) <= noise ? 0.0 : fhi;
         if (!(fhi < thr))
             continue;
         double lo = br[i - 1], flo = cubic_eval(d, lo);
+        flo = i > 1 && fabs(flo) <= noise ? 0.0 : flo;
         if (flo < thr)
             return lo;
         return refine_root(d, thr, lo, hi, flo, fhi, cubic_slope(d, lo),
@@ -694,8 +700,9 @@ static inline double two_label_change(const voxel_geom *v, unsigned ml, int32_t 
 }
 
 /* Result of the walk in one mixed cell: the winner w (code) keeps winning
- * up to the cell's exit (0), or loses at local parameter *s to *to (1). */
-static inline int mixed_cell(const voxel_geom *v, int bricked, const walkcell *wc,
+ * up to the cell's exit (0), or loses at local parameter *s to *to (1).
+ * With general set every cell takes the general case (for the tests). */
+static inline int mixed_cell(const voxel_geom *v, int bricked, int general, const walkcell *wc,
                              const double ua[3], const double du[3], double t, double smax,
                              int32_t w, double *s_out, int32_t *to)
 {
@@ -728,7 +735,7 @@ static inline int mixed_cell(const voxel_geom *v, int bricked, const walkcell *w
     }
     /* Two labels, one of them w (a mixed cell has a second label, but the
      * masks are kept from reading all corners as one). */
-    if (((m0 | m1) == 0xffu) & (m0 != 0xffu) & ((l0 == w) | (l1 == w))) {
+    if (((m0 | m1) == 0xffu) & (m0 != 0xffu) & ((l0 == w) | (l1 == w)) & !general) {
         int li = l0 == w;
         int32_t l = li ? l1 : l0;
         double s = two_label_change(v, li ? m1 : m0, l, w, g, du, smax);
@@ -769,9 +776,9 @@ static inline int64_t grid_index(const voxel_geom *v, const int32_t c[3])
 }
 
 /* The walk from the start's cell p (local coordinates f) to the end's;
- * bricked is a constant in each of the two copies. */
+ * bricked and general are constants in each copy. */
 static inline __attribute__((always_inline)) int
-face_walk(const voxel_geom *v, int bricked, cog_node *nint, const cog_node *n1,
+face_walk(const voxel_geom *v, int bricked, int general, cog_node *nint, const cog_node *n1,
           const cog_node *n2, const double ua[3], const double ub[3], const double du[3],
           const double f[3], const cellpos *p)
 {
@@ -838,7 +845,7 @@ face_walk(const voxel_geom *v, int bricked, cog_node *nint, const cog_node *n1,
         } else {
             double s;
             int32_t to;
-            if (mixed_cell(v, bricked, &wc, ua, du, t, tnext - t, w, &s, &to))
+            if (mixed_cell(v, bricked, general, &wc, ua, du, t, tnext - t, w, &s, &to))
                 return face_hit(v, nint, n1, n2, t + s, w, to, grid_index(v, wc.c));
         }
         /* Counts, not parameters, end the walk: it cannot leave the grid. */
@@ -859,9 +866,10 @@ face_walk(const voxel_geom *v, int bricked, cog_node *nint, const cog_node *n1,
     return 0;
 }
 
-static int voxel_face(void *user, cog_node *nint, const cog_node *n1, const cog_node *n2)
+static inline __attribute__((always_inline)) int
+face_entry(const voxel_geom *v, int general, cog_node *nint, const cog_node *n1,
+           const cog_node *n2)
 {
-    const voxel_geom *v = user;
     double ua[3], ub[3], du[3], f[3];
     cellpos p;
     to_voxel(v, n1->x, ua);
@@ -876,7 +884,7 @@ static int voxel_face(void *user, cog_node *nint, const cog_node *n1, const cog_
     locate(v, ua, p.c, f);
     place(v, &p);
     if (!v->brick)
-        return face_walk(v, 0, nint, n1, n2, ua, ub, du, f, &p);
+        return face_walk(v, 0, general, nint, n1, n2, ua, ub, du, f, &p);
     /* The segment is short next to the grid: start fetching the data of
      * its end cell now, so that its cache misses overlap the start's
      * rather than follow them. */
@@ -892,7 +900,12 @@ static int voxel_face(void *user, cog_node *nint, const cog_node *n1, const cog_
     __builtin_prefetch(v->cell_brick + (se >> 6));
     __builtin_prefetch(v->brick + (s0 & ~(int64_t)63));
     __builtin_prefetch(v->umask + (s0 >> 6));
-    return face_walk(v, 1, nint, n1, n2, ua, ub, du, f, &p);
+    return face_walk(v, 1, general, nint, n1, n2, ua, ub, du, f, &p);
+}
+
+static int voxel_face(void *user, cog_node *nint, const cog_node *n1, const cog_node *n2)
+{
+    return face_entry(user, 0, nint, n1, n2);
 }
 
 /* ------------------------------------------------------------------------ */
@@ -1640,6 +1653,19 @@ cog_status cog_voxel_geometry_line_labels(const cog_geometry *g, cog_id line, in
         return COG_ERR_ARG;
     memcpy(labels, v->line_label + 3 * line, 3 * sizeof *labels);
     return COG_OK;
+}
+
+/* The exact face with the general per-cell search in every cell, the
+ * reference against which the tests check the two-label case. Not part
+ * of the interface; declared here and in the tests. */
+int cog_voxel_geometry_face_general(const cog_geometry *g, cog_node *nint, const cog_node *n1,
+                                    const cog_node *n2);
+
+int cog_voxel_geometry_face_general(const cog_geometry *g, cog_node *nint, const cog_node *n1,
+                                    const cog_node *n2)
+{
+    const voxel_geom *v = as_voxel(g);
+    return v ? face_entry(v, 1, nint, n1, n2) : 0;
 }
 
 cog_status cog_voxel_geometry_vertex_labels(const cog_geometry *g, cog_id vertex,

@@ -4,7 +4,8 @@
  * known answers: classification against a brute-force reference, the exact
  * face against closed-form roots and dense bisection, the §3.6 rule on many
  * random segments, the line and vertex tables, test, the triple line of two
- * touching balls, and labels_in_box against brute force.
+ * touching balls, labels_in_box against brute force, and the walk's
+ * two-label case against its general per-cell search, exact ties included.
  */
 #include <setjmp.h>
 #include <stdarg.h>
@@ -924,6 +925,158 @@ static void test_face_against_oracle(void **state)
     cog_labelgrid_free(thin);
 }
 
+/* The exact face with the general per-cell search everywhere (a testing
+ * entry of voxel_geometry.c, not part of the interface). */
+int cog_voxel_geometry_face_general(const cog_geometry *g, cog_node *nint, const cog_node *n1,
+                                    const cog_node *n2);
+
+/* Labels by the parity of i + j + k: at every cell centre and along the
+ * cell's axes through it the two labels tie exactly. */
+static int32_t checker_fn(void *user, int32_t i, int32_t j, int32_t k)
+{
+    const int32_t *lab = user;
+    return lab[(i + j + k) & 1];
+}
+
+/* Segment ends on a lattice of quarter voxels (exactly representable):
+ * starts on tie points and walls, segments inside tie planes. */
+static void dyadic_segment(tg_rng *r, const cog_labelgrid *grid, double a[3], double b[3])
+{
+    int32_t n[3] = {grid->nx, grid->ny, grid->nz};
+    for (;;) {
+        int ok = 1, moving = 0;
+        for (int d = 0; d < 3; d++) {
+            a[d] = floor(tg_range(r, 0, 4.0 * (n[d] - 1))) / 4;
+            b[d] = (tg_next(r) & 3) == 0 ? a[d] : floor(tg_range(r, 0, 4.0 * (n[d] - 1))) / 4;
+            ok &= fabs(b[d] - a[d]) <= 5;
+            moving |= b[d] != a[d];
+        }
+        if (ok && moving)
+            return;
+    }
+}
+
+/* The two-label case of the walk (the sign interpolant's coefficients and
+ * the Halley search) against the general search (every label's cubic from
+ * its corner products) on the same segments. From random points both give
+ * the same answer: crossing (to 1e-12, or tol where crossings are
+ * ill-conditioned), far region and face. From quarter-voxel points, where
+ * labels tie exactly, rounding decides for the general search (and for a
+ * floating-point oracle); there the two-label case is held to the tie rule
+ * exactly: at the points t = k / 256 of the segment, whose classification
+ * is exact in doubles, no change before its crossing, and a crossing if
+ * the end's class differs. */
+static void check_fast_against_general(const cog_labelgrid *grid, int nseg, double maxlen,
+                                       double tol, uint64_t seed, int *hits, int *ties,
+                                       int *disagree)
+{
+    cog_geometry *g = voxel(grid);
+    tg_rng r = {seed};
+    for (int it = 0; it < nseg; it++) {
+        double a[3], e[3];
+        int dyadic = it & 1;
+        if (dyadic)
+            dyadic_segment(&r, grid, a, e);
+        else
+            oracle_segment(&r, grid, tg_range(&r, 0.3, maxlen), a, e);
+        cog_node n1, n2, nf, ng;
+        cog_node_init(&n1, a[0], a[1], a[2]);
+        cog_node_init(&n2, e[0], e[1], e[2]);
+        cog_node_init(&nf, 0, 0, 0);
+        cog_node_init(&ng, 0, 0, 0);
+        int hf = cog_geometry_face(g, &nf, &n1, &n2);
+        int hg = cog_voxel_geometry_face_general(g, &ng, &n1, &n2);
+        int32_t r0 = tg_classify(grid, a);
+        /* A start where two labels tie exactly: the smaller one is its
+         * region. */
+        for (int32_t l = 0; l < grid->nlabel; l++)
+            for (int32_t m = l + 1; m < grid->nlabel; m++) {
+                int32_t la = grid->label_value[l], lb = grid->label_value[m];
+                double wa = weight_of(grid, a, la), wb = weight_of(grid, a, lb);
+                if (wa == wb && wa > 0 && wa + wb == 1) {
+                    (*ties)++;
+                    assert_int_equal(region_at(g, a), la < lb ? la : lb);
+                }
+            }
+        *hits += hf;
+        if (!dyadic) {
+            assert_int_equal(hf, hg);
+            if (!hf)
+                continue;
+            assert_int_equal(nf.region, ng.region);
+            assert_int_equal(nf.face, ng.face);
+            for (int d = 0; d < 3; d++)
+                assert_true(fabs(nf.x[d] - ng.x[d]) < tol);
+            continue;
+        }
+        *disagree += !(hf == hg && (!hf || (nf.region == ng.region && fabs(nf.x[0] - ng.x[0]) < tol &&
+                                             fabs(nf.x[1] - ng.x[1]) < tol &&
+                                             fabs(nf.x[2] - ng.x[2]) < tol)));
+        if (tg_classify(grid, e) != r0)
+            assert_int_equal(hf, 1);
+        double tn = 1, big = 0;
+        if (hf) {
+            assert_true(nf.region != r0);
+            int32_t fa = grid->face_label[2 * nf.face], fb = grid->face_label[2 * nf.face + 1];
+            assert_true((fa == r0 && fb == nf.region) || (fb == r0 && fa == nf.region));
+            for (int d = 0; d < 3; d++)
+                if (fabs(e[d] - a[d]) > big) {
+                    big = fabs(e[d] - a[d]);
+                    tn = (nf.x[d] - a[d]) / (e[d] - a[d]);
+                }
+        }
+        for (int k = 1; k <= 256 && k < tn * 256 - 1e-6; k++) {
+            double x[3];
+            for (int d = 0; d < 3; d++)
+                x[d] = a[d] + (k / 256.0) * (e[d] - a[d]);
+            assert_int_equal(tg_classify(grid, x), r0);
+        }
+    }
+    cog_geometry_free(g);
+}
+
+static void test_two_label_case_matches_general(void **state)
+{
+    (void)state;
+    int hits = 0, ties = 0, disagree = 0;
+    /* Two labels in noise: every corner mask occurs. */
+    uint64_t two[2] = {31, 2};
+    cog_labelgrid *noisy2 = tg_grid(12, 11, 10, random_fn, two);
+    check_fast_against_general(noisy2, 20000, 4, 1e-12, 201, &hits, &ties, &disagree);
+    cog_labelgrid_free(noisy2);
+    /* Three labels: cells of two labels next to cells of three. */
+    uint64_t three[2] = {32, 3};
+    cog_labelgrid *noisy3 = tg_grid(11, 12, 10, random_fn, three);
+    check_fast_against_general(noisy3, 20000, 4, 1e-12, 202, &hits, &ties, &disagree);
+    cog_labelgrid_free(noisy3);
+    /* Smooth interfaces of two, and where the balls meet, three labels. */
+    cog_labelgrid *big = tg_grid(37, 29, 33, big_balls_fn, NULL);
+    check_fast_against_general(big, 10000, 9, 1e-12, 203, &hits, &ties, &disagree);
+    cog_labelgrid_free(big);
+    /* Exact ties: planes at half voxels and the checker's cell centres,
+     * with the smaller label first and second; the checker's crossings
+     * run near saddles, where they are known to 1e-9 only. */
+    for (int axis = 0; axis < 3; axis++) {
+        plane pl = {axis, 5};
+        cog_labelgrid *grid = tg_grid(10, 9, 11, plane_fn, &pl);
+        check_fast_against_general(grid, 4000, 6, 1e-12, 204 + (uint64_t)axis, &hits, &ties,
+                                   &disagree);
+        cog_labelgrid_free(grid);
+    }
+    int32_t lab[2][2] = {{3, 7}, {7, 3}};
+    for (int o = 0; o < 2; o++) {
+        cog_labelgrid *grid = tg_grid(9, 10, 8, checker_fn, lab[o]);
+        check_fast_against_general(grid, 6000, 4, 1e-9, 210 + (uint64_t)o, &hits, &ties, &disagree);
+        cog_labelgrid_free(grid);
+    }
+    print_message("two-label case against the general one: %d crossings, %d exact ties at "
+                  "starts, %d segments from quarter voxels where rounding decided otherwise "
+                  "for the general search\n",
+                  hits, ties, disagree);
+    assert_true(hits > 40000);
+    assert_true(ties > 1000);
+}
+
 static void test_bad_input(void **state)
 {
     (void)state;
@@ -952,6 +1105,7 @@ int main(void)
         cmocka_unit_test(test_2d_grid),
         cmocka_unit_test(test_brick_phases),
         cmocka_unit_test(test_face_against_oracle),
+        cmocka_unit_test(test_two_label_case_matches_general),
         cmocka_unit_test(test_bad_input),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
