@@ -9,13 +9,16 @@
  * voxel (2D images: z) has no cells along it; its corners coincide.
  *
  * face: the walk along the edge of §3.3, exact: the cells the segment
- * crosses are visited in order (3D DDA); inside one cell each label's
- * weight is a cubic in the segment parameter, so the first change of the
- * winner is the first sign change of the cubic S_winner - S_other, found
- * between the critical points and refined by safeguarded Newton steps.
- * Cells whose corners all carry the current winner are passed without
- * reading their corners: one bit per cell (and one byte per brick of 64
- * cells) says so.
+ * crosses are visited in order (3D DDA, ended by wall counts on the
+ * lattice); inside one cell each label's weight is a cubic in the segment
+ * parameter, so the first change of the winner is the first sign change of
+ * the cubic S_winner - S_other, found between the critical points and
+ * refined by safeguarded Halley steps. Cells whose corners all carry the
+ * current winner are passed without reading their corners: one bit per
+ * cell (and one byte per brick of 64 cells) says so. A cell of two labels
+ * (nearly all mixed cells) takes its difference cubic from a table of the
+ * monomial coefficients of the +1/-1 interpolant by corner mask, exact for
+ * exact inputs, so that exact ties stay ties.
  *
  * line and vertex: the default walks (§3.4-3.5) on top of the exact face,
  * named from this grid's tables of label triples and quadruples that occur
