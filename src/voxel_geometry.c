@@ -1154,7 +1154,27 @@ static cog_status build_tuples(cog_context *ctx, voxel_geom *v)
         for (int32_t j = 0; j < v->ncell[1] && !st; j++) {
             int64_t base = (int64_t)v->n[0] * ((int64_t)j + (int64_t)v->n[1] * k);
             int64_t sjk = brick_slot(v, 1, j) + brick_slot(v, 2, k);
+            const int32_t *r0 = L + base, *r1 = r0 + v->corner[2], *r2 = r0 + v->corner[4],
+                          *r3 = r0 + v->corner[6];
             for (int32_t i = 0; i < v->ncell[0] && !st; i++, base++) {
+                /* A uniform stretch of 16 cells (the 4 rows of their
+                 * corners all one label) at once: 4 bits in each of 4
+                 * bricks' words, as slots of one brick row are adjacent. */
+                if (v->stride[0] && (i & 15) == 0 && i + 16 < v->n[0]) {
+                    uint32_t v0 = (uint32_t)r0[i], diff = 0;
+                    for (int q = 0; q <= 16; q++)
+                        diff |= ((uint32_t)r0[i + q] ^ v0) | ((uint32_t)r1[i + q] ^ v0) |
+                                ((uint32_t)r2[i + q] ^ v0) | ((uint32_t)r3[i + q] ^ v0);
+                    if (!diff) {
+                        for (int q = 0; q < 16; q += 4) {
+                            int64_t sq = sjk + brick_slot(v, 0, i + q);
+                            v->umask[sq >> 6] |= 0xfULL << (sq & 63);
+                        }
+                        i += 15;
+                        base += 15;
+                        continue;
+                    }
+                }
                 int32_t first = L[base];
                 int same = 1;
                 for (int q = 1; q < 8; q++)
@@ -1208,6 +1228,77 @@ static cog_status build_tuples(cog_context *ctx, voxel_geom *v)
 
 /* ------------------------------------------------------------------------ */
 /* Labels in a box.                                                          */
+
+_Static_assert(BLOCK == 8, "a block is 2x2x2 bricks");
+
+/* The block summary from the brick copy (labels as indices already; a
+ * block of BLOCK^3 voxels is 2x2x2 bricks): a brick of one label gives it
+ * at once, others are read byte by byte. */
+static cog_status build_blocks_from_bricks(cog_context *ctx, voxel_geom *v)
+{
+    const cog_labelgrid *g = v->grid;
+    cog_status st;
+    size_t nblocks = 1;
+    for (int d = 0; d < 3; d++) {
+        v->nb[d] = (v->n[d] + BLOCK - 1) / BLOCK;
+        nblocks *= (size_t)v->nb[d];
+    }
+    v->block_start = cog_alloc_array(ctx, nblocks + 1, sizeof *v->block_start, false,
+                                     "voxel geometry block summary", &st);
+    if (!v->block_start)
+        return st;
+    int64_t nbk[3];
+    for (int d = 0; d < 3; d++)
+        nbk[d] = ((int64_t)v->n[d] + 3) / 4;
+    size_t cap = 0, used = 0, b = 0;
+    for (int32_t bz = 0; bz < v->nb[2]; bz++)
+        for (int32_t by = 0; by < v->nb[1]; by++)
+            for (int32_t bx = 0; bx < v->nb[0]; bx++, b++) {
+                v->block_start[b] = used;
+                uint64_t seen[4] = {0, 0, 0, 0};
+                for (int q = 0; q < 8; q++) {
+                    int64_t kx = 2 * (int64_t)bx + (q & 1), ky = 2 * (int64_t)by + ((q >> 1) & 1),
+                            kz = 2 * (int64_t)bz + ((q >> 2) & 1);
+                    if (kx >= nbk[0] || ky >= nbk[1] || kz >= nbk[2])
+                        continue;
+                    const uint8_t *br = v->brick + 64 * (size_t)(kx + nbk[0] * (ky + nbk[1] * kz));
+                    /* Slots of the brick inside the grid. */
+                    int32_t m[3] = {v->n[0] - 4 * (int32_t)kx, v->n[1] - 4 * (int32_t)ky, v->n[2] - 4 * (int32_t)kz};
+                    for (int d = 0; d < 3; d++)
+                        m[d] = m[d] > 4 ? 4 : m[d];
+                    if (m[0] == 4 && m[1] == 4 && m[2] == 4) {
+                        uint64_t w0, all = 0x0101010101010101ULL * br[0], diff = 0;
+                        for (int k8 = 0; k8 < 8; k8++) {
+                            memcpy(&w0, br + 8 * k8, 8);
+                            diff |= w0 ^ all;
+                        }
+                        if (!diff) {
+                            seen[br[0] >> 6] |= 1ULL << (br[0] & 63);
+                            continue;
+                        }
+                    }
+                    for (int32_t z = 0; z < m[2]; z++)
+                        for (int32_t y = 0; y < m[1]; y++)
+                            for (int32_t x = 0; x < m[0]; x++) {
+                                uint8_t li = br[x + 4 * y + 16 * z];
+                                seen[li >> 6] |= 1ULL << (li & 63);
+                            }
+                }
+                int cnt = 0;
+                for (int w = 0; w < 4; w++)
+                    cnt += __builtin_popcountll(seen[w]);
+                st = cog_grow(ctx, (void **)&v->block_lab, &cap, used + (size_t)cnt, sizeof *v->block_lab,
+                              "voxel geometry block summary");
+                if (st)
+                    return st;
+                for (int w = 0; w < 4; w++)
+                    for (uint64_t bits = seen[w]; bits; bits &= bits - 1)
+                        v->block_lab[used++] = 64 * w + __builtin_ctzll(bits);
+            }
+    v->block_start[nblocks] = used;
+    (void)g;
+    return COG_OK;
+}
 
 static cog_status build_blocks(cog_context *ctx, voxel_geom *v)
 {
@@ -1435,12 +1526,21 @@ static cog_status build_bricks(cog_context *ctx, voxel_geom *v)
         for (int32_t j = 0; j < v->n[1]; j++) {
             const int32_t *row = g->labels + (size_t)v->n[0] * (j + (size_t)v->n[1] * k);
             int64_t bjk = brick_slot(v, 1, j) + brick_slot(v, 2, k);
-            for (int32_t i = 0; i < v->n[0]; i++) {
+            for (int32_t i = 0; i < v->n[0];) {
                 if (row[i] != last_value || last_index < 0) {
                     last_value = row[i];
                     last_index = cog_labelgrid_label_index(g, last_value);
                 }
+                /* Four voxels of one label in one brick row: one store. */
+                if ((i & 3) == 0 && i + 4 <= v->n[0] && row[i + 1] == last_value &&
+                    row[i + 2] == last_value && row[i + 3] == last_value) {
+                    uint32_t word = 0x01010101u * (uint8_t)last_index;
+                    memcpy(v->brick + bjk + brick_slot(v, 0, i), &word, 4);
+                    i += 4;
+                    continue;
+                }
                 v->brick[bjk + brick_slot(v, 0, i)] = (uint8_t)last_index;
+                i++;
             }
         }
     return COG_OK;
@@ -1590,10 +1690,10 @@ cog_status cog_voxel_geometry_create(cog_context *ctx, const cog_labelgrid *grid
         v->slot_of[d][n[d]] = v->slot_of[d][n[d] - 1];
     }
     st = build_tuples(ctx, v);
-    if (!st)
-        st = build_blocks(ctx, v);
     if (!st && grid->nlabel < MIXED)
         st = build_bricks(ctx, v);
+    if (!st)
+        st = v->brick ? build_blocks_from_bricks(ctx, v) : build_blocks(ctx, v);
     if (!st && v->brick)
         st = build_cell_bricks(ctx, v);
     if (!st && v->brick && grid->nlabel <= DENSE_FACES)
