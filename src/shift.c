@@ -379,10 +379,10 @@ static uint64_t close_key(const int64_t c[3])
     return ((uint64_t)(c[0] & 0x1fffff) << 42) | ((uint64_t)(c[1] & 0x1fffff) << 21) | (uint64_t)(c[2] & 0x1fffff);
 }
 
-static void close_cell(const cog_octree *t, const double *x, double eps, int64_t c[3])
+static void close_cell(const cog_octree *t, const double *x, double off, double h, int64_t c[3])
 {
     for (int d = 0; d < 3; d++)
-        c[d] = d < t->lat.dim ? (int64_t)floor((x[d] - t->lat.lo[d]) / eps) : 0;
+        c[d] = d < t->lat.dim ? (int64_t)floor((x[d] + off - t->lat.lo[d]) / h) : 0;
 }
 
 static cog_status merge_close_points(cog_context *ctx, shift_state *s)
@@ -393,6 +393,8 @@ static cog_status merge_close_points(cog_context *ctx, shift_state *s)
     for (int d = 1; d < L->dim; d++)
         eps = fmin(eps, L->unit[d]);
     eps *= 0.01;
+    /* Grid cells of 4 eps: a point's eps-ball meets one or two per axis. */
+    double h = 4 * eps;
     size_t n = 0;
     for (cog_index v = 0; v < t->nnode; v++)
         n += t->node_flags[v] != 0;
@@ -412,7 +414,7 @@ static cog_status merge_close_points(cog_context *ctx, shift_state *s)
         if (!t->node_flags[v])
             continue;
         int64_t c[3];
-        close_cell(t, t->node_xyz + 3 * (size_t)v, eps, c);
+        close_cell(t, t->node_xyz + 3 * (size_t)v, 0, h, c);
         r[k].key = close_key(c);
         r[k++].v = v;
     }
@@ -425,13 +427,14 @@ static cog_status merge_close_points(cog_context *ctx, shift_state *s)
     for (size_t i = 0; i < n; i++) {
         cog_index v = order[i];
         double *x = t->node_xyz + 3 * (size_t)v;
-        int64_t c[3];
-        close_cell(t, x, eps, c);
+        int64_t c0[3], c1[3];
+        close_cell(t, x, -eps, h, c0);
+        close_cell(t, x, eps, h, c1);
         cog_index to = COG_NONE;
-        for (int dz = L->dim == 3 ? -1 : 0; dz <= (L->dim == 3 ? 1 : 0) && to == COG_NONE; dz++)
-            for (int dy = -1; dy <= 1 && to == COG_NONE; dy++)
-                for (int dx = -1; dx <= 1 && to == COG_NONE; dx++) {
-                    int64_t q[3] = {c[0] + dx, c[1] + dy, c[2] + dz};
+        for (int64_t qz = c0[2]; qz <= c1[2] && to == COG_NONE; qz++)
+            for (int64_t qy = c0[1]; qy <= c1[1] && to == COG_NONE; qy++)
+                for (int64_t qx = c0[0]; qx <= c1[0] && to == COG_NONE; qx++) {
+                    int64_t q[3] = {qx, qy, qz};
                     close_rec key = {close_key(q), -1};
                     size_t lo = 0, hi = n;
                     while (lo < hi) {
