@@ -7,8 +7,12 @@
  * that other load on the machine matters less; each figure the best of
  * --repeat passes, exact and bisection passes alternating, so that neither
  * inherits caches the other warmed). The volume is a
- * synthetic multi-label phantom (data-synth). The last line is
+ * synthetic multi-label phantom (data-synth). Segments are timed in random
+ * order and stored in spatial (Morton) order, the order of the mesher's
+ * calls. The last line is
  *   region_per_s=R face_exact_per_s=E face_bisect_per_s=B
+ *   face_exact_random_per_s=ER face_bisect_random_per_s=BR
+ * with E and B in spatial order.
  */
 #define _POSIX_C_SOURCE 199309L /* clock_gettime */
 
@@ -283,7 +287,17 @@ int bench_geometry(int argc, char **argv)
     double te_r, tb_r, te_s, tb_s;
     long found_exact, found_bisect, fe2, fb2;
     time_faces(g, seg, nseg, NULL, hit, repeat, &te_r, &tb_r, &found_exact, &found_bisect);
-    time_faces(g, seg, nseg, order, NULL, repeat, &te_s, &tb_s, &fe2, &fb2);
+    /* The same segments stored in that order: the walk's own locality is
+     * measured, not the bench's jumps through a list. */
+    double *sorted = malloc((size_t)nseg * 6 * sizeof *sorted);
+    if (!sorted) {
+        fprintf(stderr, "cogmesh-bench geometry: cannot allocate %ld segments\n", nseg);
+        return 1;
+    }
+    for (long k = 0; k < nseg; k++)
+        memcpy(sorted + 6 * k, seg + 6 * order[k], 6 * sizeof *sorted);
+    time_faces(g, sorted, nseg, NULL, NULL, repeat, &te_s, &tb_s, &fe2, &fb2);
+    free(sorted);
     /* Accuracy of bisection against the exact crossing (untimed). */
     double maxdiff = 0, sumdiff = 0;
     long ndiff = 0;
@@ -307,7 +321,9 @@ int bench_geometry(int argc, char **argv)
     free(hit);
     free(order);
     free(seg);
-    double exact_rate = (double)nseg / te_r, bisect_rate = (double)nseg / tb_r;
+    /* The last line's face rates are those of the spatial order, the order
+     * in which the mesher makes its calls; the random order's follow. */
+    double exact_rate = (double)nseg / te_s, bisect_rate = (double)nseg / tb_s;
 
     /* labels_in_box on random boxes of 1..16 voxels per side. */
     long nbox = 200000;
@@ -349,8 +365,9 @@ int bench_geometry(int argc, char **argv)
            ndiff, ndiff ? sumdiff / ndiff / grid->spacing[0] : 0.0, maxdiff / grid->spacing[0]);
     printf("labels_in_box: %ld random boxes of 1-16 voxels per side, %.3f s, %.3g per s, mean %.2f labels\n",
            nbox, t_box, (double)nbox / t_box, (double)labsum / (double)nbox);
-    printf("region_per_s=%.4g face_exact_per_s=%.4g face_bisect_per_s=%.4g\n", region_rate, exact_rate,
-           bisect_rate);
+    printf("region_per_s=%.4g face_exact_per_s=%.4g face_bisect_per_s=%.4g face_exact_random_per_s=%.4g "
+           "face_bisect_random_per_s=%.4g\n",
+           region_rate, exact_rate, bisect_rate, (double)nseg / te_r, (double)nseg / tb_r);
     cog_geometry_free(g);
     cog_labelgrid_free(grid);
     return 0;
