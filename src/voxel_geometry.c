@@ -1234,17 +1234,23 @@ _Static_assert(BLOCK == 8, "a block is 2x2x2 bricks");
 /* The block summary from the brick copy (labels as indices already; a
  * block of BLOCK^3 voxels is 2x2x2 bricks): a brick of one label gives it
  * at once, others are read byte by byte. */
-static cog_status build_blocks_from_bricks(cog_context *ctx, voxel_geom *v)
+/* Block counts and the block start array; the number of blocks. */
+static size_t alloc_blocks(cog_context *ctx, voxel_geom *v, cog_status *st)
 {
-    const cog_labelgrid *g = v->grid;
-    cog_status st;
     size_t nblocks = 1;
     for (int d = 0; d < 3; d++) {
         v->nb[d] = (v->n[d] + BLOCK - 1) / BLOCK;
         nblocks *= (size_t)v->nb[d];
     }
     v->block_start = cog_alloc_array(ctx, nblocks + 1, sizeof *v->block_start, false,
-                                     "voxel geometry block summary", &st);
+                                     "voxel geometry block summary", st);
+    return v->block_start ? nblocks : 0;
+}
+
+static cog_status build_blocks_from_bricks(cog_context *ctx, voxel_geom *v)
+{
+    cog_status st;
+    size_t nblocks = alloc_blocks(ctx, v, &st);
     if (!v->block_start)
         return st;
     int64_t nbk[3];
@@ -1296,7 +1302,6 @@ static cog_status build_blocks_from_bricks(cog_context *ctx, voxel_geom *v)
                         v->block_lab[used++] = 64 * w + __builtin_ctzll(bits);
             }
     v->block_start[nblocks] = used;
-    (void)g;
     return COG_OK;
 }
 
@@ -1304,13 +1309,7 @@ static cog_status build_blocks(cog_context *ctx, voxel_geom *v)
 {
     const cog_labelgrid *g = v->grid;
     cog_status st;
-    size_t nblocks = 1;
-    for (int d = 0; d < 3; d++) {
-        v->nb[d] = (v->n[d] + BLOCK - 1) / BLOCK;
-        nblocks *= (size_t)v->nb[d];
-    }
-    v->block_start = cog_alloc_array(ctx, nblocks + 1, sizeof *v->block_start, false,
-                                     "voxel geometry block summary", &st);
+    size_t nblocks = alloc_blocks(ctx, v, &st);
     if (!v->block_start)
         return st;
     int32_t *stamp = cog_alloc_array(ctx, (size_t)g->nlabel, sizeof *stamp, false,

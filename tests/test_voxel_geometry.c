@@ -544,22 +544,6 @@ static void test_triple_line_of_touching_balls(void **state)
     cog_labelgrid_free(grid);
 }
 
-static void brute_labels(const cog_labelgrid *grid, const double lo[3], const double hi[3],
-                         int *has)
-{
-    int32_t n[3] = {grid->nx, grid->ny, grid->nz}, a[3], b[3];
-    for (int d = 0; d < 3; d++) {
-        double ul = (lo[d] - grid->origin[d]) / grid->spacing[d];
-        double uh = (hi[d] - grid->origin[d]) / grid->spacing[d];
-        a[d] = (int32_t)fmax(0, fmin(n[d] - 1, floor(ul)));
-        b[d] = (int32_t)fmax(0, fmin(n[d] - 1, ceil(uh)));
-    }
-    for (int32_t k = a[2]; k <= b[2]; k++)
-        for (int32_t j = a[1]; j <= b[1]; j++)
-            for (int32_t i = a[0]; i <= b[0]; i++)
-                has[cog_labelgrid_label_index(grid, grid->labels[i + (size_t)n[0] * (j + (size_t)n[1] * k)])] = 1;
-}
-
 static int32_t many_labels_fn(void *user, int32_t i, int32_t j, int32_t k)
 {
     (void)user;
@@ -587,7 +571,7 @@ static void check_box_queries(const cog_labelgrid *grid, int nq, uint64_t seed)
         if (n[2] == 1)
             lo[2] = hi[2] = 0;
         memset(has, 0, (size_t)grid->nlabel * sizeof *has);
-        brute_labels(grid, lo, hi, has);
+        tg_box_labels(grid, lo, hi, has);
         int32_t count = -5;
         assert_int_equal(cog_geometry_labels_in_box(g, lo, hi, out, grid->nlabel, &count), COG_OK);
         int expect = 0;

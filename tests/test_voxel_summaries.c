@@ -70,20 +70,6 @@ static void make_sparse(sparse *s, tg_rng *r, int32_t nx, int32_t ny, int32_t nz
     }
 }
 
-static void brute_labels(const cog_labelgrid *g, const double lo[3], const double hi[3], int *has)
-{
-    int32_t n[3] = {g->nx, g->ny, g->nz}, a[3], b[3];
-    for (int d = 0; d < 3; d++) {
-        double ul = (lo[d] - g->origin[d]) / g->spacing[d], uh = (hi[d] - g->origin[d]) / g->spacing[d];
-        a[d] = (int32_t)fmax(0, fmin(n[d] - 1, floor(ul)));
-        b[d] = (int32_t)fmax(0, fmin(n[d] - 1, ceil(uh)));
-    }
-    for (int32_t k = a[2]; k <= b[2]; k++)
-        for (int32_t j = a[1]; j <= b[1]; j++)
-            for (int32_t i = a[0]; i <= b[0]; i++)
-                has[cog_labelgrid_label_index(g, g->labels[i + (size_t)n[0] * (j + (size_t)n[1] * k)])] = 1;
-}
-
 static void check_grid(const cog_labelgrid *g, tg_rng *r)
 {
     cog_context ctx;
@@ -131,7 +117,7 @@ static void check_grid(const cog_labelgrid *g, tg_rng *r)
         if (n[2] == 1)
             lo[2] = hi[2] = 0;
         memset(has, 0, (size_t)g->nlabel * sizeof *has);
-        brute_labels(g, lo, hi, has);
+        tg_box_labels(g, lo, hi, has);
         int32_t count = -1;
         assert_int_equal(cog_geometry_labels_in_box(geo, lo, hi, out, g->nlabel, &count), COG_OK);
         int expect = 0;

@@ -90,3 +90,17 @@ int32_t tg_classify(const cog_labelgrid *g, const double uin[3])
             best = r;
     return lab[best];
 }
+
+void tg_box_labels(const cog_labelgrid *g, const double lo[3], const double hi[3], int *has)
+{
+    int32_t n[3] = {g->nx, g->ny, g->nz}, a[3], b[3];
+    for (int d = 0; d < 3; d++) {
+        double ul = (lo[d] - g->origin[d]) / g->spacing[d], uh = (hi[d] - g->origin[d]) / g->spacing[d];
+        a[d] = (int32_t)fmax(0, fmin(n[d] - 1, floor(ul)));
+        b[d] = (int32_t)fmax(0, fmin(n[d] - 1, ceil(uh)));
+    }
+    for (int32_t k = a[2]; k <= b[2]; k++)
+        for (int32_t j = a[1]; j <= b[1]; j++)
+            for (int32_t i = a[0]; i <= b[0]; i++)
+                has[cog_labelgrid_label_index(g, g->labels[i + (size_t)n[0] * (j + (size_t)n[1] * k)])] = 1;
+}

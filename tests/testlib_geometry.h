@@ -29,5 +29,9 @@ cog_labelgrid *tg_grid(int32_t nx, int32_t ny, int32_t nz, tg_label_fn fn, void 
 /* Reference classification of voxel coordinates u (clamped) by summing the
  * trilinear weights per label over the 8 corners in the plainest way. */
 int32_t tg_classify(const cog_labelgrid *g, const double u[3]);
+/* Sets has[label index] for every voxel in the box [lo, hi] (physical,
+ * rounded outwards to voxel centres, clamped to the grid): what
+ * labels_in_box must report. */
+void tg_box_labels(const cog_labelgrid *g, const double lo[3], const double hi[3], int *has);
 
 #endif
