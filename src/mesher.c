@@ -409,13 +409,17 @@ static bool sort_records(cog_context *ctx, iface_rec *r, size_t n)
 }
 
 /* Records of the interface facets: per facet its three edges (edges) or its
- * three vertices with the opposite edge (vertices). */
+ * three vertices with the opposite edge (vertices), sorted by key; NULL if
+ * memory ran out (the repairs are then skipped). */
 static iface_rec *interface_records(cog_context *ctx, const dt_any *dt, const int32_t *lab, bool vertices,
                                     size_t *count)
 {
     cog_index nslot = dt_nslot(dt);
     size_t n = 0, cap = 0;
     iface_rec *r = NULL;
+    /* Never NULL on success, even without an interface. */
+    if (cog_grow(ctx, (void **)&r, &cap, 64, sizeof *r, "retagging") != COG_OK)
+        return NULL;
     for (cog_index c = 0; c < nslot; c++) {
         if (!dt_finite(dt, c))
             continue;
@@ -453,7 +457,7 @@ static iface_rec *interface_records(cog_context *ctx, const dt_any *dt, const in
         return NULL;
     }
     *count = n;
-    return r ? r : malloc(1);
+    return r;
 }
 
 /* Interfaces of the mesh must be 2-manifolds: around an edge, the cells of
