@@ -290,6 +290,18 @@ static void figures(const char *who, const tet_mesh *m, const cog_synth_shape *s
            100 * worst, 100 * mean, 100.0 * (double)agree / (double)N, mind);
 }
 
+/* The synthetic volume of the arguments and its shape (for the truth);
+ * NULL after a message on stderr. */
+static cog_labelgrid *synth_volume(cog_context *ctx, const bench_args *a, cog_synth_shape *shape)
+{
+    cog_labelgrid *g = NULL;
+    if (cog_synth_shape_init(ctx, &a->p, shape) != COG_OK || cog_synth_generate(ctx, &a->p, &g, NULL) != COG_OK) {
+        fprintf(stderr, "cogmesh-bench: %s\n", ctx->message);
+        return NULL;
+    }
+    return g;
+}
+
 static cog_status mesh_once(cog_context *ctx, const cog_labelgrid *g, cog_geometry *geo, const bench_args *a,
                             cog_mesh **m)
 {
@@ -316,11 +328,9 @@ int bench_mesh(int argc, char **argv)
     cog_context ctx;
     cog_context_init(&ctx);
     cog_synth_shape shape;
-    cog_labelgrid *g = NULL;
-    if (cog_synth_shape_init(&ctx, &a.p, &shape) != COG_OK || cog_synth_generate(&ctx, &a.p, &g, NULL) != COG_OK) {
-        fprintf(stderr, "cogmesh-bench: %s\n", ctx.message);
+    cog_labelgrid *g = synth_volume(&ctx, &a, &shape);
+    if (!g)
         return 1;
-    }
     if (a.dump) {
         FILE *f = fopen(a.dump, "wb");
         size_t n = cog_labelgrid_voxels(g);
@@ -447,11 +457,9 @@ int bench_meshstats(int argc, char **argv)
     cog_context ctx;
     cog_context_init(&ctx);
     cog_synth_shape shape;
-    cog_labelgrid *g = NULL;
-    if (cog_synth_shape_init(&ctx, &a.p, &shape) != COG_OK || cog_synth_generate(&ctx, &a.p, &g, NULL) != COG_OK) {
-        fprintf(stderr, "cogmesh-bench: %s\n", ctx.message);
+    cog_labelgrid *g = synth_volume(&ctx, &a, &shape);
+    if (!g)
         return 1;
-    }
     FILE *f = fopen(a.file, "rb");
     int64_t hdr[2];
     if (!f || fread(hdr, sizeof hdr, 1, f) != 1 || hdr[0] <= 0 || hdr[1] <= 0) {

@@ -776,10 +776,8 @@ static cog_status add_fix(cog_context *ctx, cog_octree *t, fix_list *f, cog_inde
     t->face_calls++;
     if (!cog_geometry_face(t->geo, &ni, &na, &nb))
         return COG_OK;
-    /* On the edge's axis planes exactly (see the shift's keep_planes). */
-    for (int d = 0; d < 3; d++)
-        if (xa[d] == x[d])
-            ni.x[d] = xa[d];
+    const cog_node *on[2] = {&na, &nb};
+    cog_keep_planes(on, 2, ni.x);
     double unit = t->lat.unit[0];
     for (int d = 1; d < t->lat.dim; d++)
         unit = fmin(unit, t->lat.unit[d]);
@@ -856,7 +854,6 @@ static cog_status correct(cog_context *ctx, cog_octree *t, dt_any *dt, int64_t b
 {
     enum { MAXSTAR = 1024 };
     int K = dt->K;
-    cog_u64set seen = {0};
     fix_list f = {0};
     cog_status st = COG_OK;
     cog_index *stamp = NULL, star[MAXSTAR];
@@ -865,6 +862,7 @@ static cog_status correct(cog_context *ctx, cog_octree *t, dt_any *dt, int64_t b
         f.n = 0;
         int64_t violations = 0;
         if (round == 0) {
+            cog_u64set seen = {0};
             cog_index nslot = dt_nslot(dt);
             for (cog_index c = 0; c < nslot && st == COG_OK; c++) {
                 if (!dt_finite(dt, c))
@@ -938,7 +936,6 @@ static cog_status correct(cog_context *ctx, cog_octree *t, dt_any *dt, int64_t b
         free(stamp);
         stamp = st == COG_OK ? cog_alloc_array(ctx, (size_t)t->nnode, sizeof *stamp, true, "correction", &st) : NULL;
     }
-    cog_u64set_free(&seen);
     free(stamp);
     free(f.pts);
     free(f.father);

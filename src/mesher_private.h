@@ -86,6 +86,23 @@ typedef struct cog_octree {
     int64_t region_calls, box_calls, face_calls, line_calls, vertex_calls;
 } cog_octree;
 
+/* A boundary point found on a segment, lattice rectangle or triangle lies
+ * in the axis planes its n corner nodes share; the geometry's answer may be
+ * off by rounding there. Those coordinates of x are set to the nodes' own,
+ * bit for bit: points of one flat interface then stay exactly coplanar, so
+ * the Delaunay stage (in lattice units) and the physical mesh see the same
+ * degeneracies and no cell is flat in one and not in the other. */
+static inline void cog_keep_planes(const cog_node *const *on, int n, double x[3])
+{
+    for (int d = 0; d < 3; d++) {
+        bool same = true;
+        for (int i = 1; i < n && same; i++)
+            same = on[i]->x[d] == on[0]->x[d];
+        if (same)
+            x[d] = on[0]->x[d];
+    }
+}
+
 /* Refinement parameters, already resolved to physical sizes. */
 typedef struct cog_refine_params {
     double size;              /* maximal edge length */

@@ -60,23 +60,6 @@ static void move_node(shift_state *s, cog_index v, const double x[3], int32_t be
     s->stats->shifted++;
 }
 
-/* A boundary point found on a lattice edge or rectangle lies in the axis
- * planes its lattice nodes share; the geometry's answer may be off by
- * rounding there. Those coordinates are set to the nodes' own, bit for bit:
- * points of one flat interface then stay exactly coplanar, so the Delaunay
- * stage (in lattice units) and the physical mesh see the same degeneracies
- * and no cell is flat in one and not in the other. */
-static void keep_planes(const cog_node *const *on, int n, double x[3])
-{
-    for (int d = 0; d < 3; d++) {
-        bool same = true;
-        for (int i = 1; i < n && same; i++)
-            same = on[i]->x[d] == on[0]->x[d];
-        if (same)
-            x[d] = on[0]->x[d];
-    }
-}
-
 /* Inserts x unless a node already sits within `near` of it. */
 static cog_status insert_point(cog_context *ctx, shift_state *s, const double x[3], cog_index father,
                                const cog_index *around, int naround, double near)
@@ -129,8 +112,8 @@ static cog_status shift_edge(cog_context *ctx, shift_state *s, cog_index a, cog_
     if (!h1 || !h2)
         return COG_OK; /* §3.6 promises a crossing; a geometry that breaks it gets no shift */
     const cog_node *on[2] = {&na, &nb};
-    keep_planes(on, 2, p1.x);
-    keep_planes(on, 2, p2.x);
+    cog_keep_planes(on, 2, p1.x);
+    cog_keep_planes(on, 2, p2.x);
     s->stats->crossings++;
     double len = dist(na.x, nb.x);
     double t1 = dist(na.x, p1.x) / len, t2 = dist(na.x, p2.x) / len;
@@ -216,7 +199,7 @@ static int triangle_line(cog_octree *t, cog_index v1, cog_index v2, cog_index v3
         t->line_calls++;
         if (cog_geometry_line(t->geo, &ni, &nf, &na, &nb, &nc) == COG_HIT_INNER) {
             const cog_node *on[3] = {&na, &nb, &nc};
-            keep_planes(on, 3, ni.x);
+            cog_keep_planes(on, 3, ni.x);
             memcpy(x, ni.x, 3 * sizeof(double));
             return 1;
         }
@@ -343,7 +326,7 @@ static void snap_close_nodes(shift_state *s)
                 t->face_calls++;
                 if (cog_geometry_face(t->geo, &ni, &nv, &np)) {
                     const cog_node *on[2] = {&nv, &np};
-                    keep_planes(on, 2, ni.x);
+                    cog_keep_planes(on, 2, ni.x);
                     move_node(s, v, ni.x, ni.region);
                     moved = true;
                 }

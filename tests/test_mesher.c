@@ -33,7 +33,10 @@ typedef struct mesh_case {
     double voxel;       /* largest spacing */
 } mesh_case;
 
-static void mesh_it(mesh_case *mc, const char *name, int nx, int ny, int nz, const double spacing[3], int isotropic)
+/* Meshes the shape at interface size `boundary` and maximal edge `size`
+ * (0: the defaults, voxel spacing and auto). */
+static void mesh_sized(mesh_case *mc, const char *name, int nx, int ny, int nz, const double spacing[3],
+                       int isotropic, double boundary, double size)
 {
     memset(mc, 0, sizeof *mc);
     cog_synth_params_init(&mc->p);
@@ -55,10 +58,17 @@ static void mesh_it(mesh_case *mc, const char *name, int nx, int ny, int nz, con
         o.boundary_axis[d] = mc->grid->spacing[d];
     o.face_table = mc->grid;
     o.isotropic = isotropic;
+    o.boundary_size = boundary;
+    o.size = size;
     cog_status st = cog_mesh_generate(&ctx, mc->geo, &o, &mc->mesh);
     if (st != COG_OK)
         fail_msg("%s: %s: %s", name, cog_status_string(st), ctx.message);
     mc->voxel = fmax(mc->grid->spacing[0], fmax(mc->grid->spacing[1], nz > 1 ? mc->grid->spacing[2] : 0));
+}
+
+static void mesh_it(mesh_case *mc, const char *name, int nx, int ny, int nz, const double spacing[3], int isotropic)
+{
+    mesh_sized(mc, name, nx, ny, nz, spacing, isotropic, 0, 0);
 }
 
 static void release(mesh_case *mc)
@@ -525,22 +535,7 @@ static void test_coarse_phantom_slabs(void **state)
     } cases[] = {{96, 3.5, 16}, {128, 5, 24}};
     for (int c = 0; c < 2; c++) {
         mesh_case mc;
-        memset(&mc, 0, sizeof mc);
-        cog_synth_params_init(&mc.p);
-        snprintf(mc.p.shape, sizeof mc.p.shape, "phantom");
-        mc.p.n[0] = mc.p.n[1] = mc.p.n[2] = cases[c].n;
-        cog_context ctx;
-        cog_context_init(&ctx);
-        if (cog_synth_shape_init(&ctx, &mc.p, &mc.shape) != COG_OK ||
-            cog_synth_generate(&ctx, &mc.p, &mc.grid, NULL) != COG_OK ||
-            cog_voxel_geometry_create(&ctx, mc.grid, &mc.geo) != COG_OK)
-            fail_msg("phantom: %s", ctx.message);
-        cog_mesh_options o;
-        cog_mesh_options_init(&o);
-        o.boundary_size = cases[c].boundary;
-        o.size = cases[c].size;
-        o.face_table = mc.grid;
-        assert_int_equal(cog_mesh_generate(&ctx, mc.geo, &o, &mc.mesh), COG_OK);
+        mesh_sized(&mc, "phantom", cases[c].n, cases[c].n, cases[c].n, NULL, 0, cases[c].boundary, cases[c].size);
         check_structure(&mc);
         for (int32_t i = 0; i < mc.mesh->nlabel; i++) {
             int32_t l = mc.mesh->label_value[i];

@@ -4,7 +4,8 @@
  * known answers: classification against a brute-force reference, the exact
  * face against closed-form roots and dense bisection, the §3.6 rule on many
  * random segments, the line and vertex tables, test, the triple line of two
- * touching balls, labels_in_box against brute force, and the walk's
+ * touching balls, labels_in_box against brute force, the summaries on
+ * widths around the stretch and brick sizes, and the walk's
  * two-label case against its general per-cell search, exact ties included.
  */
 #include <setjmp.h>
@@ -595,6 +596,114 @@ static void check_box_queries(const cog_labelgrid *grid, int nq, uint64_t seed)
     cog_geometry_free(g);
 }
 
+typedef struct sparse {
+    int32_t n[3];
+    int nblob;
+    double c[8][3], r[8];
+    int32_t lab[8];
+    int nlone;
+    int32_t lone[16][3], lone_lab[16];
+} sparse;
+
+static int32_t sparse_fn(void *user, int32_t i, int32_t j, int32_t k)
+{
+    const sparse *s = user;
+    for (int q = 0; q < s->nlone; q++)
+        if (s->lone[q][0] == i && s->lone[q][1] == j && s->lone[q][2] == k)
+            return s->lone_lab[q];
+    for (int b = 0; b < s->nblob; b++) {
+        double d2 = (i - s->c[b][0]) * (i - s->c[b][0]) + (j - s->c[b][1]) * (j - s->c[b][1]) +
+                    (k - s->c[b][2]) * (k - s->c[b][2]);
+        if (d2 < s->r[b] * s->r[b])
+            return s->lab[b];
+    }
+    return 7;
+}
+
+static void make_sparse(sparse *s, tg_rng *r, int32_t nx, int32_t ny, int32_t nz)
+{
+    memset(s, 0, sizeof *s);
+    s->n[0] = nx;
+    s->n[1] = ny;
+    s->n[2] = nz;
+    s->nblob = 1 + (int)(tg_next(r) % 4);
+    for (int b = 0; b < s->nblob; b++) {
+        for (int d = 0; d < 3; d++)
+            s->c[b][d] = tg_range(r, 0, s->n[d] - 1);
+        s->r[b] = tg_range(r, 0.8, 4);
+        s->lab[b] = (int32_t)(tg_next(r) % 5);
+    }
+    s->nlone = (int)(tg_next(r) % 12);
+    for (int q = 0; q < s->nlone; q++) {
+        for (int d = 0; d < 3; d++)
+            s->lone[q][d] = (int32_t)(tg_next(r) % (uint64_t)s->n[d]);
+        /* Ends of rows and starts of 16-voxel stretches. */
+        if (q % 3 == 0)
+            s->lone[q][0] = nx - 1 - (int32_t)(tg_next(r) % 2);
+        else if (q % 3 == 1)
+            s->lone[q][0] = (int32_t)(16 * (tg_next(r) % (uint64_t)(nx / 16 + 1)) % (uint64_t)nx);
+        s->lone_lab[q] = 10 + (int32_t)(tg_next(r) % 3);
+    }
+}
+
+static void check_sparse_grid(const cog_labelgrid *g, tg_rng *r)
+{
+    cog_context ctx;
+    cog_context_init(&ctx);
+    cog_geometry *geo = NULL;
+    assert_int_equal(cog_voxel_geometry_create(&ctx, g, &geo), COG_OK);
+    int32_t n[3] = {g->nx, g->ny, g->nz};
+    /* Classification: random points, and every cell corner and centre. */
+    for (int it = 0; it < 4000; it++) {
+        double u[3];
+        for (int d = 0; d < 3; d++)
+            u[d] = n[d] > 1 ? tg_range(r, 0, n[d] - 1) : 0;
+        cog_node nd;
+        cog_node_init(&nd, u[0], u[1], u[2]);
+        int32_t got = cog_geometry_region(geo, &nd, NULL), want = tg_classify(g, u);
+        if (got != want)
+            fail_msg("%dx%dx%d: region %d at (%g, %g, %g), reference %d", (int)n[0], (int)n[1], (int)n[2],
+                     (int)got, u[0], u[1], u[2], (int)want);
+    }
+    for (int32_t k = 0; k < n[2]; k++)
+        for (int32_t j = 0; j < n[1]; j++)
+            for (int32_t i = 0; i < n[0]; i++)
+                for (int half = 0; half < 2; half++) {
+                    double u[3] = {i + 0.5 * half, j + 0.5 * half, k + 0.5 * half};
+                    if (u[0] > n[0] - 1 || u[1] > n[1] - 1 || u[2] > n[2] - 1)
+                        continue;
+                    cog_node nd;
+                    cog_node_init(&nd, u[0], u[1], u[2]);
+                    assert_int_equal(cog_geometry_region(geo, &nd, NULL), tg_classify(g, u));
+                }
+    cog_geometry_free(geo);
+}
+
+/* The summaries built once in O(voxels) with shortcuts for uniform
+ * stretches (the bitmap of uniform cells, the brick copy, the block lists),
+ * on grids whose widths sit around the stretch and brick sizes: mostly one
+ * label with small blobs and lone voxels, some at the ends of rows.
+ * Classification at random points and at cell corners and centres equals
+ * the reference; labels in boxes equal brute force. */
+static void test_widths_around_strides(void **state)
+{
+    (void)state;
+    static const int32_t widths[] = {15, 16, 17, 31, 32, 33, 47};
+    tg_rng r = {0x5eed};
+    for (size_t w = 0; w < sizeof widths / sizeof widths[0]; w++) {
+        for (int rep = 0; rep < 3; rep++) {
+            int32_t ny = 5 + (int32_t)(tg_next(&r) % 8), nz = rep == 2 ? 1 : 5 + (int32_t)(tg_next(&r) % 6);
+            sparse s;
+            make_sparse(&s, &r, widths[w], ny, nz);
+            cog_labelgrid *g = tg_grid(widths[w], ny, nz, sparse_fn, &s);
+            assert_non_null(g);
+            check_sparse_grid(g, &r);
+            check_box_queries(g, 3000, tg_next(&r));
+            cog_labelgrid_free(g);
+        }
+    }
+}
+
 static void test_labels_in_box(void **state)
 {
     (void)state;
@@ -1086,6 +1195,7 @@ int main(void)
         cmocka_unit_test(test_tables_and_test),
         cmocka_unit_test(test_triple_line_of_touching_balls),
         cmocka_unit_test(test_labels_in_box),
+        cmocka_unit_test(test_widths_around_strides),
         cmocka_unit_test(test_2d_grid),
         cmocka_unit_test(test_brick_phases),
         cmocka_unit_test(test_face_against_oracle),
