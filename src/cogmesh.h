@@ -440,6 +440,16 @@ typedef struct cog_mesh_options {
     const cog_labelgrid *face_table; /* face ids from this grid's face table (labels never
                                    renumbered), or NULL: ids of the label pairs met, sorted */
     int quality;                /* 1 = compute the quality report (default) */
+    int optimize;               /* 1 = finite-element quality (default): after tagging, flips,
+                                   smoothing of interior nodes and sliding of boundary nodes
+                                   along their interface (put back with the geometry's face
+                                   call) remove slivers; labels, interfaces, triple lines and
+                                   conformity are kept, the Delaunay property may be lost.
+                                   0 = the raw pipeline result (--no-optimize) */
+    int delaunay;               /* 1 = finite-volume contract instead of optimize: exact
+                                   Delaunay and boundary conforming (every interface and
+                                   domain-boundary facet with an empty diametral sphere),
+                                   points added on interfaces and on the box as needed */
     int physical_delaunay;      /* 1 = triangulate in physical coordinates from the start
                                    (slower; by default lattice units, and physical
                                    coordinates only where those disagree in sign) */
@@ -473,6 +483,16 @@ typedef struct cog_mesh_stats {
                                    ratio below 2 (flat without a short edge) */
     double circumcentre_inside; /* fraction of cells whose circumcentre lies in their own region */
     int64_t min_angle_histogram[18]; /* cells by their smallest angle, 10-degree bins */
+    int64_t angle_under[3];     /* cells with an angle under 10, 15, 20 degrees */
+    int64_t angle_over160;      /* cells with an angle over 160 degrees */
+    int64_t boundary_facets;    /* interface and domain-boundary facets (2D: segments) */
+    int64_t gabriel_facets;     /* of those, with no mesh vertex strictly inside the
+                                   diametral sphere (2D: circle) */
+    /* Optimisation (optimize): what it did and what it could not mend. */
+    int64_t flips, smoothed, slid, opt_inserted;
+    int64_t opt_left;           /* cells still under 15 degrees (or over 165) after it */
+    double min_angle_raw, max_angle_raw; /* before the optimisation */
+    double seconds_optimize;
 } cog_mesh_stats;
 
 /* The result: struct of arrays, owned by cog_mesh_free. Cells are

@@ -22,6 +22,7 @@ void cog_mesh_options_init(cog_mesh_options *o)
 {
     memset(o, 0, sizeof *o);
     o->quality = 1;
+    o->optimize = 1;
 }
 
 void cog_mesh_free(cog_mesh *m)

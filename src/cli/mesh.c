@@ -47,6 +47,10 @@ void cli_mesh_usage(FILE *f)
           "  --grading G            smoother size transitions: about G+1 layers per size (default 0)\n"
           "  --background L,...     labels not meshed (default 0)\n"
           "  --keep-background      mesh the background labels too\n"
+          "  --no-optimize          the raw Delaunay mesh: no sliver removal (default: optimised\n"
+          "                         for finite elements, angles kept away from 0 and 180 degrees)\n"
+          "  --delaunay             finite volumes: exact Delaunay, every interface and boundary\n"
+          "                         facet with an empty diametral sphere (no other optimisation)\n"
           "  --correction-budget N  boundary points the correction may add (default: the node count)\n"
           "  --format F             output format, else from the extension of OUT (vtu)\n"
           "  --stats FILE.json      write counts, per-stage seconds, volumes and quality\n"
@@ -265,6 +269,10 @@ static int parse(int argc, char **argv, mesh_args *a)
             a->mesh.keep_background = 1;
         } else if (strcmp(o, "--isotropic") == 0) {
             a->mesh.isotropic = 1;
+        } else if (strcmp(o, "--no-optimize") == 0) {
+            a->mesh.optimize = 0;
+        } else if (strcmp(o, "--delaunay") == 0) {
+            a->mesh.delaunay = 1;
         } else if (strcmp(o, "--stats") == 0) {
             if (!(v = value_of(argc, argv, &i)))
                 return COG_EXIT_USAGE;
