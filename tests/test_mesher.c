@@ -441,6 +441,8 @@ static void test_grading_and_sizes(void **state)
     for (int d = 0; d < 3; d++)
         o.boundary_axis[d] = 1;
     o.face_table = base.grid;
+    /* The octree's edge lengths: before smoothing moves the nodes. */
+    o.optimize = 0;
     int32_t which[1] = {1};
     double h[1] = {2.0};
     o.nlabel_size = 1;

@@ -1,0 +1,1094 @@
+/*
+ * optimize3.c: finite-element quality for tetrahedral meshes, after
+ * tagging and extraction (DESIGN "Optimisation, two contracts"). The raw
+ * pipeline gives a Delaunay mesh of octree nodes and boundary points; the
+ * points a shift puts close to lattice nodes, and the points of one
+ * interface that lie nearly on a plane, make slivers (dihedral angles near
+ * 0 and 180 degrees) that finite-element solvers refuse. This pass removes
+ * them by the methods of Klingner & Shewchuk ("Aggressive tetrahedral mesh
+ * improvement", 2007), restricted so that nothing the user asked for
+ * changes:
+ *  - topological flips inside one label: edge removal (the n cells around
+ *    an edge replaced by the 2n - 4 cells of the best triangulation of
+ *    their ring, found by dynamic programming; n = 3 is the 3-2 flip, 4 the
+ *    4-4 flip) and the 2-3 flip of a facet between two cells of one label.
+ *    A facet between labels is never touched, so interfaces keep their
+ *    triangles;
+ *  - smoothing: a vertex inside one label moves freely, a vertex on exactly
+ *    one interface slides in its tangent plane and is put back onto the
+ *    classification boundary with the geometry's face call (so it stays on
+ *    the interface), a vertex on one face of the box slides in that plane
+ *    (its coordinate kept bit for bit); vertices on triple lines, box edges
+ *    and where an interface meets the box stay. A move is taken only when
+ *    it raises the smallest quality of the vertex's cells and leaves every
+ *    one of them positive (exact orientation).
+ * The quality of a cell is the smallest sine of its six dihedral angles
+ * (Klingner & Shewchuk's measure: 0 for a sliver or a needle, and the same
+ * for an angle near 0 and one near 180 degrees). Cells are visited in index
+ * order and every choice is a deterministic function of the mesh: the same
+ * input gives the same output.
+ */
+#include "optimize_private.h"
+#include "predicates_private.h"
+
+#include <math.h>
+#include <stdlib.h>
+#include <string.h>
+#include <time.h>
+
+/* Cells whose quality is below sin 25 degrees get flips, and vertices of
+ * cells below sin 20 degrees are smoothed: a margin above the 15-degree
+ * target, since improving a cell's neighbourhood is what lifts the worst
+ * ones. Measured on the phantom: higher thresholds cost more time than
+ * they gain, lower ones leave more cells under 20 degrees. */
+#define Q_WORK 0.42261826174069944
+#define Q_SMOOTH 0.34202014332566871
+/* The target the report counts against: sin 15 degrees. */
+#define Q_TARGET 0.25881904510252074
+#define MAX_RING 8
+/* Passes of flips then smoothing; each smoothing pass takes one step per
+ * vertex, which measured cheaper than several steps in fewer passes. */
+#define PASSES 8
+/* The largest change of a label's volume that sliding may make, as a
+ * fraction of it: 0.05 percentage points of accuracy. */
+#define VOLUME_DRIFT 5e-4
+
+
+enum { V_FREE = 0, V_SURFACE, V_PLANE, V_FIXED };
+
+typedef struct opt3 {
+    cog_context *ctx;
+    const cog_geometry *g;
+    cog_mesh *m;
+    double *x;              /* m->xyz */
+    cog_index nv;
+    /* Cells, with free slots (dead) reused. */
+    cog_index nc;
+    size_t cap;
+    cog_index *cv;          /* [4*cap] */
+    cog_index *cn;          /* [4*cap] neighbour across the face opposite vertex j, or COG_NONE */
+    int32_t *lab;           /* [cap] */
+    uint8_t *dead;          /* [cap] */
+    double *cq;             /* [cap] quality of each live cell */
+    int32_t *tried;         /* [cap] the pass in which flips last failed on the cell, or -1 */
+    int32_t *vmoved;        /* [nv] the pass in which the vertex last moved, or -1 */
+    int32_t pass;
+    double *drift;          /* [nlabel] volume gained by each label through sliding */
+    cog_index *freelist;    /* [cap] dead slots */
+    size_t nfree;
+    /* Vertices. */
+    uint8_t *vkind;         /* V_* */
+    int8_t *vaxis;          /* V_PLANE: the axis of its box plane */
+    int32_t *vla, *vlb;     /* V_SURFACE: the label pair of its interface, vla < vlb */
+    cog_index *vf_off, *vf; /* vertex -> boundary facets (CSR) */
+    cog_index *vs_off, *vs; /* vertex -> cells (CSR), rebuilt before each smoothing pass */
+    size_t vs_cap;
+    int64_t flips, smoothed, slid;
+} opt3;
+
+static double now(void)
+{
+    struct timespec ts;
+    clock_gettime(CLOCK_MONOTONIC, &ts);
+    return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
+}
+
+static inline void sub(const double *a, const double *b, double *o)
+{
+    o[0] = a[0] - b[0];
+    o[1] = a[1] - b[1];
+    o[2] = a[2] - b[2];
+}
+
+static inline void cross(const double *a, const double *b, double *o)
+{
+    o[0] = a[1] * b[2] - a[2] * b[1];
+    o[1] = a[2] * b[0] - a[0] * b[2];
+    o[2] = a[0] * b[1] - a[1] * b[0];
+}
+
+static inline double dot(const double *a, const double *b)
+{
+    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
+}
+
+/* Smallest sine of the dihedral angles, negative for an inverted or flat
+ * cell. The sine at edge ij is 6V l_ij / (4 A_k A_l) with A_k, A_l the two
+ * faces that share the edge; with doubled areas it is V6 l_ij / (a_k a_l). */
+static inline double min2(double a, double b)
+{
+    return a < b ? a : b;
+}
+
+static double tet_quality(const double *a, const double *b, const double *c, const double *d)
+{
+    double ab[3], ac[3], ad[3], bc[3], bd[3], cd[3], n[3];
+    sub(b, a, ab);
+    sub(c, a, ac);
+    sub(d, a, ad);
+    sub(c, b, bc);
+    sub(d, b, bd);
+    sub(d, c, cd);
+    cross(ac, ad, n);
+    double v6 = dot(ab, n);
+    if (!(v6 > 0))
+        return -1;
+    /* Squared doubled areas; the sines squared compared, one root taken. */
+    double A[4], t[3];
+    cross(bc, bd, t);
+    A[0] = dot(t, t);
+    A[1] = dot(n, n);
+    cross(ab, ad, t);
+    A[2] = dot(t, t);
+    cross(ab, ac, t);
+    A[3] = dot(t, t);
+    double q = dot(ab, ab) / (A[2] * A[3]);
+    q = min2(q, dot(ac, ac) / (A[1] * A[3]));
+    q = min2(q, dot(ad, ad) / (A[1] * A[2]));
+    q = min2(q, dot(bc, bc) / (A[0] * A[3]));
+    q = min2(q, dot(bd, bd) / (A[0] * A[2]));
+    q = min2(q, dot(cd, cd) / (A[0] * A[1]));
+    return v6 * sqrt(q);
+}
+
+static inline const double *P(const opt3 *o, cog_index v)
+{
+    return o->x + 3 * (size_t)v;
+}
+
+static double cell_quality(const opt3 *o, cog_index c);
+static double cached(const opt3 *o, cog_index c)
+{
+    return o->cq[c];
+}
+
+static double cell_quality(const opt3 *o, cog_index c)
+{
+    const cog_index *v = o->cv + 4 * (size_t)c;
+    return tet_quality(P(o, v[0]), P(o, v[1]), P(o, v[2]), P(o, v[3]));
+}
+
+static bool positive(const opt3 *o, const cog_index v[4])
+{
+    return cog_orient3d(P(o, v[0]), P(o, v[1]), P(o, v[2]), P(o, v[3])) > 0;
+}
+
+/* ------------------------------------------------------------------------ */
+/* Adjacency.                                                               */
+
+static cog_status build_stars(opt3 *o)
+{
+    cog_status st = COG_OK;
+    free(o->vs_off);
+    o->vs_off = cog_alloc_array(o->ctx, (size_t)o->nv + 1, sizeof *o->vs_off, true, "optimiser stars", &st);
+    if (!o->vs_off)
+        return st;
+    size_t total = 0;
+    for (cog_index c = 0; c < o->nc; c++) {
+        if (o->dead[c])
+            continue;
+        for (int i = 0; i < 4; i++)
+            o->vs_off[o->cv[4 * (size_t)c + i] + 1]++;
+        total += 4;
+    }
+    for (cog_index v = 0; v < o->nv; v++)
+        o->vs_off[v + 1] += o->vs_off[v];
+    if (total > o->vs_cap) {
+        free(o->vs);
+        o->vs_cap = total;
+        o->vs = cog_alloc_array(o->ctx, total, sizeof *o->vs, false, "optimiser stars", &st);
+        if (!o->vs)
+            return st;
+    }
+    cog_index *fill = cog_alloc_array(o->ctx, (size_t)o->nv, sizeof *fill, false, "optimiser stars", &st);
+    if (!fill)
+        return st;
+    memcpy(fill, o->vs_off, (size_t)o->nv * sizeof *fill);
+    for (cog_index c = 0; c < o->nc; c++) {
+        if (o->dead[c])
+            continue;
+        for (int i = 0; i < 4; i++)
+            o->vs[fill[o->cv[4 * (size_t)c + i]]++] = c;
+    }
+    free(fill);
+    return COG_OK;
+}
+
+static bool has_vertex(const cog_index *v, cog_index w)
+{
+    return v[0] == w || v[1] == w || v[2] == w || v[3] == w;
+}
+
+/* Neighbour links from the stars: the cell across the face opposite
+ * vertex j is the other cell in the star of one face vertex that holds all
+ * three. */
+static void build_links(opt3 *o)
+{
+    for (cog_index c = 0; c < o->nc; c++) {
+        const cog_index *v = o->cv + 4 * (size_t)c;
+        for (int j = 0; j < 4; j++) {
+            cog_index a = v[(j + 1) & 3], b = v[(j + 2) & 3], d = v[(j + 3) & 3], found = COG_NONE;
+            for (cog_index s = o->vs_off[a]; s < o->vs_off[a + 1] && found == COG_NONE; s++) {
+                cog_index e = o->vs[s];
+                const cog_index *w = o->cv + 4 * (size_t)e;
+                if (e != c && has_vertex(w, b) && has_vertex(w, d))
+                    found = e;
+            }
+            o->cn[4 * (size_t)c + j] = found;
+        }
+    }
+}
+
+/* ------------------------------------------------------------------------ */
+/* Vertex kinds, from the boundary facets (which the optimiser never
+ * changes: every label change and every box face is one).                  */
+
+static cog_status classify_vertices(opt3 *o)
+{
+    cog_mesh *m = o->m;
+    cog_status st = COG_OK;
+    size_t nv = (size_t)o->nv;
+    o->vkind = cog_alloc_array(o->ctx, nv, 1, true, "optimiser vertices", &st);
+    o->vaxis = o->vkind ? cog_alloc_array(o->ctx, nv, 1, false, "optimiser vertices", &st) : NULL;
+    o->vla = o->vaxis ? cog_alloc_array(o->ctx, nv, sizeof *o->vla, false, "optimiser vertices", &st) : NULL;
+    o->vlb = o->vla ? cog_alloc_array(o->ctx, nv, sizeof *o->vlb, false, "optimiser vertices", &st) : NULL;
+    o->vf_off = o->vlb ? cog_alloc_array(o->ctx, nv + 1, sizeof *o->vf_off, true, "optimiser vertices", &st) : NULL;
+    o->vf = o->vf_off ? cog_alloc_array(o->ctx, 3 * (size_t)m->nfacet + 1, sizeof *o->vf, false, "optimiser vertices", &st)
+                      : NULL;
+    if (!o->vf)
+        return st;
+    for (cog_index f = 0; f < m->nfacet; f++)
+        for (int i = 0; i < 3; i++)
+            o->vf_off[m->facets[3 * (size_t)f + i] + 1]++;
+    for (size_t v = 0; v < nv; v++)
+        o->vf_off[v + 1] += o->vf_off[v];
+    cog_index *fill = cog_alloc_array(o->ctx, nv, sizeof *fill, false, "optimiser vertices", &st);
+    if (!fill)
+        return st;
+    memcpy(fill, o->vf_off, nv * sizeof *fill);
+    for (cog_index f = 0; f < m->nfacet; f++)
+        for (int i = 0; i < 3; i++)
+            o->vf[fill[m->facets[3 * (size_t)f + i]]++] = f;
+    free(fill);
+
+    const double *lo = o->g->lo, *hi = o->g->hi;
+    for (size_t v = 0; v < nv; v++) {
+        cog_index f0 = o->vf_off[v], f1 = o->vf_off[v + 1];
+        if (f0 == f1)
+            continue; /* V_FREE: inside one label */
+        const double *p = o->x + 3 * v;
+        int on_box = 0, axis = -1;
+        for (int d = 0; d < 3; d++)
+            if (p[d] == lo[d] || p[d] == hi[d]) {
+                on_box++;
+                axis = d;
+            }
+        bool hull = false, iface = false, one_pair = true, one_label = true;
+        int32_t a0 = 0, b0 = 0, in0 = m->facet_labels[2 * (size_t)o->vf[f0]];
+        for (cog_index s = f0; s < f1; s++) {
+            cog_index f = o->vf[s];
+            int32_t la = m->facet_labels[2 * (size_t)f], lb = m->facet_labels[2 * (size_t)f + 1];
+            one_label &= la == in0;
+            if (lb == COG_LABEL_OUTSIDE) {
+                hull = true;
+                continue;
+            }
+            int32_t a = la < lb ? la : lb, b = la < lb ? lb : la;
+            if (!iface) {
+                a0 = a;
+                b0 = b;
+                iface = true;
+            } else if (a != a0 || b != b0) {
+                one_pair = false;
+            }
+        }
+        if (hull && !iface && on_box == 1 && one_label) {
+            o->vkind[v] = V_PLANE;
+            o->vaxis[v] = (int8_t)axis;
+        } else if (iface && !hull && one_pair && on_box == 0) {
+            o->vkind[v] = V_SURFACE;
+            o->vla[v] = a0;
+            o->vlb[v] = b0;
+        } else {
+            o->vkind[v] = V_FIXED;
+        }
+    }
+    return COG_OK;
+}
+
+/* ------------------------------------------------------------------------ */
+/* Replacing a cavity of cells by new ones that fill it.                    */
+
+typedef struct ext_face {
+    cog_index key[3]; /* sorted vertices */
+    cog_index cell;   /* the cell outside the cavity, or COG_NONE */
+} ext_face;
+
+static void sort3(cog_index *k)
+{
+    cog_index t;
+    if (k[0] > k[1]) { t = k[0]; k[0] = k[1]; k[1] = t; }
+    if (k[1] > k[2]) { t = k[1]; k[1] = k[2]; k[2] = t; }
+    if (k[0] > k[1]) { t = k[0]; k[0] = k[1]; k[1] = t; }
+}
+
+static void face_key(const cog_index *v, int j, cog_index k[3])
+{
+    k[0] = v[(j + 1) & 3];
+    k[1] = v[(j + 2) & 3];
+    k[2] = v[(j + 3) & 3];
+    sort3(k);
+}
+
+/* Room for more cells: every per-cell array (and the free list, which can
+ * hold every cell) grows to the same capacity. */
+static cog_status grow_cells(opt3 *o)
+{
+    size_t cap = o->cap + o->cap / 2 + 64;
+    cog_index *cv = realloc(o->cv, 4 * cap * sizeof *cv);
+    if (cv)
+        o->cv = cv;
+    cog_index *cn = cv ? realloc(o->cn, 4 * cap * sizeof *cn) : NULL;
+    if (cn)
+        o->cn = cn;
+    int32_t *lab = cn ? realloc(o->lab, cap * sizeof *lab) : NULL;
+    if (lab)
+        o->lab = lab;
+    uint8_t *dead = lab ? realloc(o->dead, cap) : NULL;
+    if (dead)
+        o->dead = dead;
+    double *cq = dead ? realloc(o->cq, cap * sizeof *cq) : NULL;
+    if (cq)
+        o->cq = cq;
+    int32_t *tried = cq ? realloc(o->tried, cap * sizeof *tried) : NULL;
+    if (tried)
+        o->tried = tried;
+    else
+        cq = NULL;
+    cog_index *fl = cq ? realloc(o->freelist, cap * sizeof *fl) : NULL;
+    if (!fl)
+        return cog_fail(o->ctx, COG_ERR_NOMEM, "optimiser: out of memory growing the cells to %zu", cap);
+    o->freelist = fl;
+    o->cap = cap;
+    return COG_OK;
+}
+
+static cog_status new_slot(opt3 *o, cog_index *out)
+{
+    if (o->nfree) {
+        *out = o->freelist[--o->nfree];
+        return COG_OK;
+    }
+    if ((size_t)o->nc == o->cap) {
+        cog_status st = grow_cells(o);
+        if (st != COG_OK)
+            return st;
+    }
+    o->dead[o->nc] = 0;
+    *out = o->nc++;
+    return COG_OK;
+}
+
+/* Replaces the nold cells old[] by the nnew cells nv4[4*i] (positive, of
+ * label lab, filling the same region), relinking them to each other and to
+ * the cells around the cavity. */
+static cog_status replace_cells(opt3 *o, const cog_index *old, int nold, const cog_index *nv4, int nnew, int32_t lab)
+{
+    ext_face ext[4 * MAX_RING];
+    int next = 0;
+    for (int i = 0; i < nold; i++) {
+        cog_index c = old[i];
+        for (int j = 0; j < 4; j++) {
+            cog_index n = o->cn[4 * (size_t)c + j];
+            bool inside = false;
+            for (int k = 0; k < nold; k++)
+                inside |= n == old[k];
+            if (inside)
+                continue;
+            face_key(o->cv + 4 * (size_t)c, j, ext[next].key);
+            ext[next].cell = n;
+            next++;
+        }
+    }
+    cog_index slot[2 * MAX_RING];
+    for (int i = 0; i < nnew; i++) {
+        if (i < nold) {
+            slot[i] = old[i];
+        } else {
+            cog_status st = new_slot(o, &slot[i]);
+            if (st != COG_OK)
+                return st;
+        }
+        memcpy(o->cv + 4 * (size_t)slot[i], nv4 + 4 * i, 4 * sizeof(cog_index));
+        o->lab[slot[i]] = lab;
+        o->dead[slot[i]] = 0;
+        o->cq[slot[i]] = cell_quality(o, slot[i]);
+        o->tried[slot[i]] = -1;
+    }
+    for (int i = nnew; i < nold; i++) {
+        o->dead[old[i]] = 1;
+        o->freelist[o->nfree++] = old[i];
+    }
+    for (int i = 0; i < nnew; i++) {
+        cog_index c = slot[i];
+        for (int j = 0; j < 4; j++) {
+            cog_index k[3], link = COG_NONE;
+            face_key(o->cv + 4 * (size_t)c, j, k);
+            bool done = false;
+            for (int e = 0; e < next && !done; e++)
+                if (ext[e].key[0] == k[0] && ext[e].key[1] == k[1] && ext[e].key[2] == k[2]) {
+                    link = ext[e].cell;
+                    done = true;
+                    if (link != COG_NONE)
+                        for (int jj = 0; jj < 4; jj++) {
+                            cog_index kk[3];
+                            face_key(o->cv + 4 * (size_t)link, jj, kk);
+                            if (kk[0] == k[0] && kk[1] == k[1] && kk[2] == k[2])
+                                o->cn[4 * (size_t)link + jj] = c;
+                        }
+                }
+            for (int i2 = 0; i2 < nnew && !done; i2++) {
+                if (i2 == i)
+                    continue;
+                for (int jj = 0; jj < 4 && !done; jj++) {
+                    cog_index kk[3];
+                    face_key(nv4 + 4 * i2, jj, kk);
+                    if (kk[0] == k[0] && kk[1] == k[1] && kk[2] == k[2]) {
+                        link = slot[i2];
+                        done = true;
+                    }
+                }
+            }
+            o->cn[4 * (size_t)c + j] = link;
+        }
+    }
+    return COG_OK;
+}
+
+/* ------------------------------------------------------------------------ */
+/* Flips.                                                                   */
+
+/* The ring of cells around edge ab, starting at c, in the direction in
+ * which (a, b, r_i, r_i+1) is positive. Returns its length, or 0 if the
+ * ring is open (the edge lies on a boundary), changes label or is too long. */
+static int edge_ring(const opt3 *o, cog_index c, cog_index a, cog_index b, cog_index *cells, cog_index *ring)
+{
+    int32_t lab = o->lab[c];
+    const cog_index *v = o->cv + 4 * (size_t)c;
+    cog_index u = COG_NONE, w = COG_NONE;
+    for (int i = 0; i < 4; i++)
+        if (v[i] != a && v[i] != b) {
+            if (u == COG_NONE)
+                u = v[i];
+            else
+                w = v[i];
+        }
+    if (cog_orient3d(P(o, a), P(o, b), P(o, u), P(o, w)) < 0) {
+        cog_index t = u;
+        u = w;
+        w = t;
+    }
+    /* Now (a, b, u, w) is positive: ring r0 = u, r1 = w, and the next cell
+     * is across the face (a, b, w), opposite u. */
+    int n = 0;
+    cog_index cur = c, prev = u, at = w;
+    ring[n] = u;
+    cells[n++] = c;
+    for (;;) {
+        const cog_index *cvv = o->cv + 4 * (size_t)cur;
+        int j = 0;
+        while (cvv[j] != prev)
+            j++;
+        cog_index nx = o->cn[4 * (size_t)cur + j];
+        if (nx == COG_NONE || o->lab[nx] != lab)
+            return 0;
+        if (nx == c)
+            break;
+        if (n >= MAX_RING)
+            return 0;
+        const cog_index *nv = o->cv + 4 * (size_t)nx;
+        cog_index next = COG_NONE;
+        for (int i = 0; i < 4; i++)
+            if (nv[i] != a && nv[i] != b && nv[i] != at)
+                next = nv[i];
+        ring[n] = at;
+        cells[n++] = nx;
+        prev = at;
+        at = next;
+        cur = nx;
+    }
+    return n;
+}
+
+/* Edge removal: the best triangulation of the ring (Klingner & Shewchuk's
+ * dynamic programme). Returns true if it beats qold and was applied. */
+static cog_status remove_edge(opt3 *o, cog_index c, cog_index a, cog_index b, bool *done)
+{
+    *done = false;
+    cog_index cells[MAX_RING], r[MAX_RING];
+    int n = edge_ring(o, c, a, b, cells, r);
+    if (n < 3)
+        return COG_OK;
+    double qold = INFINITY;
+    for (int i = 0; i < n; i++)
+        qold = min2(qold, cached(o, cells[i]));
+    double Q[MAX_RING][MAX_RING];
+    int K[MAX_RING][MAX_RING];
+    for (int i = 0; i + 1 < n; i++)
+        Q[i][i + 1] = INFINITY;
+    for (int len = 2; len < n; len++)
+        for (int i = 0; i + len < n; i++) {
+            int k = i + len;
+            Q[i][k] = -INFINITY;
+            K[i][k] = -1;
+            for (int j = i + 1; j < k; j++) {
+                double q = min2(Q[i][j], Q[j][k]);
+                if (q <= Q[i][k] || q <= qold)
+                    continue;
+                q = min2(q, tet_quality(P(o, a), P(o, r[i]), P(o, r[j]), P(o, r[k])));
+                if (q <= Q[i][k] || q <= qold)
+                    continue;
+                q = min2(q, tet_quality(P(o, b), P(o, r[i]), P(o, r[k]), P(o, r[j])));
+                if (q > Q[i][k]) {
+                    Q[i][k] = q;
+                    K[i][k] = j;
+                }
+            }
+        }
+    if (!(Q[0][n - 1] > qold))
+        return COG_OK;
+    cog_index nv4[4 * 2 * MAX_RING];
+    int nnew = 0, stack[MAX_RING][2], sp = 0;
+    stack[sp][0] = 0;
+    stack[sp++][1] = n - 1;
+    while (sp) {
+        sp--;
+        int i = stack[sp][0], k = stack[sp][1];
+        if (k - i < 2)
+            continue;
+        int j = K[i][k];
+        cog_index *t1 = nv4 + 4 * nnew++, *t2 = nv4 + 4 * nnew++;
+        t1[0] = a, t1[1] = r[i], t1[2] = r[j], t1[3] = r[k];
+        t2[0] = b, t2[1] = r[i], t2[2] = r[k], t2[3] = r[j];
+        if (!positive(o, t1) || !positive(o, t2))
+            return COG_OK;
+        stack[sp][0] = i;
+        stack[sp++][1] = j;
+        stack[sp][0] = j;
+        stack[sp++][1] = k;
+    }
+    cog_status st = replace_cells(o, cells, n, nv4, nnew, o->lab[c]);
+    if (st == COG_OK) {
+        *done = true;
+        o->flips++;
+    }
+    return st;
+}
+
+/* The 2-3 flip of the face of c opposite its vertex j. */
+static cog_status flip23(opt3 *o, cog_index c, int j, bool *done)
+{
+    *done = false;
+    cog_index d = o->cn[4 * (size_t)c + j];
+    if (d == COG_NONE || o->lab[d] != o->lab[c])
+        return COG_OK;
+    const cog_index *v = o->cv + 4 * (size_t)c, *w = o->cv + 4 * (size_t)d;
+    cog_index p = v[j], f[3] = {v[(j + 1) & 3], v[(j + 2) & 3], v[(j + 3) & 3]}, q = COG_NONE;
+    for (int i = 0; i < 4; i++)
+        if (w[i] != f[0] && w[i] != f[1] && w[i] != f[2])
+            q = w[i];
+    if (cog_orient3d(P(o, p), P(o, f[0]), P(o, f[1]), P(o, f[2])) < 0) {
+        cog_index t = f[1];
+        f[1] = f[2];
+        f[2] = t;
+    }
+    double qold = min2(cached(o, c), cached(o, d));
+    cog_index nv4[12];
+    double qnew = INFINITY;
+    for (int i = 0; i < 3; i++) {
+        cog_index *t = nv4 + 4 * i;
+        t[0] = p, t[1] = q, t[2] = f[i], t[3] = f[(i + 1) % 3];
+        qnew = min2(qnew, tet_quality(P(o, t[0]), P(o, t[1]), P(o, t[2]), P(o, t[3])));
+        if (!(qnew > qold))
+            return COG_OK;
+    }
+    for (int i = 0; i < 3; i++)
+        if (!positive(o, nv4 + 4 * i))
+            return COG_OK;
+    cog_index old[2] = {c, d};
+    cog_status st = replace_cells(o, old, 2, nv4, 3, o->lab[c]);
+    if (st == COG_OK) {
+        *done = true;
+        o->flips++;
+    }
+    return st;
+}
+
+static cog_status flip_pass(opt3 *o, int64_t *changed)
+{
+    static const int E[6][2] = {{0, 1}, {0, 2}, {0, 3}, {1, 2}, {1, 3}, {2, 3}};
+    *changed = 0;
+    cog_index end = o->nc;
+    for (cog_index c = 0; c < end; c++) {
+        if (o->dead[c] || cached(o, c) >= Q_WORK)
+            continue;
+        if (o->tried[c] >= 0) {
+            /* Failed before: worth a new try only where a vertex moved since. */
+            const cog_index *v = o->cv + 4 * (size_t)c;
+            bool moved = false;
+            for (int i = 0; i < 4; i++)
+                moved |= o->vmoved[v[i]] >= o->tried[c];
+            if (!moved)
+                continue;
+        }
+        bool done = false;
+        for (int e = 0; e < 6 && !done; e++) {
+            const cog_index *v = o->cv + 4 * (size_t)c;
+            cog_status st = remove_edge(o, c, v[E[e][0]], v[E[e][1]], &done);
+            if (st != COG_OK)
+                return st;
+        }
+        for (int j = 0; j < 4 && !done; j++) {
+            cog_status st = flip23(o, c, j, &done);
+            if (st != COG_OK)
+                return st;
+        }
+        *changed += done;
+        if (!done)
+            o->tried[c] = o->pass;
+    }
+    return COG_OK;
+}
+
+/* ------------------------------------------------------------------------ */
+/* Smoothing.                                                               */
+
+/* The smallest cached quality of v's cells, and the cell that has it. */
+static double star_quality(const opt3 *o, cog_index v, cog_index *worst)
+{
+    double q = INFINITY;
+    for (cog_index s = o->vs_off[v]; s < o->vs_off[v + 1]; s++) {
+        double qc = cached(o, o->vs[s]);
+        if (qc < q) {
+            q = qc;
+            *worst = o->vs[s];
+        }
+    }
+    return q;
+}
+
+/* The smallest quality of v's cells at v's present place, or -1 as soon as
+ * one is no better than floor. */
+static double star_quality_above(const opt3 *o, cog_index v, double floor, cog_index *worst)
+{
+    double q = INFINITY;
+    for (cog_index s = o->vs_off[v]; s < o->vs_off[v + 1]; s++) {
+        double qc = cell_quality(o, o->vs[s]);
+        if (qc <= floor)
+            return -1;
+        if (qc < q) {
+            q = qc;
+            *worst = o->vs[s];
+        }
+    }
+    return q;
+}
+
+static bool star_positive(const opt3 *o, cog_index v)
+{
+    for (cog_index s = o->vs_off[v]; s < o->vs_off[v + 1]; s++)
+        if (!positive(o, o->cv + 4 * (size_t)o->vs[s]))
+            return false;
+    return true;
+}
+
+/* The interface normal at v (from label vla to vlb), area weighted. */
+static bool surface_normal(const opt3 *o, cog_index v, double nrm[3])
+{
+    const cog_mesh *m = o->m;
+    nrm[0] = nrm[1] = nrm[2] = 0;
+    for (cog_index s = o->vf_off[v]; s < o->vf_off[v + 1]; s++) {
+        cog_index f = o->vf[s];
+        const cog_index *t = m->facets + 3 * (size_t)f;
+        double e1[3], e2[3], n[3];
+        sub(P(o, t[1]), P(o, t[0]), e1);
+        sub(P(o, t[2]), P(o, t[0]), e2);
+        cross(e1, e2, n);
+        double sgn = m->facet_labels[2 * (size_t)f] == o->vla[v] ? 1 : -1;
+        for (int d = 0; d < 3; d++)
+            nrm[d] += sgn * n[d];
+    }
+    double l = sqrt(dot(nrm, nrm));
+    if (!(l > 0))
+        return false;
+    for (int d = 0; d < 3; d++)
+        nrm[d] /= l;
+    return true;
+}
+
+/* No incident interface facet turns over (a fold of the surface). */
+static bool facets_keep_side(const opt3 *o, cog_index v, const double nrm[3])
+{
+    const cog_mesh *m = o->m;
+    for (cog_index s = o->vf_off[v]; s < o->vf_off[v + 1]; s++) {
+        cog_index f = o->vf[s];
+        const cog_index *t = m->facets + 3 * (size_t)f;
+        double e1[3], e2[3], n[3];
+        sub(P(o, t[1]), P(o, t[0]), e1);
+        sub(P(o, t[2]), P(o, t[0]), e2);
+        cross(e1, e2, n);
+        double sgn = m->facet_labels[2 * (size_t)f] == o->vla[v] ? 1 : -1;
+        if (!(sgn * dot(n, nrm) > 0.2 * sqrt(dot(n, n))))
+            return false;
+    }
+    return true;
+}
+
+/* Puts y onto the interface (vla | vlb) of v along nrm; false if the face
+ * call finds no crossing of that interface within h. */
+static bool project_to_interface(const opt3 *o, cog_index v, const double nrm[3], double h, double y[3])
+{
+    cog_node n1, n2, ni;
+    cog_node_init(&n1, y[0] - h * nrm[0], y[1] - h * nrm[1], y[2] - h * nrm[2]);
+    cog_node_init(&n2, y[0] + h * nrm[0], y[1] + h * nrm[1], y[2] + h * nrm[2]);
+    for (int d = 0; d < 3; d++)
+        if (n1.x[d] < o->g->lo[d] || n1.x[d] > o->g->hi[d] || n2.x[d] < o->g->lo[d] || n2.x[d] > o->g->hi[d])
+            return false;
+    n1.region = cog_geometry_region(o->g, &n1, NULL);
+    n2.region = cog_geometry_region(o->g, &n2, &n1);
+    if (n1.region != o->vla[v] || n2.region != o->vlb[v])
+        return false;
+    cog_node_init(&ni, 0, 0, 0);
+    if (!cog_geometry_face(o->g, &ni, &n1, &n2) || ni.region != o->vlb[v])
+        return false;
+    memcpy(y, ni.x, sizeof ni.x);
+    return true;
+}
+
+static double cell_volume(const opt3 *o, cog_index c)
+{
+    const cog_index *v = o->cv + 4 * (size_t)c;
+    double ab[3], ac[3], ad[3], t[3];
+    sub(P(o, v[1]), P(o, v[0]), ab);
+    sub(P(o, v[2]), P(o, v[0]), ac);
+    sub(P(o, v[3]), P(o, v[0]), ad);
+    cross(ac, ad, t);
+    return dot(ab, t) / 6;
+}
+
+static int32_t label_index(const cog_mesh *m, int32_t label)
+{
+    int32_t lo = 0, hi = m->nlabel;
+    while (lo < hi) {
+        int32_t mid = (lo + hi) / 2;
+        if (m->label_value[mid] < label)
+            lo = mid + 1;
+        else
+            hi = mid;
+    }
+    return lo < m->nlabel && m->label_value[lo] == label ? lo : -1;
+}
+
+/* Sliding v (now at its new place, formerly at old) along its interface
+ * moves volume between the two labels. Each label's volume may drift from
+ * the raw mesh's by at most VOLUME_DRIFT of it, so that the optimised mesh
+ * is as accurate as the raw one; a move that brings a drift back is always
+ * taken. On acceptance the drift is booked. */
+static bool volume_kept(opt3 *o, cog_index v, const double old[3])
+{
+    double *x = o->x + 3 * (size_t)v, now_x[3] = {x[0], x[1], x[2]}, dv = 0;
+    int32_t la = o->vla[v];
+    for (cog_index s = o->vs_off[v]; s < o->vs_off[v + 1]; s++)
+        if (o->lab[o->vs[s]] == la)
+            dv += cell_volume(o, o->vs[s]);
+    memcpy(x, old, sizeof now_x);
+    for (cog_index s = o->vs_off[v]; s < o->vs_off[v + 1]; s++)
+        if (o->lab[o->vs[s]] == la)
+            dv -= cell_volume(o, o->vs[s]);
+    memcpy(x, now_x, sizeof now_x);
+    /* Label la gains dv, label vlb loses it (where it is meshed). */
+    int32_t ia = label_index(o->m, la), ib = label_index(o->m, o->vlb[v]);
+    double na = ia >= 0 ? o->drift[ia] + dv : 0, nb = ib >= 0 ? o->drift[ib] - dv : 0;
+    bool ok_a = ia < 0 || fabs(na) <= VOLUME_DRIFT * o->m->label_volume[ia] || fabs(na) < fabs(o->drift[ia]);
+    bool ok_b = ib < 0 || fabs(nb) <= VOLUME_DRIFT * o->m->label_volume[ib] || fabs(nb) < fabs(o->drift[ib]);
+    if (!ok_a || !ok_b)
+        return false;
+    if (ia >= 0)
+        o->drift[ia] = na;
+    if (ib >= 0)
+        o->drift[ib] = nb;
+    return true;
+}
+
+/* Tries to move v to a better place; true if it moved. */
+static bool smooth_vertex(opt3 *o, cog_index v)
+{
+    int kind = o->vkind[v];
+    if (kind == V_FIXED)
+        return false;
+    cog_index worst = COG_NONE;
+    double q0 = star_quality(o, v, &worst);
+    if (q0 >= Q_SMOOTH || worst == COG_NONE)
+        return false;
+    double *x = o->x + 3 * (size_t)v, x0[3] = {x[0], x[1], x[2]};
+    double nrm[3] = {0, 0, 0};
+    if (kind == V_SURFACE && !surface_normal(o, v, nrm))
+        return false;
+    /* Length scale: the mean distance to the star's other vertices. */
+    double L = 0, cen[3] = {0, 0, 0};
+    int cnt = 0;
+    for (cog_index s = o->vs_off[v]; s < o->vs_off[v + 1]; s++) {
+        const cog_index *cv = o->cv + 4 * (size_t)o->vs[s];
+        for (int i = 0; i < 4; i++)
+            if (cv[i] != v) {
+                double d[3];
+                sub(P(o, cv[i]), x, d);
+                L += sqrt(dot(d, d));
+                for (int k = 0; k < 3; k++)
+                    cen[k] += P(o, cv[i])[k];
+                cnt++;
+            }
+    }
+    if (!cnt)
+        return false;
+    L /= cnt;
+    for (int k = 0; k < 3; k++)
+        cen[k] /= cnt;
+    /* Direction: the gradient of the worst cell's quality in v (central
+     * differences), turned toward the star's centroid where both agree. */
+    double grad[3], h = 1e-4 * L, lap[3];
+    for (int k = 0; k < 3; k++) {
+        double keep = x[k];
+        x[k] = keep + h;
+        double qp = cell_quality(o, worst);
+        x[k] = keep - h;
+        double qm = cell_quality(o, worst);
+        x[k] = keep;
+        grad[k] = (qp - qm) / (2 * h);
+    }
+    sub(cen, x, lap);
+    double gl = sqrt(dot(grad, grad)), ll = sqrt(dot(lap, lap));
+    if (gl > 0 && ll > 0 && dot(grad, lap) > 0)
+        for (int k = 0; k < 3; k++)
+            grad[k] = grad[k] / gl + lap[k] / ll;
+    if (kind == V_SURFACE) {
+        double gn = dot(grad, nrm);
+        for (int k = 0; k < 3; k++)
+            grad[k] -= gn * nrm[k];
+    } else if (kind == V_PLANE) {
+        grad[o->vaxis[v]] = 0;
+    }
+    gl = sqrt(dot(grad, grad));
+    if (!(gl > 0))
+        return false;
+    /* Backtracking line search: the longest step that improves. */
+    bool moved = false;
+    for (double step = 0.25 * L; step > 0.004 * L && !moved; step *= 0.5) {
+        double y[3];
+        for (int k = 0; k < 3; k++)
+            y[k] = x0[k] + step * grad[k] / gl;
+        if (kind == V_PLANE)
+            y[o->vaxis[v]] = x0[o->vaxis[v]];
+        if (kind == V_SURFACE && !project_to_interface(o, v, nrm, 0.5 * L, y))
+            continue;
+        bool in_box = true;
+        for (int k = 0; k < 3; k++)
+            in_box &= y[k] >= o->g->lo[k] && y[k] <= o->g->hi[k];
+        if (!in_box)
+            continue;
+        memcpy(x, y, sizeof y);
+        cog_index w2 = COG_NONE;
+        moved = star_quality_above(o, v, q0, &w2) > q0 && star_positive(o, v) &&
+                (kind != V_SURFACE || (facets_keep_side(o, v, nrm) && volume_kept(o, v, x0)));
+    }
+    if (!moved) {
+        memcpy(x, x0, sizeof x0);
+        return false;
+    }
+    for (cog_index s = o->vs_off[v]; s < o->vs_off[v + 1]; s++)
+        o->cq[o->vs[s]] = cell_quality(o, o->vs[s]);
+    return true;
+}
+
+static cog_status smooth_pass(opt3 *o, int64_t *changed)
+{
+    *changed = 0;
+    cog_status st = build_stars(o);
+    if (st != COG_OK)
+        return st;
+    for (cog_index v = 0; v < o->nv; v++) {
+        if (o->vkind[v] == V_FIXED)
+            continue;
+        if (smooth_vertex(o, v)) {
+            (*changed)++;
+            o->vmoved[v] = o->pass;
+            if (o->vkind[v] == V_FREE || o->vkind[v] == V_PLANE)
+                o->smoothed++;
+            else
+                o->slid++;
+        }
+    }
+    return COG_OK;
+}
+
+/* ------------------------------------------------------------------------ */
+
+static void angle_range(const opt3 *o, double *amin, double *amax)
+{
+    /* Smallest and largest dihedral angle, from the sines and the sign of
+     * each angle's cosine. */
+    static const int E[6][4] = {{0, 1, 2, 3}, {0, 2, 1, 3}, {0, 3, 1, 2}, {1, 2, 0, 3}, {1, 3, 0, 2}, {2, 3, 0, 1}};
+    *amin = 180;
+    *amax = 0;
+    for (cog_index c = 0; c < o->nc; c++) {
+        if (o->dead[c])
+            continue;
+        const cog_index *v = o->cv + 4 * (size_t)c;
+        for (int e = 0; e < 6; e++) {
+            const double *a = P(o, v[E[e][0]]), *b = P(o, v[E[e][1]]), *p = P(o, v[E[e][2]]), *q = P(o, v[E[e][3]]);
+            double ab[3], ap[3], aq[3], n1[3], n2[3], t[3];
+            sub(b, a, ab);
+            sub(p, a, ap);
+            sub(q, a, aq);
+            cross(ab, ap, n1);
+            cross(ab, aq, n2);
+            cross(n1, n2, t);
+            double ang = atan2(sqrt(dot(t, t)), dot(n1, n2)) * (180 / M_PI);
+            *amin = min2(*amin, ang);
+            *amax = fmax(*amax, ang);
+        }
+    }
+}
+
+static int64_t count_bad(const opt3 *o)
+{
+    int64_t n = 0;
+    for (cog_index c = 0; c < o->nc; c++)
+        n += !o->dead[c] && cached(o, c) < Q_TARGET;
+    return n;
+}
+
+/* Back into the mesh: live cells compacted in order, label volumes anew. */
+static cog_status write_back(opt3 *o)
+{
+    cog_mesh *m = o->m;
+    cog_status st = COG_OK;
+    cog_index n = 0;
+    for (cog_index c = 0; c < o->nc; c++)
+        n += !o->dead[c];
+    cog_index *cells = cog_alloc_array(o->ctx, 4 * (size_t)n, sizeof *cells, false, "mesh cells", &st);
+    int32_t *lab = cells ? cog_alloc_array(o->ctx, (size_t)n, sizeof *lab, false, "mesh cells", &st) : NULL;
+    if (!lab) {
+        free(cells);
+        return st;
+    }
+    cog_index k = 0;
+    for (cog_index c = 0; c < o->nc; c++) {
+        if (o->dead[c])
+            continue;
+        memcpy(cells + 4 * (size_t)k, o->cv + 4 * (size_t)c, 4 * sizeof *cells);
+        lab[k++] = o->lab[c];
+    }
+    free(m->cells);
+    free(m->cell_label);
+    m->cells = cells;
+    m->cell_label = lab;
+    m->ncell = n;
+    for (int32_t l = 0; l < m->nlabel; l++) {
+        m->label_volume[l] = 0;
+        m->label_cells[l] = 0;
+    }
+    for (cog_index c = 0; c < n; c++) {
+        const cog_index *v = cells + 4 * (size_t)c;
+        double ab[3], ac[3], ad[3], t[3];
+        sub(P(o, v[1]), P(o, v[0]), ab);
+        sub(P(o, v[2]), P(o, v[0]), ac);
+        sub(P(o, v[3]), P(o, v[0]), ad);
+        cross(ac, ad, t);
+        int32_t lo = 0, hi = m->nlabel;
+        while (lo < hi) {
+            int32_t mid = (lo + hi) / 2;
+            if (m->label_value[mid] < lab[c])
+                lo = mid + 1;
+            else
+                hi = mid;
+        }
+        m->label_volume[lo] += dot(ab, t) / 6;
+        m->label_cells[lo]++;
+    }
+    return COG_OK;
+}
+
+cog_status cog_optimize3(cog_context *ctx, const cog_geometry *g, const cog_mesh_options *opt, cog_mesh *m)
+{
+    (void)opt;
+    double t0 = now();
+    cog_status st = COG_OK;
+    opt3 o;
+    memset(&o, 0, sizeof o);
+    o.ctx = ctx;
+    o.g = g;
+    o.m = m;
+    o.x = m->xyz;
+    o.nv = m->nvertex;
+    o.nc = m->ncell;
+    o.cap = (size_t)m->ncell + (size_t)m->ncell / 8 + 16;
+    o.cv = cog_alloc_array(ctx, 4 * o.cap, sizeof *o.cv, false, "optimiser cells", &st);
+    o.cn = o.cv ? cog_alloc_array(ctx, 4 * o.cap, sizeof *o.cn, false, "optimiser cells", &st) : NULL;
+    o.lab = o.cn ? cog_alloc_array(ctx, o.cap, sizeof *o.lab, false, "optimiser cells", &st) : NULL;
+    o.dead = o.lab ? cog_alloc_array(ctx, o.cap, 1, true, "optimiser cells", &st) : NULL;
+    o.freelist = o.dead ? cog_alloc_array(ctx, o.cap, sizeof *o.freelist, false, "optimiser cells", &st) : NULL;
+    o.cq = o.freelist ? cog_alloc_array(ctx, o.cap, sizeof *o.cq, false, "optimiser cells", &st) : NULL;
+    o.tried = o.cq ? cog_alloc_array(ctx, o.cap, sizeof *o.tried, false, "optimiser cells", &st) : NULL;
+    o.vmoved = o.tried ? cog_alloc_array(ctx, (size_t)o.nv, sizeof *o.vmoved, false, "optimiser vertices", &st) : NULL;
+    o.drift = o.vmoved ? cog_alloc_array(ctx, (size_t)m->nlabel + 1, sizeof *o.drift, true, "optimiser labels", &st) : NULL;
+    if (!o.drift)
+        goto done;
+    memcpy(o.cv, m->cells, 4 * (size_t)m->ncell * sizeof *o.cv);
+    memcpy(o.lab, m->cell_label, (size_t)m->ncell * sizeof *o.lab);
+    if ((st = classify_vertices(&o)) != COG_OK || (st = build_stars(&o)) != COG_OK)
+        goto done;
+    build_links(&o);
+    for (cog_index c = 0; c < o.nc; c++) {
+        o.cq[c] = cell_quality(&o, c);
+        o.tried[c] = -1;
+    }
+    for (cog_index v = 0; v < o.nv; v++)
+        o.vmoved[v] = -1;
+    angle_range(&o, &m->stats.min_angle_raw, &m->stats.max_angle_raw);
+    for (int pass = 0; pass < PASSES; pass++) {
+        int64_t nf = 0, ns = 0;
+        o.pass = pass;
+        if ((st = flip_pass(&o, &nf)) != COG_OK)
+            goto done;
+        if ((st = smooth_pass(&o, &ns)) != COG_OK)
+            goto done;
+        if (nf + ns == 0)
+            break;
+    }
+    m->stats.flips = o.flips;
+    m->stats.smoothed = o.smoothed;
+    m->stats.slid = o.slid;
+    m->stats.opt_left = count_bad(&o);
+    st = write_back(&o);
+done:
+    free(o.cv);
+    free(o.cn);
+    free(o.lab);
+    free(o.dead);
+    free(o.cq);
+    free(o.tried);
+    free(o.vmoved);
+    free(o.drift);
+    free(o.freelist);
+    free(o.vkind);
+    free(o.vaxis);
+    free(o.vla);
+    free(o.vlb);
+    free(o.vf_off);
+    free(o.vf);
+    free(o.vs_off);
+    free(o.vs);
+    m->stats.seconds_optimize = now() - t0;
+    return st;
+}
