@@ -476,7 +476,12 @@ typedef struct cog_mesh_stats {
     int64_t region_calls, face_calls;
     double seconds_refine, seconds_shift, seconds_delaunay, seconds_correct, seconds_tag,
         seconds_extract, seconds_quality, seconds_total;
-    int64_t non_delaunay;       /* interior facets whose opposite vertex is inside the circumsphere */
+    int64_t non_delaunay;       /* interior facets (between two cells) whose opposite vertex is
+                                   strictly inside the circumsphere (2D: circle), decided exactly
+                                   on the output coordinates */
+    int64_t non_delaunay_rounding; /* of those, violations under 1e-10 of the facet's scale:
+                                   points cospherical in the Delaunay stage's lattice units whose
+                                   physical coordinates were rounded apart */
     double min_angle, max_angle;
     double max_radius_edge, mean_radius_edge; /* circumradius / shortest edge */
     int64_t slivers;            /* tetrahedra with a dihedral angle below 5 degrees and a radius-edge

@@ -7,9 +7,11 @@
  * boundary without a node on it, so its face intersection is inserted,
  * until none is left or the budget is spent), tagging of every simplex by
  * the region of its centroid, and extraction of the cells of the meshed
- * labels with their boundary facets and face ids.
+ * labels with their boundary facets and face ids; the quality report of
+ * the result (mesh_quality.c) comes last.
  */
 #include "delaunay_private.h"
+#include "mesh_quality_private.h"
 #include "mesher_private.h"
 #include "predicates_private.h"
 
@@ -1006,45 +1008,6 @@ static int circumcentre(int dim, const double *const p[4], double c[3])
     return 1;
 }
 
-/* Smallest and largest angle of a cell in degrees: dihedral angles of a
- * tetrahedron, interior angles of a triangle. */
-static void cell_angles(int dim, const double *const p[4], double *amin, double *amax)
-{
-    *amin = 180;
-    *amax = 0;
-    if (dim == 2) {
-        for (int i = 0; i < 3; i++) {
-            double u[3], v[3];
-            sub3(p[(i + 1) % 3], p[i], u);
-            sub3(p[(i + 2) % 3], p[i], v);
-            u[2] = v[2] = 0;
-            double c = dot3(u, v) / sqrt(dot3(u, u) * dot3(v, v));
-            double a = acos(fmax(-1.0, fmin(1.0, c))) * (180.0 / M_PI);
-            *amin = fmin(*amin, a);
-            *amax = fmax(*amax, a);
-        }
-        return;
-    }
-    static const int face[4][3] = {{1, 2, 3}, {0, 3, 2}, {0, 1, 3}, {0, 2, 1}};
-    double n[4][3];
-    for (int f = 0; f < 4; f++) {
-        double u[3], v[3];
-        sub3(p[face[f][1]], p[face[f][0]], u);
-        sub3(p[face[f][2]], p[face[f][0]], v);
-        cross3(u, v, n[f]);
-        double l = sqrt(dot3(n[f], n[f]));
-        for (int k = 0; k < 3; k++)
-            n[f][k] = l > 0 ? n[f][k] / l : 0;
-    }
-    for (int i = 0; i < 4; i++)
-        for (int j = i + 1; j < 4; j++) {
-            double c = -dot3(n[i], n[j]);
-            double a = acos(fmax(-1.0, fmin(1.0, c))) * (180.0 / M_PI);
-            *amin = fmin(*amin, a);
-            *amax = fmax(*amax, a);
-        }
-}
-
 /* ---- tagging, extraction, quality ------------------------------------------ */
 
 typedef struct extract_state {
@@ -1291,82 +1254,6 @@ fail:
     return st;
 }
 
-static void quality(extract_state *s, cog_mesh *m)
-{
-    cog_mesh_stats *q = &m->stats;
-    dt_any *dt = s->dt;
-    int K = dt->K, dim = dt->dim;
-    cog_index nslot = dt_nslot(dt);
-    /* Empty circumspheres over all finite cells, exact, on the points as the
-     * kernel has them (in lattice units). */
-    const double *X = dim == 3 ? dt->d3->xyz : NULL;
-    const double *Y = dim == 2 ? dt->d2->xy : NULL;
-    int64_t bad = 0;
-    for (cog_index c = 0; c < nslot; c++) {
-        if (!dt_finite(dt, c))
-            continue;
-        const cog_index *v = cell_v(dt, c);
-        for (int j = 0; j < K; j++) {
-            cog_index link = cell_n(dt, c)[j], n = link / K, i = link % K;
-            if (n < c || !dt_finite(dt, n))
-                continue;
-            cog_index w = cell_v(dt, n)[i];
-            int r;
-            if (dim == 3)
-                r = cog_insphere(X + 3 * (size_t)v[0], X + 3 * (size_t)v[1], X + 3 * (size_t)v[2],
-                                 X + 3 * (size_t)v[3], X + 3 * (size_t)w);
-            else
-                r = cog_incircle(Y + 2 * (size_t)v[0], Y + 2 * (size_t)v[1], Y + 2 * (size_t)v[2],
-                                 Y + 2 * (size_t)w);
-            bad += r > 0;
-        }
-    }
-    q->non_delaunay = bad;
-    q->min_angle = 180;
-    q->max_angle = 0;
-    double sum_re = 0;
-    int64_t inside = 0;
-    for (cog_index c = 0; c < m->ncell; c++) {
-        const double *p[4];
-        for (int i = 0; i < K; i++)
-            p[i] = m->xyz + 3 * (size_t)m->cells[(size_t)K * c + i];
-        double amin, amax;
-        cell_angles(dim, p, &amin, &amax);
-        q->min_angle = fmin(q->min_angle, amin);
-        q->max_angle = fmax(q->max_angle, amax);
-        int bin = (int)(amin / 10);
-        q->min_angle_histogram[bin < 0 ? 0 : bin > 17 ? 17 : bin]++;
-        double shortest = INFINITY;
-        for (int i = 0; i < K; i++)
-            for (int j = i + 1; j < K; j++) {
-                double d[3];
-                sub3(p[i], p[j], d);
-                shortest = fmin(shortest, sqrt(dot3(d, d)));
-            }
-        double cc[3];
-        double re = INFINITY;
-        if (circumcentre(dim, p, cc)) {
-            double d[3];
-            sub3(cc, p[0], d);
-            re = sqrt(dot3(d, d)) / shortest;
-            bool in_box = true;
-            for (int k = 0; k < dim; k++)
-                in_box &= cc[k] >= s->geo->lo[k] && cc[k] <= s->geo->hi[k];
-            if (in_box) {
-                cog_node n;
-                cog_node_init(&n, cc[0], cc[1], dim == 3 ? cc[2] : 0);
-                inside += cog_geometry_region(s->geo, &n, NULL) == m->cell_label[c];
-            }
-        }
-        if (dim == 3 && amin < 5 && re < 2)
-            q->slivers++;
-        q->max_radius_edge = fmax(q->max_radius_edge, re);
-        sum_re += isfinite(re) ? re : 0;
-    }
-    q->mean_radius_edge = m->ncell ? sum_re / (double)m->ncell : 0;
-    q->circumcentre_inside = m->ncell ? (double)inside / (double)m->ncell : 0;
-}
-
 static void stage(const cog_mesh_options *o, const char *name, double fraction)
 {
     if (o->progress)
@@ -1493,7 +1380,8 @@ cog_status cog_mesh_generate(cog_context *ctx, const cog_geometry *g, const cog_
     ms->nodes = t.nnode;
     if (opt->quality) {
         stage(opt, "quality", 0);
-        quality(&es, m);
+        if ((st = cog_mesh_quality_report(ctx, g, m)) != COG_OK)
+            goto done;
         stage(opt, "quality", 1);
     }
     ms->seconds_quality = now() - t1;

@@ -95,7 +95,9 @@ static void check_structure(const mesh_case *mc)
     const char *problem = mesh_check_conforming(m);
     if (problem)
         fail_msg("%s: not conforming: %s", mc->p.shape, problem);
-    assert_int_equal(m->stats.non_delaunay, 0);
+    /* Delaunay in the lattice units of the triangulation; in the output
+     * coordinates only up to the rounding of cospherical points. */
+    assert_int_equal(m->stats.non_delaunay, m->stats.non_delaunay_rounding);
     /* Face ids: pairs from the grid's table, box facets after them. */
     for (cog_index f = 0; f < m->nfacet; f++) {
         int32_t a = m->facet_labels[2 * f], b = m->facet_labels[2 * f + 1];
@@ -502,7 +504,9 @@ static void test_coarse_thin_layers(void **state)
         assert_int_equal(m->stats.physical_delaunay, c == 5);
         assert_int_equal(mesh_count_inverted(m), 0);
         assert_null(mesh_check_conforming(m));
-        assert_int_equal(m->stats.non_delaunay, 0);
+        assert_int_equal(m->stats.non_delaunay, m->stats.non_delaunay_rounding);
+        if (c == 5)
+            assert_int_equal(m->stats.non_delaunay, 0);
         double area = 95.0 * 87.0;
         const int32_t *top = tops[c % 5];
         double want[2] = {area * (top[0] + 0.5), area * (top[1] - top[0])};

@@ -1,0 +1,598 @@
+/*
+ * mesh_quality.c: the quality report of an output mesh (Schmelzer §5:
+ * "what finite-element and finite-volume users check"), from the cog_mesh
+ * arrays alone, on the physical coordinates as they are written.
+ *
+ * Per cell: the dihedral angles of a tetrahedron (2D: the interior angles
+ * of a triangle), taken with atan2 of the cross and dot products of face
+ * normals (edge vectors), which stays accurate near 0 and 180 degrees where
+ * acos of a cosine does not; the radius-edge ratio (circumradius over the
+ * shortest edge); whether the circumcentre lies in the cell's own region
+ * (finite volumes need it for Voronoi boxes), through the geometry's region
+ * call.
+ *
+ * Delaunay property, per interior facet (one between two output cells):
+ * is the vertex of one cell opposite the facet strictly inside the
+ * circumsphere (2D: circumcircle) of the other? Decided with the exact
+ * predicates on the output coordinates: no tolerance, so a configuration
+ * that was cospherical in the lattice units of the Delaunay stage but whose
+ * physical coordinates were rounded apart counts as the violation it is in
+ * the written mesh; such violations, of the size of rounding relative to
+ * the facet, are counted apart as well. Facets are matched by sorting their
+ * vertex keys: a
+ * counting sort on the smallest vertex, then a sort of each (short) bucket
+ * on the others.
+ *
+ * Gabriel property, per facet of m->facets (interfaces and the domain
+ * boundary): no mesh vertex strictly inside the facet's diametral sphere
+ * (the smallest sphere through its vertices; 2D: the circle with the
+ * segment as diameter). Vertices are found through a uniform bucket grid of
+ * about one vertex per bucket, so the pass is linear for meshes whose facets
+ * are not much larger than the local vertex spacing. The centre and radius
+ * are computed in doubles, and on lattice meshes vertices ON those spheres
+ * are the normal case (the corners of a square on the sphere of a triangle
+ * spanning its diagonal), so "strictly inside" means
+ * |x - c|^2 < r^2 (1 - 1e-12): about 10^4 times the rounding of the computed
+ * distances, far below any geometric distance in a mesh. A vertex inside by
+ * less than that is taken as on the sphere; for a report that is exact
+ * enough.
+ */
+#include "mesh_quality_private.h"
+#include "predicates_private.h"
+
+#include <math.h>
+#include <stdlib.h>
+#include <string.h>
+
+#define RAD_TO_DEG (180.0 / 3.14159265358979323846)
+
+/* A Delaunay violation smaller than this, relative to the facet's scale,
+ * is one of rounding (see violation_size). */
+#define ROUNDING_VIOLATION 1e-10
+
+/* The relative margin of "strictly inside a diametral sphere" (see above). */
+#define GABRIEL_MARGIN 1e-12
+
+static void sub3(const double *a, const double *b, double *o)
+{
+    o[0] = a[0] - b[0];
+    o[1] = a[1] - b[1];
+    o[2] = a[2] - b[2];
+}
+
+static void cross3(const double *a, const double *b, double *o)
+{
+    o[0] = a[1] * b[2] - a[2] * b[1];
+    o[1] = a[2] * b[0] - a[0] * b[2];
+    o[2] = a[0] * b[1] - a[1] * b[0];
+}
+
+static double dot3(const double *a, const double *b)
+{
+    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
+}
+
+static double norm3(const double *a)
+{
+    return sqrt(dot3(a, a));
+}
+
+/* Smallest and largest angle of a cell in degrees. */
+static void cell_angles(int dim, const double *const p[4], double *amin, double *amax)
+{
+    double lo = 180, hi = 0;
+    if (dim == 2) {
+        for (int i = 0; i < 3; i++) {
+            double u[3], v[3], w[3];
+            sub3(p[(i + 1) % 3], p[i], u);
+            sub3(p[(i + 2) % 3], p[i], v);
+            u[2] = v[2] = 0;
+            cross3(u, v, w);
+            double a = atan2(fabs(w[2]), dot3(u, v)) * RAD_TO_DEG;
+            lo = fmin(lo, a);
+            hi = fmax(hi, a);
+        }
+    } else {
+        /* Normals of the faces opposite each vertex, all outward (or all
+         * inward for a negative cell): the dihedral angle at the edge two
+         * faces share is 180 degrees minus the angle of their normals. */
+        static const int face[4][3] = {{1, 2, 3}, {0, 3, 2}, {0, 1, 3}, {0, 2, 1}};
+        double n[4][3];
+        for (int f = 0; f < 4; f++) {
+            double u[3], v[3];
+            sub3(p[face[f][1]], p[face[f][0]], u);
+            sub3(p[face[f][2]], p[face[f][0]], v);
+            cross3(u, v, n[f]);
+        }
+        for (int i = 0; i < 4; i++)
+            for (int j = i + 1; j < 4; j++) {
+                double w[3];
+                cross3(n[i], n[j], w);
+                double a = atan2(norm3(w), -dot3(n[i], n[j])) * RAD_TO_DEG;
+                lo = fmin(lo, a);
+                hi = fmax(hi, a);
+            }
+    }
+    *amin = lo;
+    *amax = hi;
+}
+
+/* Circumcentre of a triangle (dim 2, in the plane z = 0) or tetrahedron;
+ * returns 0 for a degenerate cell. */
+static int circumcentre(int dim, const double *const p[4], double c[3])
+{
+    double a[3], b[3], d[3];
+    sub3(p[1], p[0], a);
+    sub3(p[2], p[0], b);
+    if (dim == 2) {
+        double den = 2 * (a[0] * b[1] - a[1] * b[0]);
+        if (den == 0)
+            return 0;
+        double aa = a[0] * a[0] + a[1] * a[1], bb = b[0] * b[0] + b[1] * b[1];
+        c[0] = p[0][0] + (b[1] * aa - a[1] * bb) / den;
+        c[1] = p[0][1] + (a[0] * bb - b[0] * aa) / den;
+        c[2] = 0;
+        return 1;
+    }
+    sub3(p[3], p[0], d);
+    double bxd[3], dxa[3], axb[3];
+    cross3(b, d, bxd);
+    cross3(d, a, dxa);
+    cross3(a, b, axb);
+    double den = 2 * dot3(a, bxd);
+    if (den == 0)
+        return 0;
+    double aa = dot3(a, a), bb = dot3(b, b), dd = dot3(d, d);
+    for (int k = 0; k < 3; k++)
+        c[k] = p[0][k] + (aa * bxd[k] + bb * dxa[k] + dd * axb[k]) / den;
+    return 1;
+}
+
+/* Centre and squared radius of the diametral sphere of facet v[0..dim-1]
+ * (3D: the circumcircle's centre, in the triangle's plane; 2D: the
+ * segment's midpoint). Returns 0 for a degenerate triangle, which has no
+ * finite sphere through its vertices. */
+static int diametral_sphere(int dim, const double *xyz, const cog_index *v, double c[3], double *r2)
+{
+    const double *a = xyz + 3 * (size_t)v[0], *b = xyz + 3 * (size_t)v[1];
+    if (dim == 2) {
+        double d[3];
+        for (int k = 0; k < 3; k++)
+            c[k] = 0.5 * (a[k] + b[k]);
+        sub3(a, c, d);
+        d[2] = 0;
+        *r2 = dot3(d, d);
+        return 1;
+    }
+    const double *q = xyz + 3 * (size_t)v[2];
+    double u[3], w[3], n[3];
+    sub3(b, a, u);
+    sub3(q, a, w);
+    cross3(u, w, n);
+    double nn = dot3(n, n);
+    if (!(nn > 0))
+        return 0;
+    /* c = a + (|u|^2 (w x n) + |w|^2 (n x u)) / (2 |n|^2). */
+    double wxn[3], nxu[3], uu = dot3(u, u), ww = dot3(w, w);
+    cross3(w, n, wxn);
+    cross3(n, u, nxu);
+    double off[3];
+    for (int k = 0; k < 3; k++) {
+        off[k] = (uu * wxn[k] + ww * nxu[k]) / (2 * nn);
+        c[k] = a[k] + off[k];
+    }
+    *r2 = dot3(off, off);
+    return 1;
+}
+
+/* ---- per-cell figures ------------------------------------------------------ */
+
+static void cell_figures(const cog_geometry *g, cog_mesh *m)
+{
+    cog_mesh_stats *q = &m->stats;
+    int dim = m->dim, K = dim + 1;
+    double sum_re = 0;
+    int64_t inside = 0;
+    q->min_angle = m->ncell ? 180 : 0;
+    q->max_angle = 0;
+    for (cog_index c = 0; c < m->ncell; c++) {
+        const double *p[4];
+        for (int i = 0; i < K; i++)
+            p[i] = m->xyz + 3 * (size_t)m->cells[(size_t)K * c + i];
+        double amin, amax;
+        cell_angles(dim, p, &amin, &amax);
+        q->min_angle = fmin(q->min_angle, amin);
+        q->max_angle = fmax(q->max_angle, amax);
+        int bin = (int)(amin / 10);
+        q->min_angle_histogram[bin < 0 ? 0 : bin > 17 ? 17 : bin]++;
+        q->angle_under[0] += amin < 10;
+        q->angle_under[1] += amin < 15;
+        q->angle_under[2] += amin < 20;
+        q->angle_over160 += amax > 160;
+
+        double shortest = INFINITY;
+        for (int i = 0; i < K; i++)
+            for (int j = i + 1; j < K; j++) {
+                double d[3];
+                sub3(p[i], p[j], d);
+                if (dim == 2)
+                    d[2] = 0;
+                shortest = fmin(shortest, norm3(d));
+            }
+        double cc[3], re = INFINITY;
+        if (circumcentre(dim, p, cc)) {
+            double d[3];
+            sub3(cc, p[0], d);
+            if (dim == 2)
+                d[2] = 0;
+            re = norm3(d) / shortest;
+            if (g) {
+                bool in_box = true;
+                for (int k = 0; k < dim; k++)
+                    in_box &= cc[k] >= g->lo[k] && cc[k] <= g->hi[k];
+                if (in_box) {
+                    cog_node n;
+                    cog_node_init(&n, cc[0], cc[1], dim == 3 ? cc[2] : 0);
+                    inside += cog_geometry_region(g, &n, NULL) == m->cell_label[c];
+                }
+            }
+        }
+        if (dim == 3 && amin < 5 && re < 2)
+            q->slivers++;
+        q->max_radius_edge = fmax(q->max_radius_edge, re);
+        sum_re += isfinite(re) ? re : 0;
+    }
+    q->mean_radius_edge = m->ncell ? sum_re / (double)m->ncell : 0;
+    q->circumcentre_inside = m->ncell ? (double)inside / (double)m->ncell : 0;
+}
+
+/* ---- Delaunay property of interior facets ---------------------------------- */
+
+typedef struct facet_key {
+    uint64_t key;   /* the facet's vertices other than the smallest, packed */
+    cog_index cell;
+    int32_t local;  /* the cell's vertex opposite the facet */
+} facet_key;
+
+static int cmp_facet_key(const void *a, const void *b)
+{
+    const facet_key *x = a, *y = b;
+    if (x->key != y->key)
+        return x->key < y->key ? -1 : 1;
+    return (x->cell > y->cell) - (x->cell < y->cell);
+}
+
+static void sort_keys(facet_key *k, size_t n)
+{
+    if (n > 24) {
+        qsort(k, n, sizeof *k, cmp_facet_key);
+        return;
+    }
+    for (size_t i = 1; i < n; i++) {
+        facet_key t = k[i];
+        size_t j = i;
+        while (j > 0 && cmp_facet_key(&k[j - 1], &t) > 0) {
+            k[j] = k[j - 1];
+            j--;
+        }
+        k[j] = t;
+    }
+}
+
+/* Sign of "the vertex of cell b opposite its facet lies strictly inside the
+ * circumsphere of cell a", corrected for a's orientation; 0 if a is flat. */
+static int opposite_inside(const cog_mesh *m, cog_index a, cog_index b, int32_t lb)
+{
+    int K = m->dim + 1;
+    const cog_index *v = m->cells + (size_t)K * a;
+    const double *x = m->xyz;
+    const double *w = x + 3 * (size_t)m->cells[(size_t)K * b + lb];
+    const double *p0 = x + 3 * (size_t)v[0], *p1 = x + 3 * (size_t)v[1], *p2 = x + 3 * (size_t)v[2];
+    if (m->dim == 2)
+        return cog_orient2d(p0, p1, p2) * cog_incircle(p0, p1, p2, w);
+    const double *p3 = x + 3 * (size_t)v[3];
+    return cog_orient3d(p0, p1, p2, p3) * cog_insphere(p0, p1, p2, p3, w);
+}
+
+/* The in-sphere determinant of a violation relative to L^(dim+2), L the
+ * largest distance of the cell's vertices from the opposite vertex: about
+ * 1 for a plain violation, at the rounding level (1e-16) for cospherical
+ * points rounded apart. Doubles suffice for a size. */
+static double violation_size(const cog_mesh *m, cog_index a, cog_index b, int32_t lb)
+{
+    int dim = m->dim, K = dim + 1;
+    const double *w = m->xyz + 3 * (size_t)m->cells[(size_t)K * b + lb];
+    double r[4][4], big = 0;
+    for (int i = 0; i < K; i++) {
+        const double *p = m->xyz + 3 * (size_t)m->cells[(size_t)K * a + i];
+        double l = 0;
+        for (int d = 0; d < dim; d++) {
+            r[i][d] = p[d] - w[d];
+            l += r[i][d] * r[i][d];
+        }
+        r[i][dim] = l;
+        big = fmax(big, sqrt(l));
+    }
+    double det;
+    if (dim == 2) {
+        det = r[0][0] * (r[1][1] * r[2][2] - r[1][2] * r[2][1]) - r[0][1] * (r[1][0] * r[2][2] - r[1][2] * r[2][0]) +
+              r[0][2] * (r[1][0] * r[2][1] - r[1][1] * r[2][0]);
+    } else {
+        /* Cofactor expansion along the first row of the 4 x 4 matrix. */
+        det = 0;
+        for (int c = 0; c < 4; c++) {
+            int k[3], n = 0;
+            for (int j = 0; j < 4; j++)
+                if (j != c)
+                    k[n++] = j;
+            double minor = r[1][k[0]] * (r[2][k[1]] * r[3][k[2]] - r[2][k[2]] * r[3][k[1]]) -
+                           r[1][k[1]] * (r[2][k[0]] * r[3][k[2]] - r[2][k[2]] * r[3][k[0]]) +
+                           r[1][k[2]] * (r[2][k[0]] * r[3][k[1]] - r[2][k[1]] * r[3][k[0]]);
+            det += (c & 1 ? -1 : 1) * r[0][c] * minor;
+        }
+    }
+    double scale = pow(big, dim + 2);
+    return scale > 0 ? fabs(det) / scale : INFINITY;
+}
+
+static cog_status delaunay_check(cog_context *ctx, cog_mesh *m)
+{
+    int dim = m->dim, K = dim + 1;
+    size_t nv = (size_t)m->nvertex, nk = (size_t)K * (size_t)m->ncell;
+    cog_status st = COG_OK;
+    size_t *start = cog_alloc_array(ctx, nv + 1, sizeof *start, true, "quality: facet buckets", &st);
+    cog_index *cell_of = start ? cog_alloc_array(ctx, nk, sizeof *cell_of, false, "quality: facets", &st) : NULL;
+    uint8_t *local_of = cell_of ? cog_alloc_array(ctx, nk, sizeof *local_of, false, "quality: facets", &st) : NULL;
+    facet_key *scratch = NULL;
+    size_t scratch_cap = 0;
+    if (!local_of)
+        goto done;
+
+    /* Counting sort of the cells' facets on their smallest vertex. */
+    for (cog_index c = 0; c < m->ncell; c++) {
+        const cog_index *v = m->cells + (size_t)K * c;
+        for (int j = 0; j < K; j++) {
+            cog_index lo = COG_INDEX_MAX;
+            for (int i = 0; i < K; i++)
+                if (i != j && v[i] < lo)
+                    lo = v[i];
+            start[lo + 1]++;
+        }
+    }
+    for (size_t i = 0; i < nv; i++)
+        start[i + 1] += start[i];
+    for (cog_index c = 0; c < m->ncell; c++) {
+        const cog_index *v = m->cells + (size_t)K * c;
+        for (int j = 0; j < K; j++) {
+            cog_index lo = COG_INDEX_MAX;
+            for (int i = 0; i < K; i++)
+                if (i != j && v[i] < lo)
+                    lo = v[i];
+            size_t at = start[lo]++;
+            cell_of[at] = c;
+            local_of[at] = (uint8_t)j;
+        }
+    }
+    /* start[i] is now the end of bucket i, and the start of bucket i+1. */
+    int64_t bad = 0, rounding = 0;
+    size_t b0 = 0;
+    for (size_t vtx = 0; vtx < nv; vtx++) {
+        size_t b1 = start[vtx], n = b1 - b0;
+        if (n > scratch_cap) {
+            if ((st = cog_grow(ctx, (void **)&scratch, &scratch_cap, n, sizeof *scratch, "quality: facets")) !=
+                COG_OK)
+                goto done;
+        }
+        for (size_t e = 0; e < n; e++) {
+            cog_index c = cell_of[b0 + e];
+            int j = local_of[b0 + e];
+            const cog_index *v = m->cells + (size_t)K * c;
+            uint32_t o[2] = {0, 0};
+            int k = 0;
+            for (int i = 0; i < K; i++)
+                if (i != j && (size_t)v[i] != vtx)
+                    o[k++] = (uint32_t)v[i];
+            if (k == 2 && o[0] > o[1]) {
+                uint32_t t = o[0];
+                o[0] = o[1];
+                o[1] = t;
+            }
+            scratch[e].key = ((uint64_t)o[0] << 32) | o[1];
+            scratch[e].cell = c;
+            scratch[e].local = j;
+        }
+        sort_keys(scratch, n);
+        for (size_t e = 0; e + 1 < n; e++) {
+            if (scratch[e].key != scratch[e + 1].key)
+                continue;
+            /* The facet between two output cells. A conforming mesh has no
+             * third cell on it; if one had, the pairs are still checked. */
+            cog_index a = scratch[e].cell, b = scratch[e + 1].cell;
+            int r = opposite_inside(m, a, b, scratch[e + 1].local);
+            if (r == 0) {
+                r = opposite_inside(m, b, a, scratch[e].local);
+                a = scratch[e + 1].cell;
+                b = scratch[e].cell;
+            }
+            if (r > 0) {
+                bad++;
+                cog_index lb = a == scratch[e].cell ? scratch[e + 1].local : scratch[e].local;
+                rounding += violation_size(m, a, b, lb) < ROUNDING_VIOLATION;
+            }
+            e++;
+        }
+        b0 = b1;
+    }
+    m->stats.non_delaunay = bad;
+    m->stats.non_delaunay_rounding = rounding;
+done:
+    free(scratch);
+    free(local_of);
+    free(cell_of);
+    free(start);
+    return st;
+}
+
+/* ---- Gabriel property of boundary facets ----------------------------------- */
+
+typedef struct vertex_grid {
+    int dim;
+    double lo[3], inv[3];   /* bucket of x along d: (x - lo) * inv */
+    int64_t n[3];           /* buckets per axis */
+    size_t *start;          /* [nbucket + 1] */
+    cog_index *vertex;      /* [nvertex], bucket by bucket */
+} vertex_grid;
+
+static int64_t bucket_coord(const vertex_grid *G, int d, double x)
+{
+    double u = (x - G->lo[d]) * G->inv[d];
+    if (!(u > 0))
+        return 0;
+    if (u >= (double)(G->n[d] - 1))
+        return G->n[d] - 1;
+    return (int64_t)u;
+}
+
+static size_t bucket_of(const vertex_grid *G, const double *x)
+{
+    size_t b = 0;
+    for (int d = G->dim - 1; d >= 0; d--)
+        b = b * (size_t)G->n[d] + (size_t)bucket_coord(G, d, x[d]);
+    return b;
+}
+
+static cog_status grid_build(cog_context *ctx, const cog_mesh *m, vertex_grid *G)
+{
+    int dim = m->dim;
+    memset(G, 0, sizeof *G);
+    G->dim = dim;
+    G->n[0] = G->n[1] = G->n[2] = 1;
+    double hi[3] = {0, 0, 0}, ext_max = 0;
+    for (int d = 0; d < dim; d++) {
+        G->lo[d] = INFINITY;
+        hi[d] = -INFINITY;
+    }
+    for (cog_index v = 0; v < m->nvertex; v++)
+        for (int d = 0; d < dim; d++) {
+            G->lo[d] = fmin(G->lo[d], m->xyz[3 * (size_t)v + d]);
+            hi[d] = fmax(hi[d], m->xyz[3 * (size_t)v + d]);
+        }
+    for (int d = 0; d < dim; d++)
+        ext_max = fmax(ext_max, hi[d] - G->lo[d]);
+    /* Cubic buckets of about one vertex each over the axes the vertices
+     * spread along; an axis without extent gets one bucket. */
+    double vol = 1;
+    int spread = 0;
+    for (int d = 0; d < dim; d++)
+        if (hi[d] - G->lo[d] > 1e-9 * ext_max) {
+            vol *= hi[d] - G->lo[d];
+            spread++;
+        }
+    double h = spread ? pow(vol / (double)(m->nvertex > 0 ? m->nvertex : 1), 1.0 / spread) : 0;
+    size_t nb = 1;
+    for (int d = 0; d < dim; d++) {
+        double e = hi[d] - G->lo[d];
+        double n = h > 0 && e > 1e-9 * ext_max ? ceil(e / h) : 1;
+        G->n[d] = n > (double)m->nvertex + 1 ? (int64_t)m->nvertex + 1 : (int64_t)n;
+        G->inv[d] = G->n[d] > 1 ? (double)G->n[d] / e : 0;
+        if (!cog_mul_size(nb, (size_t)G->n[d], &nb))
+            return cog_fail(ctx, COG_ERR_LIMIT, "quality: expected a vertex grid that fits in memory");
+    }
+    cog_status st = COG_OK;
+    G->start = cog_alloc_array(ctx, nb + 1, sizeof *G->start, true, "quality: vertex grid", &st);
+    G->vertex = G->start ? cog_alloc_array(ctx, (size_t)m->nvertex, sizeof *G->vertex, false,
+                                           "quality: vertex grid", &st)
+                         : NULL;
+    if (!G->vertex)
+        return st;
+    for (cog_index v = 0; v < m->nvertex; v++)
+        G->start[bucket_of(G, m->xyz + 3 * (size_t)v) + 1]++;
+    for (size_t b = 0; b < nb; b++)
+        G->start[b + 1] += G->start[b];
+    for (cog_index v = 0; v < m->nvertex; v++)
+        G->vertex[G->start[bucket_of(G, m->xyz + 3 * (size_t)v)]++] = v;
+    for (size_t b = nb; b > 0; b--)
+        G->start[b] = G->start[b - 1];
+    G->start[0] = 0;
+    return COG_OK;
+}
+
+static void grid_free(vertex_grid *G)
+{
+    free(G->start);
+    free(G->vertex);
+}
+
+/* Is some vertex other than the facet's own strictly inside the sphere? */
+static bool vertex_inside(const vertex_grid *G, const cog_mesh *m, const cog_index *fv, const double c[3],
+                          double r2)
+{
+    int dim = m->dim;
+    double r = sqrt(r2), lim = r2 * (1 - GABRIEL_MARGIN);
+    int64_t b_lo[3] = {0, 0, 0}, b_hi[3] = {0, 0, 0};
+    for (int d = 0; d < dim; d++) {
+        b_lo[d] = bucket_coord(G, d, c[d] - r);
+        b_hi[d] = bucket_coord(G, d, c[d] + r);
+    }
+    for (int64_t k = b_lo[2]; k <= b_hi[2]; k++)
+        for (int64_t j = b_lo[1]; j <= b_hi[1]; j++)
+            for (int64_t i = b_lo[0]; i <= b_hi[0]; i++) {
+                size_t b = (size_t)i + (size_t)G->n[0] * ((size_t)j + (size_t)G->n[1] * (size_t)k);
+                for (size_t e = G->start[b]; e < G->start[b + 1]; e++) {
+                    cog_index v = G->vertex[e];
+                    if (v == fv[0] || v == fv[1] || (dim == 3 && v == fv[2]))
+                        continue;
+                    double d[3];
+                    sub3(m->xyz + 3 * (size_t)v, c, d);
+                    if (dim == 2)
+                        d[2] = 0;
+                    if (dot3(d, d) < lim)
+                        return true;
+                }
+            }
+    return false;
+}
+
+static cog_status gabriel_check(cog_context *ctx, cog_mesh *m)
+{
+    vertex_grid G;
+    cog_status st = grid_build(ctx, m, &G);
+    if (st != COG_OK) {
+        grid_free(&G);
+        return st;
+    }
+    int64_t good = 0;
+    for (cog_index f = 0; f < m->nfacet; f++) {
+        const cog_index *fv = m->facets + (size_t)m->dim * f;
+        double c[3], r2;
+        if (diametral_sphere(m->dim, m->xyz, fv, c, &r2) && !vertex_inside(&G, m, fv, c, r2))
+            good++;
+    }
+    m->stats.boundary_facets = m->nfacet;
+    m->stats.gabriel_facets = good;
+    grid_free(&G);
+    return COG_OK;
+}
+
+/* ---- the report ------------------------------------------------------------ */
+
+cog_status cog_mesh_quality_report(cog_context *ctx, const cog_geometry *g, cog_mesh *m)
+{
+    cog_mesh_stats *q = &m->stats;
+    q->non_delaunay = q->non_delaunay_rounding = 0;
+    q->min_angle = q->max_angle = 0;
+    q->max_radius_edge = q->mean_radius_edge = 0;
+    q->slivers = 0;
+    q->circumcentre_inside = 0;
+    memset(q->min_angle_histogram, 0, sizeof q->min_angle_histogram);
+    memset(q->angle_under, 0, sizeof q->angle_under);
+    q->angle_over160 = 0;
+    q->boundary_facets = q->gabriel_facets = 0;
+    if (m->dim != 2 && m->dim != 3)
+        return cog_fail(ctx, COG_ERR_ARG, "quality: expected a 2D or 3D mesh, found dimension %d", (int)m->dim);
+    cell_figures(g, m);
+    cog_status st = delaunay_check(ctx, m);
+    if (st == COG_OK)
+        st = gabriel_check(ctx, m);
+    return st;
+}
