@@ -11,6 +11,7 @@
 
 #include <errno.h>
 #include <limits.h>
+#include <math.h>
 #include <pthread.h>
 #include <stdlib.h>
 #include <string.h>
@@ -360,7 +361,8 @@ static int parse(int argc, char **argv, mesh_args *a)
     return COG_EXIT_OK;
 }
 
-static void print_report(const char *input, const char *output, const cog_labelgrid *g, const cog_mesh *m)
+static void print_report(const char *input, const char *output, const cog_labelgrid *g, const cog_mesh *m,
+                         const cog_mesh_options *o)
 {
     const cog_mesh_stats *s = &m->stats;
     const char *cell = m->dim == 3 ? "tetrahedra" : "triangles";
@@ -377,10 +379,35 @@ static void print_report(const char *input, const char *output, const cog_labelg
         printf("  %12d %12lld %16.6g %16.6g\n", (int)m->label_value[i], (long long)m->label_cells[i],
                m->label_volume[i], img);
     }
+    const char *angles = m->dim == 3 ? "dihedral" : "triangle";
+    double cells = m->ncell > 0 ? (double)m->ncell : 1;
     printf("  quality: %s angles %.2f to %.2f degrees, radius-edge max %.3g mean %.3g, %lld slivers,\n"
-           "           %.1f%% of circumcentres in their region, %lld non-Delaunay facets\n",
-           m->dim == 3 ? "dihedral" : "triangle", s->min_angle, s->max_angle, s->max_radius_edge,
-           s->mean_radius_edge, (long long)s->slivers, 100 * s->circumcentre_inside, (long long)s->non_delaunay);
+           "           %.1f%% of circumcentres in their region\n",
+           angles, s->min_angle, s->max_angle, s->max_radius_edge, s->mean_radius_edge, (long long)s->slivers,
+           100 * s->circumcentre_inside);
+    printf("  %s angles: %lld cells (%.2f%%) under 10 deg, %lld (%.2f%%) under 15, %lld (%.2f%%) under 20, "
+           "%lld (%.2f%%) over 160\n",
+           angles, (long long)s->angle_under[0], 100 * (double)s->angle_under[0] / cells,
+           (long long)s->angle_under[1], 100 * (double)s->angle_under[1] / cells, (long long)s->angle_under[2],
+           100 * (double)s->angle_under[2] / cells, (long long)s->angle_over160,
+           100 * (double)s->angle_over160 / cells);
+    printf("  Delaunay: %lld non-Delaunay facets between cells", (long long)s->non_delaunay);
+    if (s->non_delaunay_rounding > 0)
+        printf(" (%lld of them rounding-size: points cospherical in the lattice, rounded apart in the output "
+               "coordinates)",
+               (long long)s->non_delaunay_rounding);
+    printf("\n  Gabriel: %lld of %lld %s (%.1f%%) with an empty diametral %s\n", (long long)s->gabriel_facets,
+           (long long)s->boundary_facets, facet,
+           s->boundary_facets ? 100 * (double)s->gabriel_facets / (double)s->boundary_facets : 100.0,
+           m->dim == 3 ? "sphere" : "circle");
+    if (!o->optimize && !o->delaunay)
+        printf("  optimisation: off (the raw pipeline mesh)\n");
+    else
+        printf("  optimisation (%s): %lld flips, %lld smoothed, %lld slid, %lld inserted, %lld cells left out of "
+               "15-165 deg; %s angles before %.2f to %.2f degrees; %.3f s\n",
+               o->delaunay ? "finite volumes" : "finite elements", (long long)s->flips, (long long)s->smoothed,
+               (long long)s->slid, (long long)s->opt_inserted, (long long)s->opt_left, angles, s->min_angle_raw,
+               s->max_angle_raw, s->seconds_optimize);
     /* Smallest angle per cell, as a histogram. */
     int64_t most = 1;
     for (int b = 0; b < 9; b++)
@@ -400,8 +427,18 @@ static void print_report(const char *input, const char *output, const cog_labelg
            s->seconds_extract, s->seconds_quality, s->seconds_total);
 }
 
+/* A number, or null where it is not finite (JSON has no infinity). */
+static void json_number(FILE *f, bool general, double x)
+{
+    if (isfinite(x))
+        fprintf(f, general ? "%.6g" : "%.6f", x);
+    else
+        fputs("null", f);
+}
+
 static cog_status write_stats(cog_context *ctx, const char *path, const char *input, const char *output,
-                              const cog_labelgrid *g, const cog_mesh *m, double read_s, double write_s)
+                              const cog_labelgrid *g, const cog_mesh *m, const cog_mesh_options *o, double read_s,
+                              double write_s)
 {
     char tmp[4096];
     if (snprintf(tmp, sizeof tmp, "%s.partXXXXXX", path) >= (int)sizeof tmp)
@@ -451,13 +488,30 @@ static cog_status write_stats(cog_context *ctx, const char *path, const char *in
             (long long)s->correction_left, (long long)s->retagged, (long long)s->region_calls,
             (long long)s->face_calls, (long long)s->merged, (int)s->physical_delaunay);
     fprintf(f, "  \"quality\": {\"non_delaunay_facets\": %lld, \"min_angle\": %.6f, \"max_angle\": %.6f, "
-               "\"max_radius_edge\": %.6g, \"mean_radius_edge\": %.6f, \"slivers\": %lld, "
-               "\"circumcentre_inside\": %.6f, \"min_angle_histogram\": [",
-            (long long)s->non_delaunay, s->min_angle, s->max_angle, s->max_radius_edge, s->mean_radius_edge,
-            (long long)s->slivers, s->circumcentre_inside);
+               "\"max_radius_edge\": ",
+            (long long)s->non_delaunay, s->min_angle, s->max_angle);
+    json_number(f, true, s->max_radius_edge);
+    fprintf(f, ", \"mean_radius_edge\": %.6f, \"slivers\": %lld, \"circumcentre_inside\": %.6f, "
+               "\"min_angle_histogram\": [",
+            s->mean_radius_edge, (long long)s->slivers, s->circumcentre_inside);
     for (int b = 0; b < 18; b++)
         fprintf(f, "%s%lld", b ? ", " : "", (long long)s->min_angle_histogram[b]);
-    fprintf(f, "]}\n}\n");
+    fprintf(f, "],\n              \"angles\": \"%s\", \"angle_under_10\": %lld, \"angle_under_15\": %lld, "
+               "\"angle_under_20\": %lld, \"angle_over_160\": %lld,\n"
+               "              \"non_delaunay_rounding\": %lld, \"boundary_facets\": %lld, \"gabriel_facets\": %lld},\n",
+            m->dim == 3 ? "dihedral" : "triangle", (long long)s->angle_under[0], (long long)s->angle_under[1],
+            (long long)s->angle_under[2], (long long)s->angle_over160, (long long)s->non_delaunay_rounding,
+            (long long)s->boundary_facets, (long long)s->gabriel_facets);
+    /* The optimiser's counters; the angles before it only where it ran. */
+    bool ran = o->optimize || o->delaunay;
+    fprintf(f, "  \"optimize\": {\"mode\": \"%s\", \"flips\": %lld, \"smoothed\": %lld, \"slid\": %lld, "
+               "\"opt_inserted\": %lld, \"opt_left\": %lld, \"min_angle_raw\": ",
+            o->delaunay ? "delaunay" : o->optimize ? "fem" : "off", (long long)s->flips, (long long)s->smoothed,
+            (long long)s->slid, (long long)s->opt_inserted, (long long)s->opt_left);
+    json_number(f, false, ran ? s->min_angle_raw : NAN);
+    fprintf(f, ", \"max_angle_raw\": ");
+    json_number(f, false, ran ? s->max_angle_raw : NAN);
+    fprintf(f, ", \"seconds_optimize\": %.6f}\n}\n", s->seconds_optimize);
     if (ferror(f) | (fclose(f) != 0)) {
         remove(tmp);
         return cog_fail(ctx, COG_ERR_IO, "%s: cannot write the statistics file: %s", path, strerror(errno));
@@ -578,7 +632,7 @@ static void convert_one(const mesh_args *a, const char *input, const char *outpu
         double t1 = cli_now();
         st = write_output(&ctx, output, m, format, pal.n ? &pal : NULL);
         double write_s = cli_now() - t1;
-        if (st == COG_OK && stats && (st = write_stats(&ctx, stats, input, output, g, m, read_s, write_s)) != COG_OK)
+        if (st == COG_OK && stats && (st = write_stats(&ctx, stats, input, output, g, m, &mo, read_s, write_s)) != COG_OK)
             remove(output);
     }
     if (st != COG_OK) {
@@ -591,7 +645,7 @@ static void convert_one(const mesh_args *a, const char *input, const char *outpu
         r->nodes = m->nvertex;
         r->cells = m->ncell;
         if (report && !a->quiet)
-            print_report(input, output, g, m);
+            print_report(input, output, g, m, &mo);
     }
     r->seconds = cli_now() - t0;
     cog_palette_free(&pal);
