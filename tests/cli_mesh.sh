@@ -26,6 +26,37 @@ cells=$(sed -n 's/^  "cells": \([0-9]*\),/\1/p' "$dir/sphere.json")
 echo "$out" | grep -q " $cells tetrahedra" && ok || bad "stats cells $cells not in report"
 grep -q '"non_delaunay_facets": 0' "$dir/sphere.json" && ok || bad "stats: not Delaunay"
 
+# The quality figures in the JSON agree with the mesh counts, and the
+# report shows them: the raw pipeline at an anisotropic spacing.
+"$bin/cogmesh" "$dir/in/shells.tif" -o "$dir/shells.vtu" --stats "$dir/shells.json" --no-optimize > "$dir/shells.txt" \
+  || bad "shells mesh failed"
+num() { sed -n "s/.*\"$1\": \(-\{0,1\}[0-9.]*\).*/\1/p" "$dir/shells.json" | head -1; }
+cells=$(num cells); facets=$(num facets)
+u10=$(num angle_under_10); u15=$(num angle_under_15); u20=$(num angle_under_20); o160=$(num angle_over_160)
+bf=$(num boundary_facets); gf=$(num gabriel_facets); nd=$(num non_delaunay_facets); ndr=$(num non_delaunay_rounding)
+hist=$(sed -n 's/.*"min_angle_histogram": \[\([0-9, ]*\)\].*/\1/p' "$dir/shells.json")
+h0=${hist%%,*}
+hsum=$(echo "$hist" | tr -d ' ' | tr ',' '\n' | awk '{s += $1} END {print s}')
+for v in "$cells" "$facets" "$u10" "$u15" "$u20" "$o160" "$bf" "$gf" "$nd" "$ndr" "$h0"; do
+  [ -n "$v" ] || bad "stats: a quality key is missing"
+done
+[ "$hsum" = "$cells" ] && ok || bad "stats: histogram sums to $hsum, expected $cells cells"
+[ "$u10" = "$h0" ] && ok || bad "stats: $u10 cells under 10 degrees, histogram's first bin $h0"
+[ "$u10" -le "$u15" ] && [ "$u15" -le "$u20" ] && [ "$u20" -le "$cells" ] && [ "$o160" -le "$cells" ] \
+  && ok || bad "stats: angle counts $u10 $u15 $u20 $o160 of $cells not nested"
+[ "$bf" = "$facets" ] && [ "$gf" -le "$bf" ] && [ "$gf" -gt 0 ] && ok || bad "stats: $gf Gabriel of $bf, facets $facets"
+[ "$ndr" -le "$nd" ] && ok || bad "stats: $ndr rounding-size of $nd non-Delaunay facets"
+grep -q '"angles": "dihedral"' "$dir/shells.json" && ok || bad "stats: angle kind missing"
+grep -q '"optimize": {"mode": "off", "flips": 0, .*"min_angle_raw": null, "max_angle_raw": null, "seconds_optimize"' \
+  "$dir/shells.json" && ok || bad "stats: optimize object of a raw run"
+grep -q "dihedral angles: $u10 cells (.*%) under 10 deg, $u15 (.*%) under 15, $u20 (.*%) under 20, $o160 (.*%) over 160" \
+  "$dir/shells.txt" && ok || bad "report: angle counts"
+grep -q "Gabriel: $gf of $bf boundary triangles" "$dir/shells.txt" && ok || bad "report: Gabriel line"
+grep -q "Delaunay: $nd non-Delaunay facets" "$dir/shells.txt" && ok || bad "report: Delaunay line"
+grep -q "optimisation: off" "$dir/shells.txt" && ok || bad "report: optimisation line"
+grep -q '"optimize": {"mode": "fem", "flips": [0-9]*, "smoothed": [0-9]*, "slid": [0-9]*, "opt_inserted": [0-9]*, "opt_left": [0-9]*, "min_angle_raw": [0-9.]*, "max_angle_raw": [0-9.]*, "seconds_optimize": [0-9.]*}' \
+  "$dir/sphere.json" && ok || bad "stats: optimize object of a default run"
+
 # 2D profile with its palette.
 "$bin/cogmesh" "$dir/in/profile.png" --palette "$dir/in/profile.png.palette" -o "$dir/profile.vtu" -q \
   && [ -s "$dir/profile.vtu" ] && ok || bad "2D profile failed"
