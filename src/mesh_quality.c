@@ -279,8 +279,30 @@ static void sort_keys(facet_key *k, size_t n)
     }
 }
 
+/* Do the points take at most two values along every axis? Then they are
+ * corners of one axis-aligned box and lie exactly on its circumsphere. */
+static bool box_corners(int dim, const double *const p[5], int n)
+{
+    for (int d = 0; d < dim; d++) {
+        double u = p[0][d], w = u;
+        for (int i = 1; i < n; i++) {
+            double c = p[i][d];
+            if (c == u || c == w)
+                continue;
+            if (w != u)
+                return false;
+            w = c;
+        }
+    }
+    return true;
+}
+
 /* Sign of "the vertex of cell b opposite its facet lies strictly inside the
- * circumsphere of cell a", corrected for a's orientation; 0 if a is flat. */
+ * circumsphere of cell a", corrected for a's orientation; 0 if a is flat.
+ * Octree meshes are full of exact ties, and among physical coordinates
+ * that are not binary fractions the exact predicate's slow stages decide
+ * each of them; the corners of an octree cell, the most common tie, are
+ * told by their coordinates first. */
 static int opposite_inside(const cog_mesh *m, cog_index a, cog_index b, int32_t lb)
 {
     int K = m->dim + 1;
@@ -288,6 +310,9 @@ static int opposite_inside(const cog_mesh *m, cog_index a, cog_index b, int32_t 
     const double *x = m->xyz;
     const double *w = x + 3 * (size_t)m->cells[(size_t)K * b + lb];
     const double *p0 = x + 3 * (size_t)v[0], *p1 = x + 3 * (size_t)v[1], *p2 = x + 3 * (size_t)v[2];
+    const double *pts[5] = {p0, p1, p2, m->dim == 3 ? x + 3 * (size_t)v[3] : w, w};
+    if (box_corners(m->dim, pts, K + 1))
+        return 0;
     if (m->dim == 2)
         return cog_orient2d(p0, p1, p2) * cog_incircle(p0, p1, p2, w);
     const double *p3 = x + 3 * (size_t)v[3];
