@@ -454,7 +454,7 @@ typedef struct cog_mesh_options {
                                    (slower; by default lattice units, and physical
                                    coordinates only where those disagree in sign) */
     /* Optional progress report, called from the calling thread with the
-     * stage ("refine", "shift", "delaunay", "correct", "tag", "extract",
+     * stage ("refine", "shift", "delaunay", "correct", "tag", "conform", "extract",
      * "quality") and the fraction of it done (0 at its start, 1 at its end). */
     void (*progress)(void *user, const char *stage, double fraction);
     void *progress_user;
@@ -493,6 +493,10 @@ typedef struct cog_mesh_stats {
     int64_t opt_left;           /* cells still under 15 degrees (or over 165) after it */
     double min_angle_raw, max_angle_raw; /* before the optimisation */
     double seconds_optimize;
+    /* Boundary conforming (delaunay): points added on interfaces and the box,
+     * encroached facets left when its budget ran out (then COG_PARTIAL). */
+    int64_t conform_inserted, conform_left;
+    double seconds_conform;
 } cog_mesh_stats;
 
 /* The result: struct of arrays, owned by cog_mesh_free. Cells are

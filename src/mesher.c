@@ -9,6 +9,7 @@
  * the region of its centroid, and extraction of the cells of the meshed
  * labels with their boundary facets and face ids.
  */
+#include "conform_private.h"
 #include "delaunay_private.h"
 #include "mesher_private.h"
 #include "predicates_private.h"
@@ -240,69 +241,68 @@ static void centroid(const cog_octree *t, const cog_index *v, int K, double x[3]
 
 static int circumcentre(int dim, const double *const p[4], double c[3]);
 
-/* Tags every finite cell (§7.4): a cell with unshifted vertices lies on
+/* The tag of finite cell c (§7.4): a cell with unshifted vertices lies on
  * their side of the boundary, so it takes their region; only a cell whose
  * vertices all lie on boundaries is tagged by a point inside it. Then a
  * facet between cells of different tags never has an unshifted vertex: the
  * interfaces of the mesh are made of boundary points only. (Unshifted
  * vertices of different regions in one cell are what the correction
  * removes; if any is left, the centroid decides.) */
-static cog_status tag(cog_context *ctx, cog_octree *t, dt_any *dt, int32_t **lab, size_t *cap)
+static int32_t tag_cell(cog_octree *t, const dt_any *dt, cog_index c)
 {
     int K = dt->K;
+    const cog_index *v = cell_v(dt, c);
+    int32_t r = 0;
+    int state = 0; /* 0: no unshifted vertex, 1: one region, 2: conflict */
+    for (int i = 0; i < K; i++) {
+        if (t->node_flags[v[i]])
+            continue;
+        if (state == 0) {
+            r = t->node_region[v[i]];
+            state = 1;
+        } else if (t->node_region[v[i]] != r) {
+            state = 2;
+        }
+    }
+    if (state == 1)
+        return r;
+    /* The circumcentre, a vertex of the Voronoi diagram, decides like
+     * in a restricted Delaunay triangulation: the interface facets are
+     * then those whose dual Voronoi edge crosses the boundary, which
+     * keeps the interface a manifold where centroids would flip from
+     * side to side along a curved boundary. Outside the box: the
+     * centroid. */
+    double x[3];
+    centroid(t, v, K, x);
+    {
+        const double *p[4];
+        for (int i = 0; i < K; i++)
+            p[i] = t->node_xyz + 3 * (size_t)v[i];
+        double cc[3];
+        bool ok = circumcentre(t->lat.dim, p, cc);
+        for (int d = 0; d < t->lat.dim && ok; d++) {
+            double lo = p[0][d], hi = p[0][d];
+            for (int i = 1; i < K; i++) {
+                lo = fmin(lo, p[i][d]);
+                hi = fmax(hi, p[i][d]);
+            }
+            ok = cc[d] >= lo && cc[d] <= hi;
+        }
+        if (ok)
+            memcpy(x, cc, sizeof x);
+    }
+    t->region_calls++;
+    return region_at(t, x, v[0]);
+}
+
+static cog_status tag(cog_context *ctx, cog_octree *t, dt_any *dt, int32_t **lab, size_t *cap)
+{
     cog_index nslot = dt_nslot(dt);
     cog_status st = cog_grow(ctx, (void **)lab, cap, (size_t)nslot, sizeof **lab, "cell labels");
     if (st != COG_OK)
         return st;
-    for (cog_index c = 0; c < nslot; c++) {
-        (*lab)[c] = 0;
-        if (!dt_finite(dt, c))
-            continue;
-        const cog_index *v = cell_v(dt, c);
-        int32_t r = 0;
-        int state = 0; /* 0: no unshifted vertex, 1: one region, 2: conflict */
-        for (int i = 0; i < K; i++) {
-            if (t->node_flags[v[i]])
-                continue;
-            if (state == 0) {
-                r = t->node_region[v[i]];
-                state = 1;
-            } else if (t->node_region[v[i]] != r) {
-                state = 2;
-            }
-        }
-        if (state == 1) {
-            (*lab)[c] = r;
-            continue;
-        }
-        /* The circumcentre, a vertex of the Voronoi diagram, decides like
-         * in a restricted Delaunay triangulation: the interface facets are
-         * then those whose dual Voronoi edge crosses the boundary, which
-         * keeps the interface a manifold where centroids would flip from
-         * side to side along a curved boundary. Outside the box: the
-         * centroid. */
-        double x[3];
-        centroid(t, v, K, x);
-        {
-            const double *p[4];
-            for (int i = 0; i < K; i++)
-                p[i] = t->node_xyz + 3 * (size_t)v[i];
-            double cc[3];
-            bool ok = circumcentre(t->lat.dim, p, cc);
-            for (int d = 0; d < t->lat.dim && ok; d++) {
-                double lo = p[0][d], hi = p[0][d];
-                for (int i = 1; i < K; i++) {
-                    lo = fmin(lo, p[i][d]);
-                    hi = fmax(hi, p[i][d]);
-                }
-                ok = cc[d] >= lo && cc[d] <= hi;
-            }
-            if (ok)
-                memcpy(x, cc, sizeof x);
-        }
-        (*lab)[c] = region_at(t, x, v[0]);
-        t->region_calls++;
-    }
+    for (cog_index c = 0; c < nslot; c++)
+        (*lab)[c] = dt_finite(dt, c) ? tag_cell(t, dt, c) : 0;
     return COG_OK;
 }
 
@@ -1373,6 +1373,62 @@ static void stage(const cog_mesh_options *o, const char *name, double fraction)
         o->progress(o->progress_user, name, fraction);
 }
 
+/* ---- boundary conforming (delaunay; conform.c) ------------------------------ */
+
+typedef struct conform_user {
+    cog_octree *t;
+    dt_any *dt;
+} conform_user;
+
+static cog_status conform_insert(cog_context *ctx, void *user, cog_index first)
+{
+    conform_user *u = user;
+    return dt_insert_nodes(ctx, u->dt, u->t, first, true);
+}
+
+static int32_t conform_tag(void *user, cog_index c)
+{
+    conform_user *u = user;
+    return tag_cell(u->t, u->dt, c);
+}
+
+/* The finite-volume contract: the interface and hull facets made Gabriel
+ * by conform.c, at most one point per node so far (and a thousand) added.
+ * Its points go in like the correction's, in lattice units rounded to the
+ * fixed-point grid in both frames; if the two frames then disagree on the
+ * sign of a cell, everything is triangulated again in physical coordinates
+ * and corrected, tagged and made conforming again. */
+static cog_status conform_stage(cog_context *ctx, cog_octree *t, dt_any *dt, int32_t **labels, size_t *cap,
+                                int64_t correction_budget, cog_mesh_stats *ms)
+{
+    conform_user u = {t, dt};
+    cog_conform_ops ops = {.user = &u, .insert = conform_insert, .tag = conform_tag};
+    cog_conform_result r = {0};
+    cog_status st = cog_conform(ctx, t, dt->d2, dt->d3, labels, cap, (int64_t)t->nnode + 1000, &ops, &r);
+    if (st == COG_OK && !physically_oriented(t, dt)) {
+        dt->physical = true;
+        ms->physical_delaunay = 1;
+        int64_t inserted = r.inserted;
+        r = (cog_conform_result){0};
+        if ((st = dt_start(ctx, dt, (size_t)t->nnode * 5 / 4)) != COG_OK ||
+            (st = dt_insert_nodes(ctx, dt, t, 0, false)) != COG_OK ||
+            (st = correct(ctx, t, dt, correction_budget, ms)) != COG_OK ||
+            (st = tag(ctx, t, dt, labels, cap)) != COG_OK)
+            return st;
+        if (dt->dim == 3) {
+            ms->retagged += repair_pinches(ctx, t, dt, *labels);
+            ms->retagged += repair_vertex_pinches(ctx, t, dt, *labels);
+        }
+        st = cog_conform(ctx, t, dt->d2, dt->d3, labels, cap, (int64_t)t->nnode + 1000, &ops, &r);
+        r.inserted += inserted;
+        if (st == COG_OK && !physically_oriented(t, dt))
+            st = cog_fail(ctx, COG_ERR_INTERNAL, "mesher: a cell of the physical triangulation is not positive");
+    }
+    ms->conform_inserted = r.inserted;
+    ms->conform_left = r.left;
+    return st;
+}
+
 cog_status cog_mesh_generate(cog_context *ctx, const cog_geometry *g, const cog_mesh_options *opt,
                              cog_mesh **out)
 {
@@ -1481,6 +1537,14 @@ cog_status cog_mesh_generate(cog_context *ctx, const cog_geometry *g, const cog_
         ms->retagged += repair_vertex_pinches(ctx, &t, &dt, labels);
     ms->seconds_tag = now() - t1;
     t1 = now();
+    if (opt->delaunay) {
+        stage(opt, "conform", 0);
+        if ((st = conform_stage(ctx, &t, &dt, &labels, &labels_cap, budget, ms)) != COG_OK)
+            goto done;
+        stage(opt, "conform", 1);
+        ms->seconds_conform = now() - t1;
+        t1 = now();
+    }
 
     stage(opt, "tag", 1);
     extract_state es = {.geo = g, .t = &t, .dt = &dt, .slot_label = labels, .o = opt};
@@ -1504,6 +1568,11 @@ cog_status cog_mesh_generate(cog_context *ctx, const cog_geometry *g, const cog_
         st = cog_fail(ctx, COG_PARTIAL,
                       "mesher: the correction budget ran out with %lld boundary crossings left without a node",
                       (long long)ms->correction_left);
+    else if (ms->conform_left > 0)
+        st = cog_fail(ctx, COG_PARTIAL,
+                      "mesher: boundary conforming stopped with %lld interface or box facets whose diametral "
+                      "sphere holds a vertex",
+                      (long long)ms->conform_left);
 done:
     free(labels);
     cog_octree_free(&t);

@@ -394,6 +394,9 @@ static void print_report(const char *input, const char *output, const cog_labelg
     printf("  boundary: %lld crossings, %lld nodes shifted, %lld points inserted, %lld corrected, %lld retagged\n",
            (long long)s->crossings, (long long)s->shifted, (long long)s->inserted, (long long)s->corrected,
            (long long)s->retagged);
+    if (s->conform_inserted > 0 || s->conform_left > 0)
+        printf("  conforming: %lld points added, %lld encroached facets left, %.3f s\n",
+               (long long)s->conform_inserted, (long long)s->conform_left, s->seconds_conform);
     printf("  seconds: refine %.3f, shift %.3f, Delaunay %.3f, correct %.3f, tag %.3f, extract %.3f, "
            "quality %.3f, total %.3f\n",
            s->seconds_refine, s->seconds_shift, s->seconds_delaunay, s->seconds_correct, s->seconds_tag,
@@ -450,6 +453,8 @@ static cog_status write_stats(cog_context *ctx, const char *path, const char *in
             (long long)s->inserted, (long long)s->line_points, (long long)s->vertex_points, (long long)s->corrected,
             (long long)s->correction_left, (long long)s->retagged, (long long)s->region_calls,
             (long long)s->face_calls, (long long)s->merged, (int)s->physical_delaunay);
+    fprintf(f, "  \"conform\": {\"inserted\": %lld, \"left\": %lld, \"seconds\": %.6f},\n",
+            (long long)s->conform_inserted, (long long)s->conform_left, s->seconds_conform);
     fprintf(f, "  \"quality\": {\"non_delaunay_facets\": %lld, \"min_angle\": %.6f, \"max_angle\": %.6f, "
                "\"max_radius_edge\": %.6g, \"mean_radius_edge\": %.6f, \"slivers\": %lld, "
                "\"circumcentre_inside\": %.6f, \"min_angle_histogram\": [",
