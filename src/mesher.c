@@ -11,6 +11,7 @@
  */
 #include "delaunay_private.h"
 #include "mesher_private.h"
+#include "optimize_private.h"
 #include "predicates_private.h"
 
 #include <math.h>
@@ -1489,6 +1490,8 @@ cog_status cog_mesh_generate(cog_context *ctx, const cog_geometry *g, const cog_
         goto done;
     stage(opt, "extract", 1);
     ms->seconds_extract = now() - t1;
+    if (opt->optimize && !opt->delaunay && g->dim == 2 && (st = cog_optimize2(ctx, g, opt, m)) != COG_OK)
+        goto done;
     t1 = now();
     ms->nodes = t.nnode;
     if (opt->quality) {

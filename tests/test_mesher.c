@@ -60,6 +60,9 @@ static void mesh_sized(mesh_case *mc, const char *name, int nx, int ny, int nz, 
     o.isotropic = isotropic;
     o.boundary_size = boundary;
     o.size = size;
+    /* check_structure asserts the Delaunay property of the pipeline: 2D
+     * meshes here are the raw ones (test_optimize2 checks the optimised). */
+    o.optimize = nz > 1;
     cog_status st = cog_mesh_generate(&ctx, mc->geo, &o, &mc->mesh);
     if (st != COG_OK)
         fail_msg("%s: %s: %s", name, cog_status_string(st), ctx.message);

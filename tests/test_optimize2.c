@@ -1,0 +1,391 @@
+/*
+ * test_optimize2.c: the finite-element optimiser of triangle meshes on
+ * data-synth's 2D shapes (a disc, concentric rings, two touching discs with
+ * their junctions, folded faulted layers, a plate two pixels thick, the
+ * geological profile). Each mesh is made with and without the optimiser and
+ * checked against the analytic truth and against the raw mesh, with every
+ * figure computed here: the smallest angle of every triangle, positive
+ * orientation, conformity, boundary segments exactly the edges between
+ * labels and on the box with their face ids, per-label area within 1% of the
+ * analytic area and not worse than the raw mesh's, interface vertices on the
+ * classification boundary, box vertices on the box, the raw mesh's segment
+ * vertices kept where they were, components per label, determinism, and
+ * optimize = 0 giving the raw (Delaunay) mesh.
+ */
+#include <stdarg.h>
+#include <stddef.h>
+#include <setjmp.h>
+#include <cmocka.h>
+
+#include "cogmesh.h"
+#include "synth.h"
+#include "testlib_mesh.h"
+
+#include <math.h>
+#include <stdbool.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+/* The promise of the optimiser for 2D meshes. */
+#define MIN_ANGLE_DEG 25.0
+
+typedef struct case2 {
+    cog_synth_params p;
+    cog_synth_shape shape;
+    cog_labelgrid *grid;
+    cog_geometry *geo;
+    cog_mesh *raw, *opt;
+    double voxel;
+} case2;
+
+static cog_mesh *mesh_of(case2 *c, int optimize)
+{
+    cog_context ctx;
+    cog_context_init(&ctx);
+    cog_mesh_options o;
+    cog_mesh_options_init(&o);
+    for (int d = 0; d < 3; d++)
+        o.boundary_axis[d] = c->grid->spacing[d];
+    o.face_table = c->grid;
+    o.optimize = optimize;
+    cog_mesh *m = NULL;
+    cog_status st = cog_mesh_generate(&ctx, c->geo, &o, &m);
+    if (st != COG_OK)
+        fail_msg("%s: %s: %s", c->p.shape, cog_status_string(st), ctx.message);
+    return m;
+}
+
+static void make_case(case2 *c, const char *name, int nx, int ny, double sx, double sy)
+{
+    memset(c, 0, sizeof *c);
+    cog_synth_params_init(&c->p);
+    snprintf(c->p.shape, sizeof c->p.shape, "%s", name);
+    c->p.n[0] = nx;
+    c->p.n[1] = ny;
+    c->p.n[2] = 1;
+    c->p.spacing[0] = sx;
+    c->p.spacing[1] = sy;
+    c->p.spacing[2] = 1;
+    cog_context ctx;
+    cog_context_init(&ctx);
+    if (cog_synth_shape_init(&ctx, &c->p, &c->shape) != COG_OK ||
+        cog_synth_generate(&ctx, &c->p, &c->grid, NULL) != COG_OK ||
+        cog_voxel_geometry_create(&ctx, c->grid, &c->geo) != COG_OK)
+        fail_msg("%s: %s", name, ctx.message);
+    c->voxel = fmax(sx, sy);
+    c->raw = mesh_of(c, 0);
+    c->opt = mesh_of(c, 1);
+}
+
+static void free_case(case2 *c)
+{
+    cog_mesh_free(c->raw);
+    cog_mesh_free(c->opt);
+    cog_geometry_free(c->geo);
+    cog_labelgrid_free(c->grid);
+}
+
+static const double *vx(const cog_mesh *m, cog_index v)
+{
+    return m->xyz + 3 * (size_t)v;
+}
+
+/* Interior angles of a triangle from atan2 of cross and dot products. */
+static double smallest_angle(const cog_mesh *m, cog_index t)
+{
+    double worst = 180;
+    for (int i = 0; i < 3; i++) {
+        const double *o = vx(m, m->cells[3 * t + i]), *p = vx(m, m->cells[3 * t + (i + 1) % 3]),
+                     *q = vx(m, m->cells[3 * t + (i + 2) % 3]);
+        double ux = p[0] - o[0], uy = p[1] - o[1], wx = q[0] - o[0], wy = q[1] - o[1];
+        double a = atan2(fabs(ux * wy - uy * wx), ux * wx + uy * wy) * (180.0 / M_PI);
+        worst = fmin(worst, a);
+    }
+    return worst;
+}
+
+static double mesh_min_angle(const cog_mesh *m)
+{
+    double worst = 180;
+    for (cog_index t = 0; t < m->ncell; t++)
+        worst = fmin(worst, smallest_angle(m, t));
+    return worst;
+}
+
+static const cog_synth_label_truth *truth_of(const case2 *c, int32_t label)
+{
+    for (int32_t i = 0; i < c->shape.truth.nlabel; i++)
+        if (c->shape.truth.label[i].label == label)
+            return &c->shape.truth.label[i];
+    return NULL;
+}
+
+/* Area of each label summed here from the cells, relative error to the
+ * analytic area. */
+static double area_error(const case2 *c, const cog_mesh *m, int32_t label)
+{
+    double area = 0;
+    for (cog_index t = 0; t < m->ncell; t++) {
+        if (m->cell_label[t] != label)
+            continue;
+        const double *a = vx(m, m->cells[3 * t]), *b = vx(m, m->cells[3 * t + 1]), *d = vx(m, m->cells[3 * t + 2]);
+        area += 0.5 * ((b[0] - a[0]) * (d[1] - a[1]) - (b[1] - a[1]) * (d[0] - a[0]));
+    }
+    const cog_synth_label_truth *t = truth_of(c, label);
+    assert_non_null(t);
+    return (area - t->volume) / t->volume;
+}
+
+static bool on_classification_boundary(const cog_geometry *g, const double x[3], double eps)
+{
+    cog_node n;
+    cog_node_init(&n, x[0], x[1], 0);
+    int32_t r0 = cog_geometry_region(g, &n, NULL);
+    for (int d = 0; d < 2; d++)
+        for (int s = -1; s <= 1; s += 2) {
+            double y[2] = {x[0], x[1]};
+            y[d] += s * eps;
+            cog_node q;
+            cog_node_init(&q, y[0], y[1], 0);
+            if (cog_geometry_region(g, &q, NULL) != r0)
+                return true;
+        }
+    return false;
+}
+
+/* Point exactly on one side of the box. */
+static bool on_box(const cog_geometry *g, const double *a, const double *b)
+{
+    for (int d = 0; d < 2; d++)
+        if ((a[d] == g->lo[d] && b[d] == g->lo[d]) || (a[d] == g->hi[d] && b[d] == g->hi[d]))
+            return true;
+    return false;
+}
+
+/* Everything but the angles. */
+static void check_mesh(const case2 *c, const cog_mesh *m)
+{
+    const char *name = c->p.shape;
+    assert_int_equal(m->dim, 2);
+    assert_true(m->ncell > 0);
+    assert_int_equal(mesh_count_inverted(m), 0);
+    const char *problem = mesh_check_conforming(m);
+    if (problem)
+        fail_msg("%s: not conforming: %s", name, problem);
+    int64_t cells = 0;
+    for (int32_t i = 0; i < m->nlabel; i++)
+        cells += m->label_cells[i];
+    assert_int_equal(cells, m->ncell);
+    for (cog_index f = 0; f < m->nfacet; f++) {
+        int32_t a = m->facet_labels[2 * f], b = m->facet_labels[2 * f + 1], id = m->facet_face[f];
+        const double *p = vx(m, m->facets[2 * f]), *q = vx(m, m->facets[2 * f + 1]);
+        if (b == COG_LABEL_OUTSIDE) {
+            assert_true(id >= m->nface && id < m->nface + m->nlabel);
+            assert_int_equal(m->label_value[id - m->nface], a);
+            if (!on_box(c->geo, p, q))
+                fail_msg("%s: box segment (%g %g)-(%g %g) is not on a side of the box", name, p[0], p[1], q[0], q[1]);
+            continue;
+        }
+        assert_int_equal(id, cog_labelgrid_face_id(c->grid, a, b));
+        for (int i = 0; i < 2; i++) {
+            const double *x = i ? q : p;
+            if (!on_classification_boundary(c->geo, x, 2e-3 * c->voxel))
+                fail_msg("%s: interface vertex (%g %g) is not on the classification boundary", name, x[0], x[1]);
+            if (cog_synth_shape_distance(&c->shape, x) > 0.5 * c->voxel)
+                fail_msg("%s: interface vertex (%g %g) is %g from the analytic interface", name, x[0], x[1],
+                         cog_synth_shape_distance(&c->shape, x));
+        }
+    }
+    for (int32_t i = 0; i < m->nlabel; i++) {
+        int32_t l = m->label_value[i];
+        double err = area_error(c, m, l);
+        if (fabs(err) > 0.01)
+            fail_msg("%s: label %d area error %.3f%%", name, (int)l, 100 * err);
+        int32_t comp = mesh_label_components(m, l);
+        if (comp != truth_of(c, l)->components)
+            fail_msg("%s: label %d has %d components, expected %d", name, (int)l, (int)comp,
+                     (int)truth_of(c, l)->components);
+    }
+}
+
+/* The raw mesh is the Delaunay triangulation of its points: no vertex
+ * strictly inside the circumcircle of a neighbouring cell (in doubles, with
+ * a margin for the cocircular lattice points). */
+static int64_t non_delaunay_edges(const cog_mesh *m)
+{
+    int64_t bad = 0;
+    /* Pairs of cells through their shared edges: vertex -> cells lists. */
+    cog_index *count = calloc((size_t)m->nvertex + 1, sizeof *count);
+    cog_index *list = malloc(3 * (size_t)m->ncell * sizeof *list);
+    assert_non_null(count);
+    assert_non_null(list);
+    for (cog_index i = 0; i < 3 * m->ncell; i++)
+        count[m->cells[i] + 1]++;
+    for (cog_index v = 0; v < m->nvertex; v++)
+        count[v + 1] += count[v];
+    cog_index *fill = calloc((size_t)m->nvertex, sizeof *fill);
+    assert_non_null(fill);
+    for (cog_index i = 0; i < 3 * m->ncell; i++) {
+        cog_index v = m->cells[i];
+        list[count[v] + fill[v]++] = i / 3;
+    }
+    for (cog_index t = 0; t < m->ncell; t++) {
+        const cog_index *a = m->cells + 3 * t;
+        const double *pa = vx(m, a[0]), *pb = vx(m, a[1]), *pc = vx(m, a[2]);
+        double scale = 0;
+        for (int i = 0; i < 2; i++)
+            scale = fmax(scale, fmax(fabs(pb[i] - pa[i]), fabs(pc[i] - pa[i])));
+        for (int pivot = 0; pivot < 3; pivot++)
+            for (cog_index k = count[a[pivot]]; k < count[a[pivot] + 1]; k++) {
+                cog_index u = list[k];
+                if (u == t)
+                    continue;
+                /* u shares an edge with t: the pivot and one more vertex. */
+                int shared = 0;
+                cog_index w = COG_NONE;
+                for (int i = 0; i < 3; i++) {
+                    cog_index x = m->cells[3 * u + i];
+                    if (x == a[(pivot + 1) % 3] || x == a[(pivot + 2) % 3])
+                        shared++;
+                    else if (x != a[pivot])
+                        w = x;
+                }
+                if (shared != 1)
+                    continue;
+                const double *pd = vx(m, w);
+                double adx = pa[0] - pd[0], ady = pa[1] - pd[1], bdx = pb[0] - pd[0], bdy = pb[1] - pd[1],
+                       cdx = pc[0] - pd[0], cdy = pc[1] - pd[1];
+                double det = (adx * adx + ady * ady) * (bdx * cdy - cdx * bdy) -
+                             (bdx * bdx + bdy * bdy) * (adx * cdy - cdx * ady) +
+                             (cdx * cdx + cdy * cdy) * (adx * bdy - bdx * ady);
+                bad += det > 1e-9 * scale * scale * scale * scale;
+            }
+    }
+    free(count);
+    free(list);
+    free(fill);
+    return bad;
+}
+
+static bool same_mesh(const cog_mesh *a, const cog_mesh *b)
+{
+    return a->nvertex == b->nvertex && a->ncell == b->ncell && a->nfacet == b->nfacet &&
+           memcmp(a->xyz, b->xyz, 3 * (size_t)a->nvertex * sizeof *a->xyz) == 0 &&
+           memcmp(a->cells, b->cells, 3 * (size_t)a->ncell * sizeof *a->cells) == 0 &&
+           memcmp(a->cell_label, b->cell_label, (size_t)a->ncell * sizeof *a->cell_label) == 0 &&
+           memcmp(a->facets, b->facets, 2 * (size_t)a->nfacet * sizeof *a->facets) == 0 &&
+           memcmp(a->facet_face, b->facet_face, (size_t)a->nfacet * sizeof *a->facet_face) == 0 &&
+           memcmp(a->facet_labels, b->facet_labels, 2 * (size_t)a->nfacet * sizeof *a->facet_labels) == 0 &&
+           memcmp(a->label_volume, b->label_volume, (size_t)a->nlabel * sizeof *a->label_volume) == 0;
+}
+
+/* Vertices of the raw mesh's boundary segments, at their raw positions. */
+static void check_segment_vertices_kept(const case2 *c)
+{
+    const cog_mesh *r = c->raw, *m = c->opt;
+    assert_true(m->nvertex >= r->nvertex);
+    for (cog_index f = 0; f < r->nfacet; f++)
+        for (int i = 0; i < 2; i++) {
+            cog_index v = r->facets[2 * f + i];
+            if (memcmp(vx(r, v), vx(m, v), 3 * sizeof(double)) != 0)
+                fail_msg("%s: boundary vertex %d moved", c->p.shape, (int)v);
+        }
+}
+
+static void run(const char *name, int nx, int ny, double sx, double sy)
+{
+    case2 c;
+    make_case(&c, name, nx, ny, sx, sy);
+    const cog_mesh *r = c.raw, *m = c.opt;
+    check_mesh(&c, r);
+    check_mesh(&c, m);
+    check_segment_vertices_kept(&c);
+
+    /* The raw mesh is the pipeline's: Delaunay, nothing optimised. */
+    assert_int_equal(non_delaunay_edges(r), 0);
+    assert_int_equal(r->stats.flips + r->stats.opt_inserted + r->stats.smoothed + r->stats.slid, 0);
+    assert_true(fabs(m->stats.min_angle_raw - mesh_min_angle(r)) < 1e-9);
+
+    double amin = mesh_min_angle(m);
+    int64_t under = 0;
+    for (cog_index t = 0; t < m->ncell; t++)
+        under += smallest_angle(m, t) < MIN_ANGLE_DEG;
+    print_message("%s %dx%d: min angle %.2f -> %.2f deg, triangles %d -> %d, %lld flips, %lld inserted, "
+                  "%lld smoothed, %lld left, %.4f s\n",
+                  name, nx, ny, mesh_min_angle(r), amin, (int)r->ncell, (int)m->ncell, (long long)m->stats.flips,
+                  (long long)m->stats.opt_inserted, (long long)m->stats.smoothed, (long long)m->stats.opt_left,
+                  m->stats.seconds_optimize);
+    if (amin < MIN_ANGLE_DEG)
+        fail_msg("%s: smallest angle %.3f deg, %lld triangles under %g", name, amin, (long long)under, MIN_ANGLE_DEG);
+    assert_int_equal(m->stats.opt_left, under);
+
+    for (int32_t i = 0; i < m->nlabel; i++) {
+        int32_t l = m->label_value[i];
+        double er = fabs(area_error(&c, r, l)), eo = fabs(area_error(&c, m, l));
+        print_message("  label %d: area error %.4f%% -> %.4f%%\n", (int)l, 100 * er, 100 * eo);
+        if (eo > er + 0.001)
+            fail_msg("%s: label %d area error %.4f%% after, %.4f%% before", name, (int)l, 100 * eo, 100 * er);
+        assert_int_equal(mesh_label_components(m, l), mesh_label_components(r, l));
+    }
+    assert_int_equal(m->nlabel, r->nlabel);
+
+    /* Determinism: the same input gives the same bytes. */
+    cog_mesh *again = mesh_of(&c, 1);
+    assert_true(same_mesh(again, m));
+    cog_mesh_free(again);
+    cog_mesh *raw_again = mesh_of(&c, 0);
+    assert_true(same_mesh(raw_again, r));
+    cog_mesh_free(raw_again);
+    free_case(&c);
+}
+
+static void test_disc(void **state)
+{
+    (void)state;
+    run("sphere", 64, 64, 1, 1);
+}
+
+static void test_rings(void **state)
+{
+    (void)state;
+    run("shells", 96, 96, 1, 1);
+}
+
+static void test_touching_junctions(void **state)
+{
+    (void)state;
+    run("touching", 96, 80, 1, 1);
+}
+
+static void test_layers(void **state)
+{
+    (void)state;
+    run("layers", 120, 90, 1, 1);
+}
+
+static void test_thin_plate(void **state)
+{
+    (void)state;
+    run("plate", 48, 40, 1, 1);
+}
+
+static void test_profile(void **state)
+{
+    (void)state;
+    run("profile", 160, 80, 1, 1);
+    run("profile", 256, 128, 1, 1);
+}
+
+int main(void)
+{
+    const struct CMUnitTest tests[] = {
+        cmocka_unit_test(test_disc),
+        cmocka_unit_test(test_rings),
+        cmocka_unit_test(test_touching_junctions),
+        cmocka_unit_test(test_layers),
+        cmocka_unit_test(test_thin_plate),
+        cmocka_unit_test(test_profile),
+    };
+    return cmocka_run_group_tests(tests, NULL, NULL);
+}
