@@ -490,10 +490,22 @@ static cog_status split_segment(tri2 *s, cog_index h, int *done)
         /* The normal pointing beyond (to the right of b -> c). */
         double nx = dy, ny = -dx;
         for (int trial = 0; trial < 2 && !found; trial++) {
-            double reach = trial == 0 ? 0.5 : 0.125;
+            double reach = trial == 0 ? 0.5 : 0.125, ta = -reach, tb = reach;
+            /* Clipped to the box: outside it the geometry answers for
+             * clamped points, and its face call walks the clamped segment. */
+            double nn[2] = {nx, ny};
+            for (int d = 0; d < 2; d++) {
+                if (nn[d] == 0)
+                    continue;
+                double t1 = (s->g->lo[d] - mid[d]) / nn[d], t2 = (s->g->hi[d] - mid[d]) / nn[d];
+                ta = fmax(ta, fmin(t1, t2));
+                tb = fmin(tb, fmax(t1, t2));
+            }
+            if (!(ta < 0 && tb > 0))
+                continue;
             cog_node n1, n2, ni;
-            cog_node_init(&n1, mid[0] - reach * nx, mid[1] - reach * ny, 0);
-            cog_node_init(&n2, mid[0] + reach * nx, mid[1] + reach * ny, 0);
+            cog_node_init(&n1, mid[0] + ta * nx, mid[1] + ta * ny, 0);
+            cog_node_init(&n2, mid[0] + tb * nx, mid[1] + tb * ny, 0);
             cog_node_init(&ni, mid[0], mid[1], 0);
             if (cog_geometry_region(s->g, &n1, NULL) != la)
                 continue;
@@ -501,7 +513,8 @@ static cog_status split_segment(tri2 *s, cog_index h, int *done)
                 continue;
             x[0] = ni.x[0];
             x[1] = ni.x[1];
-            found = split_fits(s, h, x);
+            found = x[0] >= s->g->lo[0] && x[0] <= s->g->hi[0] && x[1] >= s->g->lo[1] && x[1] <= s->g->hi[1] &&
+                    split_fits(s, h, x);
         }
     }
     if (!found)

@@ -2,9 +2,11 @@
  * test_optimize2.c: the finite-element optimiser of triangle meshes on
  * data-synth's 2D shapes (a disc, concentric rings, two touching discs with
  * their junctions, folded faulted layers, a plate two pixels thick, the
- * geological profile). Each mesh is made with and without the optimiser and
+ * geological profile, with square and with oblong pixels, with the
+ * background left out and meshed). Each mesh is made with and without the optimiser and
  * checked against the analytic truth and against the raw mesh, with every
- * figure computed here: the smallest angle of every triangle, positive
+ * figure computed here: the smallest angle of every triangle (at least 25
+ * degrees, or on oblong pixels wherever no input angle forbids it), positive
  * orientation, conformity, boundary segments exactly the edges between
  * labels and on the box with their face ids, per-label area within 1% of the
  * analytic area and not worse than the raw mesh's, interface vertices on the
@@ -37,6 +39,7 @@ typedef struct case2 {
     cog_geometry *geo;
     cog_mesh *raw, *opt;
     double voxel;
+    int keep_background;
 } case2;
 
 static cog_mesh *mesh_of(case2 *c, int optimize)
@@ -49,6 +52,7 @@ static cog_mesh *mesh_of(case2 *c, int optimize)
         o.boundary_axis[d] = c->grid->spacing[d];
     o.face_table = c->grid;
     o.optimize = optimize;
+    o.keep_background = c->keep_background;
     cog_mesh *m = NULL;
     cog_status st = cog_mesh_generate(&ctx, c->geo, &o, &m);
     if (st != COG_OK)
@@ -56,9 +60,10 @@ static cog_mesh *mesh_of(case2 *c, int optimize)
     return m;
 }
 
-static void make_case(case2 *c, const char *name, int nx, int ny, double sx, double sy)
+static void make_case(case2 *c, const char *name, int nx, int ny, double sx, double sy, int keep_background)
 {
     memset(c, 0, sizeof *c);
+    c->keep_background = keep_background;
     cog_synth_params_init(&c->p);
     snprintf(c->p.shape, sizeof c->p.shape, "%s", name);
     c->p.n[0] = nx;
@@ -293,10 +298,60 @@ static void check_segment_vertices_kept(const case2 *c)
         }
 }
 
-static void run(const char *name, int nx, int ny, double sx, double sy)
+static int cmp_pair(const void *a, const void *b)
+{
+    const cog_index *x = a, *y = b;
+    return x[0] != y[0] ? (x[0] > y[0]) - (x[0] < y[0]) : (x[1] > y[1]) - (x[1] < y[1]);
+}
+
+static bool is_segment(const cog_index *pairs, cog_index n, cog_index a, cog_index b)
+{
+    cog_index key[2] = {a < b ? a : b, a < b ? b : a};
+    return bsearch(key, pairs, (size_t)n, 2 * sizeof *pairs, cmp_pair) != NULL;
+}
+
+/* Cells under the target whose smallest angle does not lie between two
+ * boundary segments (there, at an input angle, no insertion can help). */
+static int64_t mendable_left(const cog_mesh *m)
+{
+    cog_index *pairs = malloc(2 * (size_t)m->nfacet * sizeof *pairs);
+    assert_non_null(pairs);
+    for (cog_index f = 0; f < m->nfacet; f++) {
+        cog_index a = m->facets[2 * f], b = m->facets[2 * f + 1];
+        pairs[2 * f] = a < b ? a : b;
+        pairs[2 * f + 1] = a < b ? b : a;
+    }
+    qsort(pairs, (size_t)m->nfacet, 2 * sizeof *pairs, cmp_pair);
+    int64_t left = 0;
+    for (cog_index t = 0; t < m->ncell; t++) {
+        if (smallest_angle(m, t) >= MIN_ANGLE_DEG)
+            continue;
+        /* The corner of the smallest angle is opposite the shortest edge. */
+        int corner = 0;
+        double shortest = INFINITY;
+        for (int i = 0; i < 3; i++) {
+            const double *p = vx(m, m->cells[3 * t + (i + 1) % 3]), *q = vx(m, m->cells[3 * t + (i + 2) % 3]);
+            double l = hypot(q[0] - p[0], q[1] - p[1]);
+            if (l < shortest) {
+                shortest = l;
+                corner = i;
+            }
+        }
+        cog_index v = m->cells[3 * t + corner];
+        if (!is_segment(pairs, m->nfacet, v, m->cells[3 * t + (corner + 1) % 3]) ||
+            !is_segment(pairs, m->nfacet, v, m->cells[3 * t + (corner + 2) % 3]))
+            left++;
+    }
+    free(pairs);
+    return left;
+}
+
+/* strict: every angle reaches the target; else only input angles (two
+ * boundary segments meeting at less than it) may stay under it. */
+static void run(const char *name, int nx, int ny, double sx, double sy, int keep_background, bool strict)
 {
     case2 c;
-    make_case(&c, name, nx, ny, sx, sy);
+    make_case(&c, name, nx, ny, sx, sy, keep_background);
     const cog_mesh *r = c.raw, *m = c.opt;
     check_mesh(&c, r);
     check_mesh(&c, m);
@@ -316,8 +371,11 @@ static void run(const char *name, int nx, int ny, double sx, double sy)
                   name, nx, ny, mesh_min_angle(r), amin, (int)r->ncell, (int)m->ncell, (long long)m->stats.flips,
                   (long long)m->stats.opt_inserted, (long long)m->stats.smoothed, (long long)m->stats.opt_left,
                   m->stats.seconds_optimize);
-    if (amin < MIN_ANGLE_DEG)
+    if (strict && amin < MIN_ANGLE_DEG)
         fail_msg("%s: smallest angle %.3f deg, %lld triangles under %g", name, amin, (long long)under, MIN_ANGLE_DEG);
+    int64_t mendable = mendable_left(m);
+    if (mendable > 0)
+        fail_msg("%s: %lld triangles under %g deg away from input angles", name, (long long)mendable, MIN_ANGLE_DEG);
     assert_int_equal(m->stats.opt_left, under);
 
     for (int32_t i = 0; i < m->nlabel; i++) {
@@ -343,38 +401,51 @@ static void run(const char *name, int nx, int ny, double sx, double sy)
 static void test_disc(void **state)
 {
     (void)state;
-    run("sphere", 64, 64, 1, 1);
+    run("sphere", 64, 64, 1, 1, 0, true);
+    /* The background meshed too: box segments of label 0, two-sided interfaces. */
+    run("sphere", 64, 64, 1, 1, 1, true);
 }
 
 static void test_rings(void **state)
 {
     (void)state;
-    run("shells", 96, 96, 1, 1);
+    run("shells", 96, 96, 1, 1, 0, true);
 }
 
 static void test_touching_junctions(void **state)
 {
     (void)state;
-    run("touching", 96, 80, 1, 1);
+    run("touching", 96, 80, 1, 1, 0, true);
 }
 
 static void test_layers(void **state)
 {
     (void)state;
-    run("layers", 120, 90, 1, 1);
+    run("layers", 120, 90, 1, 1, 0, true);
 }
 
 static void test_thin_plate(void **state)
 {
     (void)state;
-    run("plate", 48, 40, 1, 1);
+    run("plate", 48, 40, 1, 1, 0, true);
 }
 
 static void test_profile(void **state)
 {
     (void)state;
-    run("profile", 160, 80, 1, 1);
-    run("profile", 256, 128, 1, 1);
+    run("profile", 160, 80, 1, 1, 0, true);
+    run("profile", 256, 128, 1, 1, 0, true);
+}
+
+/* Pixels wider or narrower than high: the interfaces are staircases of
+ * another slope, and where one meets the box at a small angle that angle
+ * stays. */
+static void test_anisotropic_pixels(void **state)
+{
+    (void)state;
+    run("profile", 160, 80, 2, 1, 0, false);
+    run("profile", 256, 128, 0.25, 1, 0, false);
+    run("touching", 96, 80, 0.5, 1, 0, false);
 }
 
 int main(void)
@@ -386,6 +457,7 @@ int main(void)
         cmocka_unit_test(test_layers),
         cmocka_unit_test(test_thin_plate),
         cmocka_unit_test(test_profile),
+        cmocka_unit_test(test_anisotropic_pixels),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }
