@@ -47,9 +47,6 @@
 /* The angle the refinement aims at, with a margin over the promised 25
  * degrees so that rounding in anyone's angle computation stays above it. */
 #define TARGET_DEG 25.3
-/* Segments meeting at less than this form an input angle no insertion can
- * mend (Ruppert's bound: 60 degrees). */
-#define SMALL_INPUT_DEG 60.0
 /* Insertions allowed per vertex of the input mesh. */
 #define BUDGET_PER_VERTEX 4
 
@@ -68,7 +65,7 @@ typedef struct tri2 {
     int32_t *tl;      /* [nt] label (m->cell_label) */
     int32_t nface;    /* the mesh's face table, for the label beyond a hull segment */
     const int32_t *face_label;
-    uint8_t *inq;     /* [nt] queued for refinement */
+    uint8_t *inq;     /* [nt] bit 1: queued for refinement; bit 2: in the cavity being searched */
     cog_index *queue; /* bad triangles, FIFO */
     size_t nq, headq, cap_q;
     cog_index *stack; /* half-edges to test for a flip */
@@ -318,7 +315,8 @@ static bool surely_inside(const double *a, const double *b, const double *c, con
     double det = al * bc + bl * ca + cl * ab;
     double perm = al * (fabs(bdx * cdy) + fabs(cdx * bdy)) + bl * (fabs(cdx * ady) + fabs(adx * cdy)) +
                   cl * (fabs(adx * bdy) + fabs(bdx * ady));
-    /* Twice Shewchuk's error bound of the plain evaluation (11.2 eps). */
+    /* Shewchuk's bound on the rounding error of this evaluation,
+     * (10 + 96 eps) eps times the permanent, rounded up. */
     return det > 2.5e-15 * perm;
 }
 
