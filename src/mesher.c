@@ -1441,8 +1441,13 @@ cog_status cog_mesh_generate(cog_context *ctx, const cog_geometry *g, const cog_
         goto done;
     stage(opt, "extract", 1);
     ms->seconds_extract = now() - t1;
-    if (opt->optimize && !opt->delaunay && g->dim == 3 && (st = cog_optimize3(ctx, g, opt, m)) != COG_OK)
-        goto done;
+    if (opt->optimize && !opt->delaunay) {
+        /* The finite-element contract: the mesh is worked on as a mesh, the
+         * Delaunay structure is done with. */
+        st = g->dim == 3 ? cog_optimize3(ctx, g, opt, m) : cog_optimize2(ctx, g, opt, m);
+        if (st != COG_OK)
+            goto done;
+    }
     t1 = now();
     ms->nodes = t.nnode;
     if (opt->quality) {
