@@ -24,7 +24,12 @@ echo "$out" | grep -q "tetrahedra" && ok || bad "no report"
 [ -s "$dir/sphere.vtu" ] && ok || bad "no sphere.vtu"
 cells=$(sed -n 's/^  "cells": \([0-9]*\),/\1/p' "$dir/sphere.json")
 echo "$out" | grep -q " $cells tetrahedra" && ok || bad "stats cells $cells not in report"
-grep -q '"non_delaunay_facets": 0' "$dir/sphere.json" && ok || bad "stats: not Delaunay"
+# The default run is optimised for finite elements: flips were made and the
+# smallest angle is no smaller than the raw one.
+grep -q '"optimize": {"mode": "fem", "flips": [1-9]' "$dir/sphere.json" && ok || bad "stats: default run not optimised"
+amin=$(sed -n 's/.*"min_angle": \([0-9.]*\),.*/\1/p' "$dir/sphere.json" | head -1)
+araw=$(sed -n 's/.*"min_angle_raw": \([0-9.]*\),.*/\1/p' "$dir/sphere.json" | head -1)
+awk -v a="$amin" -v r="$araw" 'BEGIN { exit !(a != "" && r != "" && a + 0 >= r + 0) }' && ok || bad "stats: optimised min angle $amin below raw $araw"
 
 # The quality figures in the JSON agree with the mesh counts, and the
 # report shows them: the raw pipeline at an anisotropic spacing.

@@ -31,6 +31,7 @@ typedef struct mesh_case {
     cog_geometry *geo;
     cog_mesh *mesh;
     double voxel;       /* largest spacing */
+    bool optimized;     /* the finite-element optimisation ran (default in 3D) */
 } mesh_case;
 
 /* Meshes the shape at interface size `boundary` and maximal edge `size`
@@ -63,6 +64,7 @@ static void mesh_sized(mesh_case *mc, const char *name, int nx, int ny, int nz, 
     /* check_structure asserts the Delaunay property of the pipeline: 2D
      * meshes here are the raw ones (test_optimize2 checks the optimised). */
     o.optimize = nz > 1;
+    mc->optimized = o.optimize;
     cog_status st = cog_mesh_generate(&ctx, mc->geo, &o, &mc->mesh);
     if (st != COG_OK)
         fail_msg("%s: %s: %s", name, cog_status_string(st), ctx.message);
@@ -98,9 +100,19 @@ static void check_structure(const mesh_case *mc)
     const char *problem = mesh_check_conforming(m);
     if (problem)
         fail_msg("%s: not conforming: %s", mc->p.shape, problem);
-    /* Delaunay in the lattice units of the triangulation; in the output
-     * coordinates only up to the rounding of cospherical points. */
-    assert_int_equal(m->stats.non_delaunay, m->stats.non_delaunay_rounding);
+    if (mc->optimized) {
+        /* The optimisation gives up the Delaunay property for angles: it
+         * must not have made the worst one worse (an angle near 0 and one
+         * near 180 degrees are as bad as their sines). */
+        const double r = M_PI / 180;
+        double raw = fmin(sin(m->stats.min_angle_raw * r), sin(m->stats.max_angle_raw * r));
+        double now = fmin(sin(m->stats.min_angle * r), sin(m->stats.max_angle * r));
+        assert_true(now >= raw - 1e-9);
+    } else {
+        /* Delaunay in the lattice units of the triangulation; in the output
+         * coordinates only up to the rounding of cospherical points. */
+        assert_int_equal(m->stats.non_delaunay, m->stats.non_delaunay_rounding);
+    }
     /* Face ids: pairs from the grid's table, box facets after them. */
     for (cog_index f = 0; f < m->nfacet; f++) {
         int32_t a = m->facet_labels[2 * f], b = m->facet_labels[2 * f + 1];
@@ -502,6 +514,9 @@ static void test_coarse_thin_layers(void **state)
         o.size = sizes[c % 5][1];
         o.face_table = g;
         o.physical_delaunay = c == 5;
+        /* Odd cases raw (the Delaunay checks), even ones optimised (the
+         * layers' volumes must survive it). */
+        o.optimize = c % 2 == 0;
         cog_mesh *m = NULL;
         cog_status st = cog_mesh_generate(&ctx, geo, &o, &m);
         if (st != COG_OK)
@@ -509,7 +524,8 @@ static void test_coarse_thin_layers(void **state)
         assert_int_equal(m->stats.physical_delaunay, c == 5);
         assert_int_equal(mesh_count_inverted(m), 0);
         assert_null(mesh_check_conforming(m));
-        assert_int_equal(m->stats.non_delaunay, m->stats.non_delaunay_rounding);
+        if (!o.optimize)
+            assert_int_equal(m->stats.non_delaunay, m->stats.non_delaunay_rounding);
         if (c == 5)
             assert_int_equal(m->stats.non_delaunay, 0);
         double area = 95.0 * 87.0;
