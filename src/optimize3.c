@@ -54,7 +54,9 @@
 #define VOLUME_DRIFT 5e-4
 
 
-enum { V_FREE = 0, V_SURFACE, V_PLANE, V_FIXED };
+/* Vertex kinds: inside one label; on one interface; on the box only (a
+ * face or an edge of it); on neither alone (triple lines, box corners...). */
+enum { V_FREE = 0, V_SURFACE, V_BOX, V_FIXED };
 
 typedef struct opt3 {
     cog_context *ctx;
@@ -78,7 +80,8 @@ typedef struct opt3 {
     size_t nfree;
     /* Vertices. */
     uint8_t *vkind;         /* V_* */
-    int8_t *vaxis;          /* V_PLANE: the axis of its box plane */
+    uint8_t *vfix;          /* V_BOX, V_SURFACE: bit d set where the vertex lies on a box
+                               plane of axis d (that coordinate is kept bit for bit) */
     int32_t *vla, *vlb;     /* V_SURFACE: the label pair of its interface, vla < vlb */
     cog_index *vf_off, *vf; /* vertex -> boundary facets (CSR) */
     cog_index *vs_off, *vs; /* vertex -> cells (CSR), rebuilt before each smoothing pass */
@@ -249,8 +252,8 @@ static cog_status classify_vertices(opt3 *o)
     cog_status st = COG_OK;
     size_t nv = (size_t)o->nv;
     o->vkind = cog_alloc_array(o->ctx, nv, 1, true, "optimiser vertices", &st);
-    o->vaxis = o->vkind ? cog_alloc_array(o->ctx, nv, 1, false, "optimiser vertices", &st) : NULL;
-    o->vla = o->vaxis ? cog_alloc_array(o->ctx, nv, sizeof *o->vla, false, "optimiser vertices", &st) : NULL;
+    o->vfix = o->vkind ? cog_alloc_array(o->ctx, nv, 1, true, "optimiser vertices", &st) : NULL;
+    o->vla = o->vfix ? cog_alloc_array(o->ctx, nv, sizeof *o->vla, false, "optimiser vertices", &st) : NULL;
     o->vlb = o->vla ? cog_alloc_array(o->ctx, nv, sizeof *o->vlb, false, "optimiser vertices", &st) : NULL;
     o->vf_off = o->vlb ? cog_alloc_array(o->ctx, nv + 1, sizeof *o->vf_off, true, "optimiser vertices", &st) : NULL;
     o->vf = o->vf_off ? cog_alloc_array(o->ctx, 3 * (size_t)m->nfacet + 1, sizeof *o->vf, false, "optimiser vertices", &st)
@@ -277,11 +280,12 @@ static cog_status classify_vertices(opt3 *o)
         if (f0 == f1)
             continue; /* V_FREE: inside one label */
         const double *p = o->x + 3 * v;
-        int on_box = 0, axis = -1;
+        int on_box = 0;
+        uint8_t fix = 0;
         for (int d = 0; d < 3; d++)
             if (p[d] == lo[d] || p[d] == hi[d]) {
                 on_box++;
-                axis = d;
+                fix |= (uint8_t)(1u << d);
             }
         bool hull = false, iface = false, one_pair = true, one_label = true;
         int32_t a0 = 0, b0 = 0, in0 = m->facet_labels[2 * (size_t)o->vf[f0]];
@@ -302,10 +306,19 @@ static cog_status classify_vertices(opt3 *o)
                 one_pair = false;
             }
         }
-        if (hull && !iface && on_box == 1 && one_label) {
-            o->vkind[v] = V_PLANE;
-            o->vaxis[v] = (int8_t)axis;
-        } else if (iface && !hull && one_pair && on_box == 0) {
+        /* Where an interface meets one box face, the hull facets must be
+         * those of the interface's two labels. */
+        bool hull_of_pair = true;
+        for (cog_index s = f0; s < f1 && iface && one_pair; s++) {
+            cog_index f = o->vf[s];
+            int32_t la = m->facet_labels[2 * (size_t)f];
+            if (m->facet_labels[2 * (size_t)f + 1] == COG_LABEL_OUTSIDE)
+                hull_of_pair &= la == a0 || la == b0;
+        }
+        o->vfix[v] = fix;
+        if (hull && !iface && one_label && (on_box == 1 || on_box == 2)) {
+            o->vkind[v] = V_BOX;
+        } else if (iface && one_pair && ((!hull && on_box == 0) || (hull && on_box == 1 && hull_of_pair))) {
             o->vkind[v] = V_SURFACE;
             o->vla[v] = a0;
             o->vlb[v] = b0;
@@ -709,6 +722,8 @@ static bool surface_normal(const opt3 *o, cog_index v, double nrm[3])
     nrm[0] = nrm[1] = nrm[2] = 0;
     for (cog_index s = o->vf_off[v]; s < o->vf_off[v + 1]; s++) {
         cog_index f = o->vf[s];
+        if (m->facet_labels[2 * (size_t)f + 1] == COG_LABEL_OUTSIDE)
+            continue;
         const cog_index *t = m->facets + 3 * (size_t)f;
         double e1[3], e2[3], n[3];
         sub(P(o, t[1]), P(o, t[0]), e1);
@@ -718,6 +733,10 @@ static bool surface_normal(const opt3 *o, cog_index v, double nrm[3])
         for (int d = 0; d < 3; d++)
             nrm[d] += sgn * n[d];
     }
+    /* On a box face the interface is a curve in it: its normal there. */
+    for (int d = 0; d < 3; d++)
+        if (o->vfix[v] >> d & 1)
+            nrm[d] = 0;
     double l = sqrt(dot(nrm, nrm));
     if (!(l > 0))
         return false;
@@ -732,6 +751,8 @@ static bool facets_keep_side(const opt3 *o, cog_index v, const double nrm[3])
     const cog_mesh *m = o->m;
     for (cog_index s = o->vf_off[v]; s < o->vf_off[v + 1]; s++) {
         cog_index f = o->vf[s];
+        if (m->facet_labels[2 * (size_t)f + 1] == COG_LABEL_OUTSIDE)
+            continue;
         const cog_index *t = m->facets + 3 * (size_t)f;
         double e1[3], e2[3], n[3];
         sub(P(o, t[1]), P(o, t[0]), e1);
@@ -796,27 +817,33 @@ static int32_t label_index(const cog_mesh *m, int32_t label)
  * taken. On acceptance the drift is booked. */
 static bool volume_kept(opt3 *o, cog_index v, const double old[3])
 {
-    double *x = o->x + 3 * (size_t)v, now_x[3] = {x[0], x[1], x[2]}, dv = 0;
-    int32_t la = o->vla[v];
-    for (cog_index s = o->vs_off[v]; s < o->vs_off[v + 1]; s++)
-        if (o->lab[o->vs[s]] == la)
-            dv += cell_volume(o, o->vs[s]);
-    memcpy(x, old, sizeof now_x);
-    for (cog_index s = o->vs_off[v]; s < o->vs_off[v + 1]; s++)
-        if (o->lab[o->vs[s]] == la)
-            dv -= cell_volume(o, o->vs[s]);
-    memcpy(x, now_x, sizeof now_x);
-    /* Label la gains dv, label vlb loses it (where it is meshed). */
-    int32_t ia = label_index(o->m, la), ib = label_index(o->m, o->vlb[v]);
-    double na = ia >= 0 ? o->drift[ia] + dv : 0, nb = ib >= 0 ? o->drift[ib] - dv : 0;
-    bool ok_a = ia < 0 || fabs(na) <= VOLUME_DRIFT * o->m->label_volume[ia] || fabs(na) < fabs(o->drift[ia]);
-    bool ok_b = ib < 0 || fabs(nb) <= VOLUME_DRIFT * o->m->label_volume[ib] || fabs(nb) < fabs(o->drift[ib]);
-    if (!ok_a || !ok_b)
-        return false;
-    if (ia >= 0)
-        o->drift[ia] = na;
-    if (ib >= 0)
-        o->drift[ib] = nb;
+    double *x = o->x + 3 * (size_t)v, now_x[3] = {x[0], x[1], x[2]}, dv[2] = {0, 0};
+    int32_t lab[2] = {o->vla[v], o->vlb[v]};
+    for (int side = 0; side < 2; side++) {
+        for (cog_index s = o->vs_off[v]; s < o->vs_off[v + 1]; s++)
+            if (o->lab[o->vs[s]] == lab[side])
+                dv[side] += cell_volume(o, o->vs[s]);
+        memcpy(x, old, sizeof now_x);
+        for (cog_index s = o->vs_off[v]; s < o->vs_off[v + 1]; s++)
+            if (o->lab[o->vs[s]] == lab[side])
+                dv[side] -= cell_volume(o, o->vs[s]);
+        memcpy(x, now_x, sizeof now_x);
+    }
+    /* Either label may be unmeshed (the background): each meshed one is
+     * judged by its own cells. */
+    int32_t idx[2] = {label_index(o->m, lab[0]), label_index(o->m, lab[1])};
+    double drift[2] = {0, 0};
+    for (int side = 0; side < 2; side++) {
+        if (idx[side] < 0)
+            continue;
+        drift[side] = o->drift[idx[side]] + dv[side];
+        if (fabs(drift[side]) > VOLUME_DRIFT * o->m->label_volume[idx[side]] &&
+            fabs(drift[side]) >= fabs(o->drift[idx[side]]))
+            return false;
+    }
+    for (int side = 0; side < 2; side++)
+        if (idx[side] >= 0)
+            o->drift[idx[side]] = drift[side];
     return true;
 }
 
@@ -871,12 +898,13 @@ static bool smooth_vertex(opt3 *o, cog_index v)
     if (gl > 0 && ll > 0 && dot(grad, lap) > 0)
         for (int k = 0; k < 3; k++)
             grad[k] = grad[k] / gl + lap[k] / ll;
+    for (int k = 0; k < 3; k++)
+        if (o->vfix[v] >> k & 1)
+            grad[k] = 0;
     if (kind == V_SURFACE) {
         double gn = dot(grad, nrm);
         for (int k = 0; k < 3; k++)
             grad[k] -= gn * nrm[k];
-    } else if (kind == V_PLANE) {
-        grad[o->vaxis[v]] = 0;
     }
     gl = sqrt(dot(grad, grad));
     if (!(gl > 0))
@@ -887,10 +915,11 @@ static bool smooth_vertex(opt3 *o, cog_index v)
         double y[3];
         for (int k = 0; k < 3; k++)
             y[k] = x0[k] + step * grad[k] / gl;
-        if (kind == V_PLANE)
-            y[o->vaxis[v]] = x0[o->vaxis[v]];
         if (kind == V_SURFACE && !project_to_interface(o, v, nrm, 0.5 * L, y))
             continue;
+        for (int k = 0; k < 3; k++)
+            if (o->vfix[v] >> k & 1)
+                y[k] = x0[k];
         bool in_box = true;
         for (int k = 0; k < 3; k++)
             in_box &= y[k] >= o->g->lo[k] && y[k] <= o->g->hi[k];
@@ -922,7 +951,7 @@ static cog_status smooth_pass(opt3 *o, int64_t *changed)
         if (smooth_vertex(o, v)) {
             (*changed)++;
             o->vmoved[v] = o->pass;
-            if (o->vkind[v] == V_FREE || o->vkind[v] == V_PLANE)
+            if (o->vkind[v] == V_FREE || o->vkind[v] == V_BOX)
                 o->smoothed++;
             else
                 o->slid++;
@@ -1082,7 +1111,7 @@ done:
     free(o.drift);
     free(o.freelist);
     free(o.vkind);
-    free(o.vaxis);
+    free(o.vfix);
     free(o.vla);
     free(o.vlb);
     free(o.vf_off);

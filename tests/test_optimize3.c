@@ -1,0 +1,365 @@
+/*
+ * test_optimize3.c: the finite-element optimisation of tetrahedral meshes
+ * (src/optimize3.c). Each synthetic shape is meshed raw (optimize = 0) and
+ * optimised from the same geometry; the test compares the two from the
+ * output arrays alone, with its own angle computation:
+ *  - what must not change: the vertices that may not move (triple lines,
+ *    box edges and corners, where an interface meets the box), the box
+ *    coordinates of vertices on the box, the boundary facets (the same
+ *    triangles with the same labels: interfaces keep their triangulation),
+ *    the vertex count, each label's volume within 0.05 % of the raw one;
+ *  - what must hold: every cell positive (exact), conformity, every moved
+ *    interface vertex on the classification boundary;
+ *  - what must improve: the smallest sine of a dihedral angle never drops,
+ *    the cells under 10 degrees fall to a twentieth, those under 20 degrees
+ *    to the share each case states (measured figures printed; the bounds
+ *    are what the optimiser reaches today with a margin, the targets of
+ *    15 degrees everywhere are not all met yet: the phantom's triple lines
+ *    and the anisotropic layers keep some);
+ *  - determinism: two optimised runs are byte-identical.
+ */
+#include "cogmesh.h"
+#include "synth.h"
+#include "testlib_mesh.h"
+
+#include <stdarg.h>
+#include <stddef.h>
+#include <setjmp.h>
+#include <cmocka.h>
+
+#include <math.h>
+#include <stdbool.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+typedef struct pair_run {
+    cog_labelgrid *grid;
+    cog_geometry *geo;
+    cog_mesh *raw, *opt;
+    double voxel;
+} pair_run;
+
+static cog_mesh *mesh_with(const pair_run *r, int optimize)
+{
+    cog_context ctx;
+    cog_context_init(&ctx);
+    cog_mesh_options o;
+    cog_mesh_options_init(&o);
+    for (int d = 0; d < 3; d++)
+        o.boundary_axis[d] = r->grid->spacing[d];
+    o.face_table = r->grid;
+    o.optimize = optimize;
+    cog_mesh *m = NULL;
+    cog_status st = cog_mesh_generate(&ctx, r->geo, &o, &m);
+    if (st != COG_OK)
+        fail_msg("mesh: %s: %s", cog_status_string(st), ctx.message);
+    return m;
+}
+
+static void make_pair(pair_run *r, const char *shape, int nx, int ny, int nz, const double sp[3])
+{
+    memset(r, 0, sizeof *r);
+    cog_synth_params p;
+    cog_synth_params_init(&p);
+    snprintf(p.shape, sizeof p.shape, "%s", shape);
+    p.n[0] = nx;
+    p.n[1] = ny;
+    p.n[2] = nz;
+    for (int d = 0; d < 3; d++)
+        p.spacing[d] = sp[d];
+    cog_context ctx;
+    cog_context_init(&ctx);
+    if (cog_synth_generate(&ctx, &p, &r->grid, NULL) != COG_OK ||
+        cog_voxel_geometry_create(&ctx, r->grid, &r->geo) != COG_OK)
+        fail_msg("%s: %s", shape, ctx.message);
+    r->voxel = fmax(sp[0], fmax(sp[1], sp[2]));
+    r->raw = mesh_with(r, 0);
+    r->opt = mesh_with(r, 1);
+}
+
+static void free_pair(pair_run *r)
+{
+    cog_mesh_free(r->raw);
+    cog_mesh_free(r->opt);
+    cog_geometry_free(r->geo);
+    cog_labelgrid_free(r->grid);
+}
+
+/* Dihedral angle at edge ab of the cell abcd, from the normals of the two
+ * faces through ab (c and d on their far sides), in degrees. */
+static double dihedral(const double *a, const double *b, const double *c, const double *d)
+{
+    double e[3], u[3], w[3];
+    for (int k = 0; k < 3; k++) {
+        e[k] = b[k] - a[k];
+        u[k] = c[k] - a[k];
+        w[k] = d[k] - a[k];
+    }
+    /* Components of u and w perpendicular to e: the angle between them is
+     * the dihedral angle. */
+    double ee = e[0] * e[0] + e[1] * e[1] + e[2] * e[2];
+    double ue = (u[0] * e[0] + u[1] * e[1] + u[2] * e[2]) / ee, we = (w[0] * e[0] + w[1] * e[1] + w[2] * e[2]) / ee;
+    double pu[3], pw[3];
+    for (int k = 0; k < 3; k++) {
+        pu[k] = u[k] - ue * e[k];
+        pw[k] = w[k] - we * e[k];
+    }
+    double dotp = pu[0] * pw[0] + pu[1] * pw[1] + pu[2] * pw[2];
+    double cr[3] = {pu[1] * pw[2] - pu[2] * pw[1], pu[2] * pw[0] - pu[0] * pw[2], pu[0] * pw[1] - pu[1] * pw[0]};
+    return atan2(sqrt(cr[0] * cr[0] + cr[1] * cr[1] + cr[2] * cr[2]), dotp) * 180 / M_PI;
+}
+
+typedef struct angle_stats {
+    double amin, amax, worst_sine;
+    int64_t under10, under20, over160;
+} angle_stats;
+
+static angle_stats angles_of(const cog_mesh *m)
+{
+    static const int E[6][4] = {{0, 1, 2, 3}, {0, 2, 1, 3}, {0, 3, 1, 2}, {1, 2, 0, 3}, {1, 3, 0, 2}, {2, 3, 0, 1}};
+    angle_stats s = {180, 0, 1, 0, 0, 0};
+    for (cog_index c = 0; c < m->ncell; c++) {
+        const cog_index *v = m->cells + 4 * (size_t)c;
+        double lo = 180, hi = 0;
+        for (int e = 0; e < 6; e++) {
+            double a = dihedral(m->xyz + 3 * (size_t)v[E[e][0]], m->xyz + 3 * (size_t)v[E[e][1]],
+                                m->xyz + 3 * (size_t)v[E[e][2]], m->xyz + 3 * (size_t)v[E[e][3]]);
+            lo = fmin(lo, a);
+            hi = fmax(hi, a);
+        }
+        s.amin = fmin(s.amin, lo);
+        s.amax = fmax(s.amax, hi);
+        s.worst_sine = fmin(s.worst_sine, fmin(sin(lo * M_PI / 180), sin(hi * M_PI / 180)));
+        s.under10 += lo < 10;
+        s.under20 += lo < 20;
+        s.over160 += hi > 160;
+    }
+    return s;
+}
+
+static int cmp_facet(const void *a, const void *b)
+{
+    const int64_t *x = a, *y = b;
+    for (int i = 0; i < 5; i++)
+        if (x[i] != y[i])
+            return x[i] < y[i] ? -1 : 1;
+    return 0;
+}
+
+/* The boundary facets as sorted (vertices, labels) records. */
+static int64_t *facet_records(const cog_mesh *m)
+{
+    int64_t *r = malloc(5 * (size_t)m->nfacet * sizeof *r);
+    assert_non_null(r);
+    for (cog_index f = 0; f < m->nfacet; f++) {
+        int64_t v[3] = {m->facets[3 * f], m->facets[3 * f + 1], m->facets[3 * f + 2]};
+        for (int i = 0; i < 2; i++)
+            for (int j = i + 1; j < 3; j++)
+                if (v[j] < v[i]) {
+                    int64_t t = v[i];
+                    v[i] = v[j];
+                    v[j] = t;
+                }
+        int64_t *o = r + 5 * (size_t)f;
+        o[0] = v[0], o[1] = v[1], o[2] = v[2];
+        o[3] = m->facet_labels[2 * f];
+        o[4] = m->facet_labels[2 * f + 1];
+    }
+    qsort(r, (size_t)m->nfacet, 5 * sizeof *r, cmp_facet);
+    return r;
+}
+
+static bool on_classification_boundary(const cog_geometry *g, const double *x, double eps)
+{
+    /* Some pair of points within eps of x lies in different regions. */
+    int32_t first = INT32_MIN;
+    for (int k = 0; k < 27; k++) {
+        double y[3] = {x[0] + eps * (k % 3 - 1), x[1] + eps * (k / 3 % 3 - 1), x[2] + eps * (k / 9 - 1)};
+        for (int d = 0; d < 3; d++)
+            y[d] = fmin(fmax(y[d], g->lo[d]), g->hi[d]);
+        cog_node n;
+        cog_node_init(&n, y[0], y[1], y[2]);
+        int32_t r = cog_geometry_region(g, &n, NULL);
+        if (first == INT32_MIN)
+            first = r;
+        else if (r != first)
+            return true;
+    }
+    return false;
+}
+
+static void check_pair(const char *name, const pair_run *r, double max_share20)
+{
+    const cog_mesh *a = r->raw, *b = r->opt;
+    assert_int_equal(mesh_count_inverted(b), 0);
+    const char *problem = mesh_check_conforming(b);
+    if (problem)
+        fail_msg("%s: optimised mesh not conforming: %s", name, problem);
+
+    /* Same vertices, same boundary triangles. */
+    assert_int_equal(a->nvertex, b->nvertex);
+    assert_int_equal(a->nfacet, b->nfacet);
+    int64_t *fa = facet_records(a), *fb = facet_records(b);
+    assert_memory_equal(fa, fb, 5 * (size_t)a->nfacet * sizeof *fa);
+    free(fa);
+    free(fb);
+
+    /* Which vertices may move: per vertex, the label pairs of its facets
+     * and the box planes it lies on. */
+    size_t nv = (size_t)a->nvertex;
+    int32_t *pa = malloc(nv * sizeof *pa), *pb = malloc(nv * sizeof *pb);
+    uint8_t *multi = calloc(nv, 1), *hull = calloc(nv, 1);
+    assert_true(pa && pb && multi && hull);
+    for (size_t v = 0; v < nv; v++)
+        pa[v] = pb[v] = INT32_MIN;
+    for (cog_index f = 0; f < a->nfacet; f++) {
+        int32_t la = a->facet_labels[2 * f], lb = a->facet_labels[2 * f + 1];
+        for (int i = 0; i < 3; i++) {
+            cog_index v = a->facets[3 * f + i];
+            if (lb == COG_LABEL_OUTSIDE) {
+                hull[v] = 1;
+                continue;
+            }
+            int32_t x = la < lb ? la : lb, y = la < lb ? lb : la;
+            if (pa[v] == INT32_MIN) {
+                pa[v] = x;
+                pb[v] = y;
+            } else if (pa[v] != x || pb[v] != y) {
+                multi[v] = 1;
+            }
+        }
+    }
+    int64_t moved = 0, moved_iface = 0;
+    for (size_t v = 0; v < nv; v++) {
+        const double *x = a->xyz + 3 * v, *y = b->xyz + 3 * v;
+        bool same = x[0] == y[0] && x[1] == y[1] && x[2] == y[2];
+        int on_box = 0;
+        for (int d = 0; d < 3; d++) {
+            bool plane = x[d] == r->geo->lo[d] || x[d] == r->geo->hi[d];
+            on_box += plane;
+            if (plane && x[d] != y[d])
+                fail_msg("%s: vertex %zu left its box plane", name, v);
+        }
+        bool iface = pa[v] != INT32_MIN;
+        if (multi[v] || on_box >= 3 || (iface && on_box >= 2) || (iface && hull[v] && on_box == 0))
+            if (!same)
+                fail_msg("%s: vertex %zu on a triple line or box edge moved", name, v);
+        moved += !same;
+        if (!same && iface) {
+            moved_iface++;
+            if (!on_classification_boundary(r->geo, y, 2e-3 * r->voxel))
+                fail_msg("%s: interface vertex %zu slid off the classification boundary", name, v);
+        }
+    }
+    free(pa);
+    free(pb);
+    free(multi);
+    free(hull);
+
+    /* Volumes within 0.05 % of the raw mesh's, label by label. */
+    assert_int_equal(a->nlabel, b->nlabel);
+    for (int32_t i = 0; i < a->nlabel; i++) {
+        assert_int_equal(a->label_value[i], b->label_value[i]);
+        double rel = fabs(b->label_volume[i] - a->label_volume[i]) / a->label_volume[i];
+        if (rel > 5e-4 + 1e-9)
+            fail_msg("%s: label %d volume moved by %.4f %%", name, (int)a->label_value[i], 100 * rel);
+    }
+
+    angle_stats sa = angles_of(a), sb = angles_of(b);
+    print_message("%s: %lld -> %lld tets, dihedral %.2f-%.2f -> %.2f-%.2f deg, under 10: %lld -> %lld, "
+                  "under 20: %lld -> %lld (%.2f %%), over 160: %lld -> %lld; %lld vertices moved (%lld on "
+                  "interfaces), %lld flips\n",
+                  name, (long long)a->ncell, (long long)b->ncell, sa.amin, sa.amax, sb.amin, sb.amax,
+                  (long long)sa.under10, (long long)sb.under10, (long long)sa.under20, (long long)sb.under20,
+                  100.0 * (double)sb.under20 / (double)b->ncell, (long long)sa.over160, (long long)sb.over160,
+                  (long long)moved, (long long)moved_iface, (long long)b->stats.flips);
+    assert_true(sb.worst_sine >= sa.worst_sine - 1e-12);
+    assert_true(sb.under10 * 20 <= sa.under10 + 20);
+    if (max_share20 > 0) {
+        assert_true((double)sb.under20 <= max_share20 * (double)b->ncell);
+        assert_true(sb.over160 * 20 <= sa.over160 + 20);
+    } else {
+        /* Flat cells made on purpose (layers: long in x and y, short in z):
+         * in physical angles only the slivers among them must go. */
+        assert_true(sb.under20 * 3 <= sa.under20 * 2);
+    }
+    assert_true(b->stats.flips > 0 && moved > 0);
+    /* The report's raw and final angles are the ones the test computes. */
+    assert_true(fabs(b->stats.min_angle_raw - sa.amin) < 1e-6 && fabs(b->stats.max_angle_raw - sa.amax) < 1e-6);
+    assert_true(fabs(b->stats.min_angle - sb.amin) < 1e-6 && fabs(b->stats.max_angle - sb.amax) < 1e-6);
+}
+
+static void run(const char *name, int n, const double sp[3], double max_share20)
+{
+    int nz = (int)lround(n * sp[0] / sp[2]);
+    pair_run r;
+    make_pair(&r, name, n, n, nz, sp);
+    char label[96];
+    snprintf(label, sizeof label, "%s %dx%dx%d at %g,%g,%g", name, n, n, nz, sp[0], sp[1], sp[2]);
+    check_pair(label, &r, max_share20);
+    free_pair(&r);
+}
+
+static const double ISO[3] = {1, 1, 1}, ANISO[3] = {0.6, 0.6, 1.3};
+
+static void test_sphere_shells(void **state)
+{
+    (void)state;
+    run("sphere", 40, ISO, 0.0005);
+    run("sphere", 48, ANISO, 0.002);
+    run("shells", 48, ISO, 0.0005);
+    run("shells", 48, ANISO, 0.002);
+}
+
+static void test_touching_torus(void **state)
+{
+    (void)state;
+    run("touching", 44, ISO, 0.0005);
+    run("touching", 44, ANISO, 0.002);
+    run("torus", 48, ISO, 0.0005);
+    run("torus", 48, ANISO, 0.002);
+}
+
+static void test_layers_plate_blobs(void **state)
+{
+    (void)state;
+    run("layers", 48, ISO, 0);
+    run("layers", 48, ANISO, 0);
+    run("plate", 36, ISO, 0);
+    run("blobs", 56, ISO, 0.01);
+}
+
+static void test_phantom(void **state)
+{
+    (void)state;
+    run("phantom", 48, ISO, 0.005);
+    run("phantom", 56, ANISO, 0.012);
+}
+
+static void test_deterministic(void **state)
+{
+    (void)state;
+    pair_run r;
+    make_pair(&r, "phantom", 40, 40, 18, ANISO);
+    cog_mesh *again = mesh_with(&r, 1);
+    assert_int_equal(again->nvertex, r.opt->nvertex);
+    assert_int_equal(again->ncell, r.opt->ncell);
+    assert_memory_equal(again->xyz, r.opt->xyz, 3 * (size_t)again->nvertex * sizeof *again->xyz);
+    assert_memory_equal(again->cells, r.opt->cells, 4 * (size_t)again->ncell * sizeof *again->cells);
+    assert_memory_equal(again->cell_label, r.opt->cell_label, (size_t)again->ncell * sizeof *again->cell_label);
+    cog_mesh_free(again);
+    free_pair(&r);
+}
+
+int main(void)
+{
+    const struct CMUnitTest tests[] = {
+        cmocka_unit_test(test_sphere_shells),
+        cmocka_unit_test(test_touching_torus),
+        cmocka_unit_test(test_layers_plate_blobs),
+        cmocka_unit_test(test_phantom),
+        cmocka_unit_test(test_deterministic),
+    };
+    return cmocka_run_group_tests(tests, NULL, NULL);
+}
