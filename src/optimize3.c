@@ -46,6 +46,7 @@
 /* The target the report counts against: sin 15 degrees. */
 #define Q_TARGET 0.25881904510252074
 #define MAX_RING 8
+#define COG_CELL_UNSET ((cog_index)-3)
 /* Passes of flips then smoothing; each smoothing pass takes one step per
  * vertex, which measured cheaper than several steps in fewer passes. */
 #define PASSES 8
@@ -223,21 +224,35 @@ static bool has_vertex(const cog_index *v, cog_index w)
 }
 
 /* Neighbour links from the stars: the cell across the face opposite
- * vertex j is the other cell in the star of one face vertex that holds all
- * three. */
+ * vertex j is the other cell in the star of the face's vertex with the
+ * smallest star that holds all three; each pair is linked from both sides
+ * at once. */
 static void build_links(opt3 *o)
 {
+    for (size_t i = 0; i < 4 * (size_t)o->nc; i++)
+        o->cn[i] = COG_CELL_UNSET;
     for (cog_index c = 0; c < o->nc; c++) {
         const cog_index *v = o->cv + 4 * (size_t)c;
         for (int j = 0; j < 4; j++) {
-            cog_index a = v[(j + 1) & 3], b = v[(j + 2) & 3], d = v[(j + 3) & 3], found = COG_NONE;
+            if (o->cn[4 * (size_t)c + j] != COG_CELL_UNSET)
+                continue;
+            cog_index f[3] = {v[(j + 1) & 3], v[(j + 2) & 3], v[(j + 3) & 3]}, a = f[0], found = COG_NONE;
+            for (int i = 1; i < 3; i++)
+                if (o->vs_off[f[i] + 1] - o->vs_off[f[i]] < o->vs_off[a + 1] - o->vs_off[a])
+                    a = f[i];
             for (cog_index s = o->vs_off[a]; s < o->vs_off[a + 1] && found == COG_NONE; s++) {
                 cog_index e = o->vs[s];
                 const cog_index *w = o->cv + 4 * (size_t)e;
-                if (e != c && has_vertex(w, b) && has_vertex(w, d))
+                if (e != c && has_vertex(w, f[0]) && has_vertex(w, f[1]) && has_vertex(w, f[2]))
                     found = e;
             }
             o->cn[4 * (size_t)c + j] = found;
+            if (found != COG_NONE) {
+                const cog_index *w = o->cv + 4 * (size_t)found;
+                for (int k = 0; k < 4; k++)
+                    if (w[k] != f[0] && w[k] != f[1] && w[k] != f[2])
+                        o->cn[4 * (size_t)found + k] = c;
+            }
         }
     }
 }
@@ -964,27 +979,61 @@ static cog_status smooth_pass(opt3 *o, int64_t *changed)
 
 static void angle_range(const opt3 *o, double *amin, double *amax)
 {
-    /* Smallest and largest dihedral angle, from the sines and the sign of
-     * each angle's cosine. */
-    static const int E[6][4] = {{0, 1, 2, 3}, {0, 2, 1, 3}, {0, 3, 1, 2}, {1, 2, 0, 3}, {1, 3, 0, 2}, {2, 3, 0, 1}};
-    *amin = 180;
-    *amax = 0;
+    /* Smallest and largest dihedral angle: the largest and smallest cosine
+     * over all edges, from the faces' outward normals (the cosine of the
+     * dihedral angle at the edge two faces share is minus the cosine of
+     * the angle between their normals); two inverse cosines at the end. */
+    static const int F[4][3] = {{1, 2, 3}, {0, 3, 2}, {0, 1, 3}, {0, 2, 1}};
+    double cmax = -2, cmin = 2;
+    cog_index at_max = COG_NONE, at_min = COG_NONE;
     for (cog_index c = 0; c < o->nc; c++) {
         if (o->dead[c])
             continue;
         const cog_index *v = o->cv + 4 * (size_t)c;
+        double n[4][3];
+        for (int f = 0; f < 4; f++) {
+            double e1[3], e2[3];
+            sub(P(o, v[F[f][1]]), P(o, v[F[f][0]]), e1);
+            sub(P(o, v[F[f][2]]), P(o, v[F[f][0]]), e2);
+            cross(e1, e2, n[f]);
+            double l = sqrt(dot(n[f], n[f]));
+            for (int k = 0; k < 3; k++)
+                n[f][k] = l > 0 ? n[f][k] / l : 0;
+        }
+        for (int f = 0; f < 4; f++)
+            for (int g = f + 1; g < 4; g++) {
+                double cs = -dot(n[f], n[g]);
+                if (cs > cmax) {
+                    cmax = cs;
+                    at_max = c;
+                }
+                if (cs < cmin) {
+                    cmin = cs;
+                    at_min = c;
+                }
+            }
+    }
+    /* The two cells found, their angles accurately (an inverse cosine
+     * loses the small ones). */
+    *amin = 180;
+    *amax = 0;
+    cog_index which[2] = {at_max, at_min};
+    static const int E[6][4] = {{0, 1, 2, 3}, {0, 2, 1, 3}, {0, 3, 1, 2}, {1, 2, 0, 3}, {1, 3, 0, 2}, {2, 3, 0, 1}};
+    for (int w = 0; w < 2; w++) {
+        if (which[w] == COG_NONE)
+            continue;
+        const cog_index *v = o->cv + 4 * (size_t)which[w];
         for (int e = 0; e < 6; e++) {
-            const double *a = P(o, v[E[e][0]]), *b = P(o, v[E[e][1]]), *p = P(o, v[E[e][2]]), *q = P(o, v[E[e][3]]);
             double ab[3], ap[3], aq[3], n1[3], n2[3], t[3];
-            sub(b, a, ab);
-            sub(p, a, ap);
-            sub(q, a, aq);
+            sub(P(o, v[E[e][1]]), P(o, v[E[e][0]]), ab);
+            sub(P(o, v[E[e][2]]), P(o, v[E[e][0]]), ap);
+            sub(P(o, v[E[e][3]]), P(o, v[E[e][0]]), aq);
             cross(ab, ap, n1);
             cross(ab, aq, n2);
             cross(n1, n2, t);
             double ang = atan2(sqrt(dot(t, t)), dot(n1, n2)) * (180 / M_PI);
             *amin = min2(*amin, ang);
-            *amax = fmax(*amax, ang);
+            *amax = ang > *amax ? ang : *amax;
         }
     }
 }
