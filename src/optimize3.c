@@ -496,6 +496,23 @@ static cog_status replace_cells(opt3 *o, const cog_index *old, int nold, const c
 /* ------------------------------------------------------------------------ */
 /* Flips.                                                                   */
 
+/* True if (a, b, c, d), a permutation of the vertices of cell v (which is
+ * positive), is an even permutation of them: then it is positive too. */
+static bool even_order(const cog_index *v, cog_index a, cog_index b, cog_index c, cog_index d)
+{
+    cog_index p[4] = {a, b, c, d};
+    int idx[4];
+    for (int i = 0; i < 4; i++)
+        for (int k = 0; k < 4; k++)
+            if (v[k] == p[i])
+                idx[i] = k;
+    int inv = 0;
+    for (int i = 0; i < 4; i++)
+        for (int k = i + 1; k < 4; k++)
+            inv += idx[i] > idx[k];
+    return inv % 2 == 0;
+}
+
 /* The ring of cells around edge ab, starting at c, in the direction in
  * which (a, b, r_i, r_i+1) is positive. Returns its length, or 0 if the
  * ring is open (the edge lies on a boundary), changes label or is too long. */
@@ -511,7 +528,7 @@ static int edge_ring(const opt3 *o, cog_index c, cog_index a, cog_index b, cog_i
             else
                 w = v[i];
         }
-    if (cog_orient3d(P(o, a), P(o, b), P(o, u), P(o, w)) < 0) {
+    if (!even_order(v, a, b, u, w)) {
         cog_index t = u;
         u = w;
         w = t;
@@ -625,7 +642,7 @@ static cog_status flip23(opt3 *o, cog_index c, int j, bool *done)
     for (int i = 0; i < 4; i++)
         if (w[i] != f[0] && w[i] != f[1] && w[i] != f[2])
             q = w[i];
-    if (cog_orient3d(P(o, p), P(o, f[0]), P(o, f[1]), P(o, f[2])) < 0) {
+    if (!even_order(v, p, f[0], f[1], f[2])) {
         cog_index t = f[1];
         f[1] = f[2];
         f[2] = t;
