@@ -17,7 +17,9 @@
  * hull facet, to the circumcentre itself on the box plane (the plane
  * coordinate kept bit for bit). Where the circumcentre lies outside the
  * facet (an obtuse facet), the longest edge is split the same way at its
- * midpoint. A point is used only if it lies strictly inside the
+ * midpoint; failing that, the other edges' midpoints, the centroid and the
+ * lines from the encroaching apexes are tried (split_point). A point is
+ * used only if it lies strictly inside the
  * circumsphere of a cell on the facet (so the facet is destroyed: every
  * point added makes progress); otherwise the facet is left. Points go in
  * incrementally through the mesher's insertion (its frame and rounding),
@@ -320,14 +322,16 @@ static int box_constraints(const conform_state *s, const double *const *p, int n
  * (projected into those planes), for a hull facet the base itself unless
  * the boundary crosses the way from it to a facet vertex closer than len
  * (then that crossing: a point of the interface's curve on the box). */
-static bool place(conform_state *s, const double *const *p, int F, bool hull, const double base[3],
+static bool place(conform_state *s, const double *const *p, int F, bool hull, bool unbound, const double base[3],
                   const double nrm[3], double len, cog_index near, double x[3])
 {
     int dim = s->dim;
-    bool fix[3];
-    double at[3], x0[3];
+    bool fix[3] = {false, false, false};
+    double at[3] = {0, 0, 0}, x0[3];
     memcpy(x0, base, sizeof x0);
     int nfix = box_constraints(s, p, F, hull, base, len, fix, at);
+    if (unbound && nfix > 0)
+        return false;
     for (int d = 0; d < dim; d++)
         if (fix[d])
             x0[d] = at[d];
@@ -393,15 +397,40 @@ static bool place(conform_state *s, const double *const *p, int F, bool hull, co
     return true;
 }
 
+/* Is x a new point (not one of the facet's vertices) that destroys the
+ * facet? */
+static bool usable(const conform_state *s, cog_index c, cog_index nb, const double *const *p, double len,
+                   const double x[3])
+{
+    for (int i = 0; i < s->dim; i++) {
+        double d[3];
+        sub3(x, p[i], d);
+        if (s->dim == 2)
+            d[2] = 0;
+        if (!(dot3(d, d) > 1e-12 * len * len))
+            return false;
+    }
+    return kills(s, c, nb, x);
+}
+
 /* The point that splits the encroached facet opposite vertex j of c, into
- * x; false if none is found that destroys the facet. */
+ * x; false if none is found that destroys the facet. The candidates, in
+ * order: the boundary on the facet's normal line through its circumcentre
+ * (an obtuse facet: through the midpoint of its longest edge), held in the
+ * box planes the facet touches; the same without those planes; the same
+ * through the midpoints of the other edges and the centroid; the boundary
+ * on the line from the encroaching apex through the circumcentre. Every
+ * point of the open circumdisc of the facet lies inside both cells'
+ * circumspheres, so a boundary crossing near it destroys the facet; where
+ * the boundary bends or meets the box within the facet's size, the first
+ * candidates may miss that region and a later one hits it. */
 static bool split_point(conform_state *s, cog_index c, int j, double x[3])
 {
     const cog_octree *t = s->t;
     int dim = s->dim, F = dim;
     cog_index f[3];
     facet_vertices(s, c, j, f);
-    cog_index nb = links(s, c)[j] / s->K;
+    cog_index link = links(s, c)[j], nb = link / s->K;
     bool hull = !finite(s, nb);
     const double *p[3];
     for (int i = 0; i < F; i++)
@@ -409,18 +438,18 @@ static bool split_point(conform_state *s, cog_index c, int j, double x[3])
     const double *apex = t->node_xyz + 3 * (size_t)verts(s, c)[j];
 
     /* Unit normal towards the other side, and the facet's circumcentre. */
-    double nrm[3] = {0, 0, 0}, base[3], len;
+    double nrm[3] = {0, 0, 0}, centre[3], rc;
     double u[3], v[3], w[3];
     sub3(p[1], p[0], u);
-    bool use_centre = true;
+    bool inside = true;
     if (dim == 2) {
         u[2] = 0;
         nrm[0] = -u[1];
         nrm[1] = u[0];
         for (int k = 0; k < 3; k++)
-            base[k] = 0.5 * (p[0][k] + p[1][k]);
-        base[2] = 0;
-        len = 0.5 * sqrt(dot3(u, u));
+            centre[k] = 0.5 * (p[0][k] + p[1][k]);
+        centre[2] = 0;
+        rc = 0.5 * sqrt(dot3(u, u));
     } else {
         sub3(p[2], p[0], v);
         cross3(u, v, w);
@@ -433,17 +462,17 @@ static bool split_point(conform_state *s, cog_index c, int j, double x[3])
         cross3(X, w, o);
         for (int k = 0; k < 3; k++) {
             o[k] /= 2 * ww;
-            base[k] = p[0][k] + o[k];
+            centre[k] = p[0][k] + o[k];
             nrm[k] = w[k];
         }
-        len = sqrt(dot3(o, o));
+        rc = sqrt(dot3(o, o));
         /* Inside the facet (or on its border)? */
-        for (int e = 0; e < 3 && use_centre; e++) {
+        for (int e = 0; e < 3 && inside; e++) {
             double ea[3], eb[3], cr[3];
             sub3(p[(e + 1) % 3], p[e], ea);
-            sub3(base, p[e], eb);
+            sub3(centre, p[e], eb);
             cross3(ea, eb, cr);
-            use_centre = dot3(cr, w) >= 0;
+            inside = dot3(cr, w) >= 0;
         }
     }
     double nl = sqrt(dot3(nrm, nrm));
@@ -455,48 +484,84 @@ static bool split_point(conform_state *s, cog_index c, int j, double x[3])
         side[2] = 0;
     for (int k = 0; k < 3; k++)
         nrm[k] /= dot3(side, nrm) > 0 ? -nl : nl;
-
-    for (int attempt = 0; attempt < 2; attempt++) {
-        const double *on[3] = {p[0], p[1], p[2]};
-        int non = F;
-        if (!use_centre || attempt == 1) {
-            if (dim == 2)
+    if (dim == 2) {
+        for (int unbound = 0; unbound < 2; unbound++) {
+            if (place(s, p, F, hull, unbound, centre, nrm, rc, f[0], x) && (x[2] = 0, usable(s, c, nb, p, rc, x)))
+                return true;
+            if (hull)
                 break;
-            /* The longest edge, at its midpoint. */
-            int e = 0;
-            double best = -1;
-            for (int i = 0; i < 3; i++) {
-                double d[3];
-                sub3(p[(i + 1) % 3], p[i], d);
-                if (dot3(d, d) > best) {
-                    best = dot3(d, d);
-                    e = i;
-                }
-            }
-            for (int k = 0; k < 3; k++)
-                base[k] = 0.5 * (p[e][k] + p[(e + 1) % 3][k]);
-            len = 0.5 * sqrt(best);
-            on[0] = p[e];
-            on[1] = p[(e + 1) % 3];
-            non = 2;
         }
-        if (!place(s, on, non, hull, base, nrm, len, f[0], x))
-            continue;
-        if (dim == 2)
-            x[2] = 0;
-        bool fresh = true;
-        for (int i = 0; i < F && fresh; i++) {
-            double d[3];
-            sub3(x, p[i], d);
-            if (dim == 2)
-                d[2] = 0;
-            fresh = dot3(d, d) > 1e-12 * len * len;
-        }
-        if (fresh && kills(s, c, nb, x))
-            return true;
+        return false;
+    }
 
-        if (!use_centre)
-            break;
+    /* Edges by decreasing length: the longest first. */
+    int order[3] = {0, 1, 2};
+    double el[3];
+    for (int i = 0; i < 3; i++) {
+        double d[3];
+        sub3(p[(i + 1) % 3], p[i], d);
+        el[i] = dot3(d, d);
+    }
+    for (int a = 0; a < 3; a++)
+        for (int b = a + 1; b < 3; b++)
+            if (el[order[b]] > el[order[a]]) {
+                int tmp = order[a];
+                order[a] = order[b];
+                order[b] = tmp;
+            }
+    cog_index ap[2] = {verts(s, c)[j], finite(s, nb) ? verts(s, nb)[link % s->K] : COG_NONE};
+    /* A facet with a vertex on the box: only the first two candidates, held
+     * in its planes (the others put points a little off the box, beside the
+     * curve where the interface meets it). */
+    bool at_box = hull;
+    for (int i = 0; i < F; i++)
+        for (int d = 0; d < dim; d++)
+            at_box |= p[i][d] == t->lat.lo[d] || p[i][d] == t->lat.hi[d];
+    {
+        /* Lines: the normal, then those from the apexes (away from the box:
+         * near it, the points stay on the curve where the interface meets
+         * it, which the apex lines do not keep). */
+        for (int line = 0; line < 3; line++) {
+            if (line > 0 && (at_box || ap[line - 1] == COG_NONE))
+                continue;
+            bool unbound = line > 0;
+            /* Bases: the circumcentre (if inside), the edge midpoints, the
+             * centroid. */
+            for (int b = 0; b < (at_box ? 2 : 5); b++) {
+                const double *on[3] = {p[0], p[1], p[2]};
+                int non = 3;
+                double base[3], len = rc;
+                if (b == 0) {
+                    if (!inside)
+                        continue;
+                    memcpy(base, centre, sizeof base);
+                } else if (b <= 3) {
+                    int e = order[b - 1];
+                    for (int k = 0; k < 3; k++)
+                        base[k] = 0.5 * (p[e][k] + p[(e + 1) % 3][k]);
+                    len = 0.5 * sqrt(el[e]);
+                    on[0] = p[e];
+                    on[1] = p[(e + 1) % 3];
+                    non = 2;
+                } else {
+                    for (int k = 0; k < 3; k++)
+                        base[k] = (p[0][k] + p[1][k] + p[2][k]) / 3;
+                }
+                double dir[3];
+                memcpy(dir, nrm, sizeof dir);
+                if (line > 0) {
+                    /* From the apex through the base and as far beyond. */
+                    sub3(base, t->node_xyz + 3 * (size_t)ap[line - 1], dir);
+                    len = sqrt(dot3(dir, dir));
+                    if (!(len > 0))
+                        continue;
+                    for (int k = 0; k < 3; k++)
+                        dir[k] /= len;
+                }
+                if (place(s, on, non, hull, unbound, base, dir, len, f[0], x) && usable(s, c, nb, p, rc, x))
+                    return true;
+            }
+        }
     }
     return false;
 }

@@ -484,14 +484,14 @@ static const double aniso[3] = {0.6, 0.6, 1.3};
 static void test_sphere(void **state)
 {
     (void)state;
-    run("sphere", 48, NULL, 0.01, false, true);
-    run("sphere", 48, aniso, 0, false, true);
+    run("sphere", 48, NULL, 0.01, true, true);
+    run("sphere", 48, aniso, 0, true, true);
 }
 
 static void test_touching(void **state)
 {
     (void)state;
-    run("touching", 48, NULL, 0.01, false, true);
+    run("touching", 48, NULL, 0.01, true, true);
 }
 
 static void test_torus_plate(void **state)
@@ -500,6 +500,18 @@ static void test_torus_plate(void **state)
     /* Reached on these: every boundary facet Gabriel. */
     run("torus", 48, NULL, 0.01, true, true);
     run("plate", 40, NULL, 0, true, true);
+}
+
+/* Shells and blobs: every facet Gabriel; their volumes against the truth
+ * within what the voxels themselves miss of it (the core of the shells and
+ * the blobs are balls of a few voxels). The phantom at unit spacing: fewer
+ * facets encroached than without the stage, not yet none. */
+static void test_shells_blobs(void **state)
+{
+    (void)state;
+    run("shells", 48, NULL, 0.05, true, true);
+    run("blobs", 48, NULL, 0.08, true, true);
+    run("phantom", 48, NULL, 0, false, false);
 }
 
 static void test_layers_phantom(void **state)
@@ -551,7 +563,7 @@ int main(void)
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_checker),     cmocka_unit_test(test_sphere),
         cmocka_unit_test(test_touching),    cmocka_unit_test(test_torus_plate),
-        cmocka_unit_test(test_layers_phantom), cmocka_unit_test(test_profile_2d),
+        cmocka_unit_test(test_layers_phantom), cmocka_unit_test(test_profile_2d), cmocka_unit_test(test_shells_blobs),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }
