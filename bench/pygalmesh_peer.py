@@ -1,10 +1,13 @@
 #!/usr/bin/python3
 """The peer of bench/mesh.sh: CGAL Mesh_3 through Debian's python3-pygalmesh
-on the same label volume (raw uint8, x fastest) and spacing. Writes the
-tetrahedra in the dump format of `cogmesh-bench meshstats` and prints the
-meshing seconds (generate_from_array alone) as its last line.
+on the same label volume (raw uint8, x fastest) and spacing, with CGAL's
+default optimisers (perturb and exude, as generate_from_array has them).
+Writes the tetrahedra in the dump format of `cogmesh-bench meshstats` and
+prints the meshing seconds (generate_from_array alone) as its last line;
+with MESH_FILE (bench/quality.sh) it also writes the mesh as CGAL gives it,
+through meshio (.mesh: Medit, refs = labels), for bench/meshstats.py.
 
-usage: pygalmesh_peer.py RAW NX NY NZ SX SY SZ OUT CELL_SIZE FACET_SIZE FACET_DISTANCE
+usage: pygalmesh_peer.py RAW NX NY NZ SX SY SZ OUT CELL_SIZE FACET_SIZE FACET_DISTANCE [MESH_FILE]
 """
 import os
 import sys
@@ -14,6 +17,7 @@ import numpy as np
 import pygalmesh
 
 raw, nx, ny, nz, sx, sy, sz, out, cell, facet, distance = sys.argv[1:12]
+mesh_file = sys.argv[12] if len(sys.argv) > 12 else None
 nx, ny, nz = int(nx), int(ny), int(nz)
 vol = np.fromfile(raw, dtype=np.uint8).reshape((nz, ny, nx))
 vol = np.ascontiguousarray(vol.transpose(2, 1, 0))  # index [i, j, k]
@@ -42,6 +46,8 @@ with open(out, "wb") as f:
     points.tofile(f)
     tets.tofile(f)
     labels.tofile(f)
+if mesh_file:
+    mesh.write(mesh_file)
 lo, hi = points.min(axis=0), points.max(axis=0)
 print(f"bbox {lo} {hi}")
 print(f"seconds={seconds:.3f} tets={len(tets)}")
