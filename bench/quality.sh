@@ -125,15 +125,16 @@ for tag in ("default", "raw", "delaunay"):
     print(f"  {names[tag]} / CGAL: tets {f('tets'):.2f}, whole seconds {f('whole'):.2f}, meshing seconds "
           f"{f('mesh'):.2f}, min angle {f('min_angle'):.2f}, cells under 10 deg {f('under10'):.2f}, "
           f"Gabriel share {f('gabriel'):.2f}")
-# Label volume shares, optimised against raw, in percentage points.
-def shares(r):
-    v = {k[7:]: float(x) for k, x in r.items() if k.startswith("volume_")}
-    tot = sum(v.values())
-    return {k: 100 * x / tot for k, x in v.items()}
-a, b = shares(rows["default"]), shares(rows["raw"])
-drift = max(abs(a.get(k, 0) - b.get(k, 0)) for k in set(a) | set(b))
-print(f"  per-label volume share, optimised vs raw: largest difference {drift:.4f} percentage points "
-      f"over {len(set(a) | set(b))} labels")
-print(f"  labels meshed: cogmesh {len(a)}, CGAL {len(shares(c))}")
+# Each label's volume, optimised against raw, in percent of the raw volume
+# (the optimiser's bound is 0.05).
+def volumes(r):
+    return {k[7:]: float(x) for k, x in r.items() if k.startswith("volume_")}
+a, b = volumes(rows["default"]), volumes(rows["raw"])
+drift = max(abs(a.get(k, 0) - x) / x * 100 for k, x in b.items())
+print(f"  label volumes, cogmesh default vs --no-optimize: largest change {drift:.4f} % of the label's volume "
+      f"over {len(b)} labels")
+print(f"  labels in the output: cogmesh {len(a)}, CGAL {len(volumes(c))}; volumes cogmesh "
+      + " ".join(f"{k}:{x:.0f}" for k, x in a.items()) + " | CGAL "
+      + " ".join(f"{k}:{x:.0f}" for k, x in volumes(c).items()))
 EOF
 done
