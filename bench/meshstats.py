@@ -40,6 +40,7 @@ geometric predicates", 1997); what the bound cannot decide is counted as
 undecided, not guessed.
 
 usage: meshstats.py MESH [--label-array NAME]
+       meshstats.py --self-test    (closed-form cases; exit 1 if one fails)
 """
 import sys
 
@@ -164,8 +165,55 @@ _p = np.array([[1, 1, 1], [1, -1, -1], [-1, 1, -1], [-1, -1, 1], [0, 0, 0.1]], d
 INSIDE_SIGN = float(np.sign(insphere(_p, np.array([[0, 1, 2, 3]]), _p[4])[0][0]))
 
 
+def self_test():
+    """Closed-form answers: the regular tetrahedron (every dihedral
+    arccos 1/3, Gabriel, volume 8/3), the cube cut into the six Kuhn
+    tetrahedra (dihedrals 45, 60 and 90; every facet right-angled and
+    Gabriel; all 8 corners cospherical, so every interior facet undecided)
+    and two cells whose shared facet is not locally Delaunay."""
+    import itertools
+    import os
+    import tempfile
+    cube = np.array([[i, j, k] for k in (0, 1) for j in (0, 1) for i in (0, 1)], dtype=np.float64)
+    kuhn = []
+    for perm in itertools.permutations(range(3)):
+        v, s = [0, 0, 0], [0]
+        for a in perm:
+            v[a] = 1
+            s.append(v[0] + 2 * v[1] + 4 * v[2])
+        a, b, c, d = cube[s]
+        if np.linalg.det(np.array([b - a, c - a, d - a])) < 0:
+            s[2], s[3] = s[3], s[2]
+        kuhn.append(s)
+    cases = [
+        (np.array([[1, 1, 1], [1, -1, -1], [-1, 1, -1], [-1, -1, 1]], dtype=np.float64), [[0, 1, 2, 3]], [7],
+         {"tets": "1", "min_angle": "70.529", "max_angle": "70.529", "gabriel": "100.000", "volume_7": "2.66667",
+          "boundary_facets": "4", "interior_facets": "0"}),
+        (cube, kuhn, [1] * 6,
+         {"min_angle": "45.000", "max_angle": "90.000", "boundary_facets": "12", "gabriel": "100.000",
+          "interior_facets": "6", "non_delaunay": "0", "delaunay_undecided": "6", "volume_1": "1", "inverted": "0"}),
+        (np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0], [0, 0, 1], [.6, .6, .6]]), [[0, 1, 2, 3], [4, 1, 3, 2]], [1, 1],
+         {"interior_facets": "1", "non_delaunay": "1", "delaunay_undecided": "0", "volume_1": "0.3"}),
+    ]
+    failed = 0
+    with tempfile.TemporaryDirectory() as d:
+        for i, (pts, cells, labels, want) in enumerate(cases):
+            path = os.path.join(d, f"case{i}.vtu")
+            meshio.write(path, meshio.Mesh(pts, [("tetra", np.array(cells))],
+                                           cell_data={"label": [np.array(labels)]}))
+            got = figures(*read(path, None))
+            for k, v in want.items():
+                if str(got[k]) != v:
+                    print(f"meshstats.py self-test: case {i}: {k}={got[k]}, expected {v}", file=sys.stderr)
+                    failed += 1
+    print("meshstats.py self-test:", "failed" if failed else "passed")
+    return 1 if failed else 0
+
+
 def main():
     args = sys.argv[1:]
+    if args == ["--self-test"]:
+        sys.exit(self_test())
     label_array = None
     if "--label-array" in args:
         i = args.index("--label-array")
@@ -173,7 +221,11 @@ def main():
         del args[i:i + 2]
     if len(args) != 1:
         die("usage: meshstats.py MESH [--label-array NAME]")
-    p, t, lab = read(args[0], label_array)
+    out = figures(*read(args[0], label_array))
+    print(" ".join(f"{k}={v}" for k, v in out.items()))
+
+
+def figures(p, t, lab):
     p0, p1, p2, p3 = (p[t[:, i]] for i in range(4))
     vol = det3(p1 - p0, p2 - p0, p3 - p0) / 6
     # The file's orientation convention is the tool's; the checker takes the
@@ -205,7 +257,7 @@ def main():
     out["nonmanifold"] = nonmanifold
     for L in np.unique(lab):
         out[f"volume_{L}"] = f"{vol[lab == L].sum():.6g}"
-    print(" ".join(f"{k}={v}" for k, v in out.items()))
+    return out
 
 
 if __name__ == "__main__":

@@ -37,6 +37,8 @@ here=$(cd "$(dirname "$0")" && pwd)
 for x in cogmesh cogmesh-synth; do
   [ -x "$build/$x" ] || { echo "quality.sh: $build/$x not found: build first (see README.md) or name the build folder" >&2; exit 2; }
 done
+# The checker on closed-form cases first, so that its figures can be trusted.
+"$py" "$here/meshstats.py" --self-test || exit 1
 if "$build/cogmesh-synth" --list | grep -q '^abdomen '; then
   cases="$cases abdomen-ct,abdomen,128,128,59,0.6,0.6,1.3,1.5,10,2.1,1.2,0.3"
 fi
