@@ -43,6 +43,10 @@
  * they gain, lower ones leave more cells under 20 degrees. */
 #define Q_WORK 0.42261826174069944
 #define Q_SMOOTH 0.34202014332566871
+/* Surface flips only for true slivers (under 5 degrees): measured, a
+ * wider use trades the interface's shape for little and spends the
+ * volume budget that sliding needs. */
+#define Q_SURFACE_FLIP 0.087155742747658166
 /* The target the report counts against: sin 15 degrees. */
 #define Q_TARGET 0.25881904510252074
 #define MAX_RING 8
@@ -261,20 +265,22 @@ static void build_links(opt3 *o)
 /* Vertex kinds, from the boundary facets (which the optimiser never
  * changes: every label change and every box face is one).                  */
 
-static cog_status classify_vertices(opt3 *o)
+/* Vertex -> boundary facets, anew (the facets' count never changes, their
+ * vertices do where a surface flip moves an interface edge). */
+static cog_status build_vertex_facets(opt3 *o)
 {
     cog_mesh *m = o->m;
     cog_status st = COG_OK;
     size_t nv = (size_t)o->nv;
-    o->vkind = cog_alloc_array(o->ctx, nv, 1, true, "optimiser vertices", &st);
-    o->vfix = o->vkind ? cog_alloc_array(o->ctx, nv, 1, true, "optimiser vertices", &st) : NULL;
-    o->vla = o->vfix ? cog_alloc_array(o->ctx, nv, sizeof *o->vla, false, "optimiser vertices", &st) : NULL;
-    o->vlb = o->vla ? cog_alloc_array(o->ctx, nv, sizeof *o->vlb, false, "optimiser vertices", &st) : NULL;
-    o->vf_off = o->vlb ? cog_alloc_array(o->ctx, nv + 1, sizeof *o->vf_off, true, "optimiser vertices", &st) : NULL;
-    o->vf = o->vf_off ? cog_alloc_array(o->ctx, 3 * (size_t)m->nfacet + 1, sizeof *o->vf, false, "optimiser vertices", &st)
-                      : NULL;
-    if (!o->vf)
-        return st;
+    if (!o->vf_off) {
+        o->vf_off = cog_alloc_array(o->ctx, nv + 1, sizeof *o->vf_off, false, "optimiser vertices", &st);
+        o->vf = o->vf_off ? cog_alloc_array(o->ctx, 3 * (size_t)m->nfacet + 1, sizeof *o->vf, false,
+                                            "optimiser vertices", &st)
+                          : NULL;
+        if (!o->vf)
+            return st;
+    }
+    memset(o->vf_off, 0, (nv + 1) * sizeof *o->vf_off);
     for (cog_index f = 0; f < m->nfacet; f++)
         for (int i = 0; i < 3; i++)
             o->vf_off[m->facets[3 * (size_t)f + i] + 1]++;
@@ -288,6 +294,20 @@ static cog_status classify_vertices(opt3 *o)
         for (int i = 0; i < 3; i++)
             o->vf[fill[m->facets[3 * (size_t)f + i]]++] = f;
     free(fill);
+    return COG_OK;
+}
+
+static cog_status classify_vertices(opt3 *o)
+{
+    cog_mesh *m = o->m;
+    cog_status st = COG_OK;
+    size_t nv = (size_t)o->nv;
+    o->vkind = cog_alloc_array(o->ctx, nv, 1, true, "optimiser vertices", &st);
+    o->vfix = o->vkind ? cog_alloc_array(o->ctx, nv, 1, true, "optimiser vertices", &st) : NULL;
+    o->vla = o->vfix ? cog_alloc_array(o->ctx, nv, sizeof *o->vla, false, "optimiser vertices", &st) : NULL;
+    o->vlb = o->vla ? cog_alloc_array(o->ctx, nv, sizeof *o->vlb, false, "optimiser vertices", &st) : NULL;
+    if (!o->vlb || (st = build_vertex_facets(o)) != COG_OK)
+        return st;
 
     const double *lo = o->g->lo, *hi = o->g->hi;
     for (size_t v = 0; v < nv; v++) {
@@ -667,6 +687,133 @@ static cog_status flip23(opt3 *o, cog_index c, int j, bool *done)
         o->flips++;
     }
     return st;
+}
+
+/* The boundary facet with vertices a, b, c, or COG_NONE. */
+static cog_index facet_of(const opt3 *o, cog_index a, cog_index b, cog_index c)
+{
+    const cog_index *F = o->m->facets;
+    for (cog_index s = o->vf_off[a]; s < o->vf_off[a + 1]; s++) {
+        const cog_index *t = F + 3 * (size_t)o->vf[s];
+        if ((t[0] == b || t[1] == b || t[2] == b) && (t[0] == c || t[1] == c || t[2] == c))
+            return o->vf[s];
+    }
+    return COG_NONE;
+}
+
+static bool interface_edge(const opt3 *o, cog_index a, cog_index b)
+{
+    const cog_index *F = o->m->facets;
+    for (cog_index s = o->vf_off[a]; s < o->vf_off[a + 1]; s++) {
+        const cog_index *t = F + 3 * (size_t)o->vf[s];
+        if (t[0] == b || t[1] == b || t[2] == b)
+            return true;
+    }
+    return false;
+}
+
+/* Writes the face of cell c opposite its vertex j into facet f, oriented
+ * outward from c, with labels (inside, beyond). */
+static void set_facet(opt3 *o, cog_index f, cog_index c, int j, int32_t inside, int32_t beyond)
+{
+    static const int F3[4][3] = {{1, 2, 3}, {0, 3, 2}, {0, 1, 3}, {0, 2, 1}};
+    cog_mesh *m = o->m;
+    for (int i = 0; i < 3; i++)
+        m->facets[3 * (size_t)f + i] = o->cv[4 * (size_t)c + F3[j][i]];
+    m->facet_labels[2 * (size_t)f] = inside;
+    m->facet_labels[2 * (size_t)f + 1] = beyond;
+}
+
+static double cell_volume(const opt3 *o, cog_index c);
+static int32_t label_index(const cog_mesh *m, int32_t label);
+
+/* Surface flips: a flat cell lying on the interface to the unmeshed
+ * background by two of its faces (all four vertices on that interface) is
+ * dropped, and its two other faces become the interface: the 2-2 flip of
+ * the interface's edge; the vertices stay where they are, on the
+ * classification boundary. Taken where the new interface edge is not one
+ * already (the surface stays a manifold) and the volume lost stays within
+ * the label's drift budget. (Handing such a cell to a meshed label beyond
+ * measured worse: the sliver stays, only in the other label.) One flip per
+ * vertex in a pass; the vertex-facet lists are rebuilt after it. */
+static cog_status surface_flip_pass(opt3 *o, int64_t *changed)
+{
+    *changed = 0;
+    cog_mesh *m = o->m;
+    uint8_t *used = calloc((size_t)o->nv, 1);
+    if (!used)
+        return cog_fail(o->ctx, COG_ERR_NOMEM, "optimiser: out of memory for the surface flips");
+    cog_index end = o->nc;
+    for (cog_index c = 0; c < end; c++) {
+        if (o->dead[c] || o->cq[c] >= Q_SURFACE_FLIP)
+            continue;
+        const cog_index *v = o->cv + 4 * (size_t)c;
+        bool ok = true;
+        for (int i = 0; i < 4 && ok; i++)
+            ok = o->vkind[v[i]] == V_SURFACE && !o->vfix[v[i]] && !used[v[i]] && o->vla[v[i]] == o->vla[v[0]] &&
+                 o->vlb[v[i]] == o->vlb[v[0]];
+        if (!ok)
+            continue;
+        int32_t L = o->lab[c], M = L == o->vla[v[0]] ? o->vlb[v[0]] : o->vla[v[0]];
+        /* Faces on the interface (j: the face opposite v[j]) and the others. */
+        int on[4], non = 0, off[4], noff = 0;
+        cog_index fid[4];
+        for (int j = 0; j < 4; j++) {
+            cog_index n = o->cn[4 * (size_t)c + j];
+            fid[j] = facet_of(o, v[(j + 1) & 3], v[(j + 2) & 3], v[(j + 3) & 3]);
+            if (fid[j] != COG_NONE && m->facet_labels[2 * (size_t)fid[j] + 1] != COG_LABEL_OUTSIDE)
+                on[non++] = j;
+            else if (fid[j] != COG_NONE)
+                ok = false;
+            else if (n != COG_NONE && o->lab[n] == L)
+                off[noff++] = j;
+        }
+        if (!ok || non != 2 || noff != 2)
+            continue;
+        /* The two faces on the interface share the edge v[off0] v[off1];
+         * the new interface edge is v[on0] v[on1]. */
+        cog_index p = v[on[0]], q = v[on[1]];
+        if (interface_edge(o, p, q))
+            continue;
+        if (label_index(m, M) >= 0)
+            continue;
+        int32_t iL = label_index(m, L);
+        double vol = cell_volume(o, c);
+        if (iL >= 0 && fabs(o->drift[iL] - vol) > VOLUME_DRIFT * m->label_volume[iL] &&
+            fabs(o->drift[iL] - vol) >= fabs(o->drift[iL]))
+            continue;
+        int32_t beyond = m->facet_labels[2 * (size_t)fid[on[0]]] == L ? m->facet_labels[2 * (size_t)fid[on[0]] + 1]
+                                                                       : m->facet_labels[2 * (size_t)fid[on[0]]];
+        cog_index n3 = o->cn[4 * (size_t)c + off[0]], n4 = o->cn[4 * (size_t)c + off[1]];
+        int32_t face0 = m->facet_face[fid[on[0]]], face1 = m->facet_face[fid[on[1]]];
+        /* The old facets' slots take the new ones. */
+        cog_index nf[2] = {n3, n4};
+        for (int k = 0; k < 2; k++) {
+            cog_index f = fid[on[k]], n = nf[k];
+            int jn = -1;
+            for (int jj = 0; jj < 4; jj++)
+                if (o->cn[4 * (size_t)n + jj] == c)
+                    jn = jj;
+            set_facet(o, f, n, jn, L, beyond);
+            m->facet_face[f] = k == 0 ? face0 : face1;
+        }
+        for (int k = 0; k < 2; k++) {
+            cog_index n = nf[k];
+            for (int jj = 0; jj < 4; jj++)
+                if (o->cn[4 * (size_t)n + jj] == c)
+                    o->cn[4 * (size_t)n + jj] = COG_NONE;
+        }
+        o->dead[c] = 1;
+        o->freelist[o->nfree++] = c;
+        if (iL >= 0)
+            o->drift[iL] -= vol;
+        for (int i = 0; i < 4; i++)
+            used[v[i]] = 1;
+        (*changed)++;
+        o->flips++;
+    }
+    free(used);
+    return *changed ? build_vertex_facets(o) : COG_OK;
 }
 
 static cog_status flip_pass(opt3 *o, int64_t *changed)
@@ -1154,8 +1301,10 @@ cog_status cog_optimize3(cog_context *ctx, const cog_geometry *g, const cog_mesh
     for (int pass = 0; pass < PASSES; pass++) {
         int64_t nf = 0, ns = 0;
         o.pass = pass;
-        if ((st = flip_pass(&o, &nf)) != COG_OK)
+        int64_t nsf = 0;
+        if ((st = surface_flip_pass(&o, &nsf)) != COG_OK || (st = flip_pass(&o, &nf)) != COG_OK)
             goto done;
+        nf += nsf;
         if ((st = smooth_pass(&o, &ns)) != COG_OK)
             goto done;
         if (nf + ns == 0)

@@ -170,6 +170,36 @@ static int64_t *facet_records(const cog_mesh *m)
     return r;
 }
 
+/* Per vertex, a hash of the set of label pairs of its interface facets. */
+static int64_t *vertex_pairs(const cog_mesh *m)
+{
+    int64_t *k = calloc((size_t)m->nvertex, sizeof *k);
+    int64_t *seen = calloc((size_t)m->nvertex * 4, sizeof *seen);
+    assert_true(k && seen);
+    for (cog_index f = 0; f < m->nfacet; f++) {
+        int32_t la = m->facet_labels[2 * f], lb = m->facet_labels[2 * f + 1];
+        if (lb == COG_LABEL_OUTSIDE)
+            continue;
+        int64_t pair = (int64_t)(la < lb ? la : lb) * 1000003 + (la < lb ? lb : la) + 1;
+        for (int i = 0; i < 3; i++) {
+            cog_index v = m->facets[3 * f + i];
+            bool dup = false;
+            for (int j = 0; j < 4; j++)
+                dup |= seen[4 * v + j] == pair;
+            if (dup)
+                continue;
+            for (int j = 0; j < 4; j++)
+                if (seen[4 * v + j] == 0) {
+                    seen[4 * v + j] = pair;
+                    break;
+                }
+            k[v] += pair * pair;
+        }
+    }
+    free(seen);
+    return k;
+}
+
 static bool on_classification_boundary(const cog_geometry *g, const double *x, double eps)
 {
     /* Some pair of points within eps of x lies in different regions. */
@@ -197,13 +227,27 @@ static void check_pair(const char *name, const pair_run *r, double max_share20)
     if (problem)
         fail_msg("%s: optimised mesh not conforming: %s", name, problem);
 
-    /* Same vertices, same boundary triangles. */
+    /* Same vertices, as many boundary triangles (a surface flip trades two
+     * for two), each vertex on the same label pairs' facets as before, and
+     * the box facets untouched. */
     assert_int_equal(a->nvertex, b->nvertex);
     assert_int_equal(a->nfacet, b->nfacet);
     int64_t *fa = facet_records(a), *fb = facet_records(b);
-    assert_memory_equal(fa, fb, 5 * (size_t)a->nfacet * sizeof *fa);
+    int64_t ha = 0, hb = 0;
+    for (cog_index f = 0; f < a->nfacet; f++) {
+        if (fa[5 * f + 4] == COG_LABEL_OUTSIDE)
+            memcpy(fa + 5 * ha++, fa + 5 * f, 5 * sizeof *fa);
+        if (fb[5 * f + 4] == COG_LABEL_OUTSIDE)
+            memcpy(fb + 5 * hb++, fb + 5 * f, 5 * sizeof *fb);
+    }
+    assert_int_equal(ha, hb);
+    assert_memory_equal(fa, fb, 5 * (size_t)ha * sizeof *fa);
     free(fa);
     free(fb);
+    int64_t *ka = vertex_pairs(a), *kb = vertex_pairs(b);
+    assert_memory_equal(ka, kb, (size_t)a->nvertex * sizeof *ka);
+    free(ka);
+    free(kb);
 
     /* Which vertices may move: per vertex, the label pairs of its facets
      * and the box planes it lies on. */
