@@ -196,7 +196,7 @@ static cog_status dt_start(cog_context *ctx, dt_any *dt, size_t reserve)
 }
 
 /* Sizes of the lattice from the options. */
-static void resolve_sizes(const cog_geometry *g, const cog_mesh_options *o, double hb[3], double *size)
+void cog_mesh_sizes(const cog_geometry *g, const cog_mesh_options *o, double hb[3], double *size)
 {
     double ext = 0;
     for (int d = 0; d < g->dim; d++)
@@ -1341,7 +1341,7 @@ cog_status cog_mesh_generate(cog_context *ctx, const cog_geometry *g, const cog_
     int32_t *labels = NULL;
 
     double hb[3], size;
-    resolve_sizes(g, opt, hb, &size);
+    cog_mesh_sizes(g, opt, hb, &size);
     cog_lattice lat;
     if ((st = cog_lattice_init(ctx, &lat, g, hb, size)) != COG_OK)
         goto done;

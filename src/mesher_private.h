@@ -174,4 +174,8 @@ typedef struct cog_shift_stats {
 } cog_shift_stats;
 cog_status cog_shift(cog_context *ctx, cog_octree *t, cog_shift_stats *st);
 
+/* The per-axis interface sizes hb (equal with the isotropic switch) and the
+ * maximal edge length the options give for geometry g (mesher.c). */
+void cog_mesh_sizes(const cog_geometry *g, const cog_mesh_options *o, double hb[3], double *size);
+
 #endif

@@ -8,8 +8,8 @@
  * triangular mesh generation", CGTA 22, 2002): the interfaces (segments
  * between cells of different labels) and the box sides are the
  * constraints. Lawson flips that never cross a segment first make the mesh
- * the constrained Delaunay triangulation in physical coordinates (the
- * pipeline's is Delaunay in lattice units). Then every triangle whose
+ * the constrained Delaunay triangulation in the metric the cells are judged
+ * in (the pipeline's is Delaunay in lattice units). Then every triangle whose
  * smallest angle is under the target gets its circumcentre inserted, unless
  * the circumcentre lies beyond a segment or encroaches one (lies inside its
  * diametral circle): that segment is split instead. A box segment is split
@@ -19,6 +19,13 @@
  * on the boundary (Schmelzer's face call, §3.3); a split whose point would
  * leave the two triangles beside the segment is refused. After each
  * insertion Lawson flips restore the constrained Delaunay property.
+ *
+ * Anisotropy made on purpose is kept (DESIGN: a cell 8 long and 1 high in
+ * an octree of such cells is well shaped): every test (angles, circles,
+ * circumcentres, encroachment, flips) is made in the local metric of the
+ * octree sizes, an axis scaling per cell, in which Delaunay refinement is
+ * the plain one of the scaled points. With equal per-axis interface sizes
+ * the metric is the physical one (see stretch_of).
  *
  * Ruppert's algorithm does not terminate near small input angles; here
  * those are where interfaces meet each other or the box at a junction. A
@@ -36,6 +43,7 @@
  * with the exact orientation predicate. Deterministic: triangles are
  * visited in a fixed order, new cells are appended.
  */
+#include "mesher_private.h"
 #include "optimize_private.h"
 #include "predicates_private.h"
 
@@ -49,6 +57,8 @@
 #define TARGET_DEG 25.3
 /* Insertions allowed per vertex of the input mesh. */
 #define BUDGET_PER_VERTEX 4
+/* Flips allowed per cell (a guard: Lawson's flips in a varying metric). */
+#define FLIPS_PER_CELL 64
 
 typedef struct tri2 {
     cog_context *ctx;
@@ -71,7 +81,10 @@ typedef struct tri2 {
     cog_index *stack; /* half-edges to test for a flip */
     size_t ns, cap_s;
     double cos_target, tan_half_target;
-    int64_t flips, inserted;
+    int64_t flips, inserted, flip_cap;
+    /* The metric (see stretch): without one, every stretch is 1. */
+    bool aniso;
+    double lr_lo, lr_hi; /* bounds of log2 of a stretch */
 } tri2;
 
 typedef struct half {
@@ -228,16 +241,63 @@ static cog_status new_tris(tri2 *s, int k, cog_index *first)
     return COG_OK;
 }
 
+/* ---- the metric --------------------------------------------------------------- */
+
+/* A cell is judged in the coordinates (x / hx, y / hy) of the octree sizes
+ * hx, hy where it lies, or, up to a common factor that changes no angle and
+ * no circle test, in (x, r y) with the stretch r = hx / hy. Orientation is
+ * the same in every such scaling, so the exact predicates still work on the
+ * physical coordinates.
+ *
+ * The mesh no longer carries the octree, but its cells are the octree's
+ * rectangles cut in two, or fans of them at hanging nodes, whose bounding
+ * boxes are the octree cells there: hx, hy are the extents of the bounding
+ * box of the cell (of the quadrilateral, for a flip). So that no axis-thin
+ * sliver can pass for a rectangle, the stretch is kept between 1 and the
+ * ratio rho of the per-axis interface sizes: the anisotropy asked for
+ * through them (oblong pixels) is respected, up to the finest cells' shape
+ * hb_x by hb_y, and where the sizes are equal (square pixels, the isotropic
+ * switch) the metric is the physical one and plain angles are judged. Near
+ * interfaces, where the octree is at its finest and cells hb_x by hb_y or
+ * longer, this is the octree's metric; a cell thin across the diagonal of
+ * its box stays thin in it. */
+static double stretch_of(const tri2 *s, const cog_index *v, int n)
+{
+    if (!s->aniso)
+        return 1;
+    double lo[2] = {INFINITY, INFINITY}, hi[2] = {-INFINITY, -INFINITY};
+    for (int i = 0; i < n; i++)
+        for (int d = 0; d < 2; d++) {
+            lo[d] = fmin(lo[d], P(s, v[i])[d]);
+            hi[d] = fmax(hi[d], P(s, v[i])[d]);
+        }
+    double l = log2((hi[0] - lo[0]) / (hi[1] - lo[1]));
+    if (isnan(l))
+        l = 0;
+    return exp2(fmin(s->lr_hi, fmax(s->lr_lo, l)));
+}
+
+static inline double stretch(const tri2 *s, cog_index t)
+{
+    return stretch_of(s, s->tv + 3 * (size_t)t, 3);
+}
+
+static inline void scaled(const double *p, double r, double q[2])
+{
+    q[0] = p[0];
+    q[1] = p[1] * r;
+}
+
 /* ---- quality ---------------------------------------------------------------- */
 
 /* Cosine of the smallest angle (the one opposite the shortest edge) and
- * its corner. Degenerate triangles give 1. */
-static double min_angle_cos(const tri2 *s, cog_index t, int *corner)
+ * its corner, in the metric of stretch r. Degenerate triangles give 1. */
+static double min_angle_cos(const tri2 *s, cog_index t, double r, int *corner)
 {
     double l2[3];
     for (int i = 0; i < 3; i++) {
         const double *p = P(s, V(s, t, i + 1)), *q = P(s, V(s, t, i + 2));
-        double dx = q[0] - p[0], dy = q[1] - p[1];
+        double dx = q[0] - p[0], dy = (q[1] - p[1]) * r;
         l2[i] = dx * dx + dy * dy;
     }
     int i = 0;
@@ -275,7 +335,7 @@ static double max_angle_cos(const tri2 *s, cog_index t)
 static bool bad(const tri2 *s, cog_index t)
 {
     int corner;
-    return min_angle_cos(s, t, &corner) > s->cos_target;
+    return min_angle_cos(s, t, stretch(s, t), &corner) > s->cos_target;
 }
 
 /* Bad, and its small angle does not lie between two segments (an input
@@ -283,7 +343,7 @@ static bool bad(const tri2 *s, cog_index t)
 static bool refinable(const tri2 *s, cog_index t)
 {
     int i;
-    if (min_angle_cos(s, t, &i) <= s->cos_target)
+    if (min_angle_cos(s, t, stretch(s, t), &i) <= s->cos_target)
         return false;
     return !(constrained(s, 3 * t + (i + 1) % 3) && constrained(s, 3 * t + (i + 2) % 3));
 }
@@ -320,6 +380,19 @@ static bool surely_inside(const double *a, const double *b, const double *c, con
     return det > 2.5e-15 * perm;
 }
 
+/* The same in the metric of stretch r. */
+static bool surely_inside_in(const double *a, const double *b, const double *c, const double *d, double r)
+{
+    if (r == 1)
+        return surely_inside(a, b, c, d);
+    double as[2], bs[2], cs[2], ds[2];
+    scaled(a, r, as);
+    scaled(b, r, bs);
+    scaled(c, r, cs);
+    scaled(d, r, ds);
+    return surely_inside(as, bs, cs, ds);
+}
+
 static cog_status push_edge(tri2 *s, cog_index h)
 {
     cog_status st = cog_grow(s->ctx, (void **)&s->stack, &s->cap_s, s->ns + 1, sizeof *s->stack, "optimiser stack");
@@ -348,7 +421,12 @@ static void flip(tri2 *s, cog_index h)
 }
 
 /* Lawson's flips on the stacked half-edges until every tested edge that is
- * no segment is locally Delaunay; changed cells are queued if bad. */
+ * no segment is locally Delaunay; changed cells are queued if bad. An edge
+ * is tested in the metric of its quadrilateral (from the bounding box of
+ * its four vertices), which both diagonals share, so a flip is never undone
+ * by the test of the edge it made. In a metric that varies from cell to
+ * cell Lawson's flips need not end, hence the cap (far from reached on the
+ * meshes measured). */
 static cog_status legalize(tri2 *s)
 {
     cog_status st;
@@ -356,11 +434,17 @@ static cog_status legalize(tri2 *s)
         cog_index h = s->stack[--s->ns];
         if (constrained(s, h))
             continue;
+        if (s->flips >= s->flip_cap) {
+            s->ns = 0;
+            break;
+        }
         cog_index t = h / 3, k = s->tn[h], u = k / 3;
         cog_index d = V(s, u, k % 3);
-        if (!surely_inside(P(s, V(s, t, 0)), P(s, V(s, t, 1)), P(s, V(s, t, 2)), P(s, d)))
-            continue;
         cog_index a = V(s, t, h % 3), b = V(s, t, h % 3 + 1), c = V(s, t, h % 3 + 2);
+        cog_index quad[4] = {a, b, c, d};
+        double r = stretch_of(s, quad, 4);
+        if (!surely_inside_in(P(s, V(s, t, 0)), P(s, V(s, t, 1)), P(s, V(s, t, 2)), P(s, d), r))
+            continue;
         if (orient(s, a, b, P(s, d)) <= 0 || orient(s, a, d, P(s, c)) <= 0)
             continue;
         flip(s, h);
@@ -528,8 +612,9 @@ static cog_status split_segment(tri2 *s, cog_index h, int *done)
 
 /* Segments that the point x encroaches (strictly inside their diametral
  * circle) on the border of its Delaunay cavity, searched from cell w
- * across edges that are no segment. Returns a half-edge, or COG_NONE. */
-static cog_index encroached(tri2 *s, cog_index w, const double x[2], cog_index *seen, size_t cap)
+ * across edges that are no segment, all in the metric of stretch r.
+ * Returns a half-edge, or COG_NONE. */
+static cog_index encroached(tri2 *s, cog_index w, const double x[2], double r, cog_index *seen, size_t cap)
 {
     size_t n = 0, head = 0;
     seen[n++] = w;
@@ -541,14 +626,14 @@ static cog_index encroached(tri2 *s, cog_index w, const double x[2], cog_index *
             cog_index h = 3 * t + e;
             if (constrained(s, h)) {
                 const double *p = P(s, V(s, t, e + 1)), *q = P(s, V(s, t, e + 2));
-                if ((p[0] - x[0]) * (q[0] - x[0]) + (p[1] - x[1]) * (q[1] - x[1]) < 0)
+                if ((p[0] - x[0]) * (q[0] - x[0]) + (p[1] - x[1]) * (q[1] - x[1]) * (r * r) < 0)
                     hit = h;
                 continue;
             }
             cog_index u = s->tn[h] / 3;
             if (s->inq[u] & 2 || n == cap)
                 continue;
-            if (surely_inside(P(s, V(s, u, 0)), P(s, V(s, u, 1)), P(s, V(s, u, 2)), x)) {
+            if (surely_inside_in(P(s, V(s, u, 0)), P(s, V(s, u, 1)), P(s, V(s, u, 2)), x, r)) {
                 seen[n++] = u;
                 s->inq[u] |= 2;
             }
@@ -559,10 +644,14 @@ static cog_index encroached(tri2 *s, cog_index w, const double x[2], cog_index *
     return hit;
 }
 
-/* Circumcentre of cell t; 0 if degenerate. */
-static int circumcentre(const tri2 *s, cog_index t, double c[2])
+/* Circumcentre of cell t in the metric of stretch r, in that metric's
+ * coordinates; 0 if degenerate. */
+static int circumcentre(const tri2 *s, cog_index t, double r, double c[2])
 {
-    const double *p0 = P(s, V(s, t, 0)), *p1 = P(s, V(s, t, 1)), *p2 = P(s, V(s, t, 2));
+    double p0[2], p1[2], p2[2];
+    scaled(P(s, V(s, t, 0)), r, p0);
+    scaled(P(s, V(s, t, 1)), r, p1);
+    scaled(P(s, V(s, t, 2)), r, p2);
     double ax = p1[0] - p0[0], ay = p1[1] - p0[1], bx = p2[0] - p0[0], by = p2[1] - p0[1];
     double den = 2 * (ax * by - ay * bx);
     if (!(den > 0))
@@ -579,8 +668,10 @@ static int circumcentre(const tri2 *s, cog_index t, double c[2])
  * segment that blocks or is encroached by it. */
 static cog_status refine_cell(tri2 *s, cog_index t, cog_index *seen)
 {
-    double c[2];
-    if (!circumcentre(s, t, c))
+    /* All in the cell's metric; the point is taken back to physical
+     * coordinates for the walk and the insertion. */
+    double r = stretch(s, t), c[2];
+    if (!circumcentre(s, t, r, c))
         return COG_OK;
     /* Ungor's off-centre ("Off-centers: a new type of Steiner points for
      * computing size-optimal quality-guaranteed Delaunay triangulations",
@@ -588,8 +679,10 @@ static cog_status refine_cell(tri2 *s, cog_index t, cog_index *seen)
      * the apex of a triangle on that edge with the target angle; fewer
      * points than circumcentres for very flat cells. */
     int i;
-    min_angle_cos(s, t, &i);
-    const double *q1 = P(s, V(s, t, i + 1)), *q2 = P(s, V(s, t, i + 2));
+    min_angle_cos(s, t, r, &i);
+    double q1[2], q2[2];
+    scaled(P(s, V(s, t, i + 1)), r, q1);
+    scaled(P(s, V(s, t, i + 2)), r, q2);
     double mx = 0.5 * (q1[0] + q2[0]), my = 0.5 * (q1[1] + q2[1]);
     double half_len = 0.5 * hypot(q2[0] - q1[0], q2[1] - q1[1]), dc = hypot(c[0] - mx, c[1] - my);
     double off = half_len / s->tan_half_target;
@@ -597,6 +690,7 @@ static cog_status refine_cell(tri2 *s, cog_index t, cog_index *seen)
         c[0] = mx + (c[0] - mx) * (off / dc);
         c[1] = my + (c[1] - my) * (off / dc);
     }
+    c[1] /= r;
     const double *p0 = P(s, V(s, t, 0)), *p1 = P(s, V(s, t, 1)), *p2 = P(s, V(s, t, 2));
     double g[2] = {(p0[0] + p1[0] + p2[0]) / 3, (p0[1] + p1[1] + p2[1]) / 3};
     cog_index cur = t, entry = COG_NONE, on_edge = COG_NONE;
@@ -635,9 +729,9 @@ static cog_status refine_cell(tri2 *s, cog_index t, cog_index *seen)
         entry = s->tn[next];
         cur = entry / 3;
     }
-    cog_index enc = encroached(s, cur, c, seen, CAVITY_CAP);
+    cog_index enc = encroached(s, cur, c, r, seen, CAVITY_CAP);
     if (enc == COG_NONE && on_edge != COG_NONE && !constrained(s, on_edge))
-        enc = encroached(s, s->tn[on_edge] / 3, c, seen, CAVITY_CAP);
+        enc = encroached(s, s->tn[on_edge] / 3, c, r, seen, CAVITY_CAP);
     if (enc != COG_NONE)
         return split_segment(s, enc, &done);
     if (on_edge != COG_NONE && constrained(s, on_edge))
@@ -648,6 +742,17 @@ static cog_status refine_cell(tri2 *s, cog_index t, cog_index *seen)
         return st;
     s->inserted++;
     return on_edge != COG_NONE ? split_edge(s, on_edge, p) : split_cell(s, cur, p);
+}
+
+/* The bounds of the stretch, from the options as the mesher reads them. */
+static void metric_init(tri2 *s, const cog_geometry *g, const cog_mesh_options *o)
+{
+    double hb[3], size;
+    cog_mesh_sizes(g, o, hb, &size);
+    double lrho = log2(hb[0] / hb[1]);
+    s->aniso = isfinite(lrho) && lrho != 0;
+    s->lr_lo = s->aniso ? fmin(0, lrho) : 0;
+    s->lr_hi = s->aniso ? fmax(0, lrho) : 0;
 }
 
 /* ---- from and to cog_mesh -------------------------------------------------- */
@@ -808,27 +913,22 @@ static void release(tri2 *s)
     free(s->stack);
 }
 
-/* Smallest and largest angle of the mesh in degrees, and the cells under
- * the target (those the quality report counts against the promise). */
-static void mesh_angles(const tri2 *s, double *amin, double *amax, int64_t *under)
+/* Smallest and largest physical angle of the mesh in degrees. */
+static void mesh_angles(const tri2 *s, double *amin, double *amax)
 {
-    double cmin = -1, cmax = 1, cos_promise = cos((TARGET_DEG - 0.3) * M_PI / 180.0);
-    int64_t n = 0;
+    double cmin = -1, cmax = 1;
     for (cog_index t = 0; t < s->nt; t++) {
         int corner;
-        double c = min_angle_cos(s, t, &corner);
+        double c = min_angle_cos(s, t, 1, &corner);
         cmin = fmax(cmin, c);
         cmax = fmin(cmax, max_angle_cos(s, t));
-        n += c > cos_promise;
     }
     *amin = acos(fmax(-1.0, fmin(1.0, cmin))) * (180.0 / M_PI);
     *amax = acos(fmax(-1.0, fmin(1.0, cmax))) * (180.0 / M_PI);
-    *under = n;
 }
 
 cog_status cog_optimize2(cog_context *ctx, const cog_geometry *g, const cog_mesh_options *o, cog_mesh *m)
 {
-    (void)o;
     double t0 = now();
     if (m->dim != 2)
         return cog_fail(ctx, COG_ERR_ARG, "optimiser: expected a triangle mesh, found dimension %d", (int)m->dim);
@@ -844,13 +944,14 @@ cog_status cog_optimize2(cog_context *ctx, const cog_geometry *g, const cog_mesh
     cog_status st = load(&s, m);
     if (st != COG_OK)
         goto done;
-    int64_t under;
-    mesh_angles(&s, &m->stats.min_angle_raw, &m->stats.max_angle_raw, &under);
+    mesh_angles(&s, &m->stats.min_angle_raw, &m->stats.max_angle_raw);
+    metric_init(&s, g, o);
     seen = cog_alloc_array(ctx, CAVITY_CAP, sizeof *seen, false, "optimiser cavity", &st);
     if (!seen)
         goto done;
 
-    /* Constrained Delaunay in physical coordinates. */
+    /* Constrained Delaunay in the metric. */
+    s.flip_cap = FLIPS_PER_CELL * (int64_t)s.nt;
     for (cog_index h = 0; h < 3 * s.nt; h++)
         if (!constrained(&s, h) && s.tn[h] > h && (st = push_edge(&s, h)) != COG_OK)
             goto done;
@@ -861,6 +962,7 @@ cog_status cog_optimize2(cog_context *ctx, const cog_geometry *g, const cog_mesh
         if ((st = enqueue(&s, t)) != COG_OK)
             goto done;
     int64_t budget = (int64_t)BUDGET_PER_VERTEX * m->nvertex + 64;
+    s.flip_cap = FLIPS_PER_CELL * ((int64_t)s.nt + 2 * budget);
     while (s.headq < s.nq && s.inserted < budget) {
         cog_index t = s.queue[s.headq++];
         s.inq[t] = 0;
@@ -873,11 +975,12 @@ cog_status cog_optimize2(cog_context *ctx, const cog_geometry *g, const cog_mesh
         if (s.inserted > before && (st = enqueue(&s, t)) != COG_OK)
             goto done;
     }
-    under = 0;
+    /* The cells under the promise, in the metric it is made in. */
+    int64_t under = 0;
     double cos_promise = cos((TARGET_DEG - 0.3) * M_PI / 180.0);
     for (cog_index t = 0; t < s.nt; t++) {
         int corner;
-        under += min_angle_cos(&s, t, &corner) > cos_promise;
+        under += min_angle_cos(&s, t, stretch(&s, t), &corner) > cos_promise;
     }
     if ((st = store(&s, m)) != COG_OK)
         goto done;

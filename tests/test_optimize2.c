@@ -5,8 +5,11 @@
  * geological profile, with square and with oblong pixels, with the
  * background left out and meshed). Each mesh is made with and without the optimiser and
  * checked against the analytic truth and against the raw mesh, with every
- * figure computed here: the smallest angle of every triangle (at least 25
- * degrees, or on oblong pixels wherever no input angle forbids it), positive
+ * figure computed here: the smallest angle of every triangle, at least 25
+ * degrees in the metric of the octree sizes (plain angles on square
+ * pixels; on oblong ones each cell's own bounding box, its stretch kept
+ * within the pixels' aspect) and no physical angle under the raw mesh's
+ * smallest, on oblong pixels at most 1.35 times the raw triangles, positive
  * orientation, conformity, boundary segments exactly the edges between
  * labels and on the box with their face ids, per-label area within 1% of the
  * analytic area and not worse than the raw mesh's, interface vertices on the
@@ -115,6 +118,60 @@ static double mesh_min_angle(const cog_mesh *m)
     double worst = 180;
     for (cog_index t = 0; t < m->ncell; t++)
         worst = fmin(worst, smallest_angle(m, t));
+    return worst;
+}
+
+/* ---- the metric of the octree sizes, recomputed here ----------------------
+ * The mesher's cells are the octree's rectangles cut up, so a cell's
+ * octree sizes hx, hy are the extents of its bounding box, and it is
+ * measured in the coordinates (x, r y), r = hx / hy, with r kept between 1
+ * and the ratio of the per-axis interface sizes (the pixel spacing here):
+ * plain angles on square pixels, and no axis-thin sliver stretched into a
+ * fat cell beyond the anisotropy the pixels ask for. */
+typedef struct metric {
+    double *cell; /* [opt ncell] r of each cell of the optimised mesh */
+} metric;
+
+static double cell_stretch(const case2 *c, const cog_mesh *m, cog_index t)
+{
+    double rho = c->p.spacing[0] / c->p.spacing[1];
+    double x0 = INFINITY, x1 = -INFINITY, y0 = INFINITY, y1 = -INFINITY;
+    for (int k = 0; k < 3; k++) {
+        const double *q = vx(m, m->cells[3 * t + k]);
+        x0 = fmin(x0, q[0]);
+        x1 = fmax(x1, q[0]);
+        y0 = fmin(y0, q[1]);
+        y1 = fmax(y1, q[1]);
+    }
+    double r = (x1 - x0) / (y1 - y0);
+    return fmin(fmax(1, rho), fmax(fmin(1, rho), r));
+}
+
+static void metric_of(const case2 *c, metric *mt)
+{
+    const cog_mesh *m = c->opt;
+    mt->cell = malloc((size_t)m->ncell * sizeof *mt->cell);
+    assert_non_null(mt->cell);
+    for (cog_index t = 0; t < m->ncell; t++)
+        mt->cell[t] = cell_stretch(c, m, t);
+}
+
+static void metric_free(metric *mt)
+{
+    free(mt->cell);
+}
+
+/* Smallest angle of cell t in the coordinates (x, r y). */
+static double smallest_angle_in(const cog_mesh *m, cog_index t, double r)
+{
+    double worst = 180;
+    for (int i = 0; i < 3; i++) {
+        const double *o = vx(m, m->cells[3 * t + i]), *p = vx(m, m->cells[3 * t + (i + 1) % 3]),
+                     *q = vx(m, m->cells[3 * t + (i + 2) % 3]);
+        double ux = p[0] - o[0], uy = (p[1] - o[1]) * r, wx = q[0] - o[0], wy = (q[1] - o[1]) * r;
+        double a = atan2(fabs(ux * wy - uy * wx), ux * wx + uy * wy) * (180.0 / M_PI);
+        worst = fmin(worst, a);
+    }
     return worst;
 }
 
@@ -310,9 +367,10 @@ static bool is_segment(const cog_index *pairs, cog_index n, cog_index a, cog_ind
     return bsearch(key, pairs, (size_t)n, 2 * sizeof *pairs, cmp_pair) != NULL;
 }
 
-/* Cells under the target whose smallest angle does not lie between two
- * boundary segments (there, at an input angle, no insertion can help). */
-static int64_t mendable_left(const cog_mesh *m)
+/* Cells under the target in the metric whose smallest angle does not lie
+ * between two boundary segments (there, at an input angle, no insertion
+ * can help). */
+static int64_t mendable_left(const cog_mesh *m, const metric *mt)
 {
     cog_index *pairs = malloc(2 * (size_t)m->nfacet * sizeof *pairs);
     assert_non_null(pairs);
@@ -324,14 +382,15 @@ static int64_t mendable_left(const cog_mesh *m)
     qsort(pairs, (size_t)m->nfacet, 2 * sizeof *pairs, cmp_pair);
     int64_t left = 0;
     for (cog_index t = 0; t < m->ncell; t++) {
-        if (smallest_angle(m, t) >= MIN_ANGLE_DEG)
+        double r = mt->cell[t];
+        if (smallest_angle_in(m, t, r) >= MIN_ANGLE_DEG)
             continue;
         /* The corner of the smallest angle is opposite the shortest edge. */
         int corner = 0;
         double shortest = INFINITY;
         for (int i = 0; i < 3; i++) {
             const double *p = vx(m, m->cells[3 * t + (i + 1) % 3]), *q = vx(m, m->cells[3 * t + (i + 2) % 3]);
-            double l = hypot(q[0] - p[0], q[1] - p[1]);
+            double l = hypot(q[0] - p[0], (q[1] - p[1]) * r);
             if (l < shortest) {
                 shortest = l;
                 corner = i;
@@ -346,9 +405,11 @@ static int64_t mendable_left(const cog_mesh *m)
     return left;
 }
 
-/* strict: every angle reaches the target; else only input angles (two
- * boundary segments meeting at less than it) may stay under it. */
-static void run(const char *name, int nx, int ny, double sx, double sy, int keep_background, bool strict)
+/* strict: every angle reaches the target in the metric; else only input
+ * angles (two boundary segments meeting at less than it) may stay under
+ * it. max_ratio: the most triangles per raw triangle (0: no bound). */
+static void run(const char *name, int nx, int ny, double sx, double sy, int keep_background, bool strict,
+                double max_ratio)
 {
     case2 c;
     make_case(&c, name, nx, ny, sx, sy, keep_background);
@@ -362,21 +423,34 @@ static void run(const char *name, int nx, int ny, double sx, double sy, int keep
     assert_int_equal(r->stats.flips + r->stats.opt_inserted + r->stats.smoothed + r->stats.slid, 0);
     assert_true(fabs(m->stats.min_angle_raw - mesh_min_angle(r)) < 1e-9);
 
-    double amin = mesh_min_angle(m);
+    metric mt;
+    metric_of(&c, &mt);
+    double amin = 180, raw_min = mesh_min_angle(r), phys_min = mesh_min_angle(m);
     int64_t under = 0;
-    for (cog_index t = 0; t < m->ncell; t++)
-        under += smallest_angle(m, t) < MIN_ANGLE_DEG;
-    print_message("%s %dx%d: min angle %.2f -> %.2f deg, triangles %d -> %d, %lld flips, %lld inserted, "
-                  "%lld smoothed, %lld left, %.4f s\n",
-                  name, nx, ny, mesh_min_angle(r), amin, (int)r->ncell, (int)m->ncell, (long long)m->stats.flips,
-                  (long long)m->stats.opt_inserted, (long long)m->stats.smoothed, (long long)m->stats.opt_left,
-                  m->stats.seconds_optimize);
+    for (cog_index t = 0; t < m->ncell; t++) {
+        double a = smallest_angle_in(m, t, mt.cell[t]);
+        amin = fmin(amin, a);
+        under += a < MIN_ANGLE_DEG;
+    }
+    print_message("%s %dx%d spacing %g,%g: min angle physical %.2f -> %.2f deg, in the metric -> %.2f deg, "
+                  "triangles %d -> %d (x%.3f), %lld flips, %lld inserted, %lld left, %.4f s of %.4f s (raw %.4f s)\n",
+                  name, nx, ny, sx, sy, raw_min, phys_min, amin, (int)r->ncell, (int)m->ncell,
+                  (double)m->ncell / (double)r->ncell, (long long)m->stats.flips, (long long)m->stats.opt_inserted,
+                  (long long)m->stats.opt_left, m->stats.seconds_optimize, m->stats.seconds_total,
+                  r->stats.seconds_total);
     if (strict && amin < MIN_ANGLE_DEG)
-        fail_msg("%s: smallest angle %.3f deg, %lld triangles under %g", name, amin, (long long)under, MIN_ANGLE_DEG);
-    int64_t mendable = mendable_left(m);
+        fail_msg("%s: smallest angle in the metric %.3f deg, %lld triangles under %g", name, amin, (long long)under,
+                 MIN_ANGLE_DEG);
+    int64_t mendable = mendable_left(m, &mt);
     if (mendable > 0)
         fail_msg("%s: %lld triangles under %g deg away from input angles", name, (long long)mendable, MIN_ANGLE_DEG);
     assert_int_equal(m->stats.opt_left, under);
+    /* Whatever the metric, no cell flatter than the raw mesh's flattest. */
+    if (phys_min < raw_min - 1e-9)
+        fail_msg("%s: smallest physical angle %.3f deg, the raw mesh's %.3f", name, phys_min, raw_min);
+    if (max_ratio > 0 && (double)m->ncell > max_ratio * (double)r->ncell)
+        fail_msg("%s: %d triangles from %d raw, more than %g times", name, (int)m->ncell, (int)r->ncell, max_ratio);
+    metric_free(&mt);
 
     for (int32_t i = 0; i < m->nlabel; i++) {
         int32_t l = m->label_value[i];
@@ -401,51 +475,54 @@ static void run(const char *name, int nx, int ny, double sx, double sy, int keep
 static void test_disc(void **state)
 {
     (void)state;
-    run("sphere", 64, 64, 1, 1, 0, true);
+    run("sphere", 64, 64, 1, 1, 0, true, 0);
     /* The background meshed too: box segments of label 0, two-sided interfaces. */
-    run("sphere", 64, 64, 1, 1, 1, true);
+    run("sphere", 64, 64, 1, 1, 1, true, 0);
 }
 
 static void test_rings(void **state)
 {
     (void)state;
-    run("shells", 96, 96, 1, 1, 0, true);
+    run("shells", 96, 96, 1, 1, 0, true, 0);
 }
 
 static void test_touching_junctions(void **state)
 {
     (void)state;
-    run("touching", 96, 80, 1, 1, 0, true);
+    run("touching", 96, 80, 1, 1, 0, true, 0);
 }
 
 static void test_layers(void **state)
 {
     (void)state;
-    run("layers", 120, 90, 1, 1, 0, true);
+    run("layers", 120, 90, 1, 1, 0, true, 0);
 }
 
 static void test_thin_plate(void **state)
 {
     (void)state;
-    run("plate", 48, 40, 1, 1, 0, true);
+    run("plate", 48, 40, 1, 1, 0, true, 0);
 }
 
 static void test_profile(void **state)
 {
     (void)state;
-    run("profile", 160, 80, 1, 1, 0, true);
-    run("profile", 256, 128, 1, 1, 0, true);
+    run("profile", 160, 80, 1, 1, 0, true, 0);
+    run("profile", 256, 128, 1, 1, 0, true, 0);
 }
 
-/* Pixels wider or narrower than high: the interfaces are staircases of
- * another slope, and where one meets the box at a small angle that angle
- * stays. */
+/* Pixels wider or narrower than high (geological profiles: wide thin
+ * pixels): the octree's cells are as oblong as the pixels near the
+ * interfaces, and are judged in that metric rather than split into many
+ * physically fat ones. */
 static void test_anisotropic_pixels(void **state)
 {
     (void)state;
-    run("profile", 160, 80, 2, 1, 0, false);
-    run("profile", 256, 128, 0.25, 1, 0, false);
-    run("touching", 96, 80, 0.5, 1, 0, false);
+    run("profile", 160, 80, 4, 1, 0, true, 1.35);
+    run("profile", 256, 128, 4, 1, 0, true, 1.35);
+    run("profile", 256, 128, 1, 0.25, 0, true, 1.35);
+    run("profile", 160, 80, 2, 1, 0, true, 1.35);
+    run("touching", 96, 80, 0.5, 1, 0, true, 1.35);
 }
 
 int main(void)
