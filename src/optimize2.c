@@ -84,7 +84,7 @@ typedef struct tri2 {
     int64_t flips, inserted, flip_cap;
     /* The metric (see stretch): without one, every stretch is 1. */
     bool aniso;
-    double lr_lo, lr_hi; /* bounds of log2 of a stretch */
+    double r_lo, r_hi; /* bounds of a stretch */
 } tri2;
 
 typedef struct half {
@@ -271,10 +271,10 @@ static double stretch_of(const tri2 *s, const cog_index *v, int n)
             lo[d] = fmin(lo[d], P(s, v[i])[d]);
             hi[d] = fmax(hi[d], P(s, v[i])[d]);
         }
-    double l = log2((hi[0] - lo[0]) / (hi[1] - lo[1]));
-    if (isnan(l))
-        l = 0;
-    return exp2(fmin(s->lr_hi, fmax(s->lr_lo, l)));
+    double r = (hi[0] - lo[0]) / (hi[1] - lo[1]);
+    if (isnan(r))
+        r = 1;
+    return fmin(s->r_hi, fmax(s->r_lo, r));
 }
 
 static inline double stretch(const tri2 *s, cog_index t)
@@ -749,10 +749,10 @@ static void metric_init(tri2 *s, const cog_geometry *g, const cog_mesh_options *
 {
     double hb[3], size;
     cog_mesh_sizes(g, o, hb, &size);
-    double lrho = log2(hb[0] / hb[1]);
-    s->aniso = isfinite(lrho) && lrho != 0;
-    s->lr_lo = s->aniso ? fmin(0, lrho) : 0;
-    s->lr_hi = s->aniso ? fmax(0, lrho) : 0;
+    double rho = hb[0] / hb[1];
+    s->aniso = isfinite(rho) && rho > 0 && rho != 1;
+    s->r_lo = s->aniso ? fmin(1, rho) : 1;
+    s->r_hi = s->aniso ? fmax(1, rho) : 1;
 }
 
 /* ---- from and to cog_mesh -------------------------------------------------- */
