@@ -19,9 +19,11 @@
  * physical coordinates were rounded apart counts as the violation it is in
  * the written mesh; such violations, of the size of rounding relative to
  * the facet, are counted apart as well. Facets are matched by sorting their
- * vertex keys: a
- * counting sort on the smallest vertex, then a sort of each (short) bucket
- * on the others.
+ * vertex keys: a counting sort on the smallest vertex, reading the cells
+ * once in order, then a sort of each (short) bucket on the others. The
+ * two cells on a facet test one determinant of the same five points (the
+ * in-sphere determinant is antisymmetric in its points), so one test
+ * decides the facet unless its cell is flat.
  *
  * Gabriel property, per facet of m->facets (interfaces and the domain
  * boundary): no mesh vertex strictly inside the facet's diametral sphere
@@ -248,40 +250,54 @@ static void cell_figures(const cog_geometry *g, cog_mesh *m)
 
 /* ---- Delaunay property of interior facets ---------------------------------- */
 
-typedef struct facet_key {
+typedef struct facet_rec {
     uint64_t key;   /* the facet's vertices other than the smallest, packed */
     cog_index cell;
-    int32_t local;  /* the cell's vertex opposite the facet */
-} facet_key;
+    cog_index apex; /* the cell's vertex opposite the facet */
+} facet_rec;
 
-static int cmp_facet_key(const void *a, const void *b)
+static bool rec_less(const facet_rec *x, const facet_rec *y)
 {
-    const facet_key *x = a, *y = b;
-    if (x->key != y->key)
-        return x->key < y->key ? -1 : 1;
-    return (x->cell > y->cell) - (x->cell < y->cell);
+    return x->key != y->key ? x->key < y->key : x->cell < y->cell;
 }
 
-static void sort_keys(facet_key *k, size_t n)
+/* Sorts a bucket by (key, cell), a total order since a cell has no two
+ * facets alike, so any sort gives the same sequence. Buckets hold the
+ * facets around one vertex, a few dozen: insertion sort, with a bottom-up
+ * merge through tmp (room for n) for the rare large ones. */
+static void sort_recs(facet_rec *k, facet_rec *tmp, size_t n)
 {
-    if (n > 24) {
-        qsort(k, n, sizeof *k, cmp_facet_key);
-        return;
-    }
-    for (size_t i = 1; i < n; i++) {
-        facet_key t = k[i];
-        size_t j = i;
-        while (j > 0 && cmp_facet_key(&k[j - 1], &t) > 0) {
-            k[j] = k[j - 1];
-            j--;
+    const size_t run = 32;
+    for (size_t r0 = 0; r0 < n; r0 += run) {
+        size_t r1 = r0 + run < n ? r0 + run : n;
+        for (size_t i = r0 + 1; i < r1; i++) {
+            facet_rec t = k[i];
+            size_t j = i;
+            while (j > r0 && rec_less(&t, &k[j - 1])) {
+                k[j] = k[j - 1];
+                j--;
+            }
+            k[j] = t;
         }
-        k[j] = t;
+    }
+    for (size_t w = run; w < n; w *= 2) {
+        for (size_t lo = 0; lo < n; lo += 2 * w) {
+            size_t mid = lo + w < n ? lo + w : n, hi = lo + 2 * w < n ? lo + 2 * w : n;
+            size_t i = lo, j = mid, o = lo;
+            while (i < mid && j < hi)
+                tmp[o++] = rec_less(&k[j], &k[i]) ? k[j++] : k[i++];
+            while (i < mid)
+                tmp[o++] = k[i++];
+            while (j < hi)
+                tmp[o++] = k[j++];
+        }
+        memcpy(k, tmp, n * sizeof *k);
     }
 }
 
 /* Do the points take at most two values along every axis? Then they are
  * corners of one axis-aligned box and lie exactly on its circumsphere. */
-static bool box_corners(int dim, const double *const p[5], int n)
+static bool box_corners(int dim, const double *const *p, int n)
 {
     for (int d = 0; d < dim; d++) {
         double u = p[0][d], w = u;
@@ -297,26 +313,34 @@ static bool box_corners(int dim, const double *const p[5], int n)
     return true;
 }
 
-/* Sign of "the vertex of cell b opposite its facet lies strictly inside the
- * circumsphere of cell a", corrected for a's orientation; 0 if a is flat.
- * Octree meshes are full of exact ties, and among physical coordinates
- * that are not binary fractions the exact predicate's slow stages decide
- * each of them; the corners of an octree cell, the most common tie, are
- * told by their coordinates first. */
-static int opposite_inside(const cog_mesh *m, cog_index a, cog_index b, int32_t lb)
+/* Sign of "vertex w lies strictly inside the circumsphere of the cell
+ * made of facet f and apex", corrected for that cell's orientation (the
+ * product of the two signs does not depend on the order of the cell's
+ * vertices); 0 if the cell is flat, *flat then set. Octree meshes are full
+ * of exact ties, and among physical coordinates that are not binary
+ * fractions the exact predicate's slow stages decide each of them; the
+ * corners of an octree cell, the most common tie, are told by their
+ * coordinates first. */
+static int opposite_inside(int dim, const double *x, const cog_index f[3], cog_index apex, cog_index w, bool *flat)
 {
-    int K = m->dim + 1;
-    const cog_index *v = m->cells + (size_t)K * a;
-    const double *x = m->xyz;
-    const double *w = x + 3 * (size_t)m->cells[(size_t)K * b + lb];
-    const double *p0 = x + 3 * (size_t)v[0], *p1 = x + 3 * (size_t)v[1], *p2 = x + 3 * (size_t)v[2];
-    const double *pts[5] = {p0, p1, p2, m->dim == 3 ? x + 3 * (size_t)v[3] : w, w};
-    if (box_corners(m->dim, pts, K + 1))
+    const double *p0 = x + 3 * (size_t)f[0], *p1 = x + 3 * (size_t)f[1];
+    const double *pa = x + 3 * (size_t)apex, *pw = x + 3 * (size_t)w;
+    *flat = false;
+    if (dim == 2) {
+        const double *pts[4] = {p0, p1, pa, pw};
+        if (box_corners(2, pts, 4))
+            return 0;
+        int o = cog_orient2d(p0, p1, pa);
+        *flat = o == 0;
+        return o ? o * cog_incircle(p0, p1, pa, pw) : 0;
+    }
+    const double *p2 = x + 3 * (size_t)f[2];
+    const double *pts[5] = {p0, p1, p2, pa, pw};
+    if (box_corners(3, pts, 5))
         return 0;
-    if (m->dim == 2)
-        return cog_orient2d(p0, p1, p2) * cog_incircle(p0, p1, p2, w);
-    const double *p3 = x + 3 * (size_t)v[3];
-    return cog_orient3d(p0, p1, p2, p3) * cog_insphere(p0, p1, p2, p3, w);
+    int o = cog_orient3d(p0, p1, p2, pa);
+    *flat = o == 0;
+    return o ? o * cog_insphere(p0, p1, p2, pa, pw) : 0;
 }
 
 /* The in-sphere determinant of a violation relative to L^(dim+2), L the
@@ -360,20 +384,31 @@ static double violation_size(const cog_mesh *m, cog_index a, cog_index b, int32_
     return scale > 0 ? fabs(det) / scale : INFINITY;
 }
 
+/* The cell's local index of vertex v. */
+static int32_t local_of(const cog_mesh *m, cog_index c, cog_index v)
+{
+    int K = m->dim + 1;
+    for (int i = 0; i < K; i++)
+        if (m->cells[(size_t)K * c + i] == v)
+            return i;
+    return 0;
+}
+
 static cog_status delaunay_check(cog_context *ctx, cog_mesh *m)
 {
     int dim = m->dim, K = dim + 1;
     size_t nv = (size_t)m->nvertex, nk = (size_t)K * (size_t)m->ncell;
     cog_status st = COG_OK;
     size_t *start = cog_alloc_array(ctx, nv + 1, sizeof *start, true, "quality: facet buckets", &st);
-    cog_index *cell_of = start ? cog_alloc_array(ctx, nk, sizeof *cell_of, false, "quality: facets", &st) : NULL;
-    uint8_t *local_of = cell_of ? cog_alloc_array(ctx, nk, sizeof *local_of, false, "quality: facets", &st) : NULL;
-    facet_key *scratch = NULL;
-    size_t scratch_cap = 0;
-    if (!local_of)
+    facet_rec *rec = start ? cog_alloc_array(ctx, nk, sizeof *rec, false, "quality: facets", &st) : NULL;
+    facet_rec *tmp = NULL;
+    size_t tmp_cap = 0;
+    if (!rec)
         goto done;
 
-    /* Counting sort of the cells' facets on their smallest vertex. */
+    /* Counting sort of the cells' facets on their smallest vertex; each
+     * record carries what the check needs (the other vertices and the
+     * apex), so that the cells are read once, in order. */
     for (cog_index c = 0; c < m->ncell; c++) {
         const cog_index *v = m->cells + (size_t)K * c;
         for (int j = 0; j < K; j++) {
@@ -393,9 +428,20 @@ static cog_status delaunay_check(cog_context *ctx, cog_mesh *m)
             for (int i = 0; i < K; i++)
                 if (i != j && v[i] < lo)
                     lo = v[i];
-            size_t at = start[lo]++;
-            cell_of[at] = c;
-            local_of[at] = (uint8_t)j;
+            uint32_t o[2] = {0, 0};
+            int k = 0;
+            for (int i = 0; i < K; i++)
+                if (i != j && v[i] != lo)
+                    o[k++] = (uint32_t)v[i];
+            if (k == 2 && o[0] > o[1]) {
+                uint32_t t = o[0];
+                o[0] = o[1];
+                o[1] = t;
+            }
+            facet_rec *r = &rec[start[lo]++];
+            r->key = ((uint64_t)o[0] << 32) | o[1];
+            r->cell = c;
+            r->apex = v[j];
         }
     }
     /* start[i] is now the end of bucket i, and the start of bucket i+1. */
@@ -403,57 +449,44 @@ static cog_status delaunay_check(cog_context *ctx, cog_mesh *m)
     size_t b0 = 0;
     for (size_t vtx = 0; vtx < nv; vtx++) {
         size_t b1 = start[vtx], n = b1 - b0;
-        if (n > scratch_cap) {
-            if ((st = cog_grow(ctx, (void **)&scratch, &scratch_cap, n, sizeof *scratch, "quality: facets")) !=
-                COG_OK)
-                goto done;
-        }
-        for (size_t e = 0; e < n; e++) {
-            cog_index c = cell_of[b0 + e];
-            int j = local_of[b0 + e];
-            const cog_index *v = m->cells + (size_t)K * c;
-            uint32_t o[2] = {0, 0};
-            int k = 0;
-            for (int i = 0; i < K; i++)
-                if (i != j && (size_t)v[i] != vtx)
-                    o[k++] = (uint32_t)v[i];
-            if (k == 2 && o[0] > o[1]) {
-                uint32_t t = o[0];
-                o[0] = o[1];
-                o[1] = t;
-            }
-            scratch[e].key = ((uint64_t)o[0] << 32) | o[1];
-            scratch[e].cell = c;
-            scratch[e].local = j;
-        }
-        sort_keys(scratch, n);
+        facet_rec *bk = rec + b0;
+        b0 = b1;
+        if (n < 2)
+            continue;
+        if (n > 32 && n > tmp_cap &&
+            (st = cog_grow(ctx, (void **)&tmp, &tmp_cap, n, sizeof *tmp, "quality: facets")) != COG_OK)
+            goto done;
+        sort_recs(bk, tmp, n);
         for (size_t e = 0; e + 1 < n; e++) {
-            if (scratch[e].key != scratch[e + 1].key)
+            if (bk[e].key != bk[e + 1].key)
                 continue;
             /* The facet between two output cells. A conforming mesh has no
-             * third cell on it; if one had, the pairs are still checked. */
-            cog_index a = scratch[e].cell, b = scratch[e + 1].cell;
-            int r = opposite_inside(m, a, b, scratch[e + 1].local);
-            if (r == 0) {
-                r = opposite_inside(m, b, a, scratch[e].local);
-                a = scratch[e + 1].cell;
-                b = scratch[e].cell;
+             * third cell on it; if one had, the pairs are still checked.
+             * Both cells' tests are one determinant of the same five
+             * points, so the second is needed only when the first cell is
+             * flat. */
+            const facet_rec *a = &bk[e], *b = &bk[e + 1];
+            cog_index f[3] = {(cog_index)vtx, (cog_index)(a->key >> 32), (cog_index)(a->key & 0xffffffffu)};
+            bool flat;
+            int r = opposite_inside(dim, m->xyz, f, a->apex, b->apex, &flat);
+            if (flat) {
+                r = opposite_inside(dim, m->xyz, f, b->apex, a->apex, &flat);
+                const facet_rec *t = a;
+                a = b;
+                b = t;
             }
             if (r > 0) {
                 bad++;
-                cog_index lb = a == scratch[e].cell ? scratch[e + 1].local : scratch[e].local;
-                rounding += violation_size(m, a, b, lb) < ROUNDING_VIOLATION;
+                rounding += violation_size(m, a->cell, b->cell, local_of(m, b->cell, b->apex)) < ROUNDING_VIOLATION;
             }
             e++;
         }
-        b0 = b1;
     }
     m->stats.non_delaunay = bad;
     m->stats.non_delaunay_rounding = rounding;
 done:
-    free(scratch);
-    free(local_of);
-    free(cell_of);
+    free(tmp);
+    free(rec);
     free(start);
     return st;
 }
