@@ -6,7 +6,9 @@
  * Per cell: the dihedral angles of a tetrahedron (2D: the interior angles
  * of a triangle), taken with atan2 of the cross and dot products of face
  * normals (edge vectors), which stays accurate near 0 and 180 degrees where
- * acos of a cosine does not; the radius-edge ratio (circumradius over the
+ * acos of a cosine does not; only the angles that a cheap monotone
+ * pseudo-angle puts near the least or the largest go through atan2 (the
+ * others cannot be the extremes); the radius-edge ratio (circumradius over the
  * shortest edge); whether the circumcentre lies in the cell's own region
  * (finite volumes need it for Voronoi boxes), through the geometry's region
  * call.
@@ -79,10 +81,64 @@ static double norm3(const double *a)
     return sqrt(dot3(a, a));
 }
 
+/* Pseudo-angles for an angle given as atan2(sqrt(S), c), S >= 0: *p
+ * increases with the angle and *q with its supplement, both from 0 to 2,
+ * without a square root or an arc tangent (sin^2 of the angle, reflected
+ * beyond 90 degrees). Their slope is at most 1 per radian, so a gap in
+ * them is at least as large in the angle. Returns 0 when S = c = 0 (or
+ * the squares leave the normal range), where only atan2 says what it
+ * returns. */
+static int pseudo_angles(double S, double c, double *p, double *q)
+{
+    double den = S + c * c;
+    *p = *q = 0;
+    if (!(den >= 0x1p-1000 && den <= 0x1p+1000))
+        return 0;
+    double t = S / den;
+    *p = c < 0 ? 2 - t : t;
+    *q = c > 0 ? 2 - t : t;
+    return 1;
+}
+
+/* A pseudo-angle this much (relative) above the least is not the least
+ * angle: far more than the few roundings of the pseudo-angles and of atan2
+ * between them, so the angles computed with atan2 for the near-least ones
+ * give the same minimum as atan2 of all. */
+#define PSEUDO_MARGIN 1e-12
+
+/* Smallest and largest of n angles atan2(s[i], c[i]) in degrees, s[i] the
+ * root of S[i] (s NULL: sqrt(S[i])), exactly as atan2 of every one would
+ * give them. */
+static void angle_range(int n, const double *S, const double *s, const double *c, double *amin, double *amax)
+{
+    double p[6], q[6], pmin = INFINITY, qmin = INFINITY;
+    bool all = false;
+    for (int i = 0; i < n; i++) {
+        if (!pseudo_angles(S[i], c[i], &p[i], &q[i]))
+            all = true;
+        pmin = fmin(pmin, p[i]);
+        qmin = fmin(qmin, q[i]);
+    }
+    double lo = 180, hi = 0, plim = pmin * (1 + PSEUDO_MARGIN), qlim = qmin * (1 + PSEUDO_MARGIN);
+    for (int i = 0; i < n; i++) {
+        bool low = all || p[i] <= plim, high = all || q[i] <= qlim;
+        if (!low && !high)
+            continue;
+        double a = atan2(s ? s[i] : sqrt(S[i]), c[i]) * RAD_TO_DEG;
+        if (low)
+            lo = fmin(lo, a);
+        if (high)
+            hi = fmax(hi, a);
+    }
+    *amin = lo;
+    *amax = hi;
+}
+
 /* Smallest and largest angle of a cell in degrees. */
 static void cell_angles(int dim, const double *const p[4], double *amin, double *amax)
 {
-    double lo = 180, hi = 0;
+    double S[6], c[6], s[3];
+    int n = 0;
     if (dim == 2) {
         for (int i = 0; i < 3; i++) {
             double u[3], v[3], w[3];
@@ -90,33 +146,33 @@ static void cell_angles(int dim, const double *const p[4], double *amin, double 
             sub3(p[(i + 2) % 3], p[i], v);
             u[2] = v[2] = 0;
             cross3(u, v, w);
-            double a = atan2(fabs(w[2]), dot3(u, v)) * RAD_TO_DEG;
-            lo = fmin(lo, a);
-            hi = fmax(hi, a);
+            s[n] = fabs(w[2]);
+            S[n] = w[2] * w[2];
+            c[n++] = dot3(u, v);
         }
+        angle_range(n, S, s, c, amin, amax);
+        return;
     } else {
         /* Normals of the faces opposite each vertex, all outward (or all
          * inward for a negative cell): the dihedral angle at the edge two
          * faces share is 180 degrees minus the angle of their normals. */
         static const int face[4][3] = {{1, 2, 3}, {0, 3, 2}, {0, 1, 3}, {0, 2, 1}};
-        double n[4][3];
+        double nrm[4][3];
         for (int f = 0; f < 4; f++) {
             double u[3], v[3];
             sub3(p[face[f][1]], p[face[f][0]], u);
             sub3(p[face[f][2]], p[face[f][0]], v);
-            cross3(u, v, n[f]);
+            cross3(u, v, nrm[f]);
         }
         for (int i = 0; i < 4; i++)
             for (int j = i + 1; j < 4; j++) {
                 double w[3];
-                cross3(n[i], n[j], w);
-                double a = atan2(norm3(w), -dot3(n[i], n[j])) * RAD_TO_DEG;
-                lo = fmin(lo, a);
-                hi = fmax(hi, a);
+                cross3(nrm[i], nrm[j], w);
+                S[n] = dot3(w, w);
+                c[n++] = -dot3(nrm[i], nrm[j]);
             }
     }
-    *amin = lo;
-    *amax = hi;
+    angle_range(n, S, NULL, c, amin, amax);
 }
 
 /* Circumcentre of a triangle (dim 2, in the plane z = 0) or tetrahedron;
@@ -212,15 +268,17 @@ static void cell_figures(const cog_geometry *g, cog_mesh *m)
         q->angle_under[2] += amin < 20;
         q->angle_over160 += amax > 160;
 
-        double shortest = INFINITY;
+        /* The root of the least square is the least root. */
+        double shortest2 = INFINITY;
         for (int i = 0; i < K; i++)
             for (int j = i + 1; j < K; j++) {
                 double d[3];
                 sub3(p[i], p[j], d);
                 if (dim == 2)
                     d[2] = 0;
-                shortest = fmin(shortest, norm3(d));
+                shortest2 = fmin(shortest2, dot3(d, d));
             }
+        double shortest = sqrt(shortest2);
         double cc[3], re = INFINITY;
         if (circumcentre(dim, p, cc)) {
             double d[3];
@@ -344,16 +402,18 @@ static int opposite_inside(int dim, const double *x, const cog_index f[3], cog_i
 }
 
 /* The in-sphere determinant of a violation relative to L^(dim+2), L the
- * largest distance of the cell's vertices from the opposite vertex: about
- * 1 for a plain violation, at the rounding level (1e-16) for cospherical
- * points rounded apart. Doubles suffice for a size. */
-static double violation_size(const cog_mesh *m, cog_index a, cog_index b, int32_t lb)
+ * largest distance of the cell's vertices (facet f and apex) from the
+ * opposite vertex opp: about 1 for a plain violation, at the rounding level
+ * (1e-16) for cospherical points rounded apart. Doubles suffice for a
+ * size, and the order of the cell's vertices changes it only by rounding,
+ * far from the threshold either way. */
+static double violation_size(int dim, const double *x, const cog_index f[3], cog_index apex, cog_index opp)
 {
-    int dim = m->dim, K = dim + 1;
-    const double *w = m->xyz + 3 * (size_t)m->cells[(size_t)K * b + lb];
+    int K = dim + 1;
+    const double *w = x + 3 * (size_t)opp;
     double r[4][4], big = 0;
     for (int i = 0; i < K; i++) {
-        const double *p = m->xyz + 3 * (size_t)m->cells[(size_t)K * a + i];
+        const double *p = x + 3 * (size_t)(i < dim ? f[i] : apex);
         double l = 0;
         for (int d = 0; d < dim; d++) {
             r[i][d] = p[d] - w[d];
@@ -382,16 +442,6 @@ static double violation_size(const cog_mesh *m, cog_index a, cog_index b, int32_
     }
     double scale = pow(big, dim + 2);
     return scale > 0 ? fabs(det) / scale : INFINITY;
-}
-
-/* The cell's local index of vertex v. */
-static int32_t local_of(const cog_mesh *m, cog_index c, cog_index v)
-{
-    int K = m->dim + 1;
-    for (int i = 0; i < K; i++)
-        if (m->cells[(size_t)K * c + i] == v)
-            return i;
-    return 0;
 }
 
 static cog_status delaunay_check(cog_context *ctx, cog_mesh *m)
@@ -477,7 +527,7 @@ static cog_status delaunay_check(cog_context *ctx, cog_mesh *m)
             }
             if (r > 0) {
                 bad++;
-                rounding += violation_size(m, a->cell, b->cell, local_of(m, b->cell, b->apex)) < ROUNDING_VIOLATION;
+                rounding += violation_size(dim, m->xyz, f, a->apex, b->apex) < ROUNDING_VIOLATION;
             }
             e++;
         }
