@@ -15,11 +15,15 @@
  *  3. the determinant in double-double arithmetic on the exact differences,
  *     with a bound of order 2^-100 times the permanent: nearly cospherical
  *     or coplanar points, which defeat stage 1, end here;
- *  4. exact floating-point expansions (sums of non-overlapping doubles built
+ *  4. in-sphere only: if the coordinates lie on one binary grid of at most
+ *     2^60 steps (physical coordinates of a lattice or of shifted nodes
+ *     mostly do), the determinant in fixed-width integers of 320 bits,
+ *     exact and about ten times faster than expansions on exact ties;
+ *  5. exact floating-point expansions (sums of non-overlapping doubles built
  *     with error-free two-sum and two-product), on the translated points if
  *     their differences are exact, else first the expansion of the rounded
  *     differences with a second bound, and last the raw coordinates.
- * Only exact ties and constructed cases get to stage 4.
+ * Only exact ties and constructed cases get to stages 4 and 5.
  *
  * The perturbation for ties treats the lifted point (p, |p|^2 + eps_i) with
  * eps_i infinitesimal and growing with the index i. The in-sphere
@@ -32,8 +36,10 @@
  */
 #include "predicates_private.h"
 
+#include <limits.h>
 #include <math.h>
 #include <stdbool.h>
+#include <string.h>
 
 #define EPS 0x1p-53
 #define SPLITTER 134217729.0 /* 2^27 + 1 */
@@ -44,6 +50,7 @@ static const double o3d_bound_b = (3.0 + 28.0 * EPS) * EPS;
 static const double isp_bound_b = (5.0 + 72.0 * EPS) * EPS;
 
 __extension__ typedef __int128 i128;
+__extension__ typedef unsigned __int128 u128;
 
 /* ------------------------------------------------------------------------ */
 /* Error-free transformations and expansion arithmetic. An expansion is an  */
@@ -445,6 +452,169 @@ static int insphere_int(const double *v)
     return sign128(det);
 }
 
+/* ---- fixed-width integers on a common binary grid (stage 4) ---- */
+
+/* v = M 2^lo with M odd and |v| < 2^hi: returns 1, or 0 for zero, -1 for
+ * a subnormal, infinite or NaN v. */
+static int bit_range(double v, int *lo, int *hi)
+{
+    uint64_t u;
+    memcpy(&u, &v, sizeof u);
+    int ex = (int)((u >> 52) & 0x7ff);
+    uint64_t man = u & ((UINT64_C(1) << 52) - 1);
+    if (ex == 0)
+        return man == 0 ? 0 : -1;
+    if (ex == 0x7ff)
+        return -1;
+    man |= UINT64_C(1) << 52;
+    int e = ex - 1075; /* |v| = man 2^e */
+    *lo = e + __builtin_ctzll(man);
+    *hi = e + 53;
+    return 1;
+}
+
+/* A 320-bit two's complement integer, least significant word first. */
+typedef struct wide {
+    uint64_t w[5];
+} wide;
+
+/* acc += (neg ? -1 : 1) a b for magnitudes a[na], b[nb] whose product fits
+ * in 320 bits. */
+static void wide_addmul(wide *acc, bool neg, const uint64_t *a, int na, const uint64_t *b, int nb)
+{
+    uint64_t prod[5] = {0, 0, 0, 0, 0};
+    for (int i = 0; i < na; i++) {
+        u128 carry = 0;
+        for (int j = 0; j < nb && i + j < 5; j++) {
+            u128 t = (u128)a[i] * b[j] + prod[i + j] + carry;
+            prod[i + j] = (uint64_t)t;
+            carry = t >> 64;
+        }
+        if (i + nb < 5)
+            prod[i + nb] = (uint64_t)carry;
+    }
+    uint64_t c = 0;
+    for (int k = 0; k < 5; k++) {
+        uint64_t x = acc->w[k], y = prod[k], r;
+        if (!neg) {
+            r = x + y;
+            uint64_t c1 = r < x;
+            r += c;
+            c = c1 | (r < c);
+        } else {
+            r = x - y;
+            uint64_t b1 = x < y;
+            uint64_t r2 = r - c;
+            c = b1 | (r < c);
+            r = r2;
+        }
+        acc->w[k] = r;
+    }
+}
+
+static bool wide_negative(const wide *x)
+{
+    return x->w[4] >> 63;
+}
+
+/* |x| as words; x > -2^319. */
+static void wide_abs(const wide *x, uint64_t m[5])
+{
+    bool neg = wide_negative(x);
+    uint64_t c = 1;
+    for (int k = 0; k < 5; k++) {
+        uint64_t v = neg ? ~x->w[k] : x->w[k];
+        if (neg) {
+            v += c;
+            c = c && v == 0;
+        }
+        m[k] = v;
+    }
+}
+
+static int wide_sign(const wide *x)
+{
+    if (wide_negative(x))
+        return -1;
+    return (x->w[0] | x->w[1] | x->w[2] | x->w[3] | x->w[4]) != 0;
+}
+
+/* acc += s x for a signed 128-bit x and a signed 64-bit s. */
+static void wide_add_i128_i64(wide *acc, i128 x, int64_t s)
+{
+    bool neg = (x < 0) != (s < 0);
+    u128 ax = x < 0 ? (u128)0 - (u128)x : (u128)x;
+    uint64_t as = s < 0 ? (uint64_t)0 - (uint64_t)s : (uint64_t)s;
+    uint64_t a[1] = {as}, b[2] = {(uint64_t)ax, (uint64_t)(ax >> 64)};
+    if (as != 0 && ax != 0)
+        wide_addmul(acc, neg, a, 1, b, 2);
+}
+
+/* The in-sphere sign of raw points whose 15 coordinates lie on one grid
+ * 2^lo Z with magnitudes below 2^(lo + 60): *sign set and 1 returned; 0
+ * when they do not. Scaled by 2^-lo the coordinates are integers below
+ * 2^60, the differences below 2^61, the 2 x 2 minors below 2^123 (128-bit
+ * integers), the 3 x 3 ones below 2^186, the lifts below 2^124 and the
+ * determinant below 2^312: 320 bits hold every step. */
+static int insphere_fixed(const double *a, const double *b, const double *c, const double *d,
+                          const double *e, int *sign)
+{
+    const double *p[5] = {a, b, c, d, e};
+    int lo = INT_MAX, hi = INT_MIN;
+    for (int i = 0; i < 5; i++)
+        for (int k = 0; k < 3; k++) {
+            int l, h, r = bit_range(p[i][k], &l, &h);
+            if (r < 0)
+                return 0;
+            if (r > 0) {
+                lo = l < lo ? l : lo;
+                hi = h > hi ? h : hi;
+            }
+        }
+    if (lo == INT_MAX) {
+        *sign = 0;
+        return 1;
+    }
+    if (hi - lo > 60)
+        return 0;
+    int64_t q[5][3];
+    for (int i = 0; i < 5; i++)
+        for (int k = 0; k < 3; k++)
+            q[i][k] = (int64_t)ldexp(p[i][k], -lo);
+    int64_t t[4][3];
+    for (int i = 0; i < 4; i++)
+        for (int k = 0; k < 3; k++)
+            t[i][k] = q[i][k] - q[4][k];
+    i128 m[4][4];
+    for (int i = 0; i < 4; i++)
+        for (int j = i + 1; j < 4; j++)
+            m[i][j] = (i128)t[i][0] * t[j][1] - (i128)t[j][0] * t[i][1];
+    /* det = l0 D(123) - l1 D(023) + l2 D(013) - l3 D(012), D(ijk) =
+     * z_i m(jk) - z_j m(ik) + z_k m(ij): the form of insphere_int. */
+    static const int tri[4][3] = {{1, 2, 3}, {0, 2, 3}, {0, 1, 3}, {0, 1, 2}};
+    wide det = {{0, 0, 0, 0, 0}};
+    for (int r = 0; r < 4; r++) {
+        int i = tri[r][0], j = tri[r][1], k = tri[r][2];
+        wide D = {{0, 0, 0, 0, 0}};
+        wide_add_i128_i64(&D, m[j][k], t[i][2]);
+        wide_add_i128_i64(&D, m[i][k], -t[j][2]);
+        wide_add_i128_i64(&D, m[i][j], t[k][2]);
+        int ds = wide_sign(&D);
+        if (ds == 0)
+            continue;
+        uint64_t dm[5];
+        wide_abs(&D, dm);
+        u128 l = 0;
+        for (int k2 = 0; k2 < 3; k2++)
+            l += (u128)((i128)t[r][k2] * t[r][k2]);
+        uint64_t lw[2] = {(uint64_t)l, (uint64_t)(l >> 64)};
+        bool neg = (ds < 0) != ((r & 1) != 0);
+        wide_addmul(&det, neg, lw, 2, dm, 3);
+    }
+    *sign = wide_sign(&det);
+    return 1;
+}
+
 /* insphere = sum_i (-1)^i l_i D4(others) (0-based i), D4 the (x,y,z,1)
  * determinant of the four other points. */
 int cog_insphere_exact_raw(const double *a, const double *b, const double *c, const double *d,
@@ -722,6 +892,9 @@ int cog_insphere_adapt(const double *a, const double *b, const double *c, const 
         if (sg != 0)
             return sg;
     }
+    int fs;
+    if (insphere_fixed(a, b, c, d, e, &fs))
+        return fs;
     double est;
     int sg = insphere_exact_tr(pa, pb, pc, pd, &est);
     if (exact || fabs(est) > isp_bound_b * perm)
