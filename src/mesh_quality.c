@@ -22,7 +22,8 @@
  * the written mesh; such violations, of the size of rounding relative to
  * the facet, are counted apart as well. Facets are matched by sorting their
  * vertex keys: a counting sort on the smallest vertex, reading the cells
- * once in order, then a sort of each (short) bucket on the others. The
+ * once in order, then each (short) bucket matched on the others through a
+ * small hash table. The
  * two cells on a facet test one determinant of the same five points (the
  * in-sphere determinant is antisymmetric in its points), so one test
  * decides the facet unless its cell is flat.
@@ -100,44 +101,54 @@ static int pseudo_angles(double S, double c, double *p, double *q)
     return 1;
 }
 
-/* A pseudo-angle this much (relative) above the least is not the least
- * angle: far more than the few roundings of the pseudo-angles and of atan2
- * between them, so the angles computed with atan2 for the near-least ones
- * give the same minimum as atan2 of all. */
+/* A pseudo-angle this much (relative) beyond another is the pseudo-angle
+ * of a larger angle also after the few roundings of the pseudo-angles, of
+ * atan2 and of the conversion to degrees: far more than those, so every
+ * decision taken on pseudo-angles outside this margin is the one atan2
+ * would give, and inside it atan2 decides. */
 #define PSEUDO_MARGIN 1e-12
 
-/* Smallest and largest of n angles atan2(s[i], c[i]) in degrees, s[i] the
- * root of S[i] (s NULL: sqrt(S[i])), exactly as atan2 of every one would
- * give them. */
-static void angle_range(int n, const double *S, const double *s, const double *c, double *amin, double *amax)
+/* A cell's angles atan2(s[i], c[i]), s[i] the root of S[i], with their
+ * pseudo-angles; ok = 0 when some angle has none. */
+typedef struct angle_set {
+    int n;
+    bool ok, root;      /* root: s[] given, else s = sqrt(S) */
+    double S[6], s[6], c[6], p[6], q[6];
+    double pmin, qmin;  /* least pseudo-angle and least supplement one */
+} angle_set;
+
+static void angle_set_finish(angle_set *A)
 {
-    double p[6], q[6], pmin = INFINITY, qmin = INFINITY;
-    bool all = false;
-    for (int i = 0; i < n; i++) {
-        if (!pseudo_angles(S[i], c[i], &p[i], &q[i]))
-            all = true;
-        pmin = fmin(pmin, p[i]);
-        qmin = fmin(qmin, q[i]);
+    A->ok = true;
+    A->pmin = A->qmin = INFINITY;
+    for (int i = 0; i < A->n; i++) {
+        if (!pseudo_angles(A->S[i], A->c[i], &A->p[i], &A->q[i]))
+            A->ok = false;
+        A->pmin = A->p[i] < A->pmin ? A->p[i] : A->pmin;
+        A->qmin = A->q[i] < A->qmin ? A->q[i] : A->qmin;
     }
-    double lo = 180, hi = 0, plim = pmin * (1 + PSEUDO_MARGIN), qlim = qmin * (1 + PSEUDO_MARGIN);
-    for (int i = 0; i < n; i++) {
-        bool low = all || p[i] <= plim, high = all || q[i] <= qlim;
-        if (!low && !high)
-            continue;
-        double a = atan2(s ? s[i] : sqrt(S[i]), c[i]) * RAD_TO_DEG;
-        if (low)
-            lo = fmin(lo, a);
-        if (high)
-            hi = fmax(hi, a);
-    }
-    *amin = lo;
-    *amax = hi;
 }
 
-/* Smallest and largest angle of a cell in degrees. */
-static void cell_angles(int dim, const double *const p[4], double *amin, double *amax)
+/* The smallest (low) or largest angle in degrees, exactly as atan2 of
+ * every one would give it: only those near the extreme pseudo-angle can
+ * be it. */
+static double extreme_angle(const angle_set *A, bool low)
 {
-    double S[6], c[6], s[3];
+    double lim = (low ? A->pmin : A->qmin) * (1 + PSEUDO_MARGIN), r = low ? 180 : 0;
+    for (int i = 0; i < A->n; i++) {
+        if (A->ok && (low ? A->p[i] : A->q[i]) > lim)
+            continue;
+        double a = atan2(A->root ? A->s[i] : sqrt(A->S[i]), A->c[i]) * RAD_TO_DEG;
+        /* As fmin/fmax: a NaN leaves r. */
+        if (low ? a < r : a > r)
+            r = a;
+    }
+    return r;
+}
+
+/* The angles of a cell. */
+static void cell_angles(int dim, const double *const p[4], angle_set *A)
+{
     int n = 0;
     if (dim == 2) {
         for (int i = 0; i < 3; i++) {
@@ -146,12 +157,11 @@ static void cell_angles(int dim, const double *const p[4], double *amin, double 
             sub3(p[(i + 2) % 3], p[i], v);
             u[2] = v[2] = 0;
             cross3(u, v, w);
-            s[n] = fabs(w[2]);
-            S[n] = w[2] * w[2];
-            c[n++] = dot3(u, v);
+            A->s[n] = fabs(w[2]);
+            A->S[n] = w[2] * w[2];
+            A->c[n++] = dot3(u, v);
         }
-        angle_range(n, S, s, c, amin, amax);
-        return;
+        A->root = true;
     } else {
         /* Normals of the faces opposite each vertex, all outward (or all
          * inward for a negative cell): the dihedral angle at the edge two
@@ -168,11 +178,39 @@ static void cell_angles(int dim, const double *const p[4], double *amin, double 
             for (int j = i + 1; j < 4; j++) {
                 double w[3];
                 cross3(nrm[i], nrm[j], w);
-                S[n] = dot3(w, w);
-                c[n++] = -dot3(nrm[i], nrm[j]);
+                A->S[n] = dot3(w, w);
+                A->c[n++] = -dot3(nrm[i], nrm[j]);
             }
+        A->root = false;
     }
-    angle_range(n, S, NULL, c, amin, amax);
+    A->n = n;
+    angle_set_finish(A);
+}
+
+/* The report's angle thresholds are multiples of 5 degrees: t[j] is the
+ * pseudo-angle of 5 (j + 1) degrees, j = 0..34. */
+#define NSLOT 35
+
+static void slot_thresholds(double t[NSLOT])
+{
+    for (int j = 0; j < NSLOT; j++) {
+        double a = 5.0 * (j + 1) / RAD_TO_DEG, sn = sin(a), sq = sn * sn;
+        t[j] = j + 1 < 18 ? sq : j + 1 == 18 ? 1 : 2 - sq;
+    }
+}
+
+/* The j with 5 j < angle < 5 (j + 1) degrees for pseudo-angle P, or -1
+ * when P is within the margin of a threshold. */
+static int pseudo_slot(const double t[NSLOT], double P)
+{
+    int j = 0;
+    while (j < NSLOT && t[j] < P)
+        j++;
+    if (j < NSLOT && P >= t[j] * (1 - PSEUDO_MARGIN))
+        return -1;
+    if (j > 0 && P <= t[j - 1] * (1 + PSEUDO_MARGIN))
+        return -1;
+    return j;
 }
 
 /* Circumcentre of a triangle (dim 2, in the plane z = 0) or tetrahedron;
@@ -253,20 +291,49 @@ static void cell_figures(const cog_geometry *g, cog_mesh *m)
     int64_t inside = 0;
     q->min_angle = m->ncell ? 180 : 0;
     q->max_angle = 0;
+    double t[NSLOT];
+    slot_thresholds(t);
+    /* Least pseudo-angles among the cells whose extreme angles went
+     * through atan2: a cell beyond them cannot change min/max_angle. */
+    double gp = INFINITY, gq = INFINITY;
     for (cog_index c = 0; c < m->ncell; c++) {
         const double *p[4];
         for (int i = 0; i < K; i++)
             p[i] = m->xyz + 3 * (size_t)m->cells[(size_t)K * c + i];
-        double amin, amax;
-        cell_angles(dim, p, &amin, &amax);
-        q->min_angle = fmin(q->min_angle, amin);
-        q->max_angle = fmax(q->max_angle, amax);
-        int bin = (int)(amin / 10);
-        q->min_angle_histogram[bin < 0 ? 0 : bin > 17 ? 17 : bin]++;
-        q->angle_under[0] += amin < 10;
-        q->angle_under[1] += amin < 15;
-        q->angle_under[2] += amin < 20;
-        q->angle_over160 += amax > 160;
+        angle_set A;
+        cell_angles(dim, p, &A);
+        /* Counts from the 5-degree slot of the extreme angles; atan2 only
+         * next to a threshold or to the extremes so far. */
+        int jmin = A.ok ? pseudo_slot(t, A.pmin) : -1, jmax = A.ok ? pseudo_slot(t, A.qmin) : -1;
+        double amin = NAN, amax = NAN;
+        if (jmin < 0 || !(A.pmin > gp * (1 + PSEUDO_MARGIN))) {
+            amin = extreme_angle(&A, true);
+            q->min_angle = fmin(q->min_angle, amin);
+            if (A.ok)
+                gp = A.pmin < gp ? A.pmin : gp;
+        }
+        if (jmax < 0 || !(A.qmin > gq * (1 + PSEUDO_MARGIN))) {
+            amax = extreme_angle(&A, false);
+            q->max_angle = fmax(q->max_angle, amax);
+            if (A.ok)
+                gq = A.qmin < gq ? A.qmin : gq;
+        }
+        bool under5;
+        if (jmin < 0) {
+            int bin = (int)(amin / 10);
+            q->min_angle_histogram[bin < 0 ? 0 : bin > 17 ? 17 : bin]++;
+            q->angle_under[0] += amin < 10;
+            q->angle_under[1] += amin < 15;
+            q->angle_under[2] += amin < 20;
+            under5 = amin < 5;
+        } else {
+            q->min_angle_histogram[jmin >> 1]++;
+            q->angle_under[0] += jmin < 2;
+            q->angle_under[1] += jmin < 3;
+            q->angle_under[2] += jmin < 4;
+            under5 = jmin < 1;
+        }
+        q->angle_over160 += jmax < 0 ? amax > 160 : jmax < 4;
 
         /* The root of the least square is the least root. */
         double shortest2 = INFINITY;
@@ -276,7 +343,8 @@ static void cell_figures(const cog_geometry *g, cog_mesh *m)
                 sub3(p[i], p[j], d);
                 if (dim == 2)
                     d[2] = 0;
-                shortest2 = fmin(shortest2, dot3(d, d));
+                double l2 = dot3(d, d);
+                shortest2 = l2 < shortest2 ? l2 : shortest2;
             }
         double shortest = sqrt(shortest2);
         double cc[3], re = INFINITY;
@@ -297,9 +365,9 @@ static void cell_figures(const cog_geometry *g, cog_mesh *m)
                 }
             }
         }
-        if (dim == 3 && amin < 5 && re < 2)
+        if (dim == 3 && under5 && re < 2)
             q->slivers++;
-        q->max_radius_edge = fmax(q->max_radius_edge, re);
+        q->max_radius_edge = re > q->max_radius_edge ? re : q->max_radius_edge;
         sum_re += isfinite(re) ? re : 0;
     }
     q->mean_radius_edge = m->ncell ? sum_re / (double)m->ncell : 0;
@@ -308,50 +376,14 @@ static void cell_figures(const cog_geometry *g, cog_mesh *m)
 
 /* ---- Delaunay property of interior facets ---------------------------------- */
 
-typedef struct facet_rec {
-    uint64_t key;   /* the facet's vertices other than the smallest, packed */
-    cog_index cell;
-    cog_index apex; /* the cell's vertex opposite the facet */
-} facet_rec;
-
-static bool rec_less(const facet_rec *x, const facet_rec *y)
-{
-    return x->key != y->key ? x->key < y->key : x->cell < y->cell;
-}
-
-/* Sorts a bucket by (key, cell), a total order since a cell has no two
- * facets alike, so any sort gives the same sequence. Buckets hold the
- * facets around one vertex, a few dozen: insertion sort, with a bottom-up
- * merge through tmp (room for n) for the rare large ones. */
-static void sort_recs(facet_rec *k, facet_rec *tmp, size_t n)
-{
-    const size_t run = 32;
-    for (size_t r0 = 0; r0 < n; r0 += run) {
-        size_t r1 = r0 + run < n ? r0 + run : n;
-        for (size_t i = r0 + 1; i < r1; i++) {
-            facet_rec t = k[i];
-            size_t j = i;
-            while (j > r0 && rec_less(&t, &k[j - 1])) {
-                k[j] = k[j - 1];
-                j--;
-            }
-            k[j] = t;
-        }
-    }
-    for (size_t w = run; w < n; w *= 2) {
-        for (size_t lo = 0; lo < n; lo += 2 * w) {
-            size_t mid = lo + w < n ? lo + w : n, hi = lo + 2 * w < n ? lo + 2 * w : n;
-            size_t i = lo, j = mid, o = lo;
-            while (i < mid && j < hi)
-                tmp[o++] = rec_less(&k[j], &k[i]) ? k[j++] : k[i++];
-            while (i < mid)
-                tmp[o++] = k[i++];
-            while (j < hi)
-                tmp[o++] = k[j++];
-        }
-        memcpy(k, tmp, n * sizeof *k);
-    }
-}
+/* A slot of the per-bucket table that matches facets: the key, the record
+ * of the cell that waits for its neighbour (-1: none), and the bucket the
+ * slot belongs to (so that the table is never cleared). */
+typedef struct facet_slot {
+    uint64_t key;
+    int64_t rec;
+    uint32_t bucket;
+} facet_slot;
 
 /* Do the points take at most two values along every axis? Then they are
  * corners of one axis-aligned box and lie exactly on its circumsphere. */
@@ -450,15 +482,16 @@ static cog_status delaunay_check(cog_context *ctx, cog_mesh *m)
     size_t nv = (size_t)m->nvertex, nk = (size_t)K * (size_t)m->ncell;
     cog_status st = COG_OK;
     size_t *start = cog_alloc_array(ctx, nv + 1, sizeof *start, true, "quality: facet buckets", &st);
-    facet_rec *rec = start ? cog_alloc_array(ctx, nk, sizeof *rec, false, "quality: facets", &st) : NULL;
-    facet_rec *tmp = NULL;
-    size_t tmp_cap = 0;
-    if (!rec)
+    uint64_t *key = start ? cog_alloc_array(ctx, nk, sizeof *key, false, "quality: facets", &st) : NULL;
+    cog_index *apex = key ? cog_alloc_array(ctx, nk, sizeof *apex, false, "quality: facets", &st) : NULL;
+    facet_slot *table = NULL;
+    if (!apex)
         goto done;
 
     /* Counting sort of the cells' facets on their smallest vertex; each
-     * record carries what the check needs (the other vertices and the
-     * apex), so that the cells are read once, in order. */
+     * record carries what the check needs (the other vertices, packed in
+     * the key, and the apex), so that the cells are read once, in order,
+     * and each bucket lists its facets by increasing cell. */
     for (cog_index c = 0; c < m->ncell; c++) {
         const cog_index *v = m->cells + (size_t)K * c;
         for (int j = 0; j < K; j++) {
@@ -469,8 +502,11 @@ static cog_status delaunay_check(cog_context *ctx, cog_mesh *m)
             start[lo + 1]++;
         }
     }
-    for (size_t i = 0; i < nv; i++)
+    size_t most = 0;
+    for (size_t i = 0; i < nv; i++) {
+        most = start[i + 1] > most ? start[i + 1] : most;
         start[i + 1] += start[i];
+    }
     for (cog_index c = 0; c < m->ncell; c++) {
         const cog_index *v = m->cells + (size_t)K * c;
         for (int j = 0; j < K; j++) {
@@ -488,55 +524,68 @@ static cog_status delaunay_check(cog_context *ctx, cog_mesh *m)
                 o[0] = o[1];
                 o[1] = t;
             }
-            facet_rec *r = &rec[start[lo]++];
-            r->key = ((uint64_t)o[0] << 32) | o[1];
-            r->cell = c;
-            r->apex = v[j];
+            size_t at = start[lo]++;
+            key[at] = ((uint64_t)o[0] << 32) | o[1];
+            apex[at] = v[j];
         }
     }
-    /* start[i] is now the end of bucket i, and the start of bucket i+1. */
+    /* A table of at least twice the largest bucket, open addressing. */
+    int bits = 4;
+    while (((size_t)1 << bits) < 2 * most)
+        bits++;
+    size_t mask = ((size_t)1 << bits) - 1;
+    table = cog_alloc_array(ctx, mask + 1, sizeof *table, true, "quality: facet table", &st);
+    if (!table)
+        goto done;
+
+    /* start[i] is now the end of bucket i, and the start of bucket i+1.
+     * In each bucket a facet waits in the table until the next cell on it
+     * comes: the pairs are those of consecutive cells in the order of the
+     * sort on (key, cell). A conforming mesh has no third cell on a facet;
+     * if one had, the pairs are still checked. */
     int64_t bad = 0, rounding = 0;
     size_t b0 = 0;
     for (size_t vtx = 0; vtx < nv; vtx++) {
-        size_t b1 = start[vtx], n = b1 - b0;
-        facet_rec *bk = rec + b0;
-        b0 = b1;
-        if (n < 2)
-            continue;
-        if (n > 32 && n > tmp_cap &&
-            (st = cog_grow(ctx, (void **)&tmp, &tmp_cap, n, sizeof *tmp, "quality: facets")) != COG_OK)
-            goto done;
-        sort_recs(bk, tmp, n);
-        for (size_t e = 0; e + 1 < n; e++) {
-            if (bk[e].key != bk[e + 1].key)
+        size_t b1 = start[vtx];
+        uint32_t stamp = (uint32_t)vtx + 1;
+        for (size_t e = b0; e < b1; e++) {
+            size_t h = (size_t)((key[e] * UINT64_C(0x9E3779B97F4A7C15)) >> (64 - bits));
+            while (table[h].bucket == stamp && table[h].key != key[e])
+                h = (h + 1) & mask;
+            facet_slot *sl = &table[h];
+            if (sl->bucket != stamp || sl->rec < 0) {
+                sl->bucket = stamp;
+                sl->key = key[e];
+                sl->rec = (int64_t)e;
                 continue;
-            /* The facet between two output cells. A conforming mesh has no
-             * third cell on it; if one had, the pairs are still checked.
-             * Both cells' tests are one determinant of the same five
+            }
+            /* Both cells' tests are one determinant of the same five
              * points, so the second is needed only when the first cell is
              * flat. */
-            const facet_rec *a = &bk[e], *b = &bk[e + 1];
-            cog_index f[3] = {(cog_index)vtx, (cog_index)(a->key >> 32), (cog_index)(a->key & 0xffffffffu)};
+            size_t ea = (size_t)sl->rec, eb = e;
+            sl->rec = -1;
+            cog_index f[3] = {(cog_index)vtx, (cog_index)(key[e] >> 32), (cog_index)(key[e] & 0xffffffffu)};
             bool flat;
-            int r = opposite_inside(dim, m->xyz, f, a->apex, b->apex, &flat);
+            int r = opposite_inside(dim, m->xyz, f, apex[ea], apex[eb], &flat);
             if (flat) {
-                r = opposite_inside(dim, m->xyz, f, b->apex, a->apex, &flat);
-                const facet_rec *t = a;
-                a = b;
-                b = t;
+                r = opposite_inside(dim, m->xyz, f, apex[eb], apex[ea], &flat);
+                size_t t = ea;
+                ea = eb;
+                eb = t;
             }
             if (r > 0) {
                 bad++;
-                rounding += violation_size(dim, m->xyz, f, a->apex, b->apex) < ROUNDING_VIOLATION;
+                rounding += violation_size(dim, m->xyz, f, apex[ea], apex[eb]) < ROUNDING_VIOLATION;
             }
-            e++;
         }
+        b0 = b1;
     }
     m->stats.non_delaunay = bad;
     m->stats.non_delaunay_rounding = rounding;
 done:
-    free(tmp);
-    free(rec);
+    free(table);
+    free(apex);
+    free(key);
     free(start);
     return st;
 }

@@ -16,7 +16,7 @@
  * m->xyz, m->cells, m->cell_label and m->facets; the other counters are
  * left alone. g answers the region of circumcentres (it may be NULL: then
  * circumcentre_inside is 0). Cells need not be positively oriented. Scratch
- * memory is about 64 bytes per cell (2D: 48) plus 16 per vertex and is freed before
+ * memory is about 48 bytes per cell (2D: 36) plus 8 per vertex and is freed before
  * returning. COG_OK, or COG_ERR_NOMEM / COG_ERR_LIMIT with a message (the
  * quality fields are then incomplete). Deterministic. */
 cog_status cog_mesh_quality_report(cog_context *ctx, const cog_geometry *g, cog_mesh *m);
