@@ -203,9 +203,10 @@ static void slot_thresholds(double t[NSLOT])
  * when P is within the margin of a threshold. */
 static int pseudo_slot(const double t[NSLOT], double P)
 {
+    /* The thresholds ascend: j counts those below P, without branches. */
     int j = 0;
-    while (j < NSLOT && t[j] < P)
-        j++;
+    for (int k = 0; k < NSLOT; k++)
+        j += t[k] < P;
     if (j < NSLOT && P >= t[j] * (1 - PSEUDO_MARGIN))
         return -1;
     if (j > 0 && P <= t[j - 1] * (1 + PSEUDO_MARGIN))
@@ -482,10 +483,11 @@ static cog_status delaunay_check(cog_context *ctx, cog_mesh *m)
     size_t nv = (size_t)m->nvertex, nk = (size_t)K * (size_t)m->ncell;
     cog_status st = COG_OK;
     size_t *start = cog_alloc_array(ctx, nv + 1, sizeof *start, true, "quality: facet buckets", &st);
-    uint64_t *key = start ? cog_alloc_array(ctx, nk, sizeof *key, false, "quality: facets", &st) : NULL;
-    cog_index *apex = key ? cog_alloc_array(ctx, nk, sizeof *apex, false, "quality: facets", &st) : NULL;
+    /* Per facet: its two larger vertices (2D: one, and 0) and the apex,
+     * together so that the scatter below writes one place per facet. */
+    uint32_t *rec = start ? cog_alloc_array(ctx, 3 * nk, sizeof *rec, false, "quality: facets", &st) : NULL;
     facet_slot *table = NULL;
-    if (!apex)
+    if (!rec)
         goto done;
 
     /* Counting sort of the cells' facets on their smallest vertex; each
@@ -524,9 +526,10 @@ static cog_status delaunay_check(cog_context *ctx, cog_mesh *m)
                 o[0] = o[1];
                 o[1] = t;
             }
-            size_t at = start[lo]++;
-            key[at] = ((uint64_t)o[0] << 32) | o[1];
-            apex[at] = v[j];
+            uint32_t *r = rec + 3 * start[lo]++;
+            r[0] = o[0];
+            r[1] = o[1];
+            r[2] = (uint32_t)v[j];
         }
     }
     /* A table of at least twice the largest bucket, open addressing. */
@@ -549,13 +552,14 @@ static cog_status delaunay_check(cog_context *ctx, cog_mesh *m)
         size_t b1 = start[vtx];
         uint32_t stamp = (uint32_t)vtx + 1;
         for (size_t e = b0; e < b1; e++) {
-            size_t h = (size_t)((key[e] * UINT64_C(0x9E3779B97F4A7C15)) >> (64 - bits));
-            while (table[h].bucket == stamp && table[h].key != key[e])
+            uint64_t key = ((uint64_t)rec[3 * e] << 32) | rec[3 * e + 1];
+            size_t h = (size_t)((key * UINT64_C(0x9E3779B97F4A7C15)) >> (64 - bits));
+            while (table[h].bucket == stamp && table[h].key != key)
                 h = (h + 1) & mask;
             facet_slot *sl = &table[h];
             if (sl->bucket != stamp || sl->rec < 0) {
                 sl->bucket = stamp;
-                sl->key = key[e];
+                sl->key = key;
                 sl->rec = (int64_t)e;
                 continue;
             }
@@ -564,18 +568,19 @@ static cog_status delaunay_check(cog_context *ctx, cog_mesh *m)
              * flat. */
             size_t ea = (size_t)sl->rec, eb = e;
             sl->rec = -1;
-            cog_index f[3] = {(cog_index)vtx, (cog_index)(key[e] >> 32), (cog_index)(key[e] & 0xffffffffu)};
+            cog_index f[3] = {(cog_index)vtx, (cog_index)rec[3 * e], (cog_index)rec[3 * e + 1]};
+            cog_index pa = (cog_index)rec[3 * ea + 2], pb = (cog_index)rec[3 * eb + 2];
             bool flat;
-            int r = opposite_inside(dim, m->xyz, f, apex[ea], apex[eb], &flat);
+            int r = opposite_inside(dim, m->xyz, f, pa, pb, &flat);
             if (flat) {
-                r = opposite_inside(dim, m->xyz, f, apex[eb], apex[ea], &flat);
-                size_t t = ea;
-                ea = eb;
-                eb = t;
+                r = opposite_inside(dim, m->xyz, f, pb, pa, &flat);
+                cog_index t = pa;
+                pa = pb;
+                pb = t;
             }
             if (r > 0) {
                 bad++;
-                rounding += violation_size(dim, m->xyz, f, apex[ea], apex[eb]) < ROUNDING_VIOLATION;
+                rounding += violation_size(dim, m->xyz, f, pa, pb) < ROUNDING_VIOLATION;
             }
         }
         b0 = b1;
@@ -584,8 +589,7 @@ static cog_status delaunay_check(cog_context *ctx, cog_mesh *m)
     m->stats.non_delaunay_rounding = rounding;
 done:
     free(table);
-    free(apex);
-    free(key);
+    free(rec);
     free(start);
     return st;
 }
