@@ -556,8 +556,8 @@ static void wide_add_i128_i64(wide *acc, i128 x, int64_t s)
  * 2^60, the differences below 2^61, the 2 x 2 minors below 2^123 (128-bit
  * integers), the 3 x 3 ones below 2^186, the lifts below 2^124 and the
  * determinant below 2^312: 320 bits hold every step. */
-static int insphere_fixed(const double *a, const double *b, const double *c, const double *d,
-                          const double *e, int *sign)
+int cog_insphere_fixed_stage(const double *a, const double *b, const double *c, const double *d,
+                             const double *e, int *sign)
 {
     const double *p[5] = {a, b, c, d, e};
     int lo = INT_MAX, hi = INT_MIN;
@@ -893,7 +893,7 @@ int cog_insphere_adapt(const double *a, const double *b, const double *c, const 
             return sg;
     }
     int fs;
-    if (insphere_fixed(a, b, c, d, e, &fs))
+    if (cog_insphere_fixed_stage(a, b, c, d, e, &fs))
         return fs;
     double est;
     int sg = insphere_exact_tr(pa, pb, pc, pd, &est);

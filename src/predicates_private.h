@@ -290,6 +290,13 @@ int cog_insphere_dd_stage(const double *a, const double *b, const double *c, con
 int cog_orient3d_dd_stage(const double *a, const double *b, const double *c, const double *d,
                           double perm);
 
+/* The fixed-point in-sphere stage alone: 1 with *sign the exact sign of
+ * cog_insphere when the 15 coordinates lie on one binary grid 2^k Z with
+ * magnitudes below 2^(k + 60), else 0 (*sign untouched). Exposed so that
+ * tests can check it against the exact reference. */
+int cog_insphere_fixed_stage(const double *a, const double *b, const double *c, const double *d,
+                             const double *e, int *sign);
+
 /* The exact evaluations without the filter, on the raw coordinates (no
  * translation shortcut). Slow; exposed so that tests can check the two
  * exact paths against each other and against an integer reference. */

@@ -6,7 +6,8 @@
  * points one ulp apart, and on exact ties whose coordinate differences are
  * not representable (the raw exact path); the lattice forms on integer
  * points near and far from the origin, inside and beyond their exact range;
- * the double-double stage on nearly cospherical and coplanar points.
+ * the double-double stage on nearly cospherical and coplanar points; the
+ * fixed-point in-sphere stage on physical lattice points, ties and ulps.
  */
 #include <stdarg.h>
 #include <stddef.h>
@@ -420,6 +421,104 @@ static void test_inexact_differences(void **state)
  * perturbed integer lifts K*|p|^2 + B^rank (rank by index), on all 5-point
  * subsets of the 3x3x3 lattice: cube corners are cospherical, many subsets
  * are coplanar or have four coplanar points. */
+/* The fixed-point in-sphere stage against the expansions: random points on
+ * physical lattices (a float spacing times integers, as the mesher's
+ * output coordinates are, and full-mantissa shifted coordinates), exact
+ * ties from box corners and from sign changes and permutations of the
+ * coordinates, and the ties moved by one ulp; points beyond its range
+ * (more than 60 bits between the lowest and the highest bit) must be
+ * declined. */
+static void test_fixed_stage(void **state)
+{
+    (void)state;
+    int taken = 0, ties = 0, signs[3] = {0, 0, 0};
+    const double h[3] = {(double)0.6f, 0.6, 1.3};
+    for (int r = 0; r < 20000; r++) {
+        double p[5][3];
+        int kind = r % 4;
+        for (int i = 0; i < 5; i++)
+            for (int k = 0; k < 3; k++) {
+                double x = (double)irand(100) * h[k];
+                if (kind == 1 && urand() < 0.3)
+                    x += urand() * h[k]; /* a shifted node */
+                p[i][k] = x;
+            }
+        if (kind == 2) {
+            /* Five corners of one box: exactly cospherical. */
+            double lo[3], hi[3];
+            for (int k = 0; k < 3; k++) {
+                lo[k] = (double)irand(50) * h[k] + urand();
+                hi[k] = lo[k] + (double)(1 + irand(3) + 3) * h[k];
+            }
+            static const int corner[5] = {0, 3, 5, 6, 7};
+            for (int i = 0; i < 5; i++)
+                for (int k = 0; k < 3; k++)
+                    p[i][k] = (corner[i] >> k) & 1 ? hi[k] : lo[k];
+            if (r % 8 == 6)
+                p[4][r % 3] = nextafter(p[4][r % 3], r % 16 < 8 ? 1e300 : -1e300);
+        }
+        if (kind == 3) {
+            /* Sign changes and permutations of (u, v, w): on a sphere about
+             * the origin. */
+            double u = (double)irand(200) * h[0], v = (double)irand(200) * h[1] + urand(), w = (double)irand(90) * h[2];
+            double q[5][3] = {{u, v, w}, {v, w, u}, {w, u, v}, {-u, v, w}, {u, -w, v}};
+            for (int i = 0; i < 5; i++)
+                for (int k = 0; k < 3; k++)
+                    p[i][k] = q[i][k];
+            if (r % 8 == 7)
+                p[4][0] = nextafter(p[4][0], r % 16 < 8 ? 1e300 : -1e300);
+        }
+        int want = cog_insphere_exact_raw(p[0], p[1], p[2], p[3], p[4]);
+        int got = 7;
+        if (cog_insphere_fixed_stage(p[0], p[1], p[2], p[3], p[4], &got)) {
+            taken++;
+            if (got != want)
+                fail_msg("fixed stage: %d, expected %d (case %d)", got, want, r);
+            ties += want == 0;
+            signs[want + 1]++;
+        }
+        assert_int_equal(cog_insphere(p[0], p[1], p[2], p[3], p[4]), want);
+    }
+    /* Most cases are on a grid of at most 60 bits, with ties and both signs. */
+    assert_true(taken > 15000);
+    assert_true(ties > 1000);
+    assert_true(signs[0] > 1000 && signs[2] > 1000);
+
+    /* 2^-40 next to 2^30: 70 bits apart, declined; zero coordinates do not
+     * count. */
+    double a[3] = {0x1p30, 0, 0}, b[3] = {0, 0x1p-40, 0}, c[3] = {0, 0, 1}, d[3] = {1, 1, 0}, e[3] = {0, 1, 1};
+    int sg = 7;
+    assert_int_equal(cog_insphere_fixed_stage(a, b, c, d, e, &sg), 0);
+    assert_int_equal(sg, 7);
+    b[1] = 0x1p-29;
+    assert_int_equal(cog_insphere_fixed_stage(a, b, c, d, e, &sg), 1);
+    assert_int_equal(sg, cog_insphere_exact_raw(a, b, c, d, e));
+    /* Subnormal, infinite: declined. */
+    b[1] = 0x1p-1070;
+    assert_int_equal(cog_insphere_fixed_stage(a, b, c, d, e, &sg), 0);
+    b[1] = INFINITY;
+    assert_int_equal(cog_insphere_fixed_stage(a, b, c, d, e, &sg), 0);
+    /* The ends of the range: odd integers next to magnitudes just below
+     * 2^60, so that differences and every intermediate come near their
+     * bounds. */
+    int wide_taken = 0;
+    for (int r = 0; r < 4000; r++) {
+        double p[5][3];
+        for (int i = 0; i < 5; i++)
+            for (int k = 0; k < 3; k++) {
+                double x = urand() < 0.7 ? 0x1p60 - 256.0 * (double)(1 + irand(1000) + 1000)
+                                         : (double)(2 * irand(1 << 20) + 1);
+                p[i][k] = urand() < 0.5 ? -x : x;
+            }
+        int want = cog_insphere_exact_raw(p[0], p[1], p[2], p[3], p[4]);
+        if (cog_insphere_fixed_stage(p[0], p[1], p[2], p[3], p[4], &sg)) {
+            wide_taken++;
+            assert_int_equal(sg, want);
+        }
+    }
+    assert_true(wide_taken > 3000);
+}
+
 static void test_insphere_sos(void **state)
 {
     (void)state;
@@ -582,6 +681,7 @@ int main(void)
         cmocka_unit_test(test_double_double_stage),
         cmocka_unit_test(test_ulp_apart),
         cmocka_unit_test(test_inexact_differences),
+        cmocka_unit_test(test_fixed_stage),
         cmocka_unit_test(test_insphere_sos),
         cmocka_unit_test(test_incircle_sos),
         cmocka_unit_test(test_sos_cube),
