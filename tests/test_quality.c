@@ -10,7 +10,8 @@
  * sphere), a sliver, right and obtuse triangles, a vertex just inside and
  * just outside a facet's diametral sphere, and two cells whose shared
  * facet is, is just not, or is exactly on the edge of being locally
- * Delaunay.
+ * Delaunay; many disjoint cells with angles next to every multiple of 5
+ * degrees (the report's thresholds) or random, against long-double angles.
  *
  * Meshes from the mesher (phantom at anisotropic spacing, two touching
  * balls, the 2D profile; with and without the optimisation): every figure
@@ -277,6 +278,137 @@ static void test_triangles(void **state)
     assert_int_equal(m->stats.angle_over160, 0);
     assert_int_equal(m->stats.gabriel_facets, 2);
     cog_mesh_free(m);
+}
+
+/* Angles of a cell in long double, with atan2l: 2D the interior angles,
+ * 3D the dihedral angle at each edge from the projections of the two
+ * other vertices on the plane normal to it. */
+static void angles_ld(int dim, const double *const p[4], long double *lo, long double *hi)
+{
+    *lo = 180;
+    *hi = 0;
+    if (dim == 2) {
+        for (int i = 0; i < 3; i++) {
+            const double *a = p[i], *b = p[(i + 1) % 3], *c = p[(i + 2) % 3];
+            long double ux = (long double)b[0] - a[0], uy = (long double)b[1] - a[1];
+            long double vx = (long double)c[0] - a[0], vy = (long double)c[1] - a[1];
+            long double t = atan2l(fabsl(ux * vy - uy * vx), ux * vx + uy * vy) * DEG;
+            *lo = fminl(*lo, t);
+            *hi = fmaxl(*hi, t);
+        }
+        return;
+    }
+    for (int i = 0; i < 4; i++)
+        for (int j = i + 1; j < 4; j++) {
+            int k = -1, l = -1;
+            for (int q = 0; q < 4; q++)
+                if (q != i && q != j) {
+                    if (k < 0)
+                        k = q;
+                    else
+                        l = q;
+                }
+            long double e[3], u[3], v[3], ee = 0, ue = 0, ve = 0;
+            for (int d = 0; d < 3; d++) {
+                e[d] = (long double)p[j][d] - p[i][d];
+                u[d] = (long double)p[k][d] - p[i][d];
+                v[d] = (long double)p[l][d] - p[i][d];
+                ee += e[d] * e[d];
+                ue += u[d] * e[d];
+                ve += v[d] * e[d];
+            }
+            long double dot = 0, cr[3];
+            for (int d = 0; d < 3; d++) {
+                u[d] -= ue / ee * e[d];
+                v[d] -= ve / ee * e[d];
+            }
+            cr[0] = u[1] * v[2] - u[2] * v[1];
+            cr[1] = u[2] * v[0] - u[0] * v[2];
+            cr[2] = u[0] * v[1] - u[1] * v[0];
+            for (int d = 0; d < 3; d++)
+                dot += u[d] * v[d];
+            long double t = atan2l(sqrtl(cr[0] * cr[0] + cr[1] * cr[1] + cr[2] * cr[2]), dot) * DEG;
+            *lo = fminl(*lo, t);
+            *hi = fmaxl(*hi, t);
+        }
+}
+
+/* Distance in degrees to the nearest multiple of 5. */
+static long double off_threshold(long double a)
+{
+    long double r = fmodl(a, 5);
+    return fminl(r, 5 - r);
+}
+
+/* The extremes and counts of many disjoint cells, each angle near one of
+ * the report's thresholds (multiples of 5 degrees) or anywhere, against
+ * the long-double angles: the counts are taken from cheap pseudo-angles
+ * away from thresholds and from atan2 next to them, and both must agree
+ * with the truth; so must the extremes. */
+static void test_angle_thresholds(void **state)
+{
+    (void)state;
+    for (int dim = 2; dim <= 3; dim++) {
+        int K = dim + 1, nc = 0;
+        double *x = calloc(3 * 4 * 2000, sizeof *x);
+        cog_index *cells = calloc(4 * 2000, sizeof *cells);
+        assert_true(x && cells);
+        long double lo = 180, hi = 0;
+        int64_t hist[18] = {0}, under[3] = {0}, over = 0;
+        uint64_t seed = 99;
+        for (int t = 0; t < 2000 && nc < 1500; t++) {
+            double *q = x + 3 * (size_t)K * nc;
+            if (dim == 2) {
+                /* Isosceles, apex angle a degrees near k 5 + d. */
+                static const double d[4] = {-1e-7, 1e-7, -3e-5, 3e-5};
+                double a = 5.0 * (1 + t / 4 % 35) + d[t % 4], h = a / 2 / (180 / M_PI);
+                double o = 3.0 * t;
+                double v[9] = {o, 0, 0, o + cos(h), sin(h), 0, o + cos(h), -sin(h), 0};
+                memcpy(q, v, sizeof v);
+            } else {
+                /* Random tetrahedra, some flat, some with a vertex near a face. */
+                for (int i = 0; i < 12; i++) {
+                    seed = seed * 6364136223846793005ull + 1442695040888963407ull;
+                    q[i] = (double)(seed >> 11) * 0x1p-53 + (i % 3 == 0 ? 3.0 * t : 0);
+                }
+                if (t % 3 == 0)
+                    for (int k = 0; k < 3; k++)
+                        q[9 + k] = (q[k] + q[3 + k] + q[6 + k]) / 3 + (k == 2 ? 0.02 : 0);
+            }
+            const double *p[4] = {q, q + 3, q + 6, q + 9};
+            long double a0, a1;
+            angles_ld(dim, p, &a0, &a1);
+            /* Rounding of the coordinates' angles, far below the 1e-7
+             * offsets, may still put a triangle on a threshold exactly. */
+            if (off_threshold(a0) < 1e-9L || off_threshold(a1) < 1e-9L || a0 < 1e-3L)
+                continue;
+            for (int i = 0; i < K; i++)
+                cells[(size_t)K * nc + i] = K * nc + i;
+            lo = fminl(lo, a0);
+            hi = fmaxl(hi, a1);
+            int bin = (int)(a0 / 10);
+            hist[bin > 17 ? 17 : bin]++;
+            under[0] += a0 < 10;
+            under[1] += a0 < 15;
+            under[2] += a0 < 20;
+            over += a1 > 160;
+            nc++;
+        }
+        assert_true(nc > 1000);
+        cog_mesh *m = hand_mesh(dim, K * nc, x, nc, cells, 0, NULL);
+        report(m, -1, 3 * 2000 + 2);
+        const cog_mesh_stats *s = &m->stats;
+        expect_near(s->min_angle, (double)lo, 1e-9, "least angle");
+        expect_near(s->max_angle, (double)hi, 1e-9, "largest angle");
+        for (int b = 0; b < 18; b++)
+            assert_int_equal(s->min_angle_histogram[b], hist[b]);
+        for (int k = 0; k < 3; k++)
+            assert_int_equal(s->angle_under[k], under[k]);
+        assert_int_equal(s->angle_over160, over);
+        cog_mesh_free(m);
+        free(x);
+        free(cells);
+    }
 }
 
 /* The base triangle (0,0,0) (1,0,0) (0,1,0) has its diametral sphere around
@@ -1034,6 +1166,7 @@ int main(void)
         cmocka_unit_test(test_sliver),
         cmocka_unit_test(test_flat_with_short_edge),
         cmocka_unit_test(test_triangles),
+        cmocka_unit_test(test_angle_thresholds),
         cmocka_unit_test(test_gabriel_near_sphere),
         cmocka_unit_test(test_delaunay_pairs),
         cmocka_unit_test(test_phantom_anisotropic),
