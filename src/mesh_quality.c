@@ -305,7 +305,13 @@ static void cell_figures(const cog_geometry *g, cog_mesh *m)
         cell_angles(dim, p, &A);
         /* Counts from the 5-degree slot of the extreme angles; atan2 only
          * next to a threshold or to the extremes so far. */
-        int jmin = A.ok ? pseudo_slot(t, A.pmin) : -1, jmax = A.ok ? pseudo_slot(t, A.qmin) : -1;
+        int jmin = A.ok ? pseudo_slot(t, A.pmin) : -1;
+        /* The largest angle counts only beyond 160 degrees: its supplement
+         * against 20 (t[3]); -1 when too close to tell. */
+        int over = !A.ok                                   ? -1
+                   : A.qmin < t[3] * (1 - PSEUDO_MARGIN) ? 1
+                   : A.qmin > t[3] * (1 + PSEUDO_MARGIN) ? 0
+                                                         : -1;
         double amin = NAN, amax = NAN;
         if (jmin < 0 || !(A.pmin > gp * (1 + PSEUDO_MARGIN))) {
             amin = extreme_angle(&A, true);
@@ -313,7 +319,7 @@ static void cell_figures(const cog_geometry *g, cog_mesh *m)
             if (A.ok)
                 gp = A.pmin < gp ? A.pmin : gp;
         }
-        if (jmax < 0 || !(A.qmin > gq * (1 + PSEUDO_MARGIN))) {
+        if (over < 0 || !(A.qmin > gq * (1 + PSEUDO_MARGIN))) {
             amax = extreme_angle(&A, false);
             q->max_angle = fmax(q->max_angle, amax);
             if (A.ok)
@@ -334,7 +340,7 @@ static void cell_figures(const cog_geometry *g, cog_mesh *m)
             q->angle_under[2] += jmin < 4;
             under5 = jmin < 1;
         }
-        q->angle_over160 += jmax < 0 ? amax > 160 : jmax < 4;
+        q->angle_over160 += over < 0 ? amax > 160 : over;
 
         /* The root of the least square is the least root. */
         double shortest2 = INFINITY;
