@@ -188,25 +188,27 @@ static void cell_angles(int dim, const double *const p[4], angle_set *A)
 }
 
 /* The report's angle thresholds are multiples of 5 degrees: t[j] is the
- * pseudo-angle of 5 (j + 1) degrees, j = 0..34. */
+ * pseudo-angle of 5 (j + 1) degrees, j = 0..34, and t[35..63] infinite
+ * so that a binary search needs no bounds. */
 #define NSLOT 35
+#define NSLOT_PAD 64
 
-static void slot_thresholds(double t[NSLOT])
+static void slot_thresholds(double t[NSLOT_PAD])
 {
-    for (int j = 0; j < NSLOT; j++) {
+    for (int j = 0; j < NSLOT_PAD; j++) {
         double a = 5.0 * (j + 1) / RAD_TO_DEG, sn = sin(a), sq = sn * sn;
-        t[j] = j + 1 < 18 ? sq : j + 1 == 18 ? 1 : 2 - sq;
+        t[j] = j >= NSLOT ? INFINITY : j + 1 < 18 ? sq : j + 1 == 18 ? 1 : 2 - sq;
     }
 }
 
 /* The j with 5 j < angle < 5 (j + 1) degrees for pseudo-angle P, or -1
  * when P is within the margin of a threshold. */
-static int pseudo_slot(const double t[NSLOT], double P)
+static int pseudo_slot(const double t[NSLOT_PAD], double P)
 {
-    /* The thresholds ascend: j counts those below P, without branches. */
+    /* The thresholds ascend: j counts those below P. */
     int j = 0;
-    for (int k = 0; k < NSLOT; k++)
-        j += t[k] < P;
+    for (int step = NSLOT_PAD / 2; step > 0; step /= 2)
+        j += t[j + step - 1] < P ? step : 0;
     if (j < NSLOT && P >= t[j] * (1 - PSEUDO_MARGIN))
         return -1;
     if (j > 0 && P <= t[j - 1] * (1 + PSEUDO_MARGIN))
@@ -292,7 +294,7 @@ static void cell_figures(const cog_geometry *g, cog_mesh *m)
     int64_t inside = 0;
     q->min_angle = m->ncell ? 180 : 0;
     q->max_angle = 0;
-    double t[NSLOT];
+    double t[NSLOT_PAD];
     slot_thresholds(t);
     /* Least pseudo-angles among the cells whose extreme angles went
      * through atan2: a cell beyond them cannot change min/max_angle. */
@@ -479,7 +481,7 @@ static double violation_size(int dim, const double *x, const cog_index f[3], cog
             det += (c & 1 ? -1 : 1) * r[0][c] * minor;
         }
     }
-    double scale = pow(big, dim + 2);
+    double b2 = big * big, scale = dim == 2 ? b2 * b2 : b2 * b2 * big;
     return scale > 0 ? fabs(det) / scale : INFINITY;
 }
 
