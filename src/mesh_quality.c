@@ -6,12 +6,15 @@
  * Per cell: the dihedral angles of a tetrahedron (2D: the interior angles
  * of a triangle), taken with atan2 of the cross and dot products of face
  * normals (edge vectors), which stays accurate near 0 and 180 degrees where
- * acos of a cosine does not; only the angles that a cheap monotone
- * pseudo-angle puts near the least or the largest go through atan2 (the
- * others cannot be the extremes); the radius-edge ratio (circumradius over the
+ * acos of a cosine does not; the radius-edge ratio (circumradius over the
  * shortest edge); whether the circumcentre lies in the cell's own region
  * (finite volumes need it for Voronoi boxes), through the geometry's region
- * call.
+ * call. The counts (histogram, thresholds) need only which 5-degree slot a
+ * cell's extreme angles fall in, and that is read off a monotone
+ * pseudo-angle (sin^2, reflected beyond 90 degrees) compared with the
+ * slots' bounds; atan2 is taken only for a pseudo-angle within a relative
+ * 1e-12 of a bound, or of the least (largest) one met so far, so the
+ * figures are those of atan2 on every angle.
  *
  * Delaunay property, per interior facet (one between two output cells):
  * is the vertex of one cell opposite the facet strictly inside the
@@ -20,13 +23,14 @@
  * that was cospherical in the lattice units of the Delaunay stage but whose
  * physical coordinates were rounded apart counts as the violation it is in
  * the written mesh; such violations, of the size of rounding relative to
- * the facet, are counted apart as well. Facets are matched by sorting their
- * vertex keys: a counting sort on the smallest vertex, reading the cells
- * once in order, then each (short) bucket matched on the others through a
- * small hash table. The
- * two cells on a facet test one determinant of the same five points (the
- * in-sphere determinant is antisymmetric in its points), so one test
- * decides the facet unless its cell is flat.
+ * the facet, are counted apart as well. Facets are matched on their
+ * vertices: a counting sort on the smallest vertex, reading the cells once
+ * in order, then each (short) bucket matched on the others through a small
+ * hash table. The two cells on a facet test one determinant of the same
+ * five points (the in-sphere determinant is antisymmetric in its points),
+ * so one test decides the facet unless its cell is flat. Exact ties, the
+ * common case on lattice coordinates, end in the predicates' fixed-point
+ * stage.
  *
  * Gabriel property, per facet of m->facets (interfaces and the domain
  * boundary): no mesh vertex strictly inside the facet's diametral sphere
