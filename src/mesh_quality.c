@@ -9,7 +9,12 @@
  * acos of a cosine does not; the radius-edge ratio (circumradius over the
  * shortest edge); whether the circumcentre lies in the cell's own region
  * (finite volumes need it for Voronoi boxes), through the geometry's region
- * call.
+ * call. The counts (histogram, thresholds) need only which 5-degree slot a
+ * cell's extreme angles fall in, and that is read off a monotone
+ * pseudo-angle (sin^2, reflected beyond 90 degrees) compared with the
+ * slots' bounds; atan2 is taken only for a pseudo-angle within a relative
+ * 1e-12 of a bound, or of the least (largest) one met so far, so the
+ * figures are those of atan2 on every angle.
  *
  * Delaunay property, per interior facet (one between two output cells):
  * is the vertex of one cell opposite the facet strictly inside the
@@ -18,10 +23,14 @@
  * that was cospherical in the lattice units of the Delaunay stage but whose
  * physical coordinates were rounded apart counts as the violation it is in
  * the written mesh; such violations, of the size of rounding relative to
- * the facet, are counted apart as well. Facets are matched by sorting their
- * vertex keys: a
- * counting sort on the smallest vertex, then a sort of each (short) bucket
- * on the others.
+ * the facet, are counted apart as well. Facets are matched on their
+ * vertices: a counting sort on the smallest vertex, reading the cells once
+ * in order, then each (short) bucket matched on the others through a small
+ * hash table. The two cells on a facet test one determinant of the same
+ * five points (the in-sphere determinant is antisymmetric in its points),
+ * so one test decides the facet unless its cell is flat. Exact ties, the
+ * common case on lattice coordinates, end in the predicates' fixed-point
+ * stage.
  *
  * Gabriel property, per facet of m->facets (interfaces and the domain
  * boundary): no mesh vertex strictly inside the facet's diametral sphere
@@ -77,10 +86,74 @@ static double norm3(const double *a)
     return sqrt(dot3(a, a));
 }
 
-/* Smallest and largest angle of a cell in degrees. */
-static void cell_angles(int dim, const double *const p[4], double *amin, double *amax)
+/* Pseudo-angles for an angle given as atan2(sqrt(S), c), S >= 0: *p
+ * increases with the angle and *q with its supplement, both from 0 to 2,
+ * without a square root or an arc tangent (sin^2 of the angle, reflected
+ * beyond 90 degrees). Their slope is at most 1 per radian, so a gap in
+ * them is at least as large in the angle. Returns 0 when S = c = 0 (or
+ * the squares leave the normal range), where only atan2 says what it
+ * returns. */
+static int pseudo_angles(double S, double c, double *p, double *q)
 {
-    double lo = 180, hi = 0;
+    double den = S + c * c;
+    *p = *q = 0;
+    if (!(den >= 0x1p-1000 && den <= 0x1p+1000))
+        return 0;
+    double t = S / den;
+    *p = c < 0 ? 2 - t : t;
+    *q = c > 0 ? 2 - t : t;
+    return 1;
+}
+
+/* A pseudo-angle this much (relative) beyond another is the pseudo-angle
+ * of a larger angle also after the few roundings of the pseudo-angles, of
+ * atan2 and of the conversion to degrees: far more than those, so every
+ * decision taken on pseudo-angles outside this margin is the one atan2
+ * would give, and inside it atan2 decides. */
+#define PSEUDO_MARGIN 1e-12
+
+/* A cell's angles atan2(s[i], c[i]), s[i] the root of S[i], with their
+ * pseudo-angles; ok = 0 when some angle has none. */
+typedef struct angle_set {
+    int n;
+    bool ok, root;      /* root: s[] given, else s = sqrt(S) */
+    double S[6], s[6], c[6], p[6], q[6];
+    double pmin, qmin;  /* least pseudo-angle and least supplement one */
+} angle_set;
+
+static void angle_set_finish(angle_set *A)
+{
+    A->ok = true;
+    A->pmin = A->qmin = INFINITY;
+    for (int i = 0; i < A->n; i++) {
+        if (!pseudo_angles(A->S[i], A->c[i], &A->p[i], &A->q[i]))
+            A->ok = false;
+        A->pmin = A->p[i] < A->pmin ? A->p[i] : A->pmin;
+        A->qmin = A->q[i] < A->qmin ? A->q[i] : A->qmin;
+    }
+}
+
+/* The smallest (low) or largest angle in degrees, exactly as atan2 of
+ * every one would give it: only those near the extreme pseudo-angle can
+ * be it. */
+static double extreme_angle(const angle_set *A, bool low)
+{
+    double lim = (low ? A->pmin : A->qmin) * (1 + PSEUDO_MARGIN), r = low ? 180 : 0;
+    for (int i = 0; i < A->n; i++) {
+        if (A->ok && (low ? A->p[i] : A->q[i]) > lim)
+            continue;
+        double a = atan2(A->root ? A->s[i] : sqrt(A->S[i]), A->c[i]) * RAD_TO_DEG;
+        /* As fmin/fmax: a NaN leaves r. */
+        if (low ? a < r : a > r)
+            r = a;
+    }
+    return r;
+}
+
+/* The angles of a cell. */
+static void cell_angles(int dim, const double *const p[4], angle_set *A)
+{
+    int n = 0;
     if (dim == 2) {
         for (int i = 0; i < 3; i++) {
             double u[3], v[3], w[3];
@@ -88,33 +161,63 @@ static void cell_angles(int dim, const double *const p[4], double *amin, double 
             sub3(p[(i + 2) % 3], p[i], v);
             u[2] = v[2] = 0;
             cross3(u, v, w);
-            double a = atan2(fabs(w[2]), dot3(u, v)) * RAD_TO_DEG;
-            lo = fmin(lo, a);
-            hi = fmax(hi, a);
+            A->s[n] = fabs(w[2]);
+            A->S[n] = w[2] * w[2];
+            A->c[n++] = dot3(u, v);
         }
+        A->root = true;
     } else {
         /* Normals of the faces opposite each vertex, all outward (or all
          * inward for a negative cell): the dihedral angle at the edge two
          * faces share is 180 degrees minus the angle of their normals. */
         static const int face[4][3] = {{1, 2, 3}, {0, 3, 2}, {0, 1, 3}, {0, 2, 1}};
-        double n[4][3];
+        double nrm[4][3];
         for (int f = 0; f < 4; f++) {
             double u[3], v[3];
             sub3(p[face[f][1]], p[face[f][0]], u);
             sub3(p[face[f][2]], p[face[f][0]], v);
-            cross3(u, v, n[f]);
+            cross3(u, v, nrm[f]);
         }
         for (int i = 0; i < 4; i++)
             for (int j = i + 1; j < 4; j++) {
                 double w[3];
-                cross3(n[i], n[j], w);
-                double a = atan2(norm3(w), -dot3(n[i], n[j])) * RAD_TO_DEG;
-                lo = fmin(lo, a);
-                hi = fmax(hi, a);
+                cross3(nrm[i], nrm[j], w);
+                A->S[n] = dot3(w, w);
+                A->c[n++] = -dot3(nrm[i], nrm[j]);
             }
+        A->root = false;
     }
-    *amin = lo;
-    *amax = hi;
+    A->n = n;
+    angle_set_finish(A);
+}
+
+/* The report's angle thresholds are multiples of 5 degrees: t[j] is the
+ * pseudo-angle of 5 (j + 1) degrees, j = 0..34, and t[35..63] infinite
+ * so that a binary search needs no bounds. */
+#define NSLOT 35
+#define NSLOT_PAD 64
+
+static void slot_thresholds(double t[NSLOT_PAD])
+{
+    for (int j = 0; j < NSLOT_PAD; j++) {
+        double a = 5.0 * (j + 1) / RAD_TO_DEG, sn = sin(a), sq = sn * sn;
+        t[j] = j >= NSLOT ? INFINITY : j + 1 < 18 ? sq : j + 1 == 18 ? 1 : 2 - sq;
+    }
+}
+
+/* The j with 5 j < angle < 5 (j + 1) degrees for pseudo-angle P, or -1
+ * when P is within the margin of a threshold. */
+static int pseudo_slot(const double t[NSLOT_PAD], double P)
+{
+    /* The thresholds ascend: j counts those below P. */
+    int j = 0;
+    for (int step = NSLOT_PAD / 2; step > 0; step /= 2)
+        j += t[j + step - 1] < P ? step : 0;
+    if (j < NSLOT && P >= t[j] * (1 - PSEUDO_MARGIN))
+        return -1;
+    if (j > 0 && P <= t[j - 1] * (1 + PSEUDO_MARGIN))
+        return -1;
+    return j;
 }
 
 /* Circumcentre of a triangle (dim 2, in the plane z = 0) or tetrahedron;
@@ -195,30 +298,68 @@ static void cell_figures(const cog_geometry *g, cog_mesh *m)
     int64_t inside = 0;
     q->min_angle = m->ncell ? 180 : 0;
     q->max_angle = 0;
+    double t[NSLOT_PAD];
+    slot_thresholds(t);
+    /* Least pseudo-angles among the cells whose extreme angles went
+     * through atan2: a cell beyond them cannot change min/max_angle. */
+    double gp = INFINITY, gq = INFINITY;
     for (cog_index c = 0; c < m->ncell; c++) {
         const double *p[4];
         for (int i = 0; i < K; i++)
             p[i] = m->xyz + 3 * (size_t)m->cells[(size_t)K * c + i];
-        double amin, amax;
-        cell_angles(dim, p, &amin, &amax);
-        q->min_angle = fmin(q->min_angle, amin);
-        q->max_angle = fmax(q->max_angle, amax);
-        int bin = (int)(amin / 10);
-        q->min_angle_histogram[bin < 0 ? 0 : bin > 17 ? 17 : bin]++;
-        q->angle_under[0] += amin < 10;
-        q->angle_under[1] += amin < 15;
-        q->angle_under[2] += amin < 20;
-        q->angle_over160 += amax > 160;
+        angle_set A;
+        cell_angles(dim, p, &A);
+        /* Counts from the 5-degree slot of the extreme angles; atan2 only
+         * next to a threshold or to the extremes so far. */
+        int jmin = A.ok ? pseudo_slot(t, A.pmin) : -1;
+        /* The largest angle counts only beyond 160 degrees: its supplement
+         * against 20 (t[3]); -1 when too close to tell. */
+        int over = !A.ok                                   ? -1
+                   : A.qmin < t[3] * (1 - PSEUDO_MARGIN) ? 1
+                   : A.qmin > t[3] * (1 + PSEUDO_MARGIN) ? 0
+                                                         : -1;
+        double amin = NAN, amax = NAN;
+        if (jmin < 0 || !(A.pmin > gp * (1 + PSEUDO_MARGIN))) {
+            amin = extreme_angle(&A, true);
+            q->min_angle = fmin(q->min_angle, amin);
+            if (A.ok)
+                gp = A.pmin < gp ? A.pmin : gp;
+        }
+        if (over < 0 || !(A.qmin > gq * (1 + PSEUDO_MARGIN))) {
+            amax = extreme_angle(&A, false);
+            q->max_angle = fmax(q->max_angle, amax);
+            if (A.ok)
+                gq = A.qmin < gq ? A.qmin : gq;
+        }
+        bool under5;
+        if (jmin < 0) {
+            int bin = (int)(amin / 10);
+            q->min_angle_histogram[bin < 0 ? 0 : bin > 17 ? 17 : bin]++;
+            q->angle_under[0] += amin < 10;
+            q->angle_under[1] += amin < 15;
+            q->angle_under[2] += amin < 20;
+            under5 = amin < 5;
+        } else {
+            q->min_angle_histogram[jmin >> 1]++;
+            q->angle_under[0] += jmin < 2;
+            q->angle_under[1] += jmin < 3;
+            q->angle_under[2] += jmin < 4;
+            under5 = jmin < 1;
+        }
+        q->angle_over160 += over < 0 ? amax > 160 : over;
 
-        double shortest = INFINITY;
+        /* The root of the least square is the least root. */
+        double shortest2 = INFINITY;
         for (int i = 0; i < K; i++)
             for (int j = i + 1; j < K; j++) {
                 double d[3];
                 sub3(p[i], p[j], d);
                 if (dim == 2)
                     d[2] = 0;
-                shortest = fmin(shortest, norm3(d));
+                double l2 = dot3(d, d);
+                shortest2 = l2 < shortest2 ? l2 : shortest2;
             }
+        double shortest = sqrt(shortest2);
         double cc[3], re = INFINITY;
         if (circumcentre(dim, p, cc)) {
             double d[3];
@@ -237,9 +378,9 @@ static void cell_figures(const cog_geometry *g, cog_mesh *m)
                 }
             }
         }
-        if (dim == 3 && amin < 5 && re < 2)
+        if (dim == 3 && under5 && re < 2)
             q->slivers++;
-        q->max_radius_edge = fmax(q->max_radius_edge, re);
+        q->max_radius_edge = re > q->max_radius_edge ? re : q->max_radius_edge;
         sum_re += isfinite(re) ? re : 0;
     }
     q->mean_radius_edge = m->ncell ? sum_re / (double)m->ncell : 0;
@@ -248,40 +389,18 @@ static void cell_figures(const cog_geometry *g, cog_mesh *m)
 
 /* ---- Delaunay property of interior facets ---------------------------------- */
 
-typedef struct facet_key {
-    uint64_t key;   /* the facet's vertices other than the smallest, packed */
-    cog_index cell;
-    int32_t local;  /* the cell's vertex opposite the facet */
-} facet_key;
-
-static int cmp_facet_key(const void *a, const void *b)
-{
-    const facet_key *x = a, *y = b;
-    if (x->key != y->key)
-        return x->key < y->key ? -1 : 1;
-    return (x->cell > y->cell) - (x->cell < y->cell);
-}
-
-static void sort_keys(facet_key *k, size_t n)
-{
-    if (n > 24) {
-        qsort(k, n, sizeof *k, cmp_facet_key);
-        return;
-    }
-    for (size_t i = 1; i < n; i++) {
-        facet_key t = k[i];
-        size_t j = i;
-        while (j > 0 && cmp_facet_key(&k[j - 1], &t) > 0) {
-            k[j] = k[j - 1];
-            j--;
-        }
-        k[j] = t;
-    }
-}
+/* A slot of the per-bucket table that matches facets: the key, the record
+ * of the cell that waits for its neighbour (-1: none), and the bucket the
+ * slot belongs to (so that the table is never cleared). */
+typedef struct facet_slot {
+    uint64_t key;
+    int64_t rec;
+    uint32_t bucket;
+} facet_slot;
 
 /* Do the points take at most two values along every axis? Then they are
  * corners of one axis-aligned box and lie exactly on its circumsphere. */
-static bool box_corners(int dim, const double *const p[5], int n)
+static bool box_corners(int dim, const double *const *p, int n)
 {
     for (int d = 0; d < dim; d++) {
         double u = p[0][d], w = u;
@@ -297,39 +416,49 @@ static bool box_corners(int dim, const double *const p[5], int n)
     return true;
 }
 
-/* Sign of "the vertex of cell b opposite its facet lies strictly inside the
- * circumsphere of cell a", corrected for a's orientation; 0 if a is flat.
- * Octree meshes are full of exact ties, and among physical coordinates
- * that are not binary fractions the exact predicate's slow stages decide
- * each of them; the corners of an octree cell, the most common tie, are
- * told by their coordinates first. */
-static int opposite_inside(const cog_mesh *m, cog_index a, cog_index b, int32_t lb)
+/* Sign of "vertex w lies strictly inside the circumsphere of the cell
+ * made of facet f and apex", corrected for that cell's orientation (the
+ * product of the two signs does not depend on the order of the cell's
+ * vertices); 0 if the cell is flat, *flat then set. Octree meshes are full
+ * of exact ties, and among physical coordinates that are not binary
+ * fractions the exact predicate's slow stages decide each of them; the
+ * corners of an octree cell, the most common tie, are told by their
+ * coordinates first. */
+static int opposite_inside(int dim, const double *x, const cog_index f[3], cog_index apex, cog_index w, bool *flat)
 {
-    int K = m->dim + 1;
-    const cog_index *v = m->cells + (size_t)K * a;
-    const double *x = m->xyz;
-    const double *w = x + 3 * (size_t)m->cells[(size_t)K * b + lb];
-    const double *p0 = x + 3 * (size_t)v[0], *p1 = x + 3 * (size_t)v[1], *p2 = x + 3 * (size_t)v[2];
-    const double *pts[5] = {p0, p1, p2, m->dim == 3 ? x + 3 * (size_t)v[3] : w, w};
-    if (box_corners(m->dim, pts, K + 1))
+    const double *p0 = x + 3 * (size_t)f[0], *p1 = x + 3 * (size_t)f[1];
+    const double *pa = x + 3 * (size_t)apex, *pw = x + 3 * (size_t)w;
+    *flat = false;
+    if (dim == 2) {
+        const double *pts[4] = {p0, p1, pa, pw};
+        if (box_corners(2, pts, 4))
+            return 0;
+        int o = cog_orient2d(p0, p1, pa);
+        *flat = o == 0;
+        return o ? o * cog_incircle(p0, p1, pa, pw) : 0;
+    }
+    const double *p2 = x + 3 * (size_t)f[2];
+    const double *pts[5] = {p0, p1, p2, pa, pw};
+    if (box_corners(3, pts, 5))
         return 0;
-    if (m->dim == 2)
-        return cog_orient2d(p0, p1, p2) * cog_incircle(p0, p1, p2, w);
-    const double *p3 = x + 3 * (size_t)v[3];
-    return cog_orient3d(p0, p1, p2, p3) * cog_insphere(p0, p1, p2, p3, w);
+    int o = cog_orient3d(p0, p1, p2, pa);
+    *flat = o == 0;
+    return o ? o * cog_insphere(p0, p1, p2, pa, pw) : 0;
 }
 
 /* The in-sphere determinant of a violation relative to L^(dim+2), L the
- * largest distance of the cell's vertices from the opposite vertex: about
- * 1 for a plain violation, at the rounding level (1e-16) for cospherical
- * points rounded apart. Doubles suffice for a size. */
-static double violation_size(const cog_mesh *m, cog_index a, cog_index b, int32_t lb)
+ * largest distance of the cell's vertices (facet f and apex) from the
+ * opposite vertex opp: about 1 for a plain violation, at the rounding level
+ * (1e-16) for cospherical points rounded apart. Doubles suffice for a
+ * size, and the order of the cell's vertices changes it only by rounding,
+ * far from the threshold either way. */
+static double violation_size(int dim, const double *x, const cog_index f[3], cog_index apex, cog_index opp)
 {
-    int dim = m->dim, K = dim + 1;
-    const double *w = m->xyz + 3 * (size_t)m->cells[(size_t)K * b + lb];
+    int K = dim + 1;
+    const double *w = x + 3 * (size_t)opp;
     double r[4][4], big = 0;
     for (int i = 0; i < K; i++) {
-        const double *p = m->xyz + 3 * (size_t)m->cells[(size_t)K * a + i];
+        const double *p = x + 3 * (size_t)(i < dim ? f[i] : apex);
         double l = 0;
         for (int d = 0; d < dim; d++) {
             r[i][d] = p[d] - w[d];
@@ -356,7 +485,7 @@ static double violation_size(const cog_mesh *m, cog_index a, cog_index b, int32_
             det += (c & 1 ? -1 : 1) * r[0][c] * minor;
         }
     }
-    double scale = pow(big, dim + 2);
+    double b2 = big * big, scale = dim == 2 ? b2 * b2 : b2 * b2 * big;
     return scale > 0 ? fabs(det) / scale : INFINITY;
 }
 
@@ -366,14 +495,17 @@ static cog_status delaunay_check(cog_context *ctx, cog_mesh *m)
     size_t nv = (size_t)m->nvertex, nk = (size_t)K * (size_t)m->ncell;
     cog_status st = COG_OK;
     size_t *start = cog_alloc_array(ctx, nv + 1, sizeof *start, true, "quality: facet buckets", &st);
-    cog_index *cell_of = start ? cog_alloc_array(ctx, nk, sizeof *cell_of, false, "quality: facets", &st) : NULL;
-    uint8_t *local_of = cell_of ? cog_alloc_array(ctx, nk, sizeof *local_of, false, "quality: facets", &st) : NULL;
-    facet_key *scratch = NULL;
-    size_t scratch_cap = 0;
-    if (!local_of)
+    /* Per facet: its two larger vertices (2D: one, and 0) and the apex,
+     * together so that the scatter below writes one place per facet. */
+    uint32_t *rec = start ? cog_alloc_array(ctx, 3 * nk, sizeof *rec, false, "quality: facets", &st) : NULL;
+    facet_slot *table = NULL;
+    if (!rec)
         goto done;
 
-    /* Counting sort of the cells' facets on their smallest vertex. */
+    /* Counting sort of the cells' facets on their smallest vertex; each
+     * record carries what the check needs (the other vertices, packed in
+     * the key, and the apex), so that the cells are read once, in order,
+     * and each bucket lists its facets by increasing cell. */
     for (cog_index c = 0; c < m->ncell; c++) {
         const cog_index *v = m->cells + (size_t)K * c;
         for (int j = 0; j < K; j++) {
@@ -384,8 +516,11 @@ static cog_status delaunay_check(cog_context *ctx, cog_mesh *m)
             start[lo + 1]++;
         }
     }
-    for (size_t i = 0; i < nv; i++)
+    size_t most = 0;
+    for (size_t i = 0; i < nv; i++) {
+        most = start[i + 1] > most ? start[i + 1] : most;
         start[i + 1] += start[i];
+    }
     for (cog_index c = 0; c < m->ncell; c++) {
         const cog_index *v = m->cells + (size_t)K * c;
         for (int j = 0; j < K; j++) {
@@ -393,67 +528,80 @@ static cog_status delaunay_check(cog_context *ctx, cog_mesh *m)
             for (int i = 0; i < K; i++)
                 if (i != j && v[i] < lo)
                     lo = v[i];
-            size_t at = start[lo]++;
-            cell_of[at] = c;
-            local_of[at] = (uint8_t)j;
-        }
-    }
-    /* start[i] is now the end of bucket i, and the start of bucket i+1. */
-    int64_t bad = 0, rounding = 0;
-    size_t b0 = 0;
-    for (size_t vtx = 0; vtx < nv; vtx++) {
-        size_t b1 = start[vtx], n = b1 - b0;
-        if (n > scratch_cap) {
-            if ((st = cog_grow(ctx, (void **)&scratch, &scratch_cap, n, sizeof *scratch, "quality: facets")) !=
-                COG_OK)
-                goto done;
-        }
-        for (size_t e = 0; e < n; e++) {
-            cog_index c = cell_of[b0 + e];
-            int j = local_of[b0 + e];
-            const cog_index *v = m->cells + (size_t)K * c;
             uint32_t o[2] = {0, 0};
             int k = 0;
             for (int i = 0; i < K; i++)
-                if (i != j && (size_t)v[i] != vtx)
+                if (i != j && v[i] != lo)
                     o[k++] = (uint32_t)v[i];
             if (k == 2 && o[0] > o[1]) {
                 uint32_t t = o[0];
                 o[0] = o[1];
                 o[1] = t;
             }
-            scratch[e].key = ((uint64_t)o[0] << 32) | o[1];
-            scratch[e].cell = c;
-            scratch[e].local = j;
+            uint32_t *r = rec + 3 * start[lo]++;
+            r[0] = o[0];
+            r[1] = o[1];
+            r[2] = (uint32_t)v[j];
         }
-        sort_keys(scratch, n);
-        for (size_t e = 0; e + 1 < n; e++) {
-            if (scratch[e].key != scratch[e + 1].key)
+    }
+    /* A table of at least twice the largest bucket, open addressing. */
+    int bits = 4;
+    while (((size_t)1 << bits) < 2 * most)
+        bits++;
+    size_t mask = ((size_t)1 << bits) - 1;
+    table = cog_alloc_array(ctx, mask + 1, sizeof *table, true, "quality: facet table", &st);
+    if (!table)
+        goto done;
+
+    /* start[i] is now the end of bucket i, and the start of bucket i+1.
+     * In each bucket a facet waits in the table until the next cell on it
+     * comes: the pairs are those of consecutive cells in the order of the
+     * sort on (key, cell). A conforming mesh has no third cell on a facet;
+     * if one had, the pairs are still checked. */
+    int64_t bad = 0, rounding = 0;
+    size_t b0 = 0;
+    for (size_t vtx = 0; vtx < nv; vtx++) {
+        size_t b1 = start[vtx];
+        uint32_t stamp = (uint32_t)vtx + 1;
+        for (size_t e = b0; e < b1; e++) {
+            uint64_t key = ((uint64_t)rec[3 * e] << 32) | rec[3 * e + 1];
+            size_t h = (size_t)((key * UINT64_C(0x9E3779B97F4A7C15)) >> (64 - bits));
+            while (table[h].bucket == stamp && table[h].key != key)
+                h = (h + 1) & mask;
+            facet_slot *sl = &table[h];
+            if (sl->bucket != stamp || sl->rec < 0) {
+                sl->bucket = stamp;
+                sl->key = key;
+                sl->rec = (int64_t)e;
                 continue;
-            /* The facet between two output cells. A conforming mesh has no
-             * third cell on it; if one had, the pairs are still checked. */
-            cog_index a = scratch[e].cell, b = scratch[e + 1].cell;
-            int r = opposite_inside(m, a, b, scratch[e + 1].local);
-            if (r == 0) {
-                r = opposite_inside(m, b, a, scratch[e].local);
-                a = scratch[e + 1].cell;
-                b = scratch[e].cell;
+            }
+            /* Both cells' tests are one determinant of the same five
+             * points, so the second is needed only when the first cell is
+             * flat. */
+            size_t ea = (size_t)sl->rec, eb = e;
+            sl->rec = -1;
+            cog_index f[3] = {(cog_index)vtx, (cog_index)rec[3 * e], (cog_index)rec[3 * e + 1]};
+            cog_index pa = (cog_index)rec[3 * ea + 2], pb = (cog_index)rec[3 * eb + 2];
+            bool flat;
+            int r = opposite_inside(dim, m->xyz, f, pa, pb, &flat);
+            if (flat) {
+                r = opposite_inside(dim, m->xyz, f, pb, pa, &flat);
+                cog_index t = pa;
+                pa = pb;
+                pb = t;
             }
             if (r > 0) {
                 bad++;
-                cog_index lb = a == scratch[e].cell ? scratch[e + 1].local : scratch[e].local;
-                rounding += violation_size(m, a, b, lb) < ROUNDING_VIOLATION;
+                rounding += violation_size(dim, m->xyz, f, pa, pb) < ROUNDING_VIOLATION;
             }
-            e++;
         }
         b0 = b1;
     }
     m->stats.non_delaunay = bad;
     m->stats.non_delaunay_rounding = rounding;
 done:
-    free(scratch);
-    free(local_of);
-    free(cell_of);
+    free(table);
+    free(rec);
     free(start);
     return st;
 }
