@@ -38,6 +38,7 @@
  * kernel triangulated (lattice units), where this holds.
  */
 #include "conform_private.h"
+#include "vec3_private.h"
 
 #include <math.h>
 #include <stdint.h>
@@ -88,24 +89,6 @@ static const double *kx(const conform_state *s, cog_index v)
     return s->dim == 3 ? s->d3->xyz + 3 * (size_t)v : s->d2->xy + 2 * (size_t)v;
 }
 
-static void sub3(const double *a, const double *b, double *o)
-{
-    o[0] = a[0] - b[0];
-    o[1] = a[1] - b[1];
-    o[2] = a[2] - b[2];
-}
-
-static void cross3(const double *a, const double *b, double *o)
-{
-    o[0] = a[1] * b[2] - a[2] * b[1];
-    o[1] = a[2] * b[0] - a[0] * b[2];
-    o[2] = a[0] * b[1] - a[1] * b[0];
-}
-
-static double dot3(const double *a, const double *b)
-{
-    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
-}
 
 /* Is p strictly inside the diametral sphere of triangle abc? With q = p - a,
  * u = b - a, v = c - a, w = u x v, the circumcentre is
@@ -115,16 +98,16 @@ static double dot3(const double *a, const double *b)
 static bool in_diametral3(const double *a, const double *b, const double *c, const double *p)
 {
     double u[3], v[3], q[3], w[3], X[3], Xw[3];
-    sub3(b, a, u);
-    sub3(c, a, v);
-    sub3(p, a, q);
-    cross3(u, v, w);
-    double uu = dot3(u, u), vv = dot3(v, v), qq = dot3(q, q), ww = dot3(w, w);
+    cog_sub3(b, a, u);
+    cog_sub3(c, a, v);
+    cog_sub3(p, a, q);
+    cog_cross3(u, v, w);
+    double uu = cog_dot3(u, u), vv = cog_dot3(v, v), qq = cog_dot3(q, q), ww = cog_dot3(w, w);
     for (int k = 0; k < 3; k++)
         X[k] = uu * v[k] - vv * u[k];
-    cross3(X, w, Xw);
-    double pw = qq * ww - dot3(q, Xw);
-    double size = qq * ww + sqrt(qq * dot3(X, X) * ww);
+    cog_cross3(X, w, Xw);
+    double pw = qq * ww - cog_dot3(q, Xw);
+    double size = qq * ww + sqrt(qq * cog_dot3(X, X) * ww);
     return pw < -ON_SPHERE * size;
 }
 
@@ -202,8 +185,8 @@ static bool cell_sphere(const conform_state *s, cog_index c, double cc[3], doubl
     for (int i = 0; i < s->K; i++)
         p[i] = s->t->node_xyz + 3 * (size_t)v[i];
     double a[3], b[3];
-    sub3(p[1], p[0], a);
-    sub3(p[2], p[0], b);
+    cog_sub3(p[1], p[0], a);
+    cog_sub3(p[2], p[0], b);
     if (s->dim == 2) {
         double den = 2 * (a[0] * b[1] - a[1] * b[0]);
         if (den == 0)
@@ -217,19 +200,19 @@ static bool cell_sphere(const conform_state *s, cog_index c, double cc[3], doubl
         return true;
     }
     double d[3], bxd[3], dxa[3], axb[3];
-    sub3(p[3], p[0], d);
-    cross3(b, d, bxd);
-    cross3(d, a, dxa);
-    cross3(a, b, axb);
-    double den = 2 * dot3(a, bxd);
+    cog_sub3(p[3], p[0], d);
+    cog_cross3(b, d, bxd);
+    cog_cross3(d, a, dxa);
+    cog_cross3(a, b, axb);
+    double den = 2 * cog_dot3(a, bxd);
     if (den == 0)
         return false;
-    double aa = dot3(a, a), bb = dot3(b, b), dd = dot3(d, d), o[3];
+    double aa = cog_dot3(a, a), bb = cog_dot3(b, b), dd = cog_dot3(d, d), o[3];
     for (int k = 0; k < 3; k++) {
         o[k] = (aa * bxd[k] + bb * dxa[k] + dd * axb[k]) / den;
         cc[k] = p[0][k] + o[k];
     }
-    *r2 = dot3(o, o);
+    *r2 = cog_dot3(o, o);
     return true;
 }
 
@@ -244,10 +227,10 @@ static bool kills(const conform_state *s, cog_index c, cog_index nb, const doubl
         double cc[3], r2, d[3];
         if (!cell_sphere(s, cells[i], cc, &r2))
             return true;
-        sub3(x, cc, d);
+        cog_sub3(x, cc, d);
         if (s->dim == 2)
             d[2] = 0;
-        if (dot3(d, d) < r2 * (1 - 1e-9))
+        if (cog_dot3(d, d) < r2 * (1 - 1e-9))
             return true;
     }
     return false;
@@ -360,9 +343,9 @@ static bool place(conform_state *s, const double *const *p, int F, bool hull, bo
         double y[3], d1[3], d2[3];
         bool h1 = boundary_on_segment(s, p1, p2, near, x), h2 = boundary_on_segment(s, p2, p1, near, y);
         if (h1 && h2) {
-            sub3(x, x0, d1);
-            sub3(y, x0, d2);
-            if (dot3(d2, d2) < dot3(d1, d1))
+            cog_sub3(x, x0, d1);
+            cog_sub3(y, x0, d2);
+            if (cog_dot3(d2, d2) < cog_dot3(d1, d1))
                 memcpy(x, y, sizeof y);
         } else if (h2) {
             memcpy(x, y, sizeof y);
@@ -383,14 +366,14 @@ static bool place(conform_state *s, const double *const *p, int F, bool hull, bo
         /* The boundary point the vertex itself is, met at the end: no
          * crossing on the way. */
         double e[3];
-        sub3(y, q, e);
-        sub3(y, x0, d);
+        cog_sub3(y, q, e);
+        cog_sub3(y, x0, d);
         if (dim == 2)
             d[2] = e[2] = 0;
-        if (dot3(e, e) < 1e-6 * len * len)
+        if (cog_dot3(e, e) < 1e-6 * len * len)
             continue;
-        if (dot3(d, d) < best) {
-            best = dot3(d, d);
+        if (cog_dot3(d, d) < best) {
+            best = cog_dot3(d, d);
             memcpy(x, y, sizeof y);
         }
     }
@@ -404,10 +387,10 @@ static bool usable(const conform_state *s, cog_index c, cog_index nb, const doub
 {
     for (int i = 0; i < s->dim; i++) {
         double d[3];
-        sub3(x, p[i], d);
+        cog_sub3(x, p[i], d);
         if (s->dim == 2)
             d[2] = 0;
-        if (!(dot3(d, d) > 1e-12 * len * len))
+        if (!(cog_dot3(d, d) > 1e-12 * len * len))
             return false;
     }
     return kills(s, c, nb, x);
@@ -440,7 +423,7 @@ static bool split_point(conform_state *s, cog_index c, int j, double x[3])
     /* Unit normal towards the other side, and the facet's circumcentre. */
     double nrm[3] = {0, 0, 0}, centre[3], rc;
     double u[3], v[3], w[3];
-    sub3(p[1], p[0], u);
+    cog_sub3(p[1], p[0], u);
     bool inside = true;
     if (dim == 2) {
         u[2] = 0;
@@ -449,41 +432,41 @@ static bool split_point(conform_state *s, cog_index c, int j, double x[3])
         for (int k = 0; k < 3; k++)
             centre[k] = 0.5 * (p[0][k] + p[1][k]);
         centre[2] = 0;
-        rc = 0.5 * sqrt(dot3(u, u));
+        rc = 0.5 * sqrt(cog_dot3(u, u));
     } else {
-        sub3(p[2], p[0], v);
-        cross3(u, v, w);
-        double ww = dot3(w, w);
+        cog_sub3(p[2], p[0], v);
+        cog_cross3(u, v, w);
+        double ww = cog_dot3(w, w);
         if (!(ww > 0))
             return false;
-        double uu = dot3(u, u), vv = dot3(v, v), X[3], o[3];
+        double uu = cog_dot3(u, u), vv = cog_dot3(v, v), X[3], o[3];
         for (int k = 0; k < 3; k++)
             X[k] = uu * v[k] - vv * u[k];
-        cross3(X, w, o);
+        cog_cross3(X, w, o);
         for (int k = 0; k < 3; k++) {
             o[k] /= 2 * ww;
             centre[k] = p[0][k] + o[k];
             nrm[k] = w[k];
         }
-        rc = sqrt(dot3(o, o));
+        rc = sqrt(cog_dot3(o, o));
         /* Inside the facet (or on its border)? */
         for (int e = 0; e < 3 && inside; e++) {
             double ea[3], eb[3], cr[3];
-            sub3(p[(e + 1) % 3], p[e], ea);
-            sub3(centre, p[e], eb);
-            cross3(ea, eb, cr);
-            inside = dot3(cr, w) >= 0;
+            cog_sub3(p[(e + 1) % 3], p[e], ea);
+            cog_sub3(centre, p[e], eb);
+            cog_cross3(ea, eb, cr);
+            inside = cog_dot3(cr, w) >= 0;
         }
     }
-    double nl = sqrt(dot3(nrm, nrm));
+    double nl = sqrt(cog_dot3(nrm, nrm));
     if (!(nl > 0))
         return false;
     double side[3];
-    sub3(apex, p[0], side);
+    cog_sub3(apex, p[0], side);
     if (dim == 2)
         side[2] = 0;
     for (int k = 0; k < 3; k++)
-        nrm[k] /= dot3(side, nrm) > 0 ? -nl : nl;
+        nrm[k] /= cog_dot3(side, nrm) > 0 ? -nl : nl;
     if (dim == 2) {
         for (int unbound = 0; unbound < 2; unbound++) {
             if (place(s, p, F, hull, unbound, centre, nrm, rc, f[0], x) && (x[2] = 0, usable(s, c, nb, p, rc, x)))
@@ -499,8 +482,8 @@ static bool split_point(conform_state *s, cog_index c, int j, double x[3])
     double el[3];
     for (int i = 0; i < 3; i++) {
         double d[3];
-        sub3(p[(i + 1) % 3], p[i], d);
-        el[i] = dot3(d, d);
+        cog_sub3(p[(i + 1) % 3], p[i], d);
+        el[i] = cog_dot3(d, d);
     }
     for (int a = 0; a < 3; a++)
         for (int b = a + 1; b < 3; b++)
@@ -551,8 +534,8 @@ static bool split_point(conform_state *s, cog_index c, int j, double x[3])
                 memcpy(dir, nrm, sizeof dir);
                 if (line > 0) {
                     /* From the apex through the base and as far beyond. */
-                    sub3(base, t->node_xyz + 3 * (size_t)ap[line - 1], dir);
-                    len = sqrt(dot3(dir, dir));
+                    cog_sub3(base, t->node_xyz + 3 * (size_t)ap[line - 1], dir);
+                    len = sqrt(cog_dot3(dir, dir));
                     if (!(len > 0))
                         continue;
                     for (int k = 0; k < 3; k++)

@@ -48,6 +48,7 @@
  */
 #include "mesh_quality_private.h"
 #include "predicates_private.h"
+#include "vec3_private.h"
 
 #include <math.h>
 #include <stdlib.h>
@@ -62,28 +63,10 @@
 /* The relative margin of "strictly inside a diametral sphere" (see above). */
 #define GABRIEL_MARGIN 1e-12
 
-static void sub3(const double *a, const double *b, double *o)
-{
-    o[0] = a[0] - b[0];
-    o[1] = a[1] - b[1];
-    o[2] = a[2] - b[2];
-}
-
-static void cross3(const double *a, const double *b, double *o)
-{
-    o[0] = a[1] * b[2] - a[2] * b[1];
-    o[1] = a[2] * b[0] - a[0] * b[2];
-    o[2] = a[0] * b[1] - a[1] * b[0];
-}
-
-static double dot3(const double *a, const double *b)
-{
-    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
-}
 
 static double norm3(const double *a)
 {
-    return sqrt(dot3(a, a));
+    return sqrt(cog_dot3(a, a));
 }
 
 /* Pseudo-angles for an angle given as atan2(sqrt(S), c), S >= 0: *p
@@ -157,13 +140,13 @@ static void cell_angles(int dim, const double *const p[4], angle_set *A)
     if (dim == 2) {
         for (int i = 0; i < 3; i++) {
             double u[3], v[3], w[3];
-            sub3(p[(i + 1) % 3], p[i], u);
-            sub3(p[(i + 2) % 3], p[i], v);
+            cog_sub3(p[(i + 1) % 3], p[i], u);
+            cog_sub3(p[(i + 2) % 3], p[i], v);
             u[2] = v[2] = 0;
-            cross3(u, v, w);
+            cog_cross3(u, v, w);
             A->s[n] = fabs(w[2]);
             A->S[n] = w[2] * w[2];
-            A->c[n++] = dot3(u, v);
+            A->c[n++] = cog_dot3(u, v);
         }
         A->root = true;
     } else {
@@ -174,16 +157,16 @@ static void cell_angles(int dim, const double *const p[4], angle_set *A)
         double nrm[4][3];
         for (int f = 0; f < 4; f++) {
             double u[3], v[3];
-            sub3(p[face[f][1]], p[face[f][0]], u);
-            sub3(p[face[f][2]], p[face[f][0]], v);
-            cross3(u, v, nrm[f]);
+            cog_sub3(p[face[f][1]], p[face[f][0]], u);
+            cog_sub3(p[face[f][2]], p[face[f][0]], v);
+            cog_cross3(u, v, nrm[f]);
         }
         for (int i = 0; i < 4; i++)
             for (int j = i + 1; j < 4; j++) {
                 double w[3];
-                cross3(nrm[i], nrm[j], w);
-                A->S[n] = dot3(w, w);
-                A->c[n++] = -dot3(nrm[i], nrm[j]);
+                cog_cross3(nrm[i], nrm[j], w);
+                A->S[n] = cog_dot3(w, w);
+                A->c[n++] = -cog_dot3(nrm[i], nrm[j]);
             }
         A->root = false;
     }
@@ -225,8 +208,8 @@ static int pseudo_slot(const double t[NSLOT_PAD], double P)
 static int circumcentre(int dim, const double *const p[4], double c[3])
 {
     double a[3], b[3], d[3];
-    sub3(p[1], p[0], a);
-    sub3(p[2], p[0], b);
+    cog_sub3(p[1], p[0], a);
+    cog_sub3(p[2], p[0], b);
     if (dim == 2) {
         double den = 2 * (a[0] * b[1] - a[1] * b[0]);
         if (den == 0)
@@ -237,15 +220,15 @@ static int circumcentre(int dim, const double *const p[4], double c[3])
         c[2] = 0;
         return 1;
     }
-    sub3(p[3], p[0], d);
+    cog_sub3(p[3], p[0], d);
     double bxd[3], dxa[3], axb[3];
-    cross3(b, d, bxd);
-    cross3(d, a, dxa);
-    cross3(a, b, axb);
-    double den = 2 * dot3(a, bxd);
+    cog_cross3(b, d, bxd);
+    cog_cross3(d, a, dxa);
+    cog_cross3(a, b, axb);
+    double den = 2 * cog_dot3(a, bxd);
     if (den == 0)
         return 0;
-    double aa = dot3(a, a), bb = dot3(b, b), dd = dot3(d, d);
+    double aa = cog_dot3(a, a), bb = cog_dot3(b, b), dd = cog_dot3(d, d);
     for (int k = 0; k < 3; k++)
         c[k] = p[0][k] + (aa * bxd[k] + bb * dxa[k] + dd * axb[k]) / den;
     return 1;
@@ -262,29 +245,29 @@ static int diametral_sphere(int dim, const double *xyz, const cog_index *v, doub
         double d[3];
         for (int k = 0; k < 3; k++)
             c[k] = 0.5 * (a[k] + b[k]);
-        sub3(a, c, d);
+        cog_sub3(a, c, d);
         d[2] = 0;
-        *r2 = dot3(d, d);
+        *r2 = cog_dot3(d, d);
         return 1;
     }
     const double *q = xyz + 3 * (size_t)v[2];
     double u[3], w[3], n[3];
-    sub3(b, a, u);
-    sub3(q, a, w);
-    cross3(u, w, n);
-    double nn = dot3(n, n);
+    cog_sub3(b, a, u);
+    cog_sub3(q, a, w);
+    cog_cross3(u, w, n);
+    double nn = cog_dot3(n, n);
     if (!(nn > 0))
         return 0;
     /* c = a + (|u|^2 (w x n) + |w|^2 (n x u)) / (2 |n|^2). */
-    double wxn[3], nxu[3], uu = dot3(u, u), ww = dot3(w, w);
-    cross3(w, n, wxn);
-    cross3(n, u, nxu);
+    double wxn[3], nxu[3], uu = cog_dot3(u, u), ww = cog_dot3(w, w);
+    cog_cross3(w, n, wxn);
+    cog_cross3(n, u, nxu);
     double off[3];
     for (int k = 0; k < 3; k++) {
         off[k] = (uu * wxn[k] + ww * nxu[k]) / (2 * nn);
         c[k] = a[k] + off[k];
     }
-    *r2 = dot3(off, off);
+    *r2 = cog_dot3(off, off);
     return 1;
 }
 
@@ -353,17 +336,17 @@ static void cell_figures(const cog_geometry *g, cog_mesh *m)
         for (int i = 0; i < K; i++)
             for (int j = i + 1; j < K; j++) {
                 double d[3];
-                sub3(p[i], p[j], d);
+                cog_sub3(p[i], p[j], d);
                 if (dim == 2)
                     d[2] = 0;
-                double l2 = dot3(d, d);
+                double l2 = cog_dot3(d, d);
                 shortest2 = l2 < shortest2 ? l2 : shortest2;
             }
         double shortest = sqrt(shortest2);
         double cc[3], re = INFINITY;
         if (circumcentre(dim, p, cc)) {
             double d[3];
-            sub3(cc, p[0], d);
+            cog_sub3(cc, p[0], d);
             if (dim == 2)
                 d[2] = 0;
             re = norm3(d) / shortest;
@@ -716,10 +699,10 @@ static bool vertex_inside(const vertex_grid *G, const cog_mesh *m, const cog_ind
                     if (v == fv[0] || v == fv[1] || (dim == 3 && v == fv[2]))
                         continue;
                     double d[3];
-                    sub3(m->xyz + 3 * (size_t)v, c, d);
+                    cog_sub3(m->xyz + 3 * (size_t)v, c, d);
                     if (dim == 2)
                         d[2] = 0;
-                    if (dot3(d, d) < lim)
+                    if (cog_dot3(d, d) < lim)
                         return true;
                 }
             }

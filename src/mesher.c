@@ -16,6 +16,7 @@
 #include "mesher_private.h"
 #include "optimize_private.h"
 #include "predicates_private.h"
+#include "vec3_private.h"
 
 #include <math.h>
 #include <stdlib.h>
@@ -948,62 +949,44 @@ static cog_status correct(cog_context *ctx, cog_octree *t, dt_any *dt, int64_t b
 
 /* ---- geometry of simplices ------------------------------------------------- */
 
-static void sub3(const double *a, const double *b, double *o)
-{
-    o[0] = a[0] - b[0];
-    o[1] = a[1] - b[1];
-    o[2] = a[2] - b[2];
-}
-
-static void cross3(const double *a, const double *b, double *o)
-{
-    o[0] = a[1] * b[2] - a[2] * b[1];
-    o[1] = a[2] * b[0] - a[0] * b[2];
-    o[2] = a[0] * b[1] - a[1] * b[0];
-}
-
-static double dot3(const double *a, const double *b)
-{
-    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
-}
 
 static double simplex_measure(int dim, const double *const p[4])
 {
     double u[3], v[3], w[3], n[3];
-    sub3(p[1], p[0], u);
-    sub3(p[2], p[0], v);
+    cog_sub3(p[1], p[0], u);
+    cog_sub3(p[2], p[0], v);
     if (dim == 2)
         return 0.5 * fabs(u[0] * v[1] - u[1] * v[0]);
-    sub3(p[3], p[0], w);
-    cross3(u, v, n);
-    return fabs(dot3(n, w)) / 6.0;
+    cog_sub3(p[3], p[0], w);
+    cog_cross3(u, v, n);
+    return fabs(cog_dot3(n, w)) / 6.0;
 }
 
 /* Circumcentre of a triangle (2D) or tetrahedron; returns 0 if degenerate. */
 static int circumcentre(int dim, const double *const p[4], double c[3])
 {
     double a[3], b[3], d[3];
-    sub3(p[1], p[0], a);
-    sub3(p[2], p[0], b);
+    cog_sub3(p[1], p[0], a);
+    cog_sub3(p[2], p[0], b);
     if (dim == 2) {
         double den = 2 * (a[0] * b[1] - a[1] * b[0]);
         if (den == 0)
             return 0;
-        double aa = dot3(a, a) - a[2] * a[2], bb = dot3(b, b) - b[2] * b[2];
+        double aa = cog_dot3(a, a) - a[2] * a[2], bb = cog_dot3(b, b) - b[2] * b[2];
         c[0] = p[0][0] + (b[1] * aa - a[1] * bb) / den;
         c[1] = p[0][1] + (a[0] * bb - b[0] * aa) / den;
         c[2] = 0;
         return 1;
     }
-    sub3(p[3], p[0], d);
+    cog_sub3(p[3], p[0], d);
     double bxd[3], dxa[3], axb[3];
-    cross3(b, d, bxd);
-    cross3(d, a, dxa);
-    cross3(a, b, axb);
-    double den = 2 * dot3(a, bxd);
+    cog_cross3(b, d, bxd);
+    cog_cross3(d, a, dxa);
+    cog_cross3(a, b, axb);
+    double den = 2 * cog_dot3(a, bxd);
     if (den == 0)
         return 0;
-    double aa = dot3(a, a), bb = dot3(b, b), dd = dot3(d, d);
+    double aa = cog_dot3(a, a), bb = cog_dot3(b, b), dd = cog_dot3(d, d);
     for (int k = 0; k < 3; k++)
         c[k] = p[0][k] + (aa * bxd[k] + bb * dxa[k] + dd * axb[k]) / den;
     return 1;

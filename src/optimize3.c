@@ -30,6 +30,7 @@
  */
 #include "optimize_private.h"
 #include "predicates_private.h"
+#include "vec3_private.h"
 
 #include <math.h>
 #include <stdlib.h>
@@ -101,24 +102,6 @@ static double now(void)
     return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
 }
 
-static inline void sub(const double *a, const double *b, double *o)
-{
-    o[0] = a[0] - b[0];
-    o[1] = a[1] - b[1];
-    o[2] = a[2] - b[2];
-}
-
-static inline void cross(const double *a, const double *b, double *o)
-{
-    o[0] = a[1] * b[2] - a[2] * b[1];
-    o[1] = a[2] * b[0] - a[0] * b[2];
-    o[2] = a[0] * b[1] - a[1] * b[0];
-}
-
-static inline double dot(const double *a, const double *b)
-{
-    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
-}
 
 /* Smallest sine of the dihedral angles, negative for an inverted or flat
  * cell. The sine at edge ij is 6V l_ij / (4 A_k A_l) with A_k, A_l the two
@@ -131,31 +114,31 @@ static inline double min2(double a, double b)
 static double tet_quality(const double *a, const double *b, const double *c, const double *d)
 {
     double ab[3], ac[3], ad[3], bc[3], bd[3], cd[3], n[3];
-    sub(b, a, ab);
-    sub(c, a, ac);
-    sub(d, a, ad);
-    sub(c, b, bc);
-    sub(d, b, bd);
-    sub(d, c, cd);
-    cross(ac, ad, n);
-    double v6 = dot(ab, n);
+    cog_sub3(b, a, ab);
+    cog_sub3(c, a, ac);
+    cog_sub3(d, a, ad);
+    cog_sub3(c, b, bc);
+    cog_sub3(d, b, bd);
+    cog_sub3(d, c, cd);
+    cog_cross3(ac, ad, n);
+    double v6 = cog_dot3(ab, n);
     if (!(v6 > 0))
         return -1;
     /* Squared doubled areas; the sines squared compared, one root taken. */
     double A[4], t[3];
-    cross(bc, bd, t);
-    A[0] = dot(t, t);
-    A[1] = dot(n, n);
-    cross(ab, ad, t);
-    A[2] = dot(t, t);
-    cross(ab, ac, t);
-    A[3] = dot(t, t);
-    double q = dot(ab, ab) / (A[2] * A[3]);
-    q = min2(q, dot(ac, ac) / (A[1] * A[3]));
-    q = min2(q, dot(ad, ad) / (A[1] * A[2]));
-    q = min2(q, dot(bc, bc) / (A[0] * A[3]));
-    q = min2(q, dot(bd, bd) / (A[0] * A[2]));
-    q = min2(q, dot(cd, cd) / (A[0] * A[1]));
+    cog_cross3(bc, bd, t);
+    A[0] = cog_dot3(t, t);
+    A[1] = cog_dot3(n, n);
+    cog_cross3(ab, ad, t);
+    A[2] = cog_dot3(t, t);
+    cog_cross3(ab, ac, t);
+    A[3] = cog_dot3(t, t);
+    double q = cog_dot3(ab, ab) / (A[2] * A[3]);
+    q = min2(q, cog_dot3(ac, ac) / (A[1] * A[3]));
+    q = min2(q, cog_dot3(ad, ad) / (A[1] * A[2]));
+    q = min2(q, cog_dot3(bc, bc) / (A[0] * A[3]));
+    q = min2(q, cog_dot3(bd, bd) / (A[0] * A[2]));
+    q = min2(q, cog_dot3(cd, cd) / (A[0] * A[1]));
     return v6 * sqrt(q);
 }
 
@@ -894,6 +877,16 @@ static bool star_positive(const opt3 *o, cog_index v)
     return true;
 }
 
+/* The doubled area vector of boundary facet f, along its orientation. */
+static void facet_normal(const opt3 *o, cog_index f, double n[3])
+{
+    const cog_index *t = o->m->facets + 3 * (size_t)f;
+    double e1[3], e2[3];
+    cog_sub3(P(o, t[1]), P(o, t[0]), e1);
+    cog_sub3(P(o, t[2]), P(o, t[0]), e2);
+    cog_cross3(e1, e2, n);
+}
+
 /* The interface normal at v (from label vla to vlb), area weighted. */
 static bool surface_normal(const opt3 *o, cog_index v, double nrm[3])
 {
@@ -903,11 +896,8 @@ static bool surface_normal(const opt3 *o, cog_index v, double nrm[3])
         cog_index f = o->vf[s];
         if (m->facet_labels[2 * (size_t)f + 1] == COG_LABEL_OUTSIDE)
             continue;
-        const cog_index *t = m->facets + 3 * (size_t)f;
-        double e1[3], e2[3], n[3];
-        sub(P(o, t[1]), P(o, t[0]), e1);
-        sub(P(o, t[2]), P(o, t[0]), e2);
-        cross(e1, e2, n);
+        double n[3];
+        facet_normal(o, f, n);
         double sgn = m->facet_labels[2 * (size_t)f] == o->vla[v] ? 1 : -1;
         for (int d = 0; d < 3; d++)
             nrm[d] += sgn * n[d];
@@ -916,7 +906,7 @@ static bool surface_normal(const opt3 *o, cog_index v, double nrm[3])
     for (int d = 0; d < 3; d++)
         if (o->vfix[v] >> d & 1)
             nrm[d] = 0;
-    double l = sqrt(dot(nrm, nrm));
+    double l = sqrt(cog_dot3(nrm, nrm));
     if (!(l > 0))
         return false;
     for (int d = 0; d < 3; d++)
@@ -932,13 +922,10 @@ static bool facets_keep_side(const opt3 *o, cog_index v, const double nrm[3])
         cog_index f = o->vf[s];
         if (m->facet_labels[2 * (size_t)f + 1] == COG_LABEL_OUTSIDE)
             continue;
-        const cog_index *t = m->facets + 3 * (size_t)f;
-        double e1[3], e2[3], n[3];
-        sub(P(o, t[1]), P(o, t[0]), e1);
-        sub(P(o, t[2]), P(o, t[0]), e2);
-        cross(e1, e2, n);
+        double n[3];
+        facet_normal(o, f, n);
         double sgn = m->facet_labels[2 * (size_t)f] == o->vla[v] ? 1 : -1;
-        if (!(sgn * dot(n, nrm) > 0.2 * sqrt(dot(n, n))))
+        if (!(sgn * cog_dot3(n, nrm) > 0.2 * sqrt(cog_dot3(n, n))))
             return false;
     }
     return true;
@@ -969,11 +956,11 @@ static double cell_volume(const opt3 *o, cog_index c)
 {
     const cog_index *v = o->cv + 4 * (size_t)c;
     double ab[3], ac[3], ad[3], t[3];
-    sub(P(o, v[1]), P(o, v[0]), ab);
-    sub(P(o, v[2]), P(o, v[0]), ac);
-    sub(P(o, v[3]), P(o, v[0]), ad);
-    cross(ac, ad, t);
-    return dot(ab, t) / 6;
+    cog_sub3(P(o, v[1]), P(o, v[0]), ab);
+    cog_sub3(P(o, v[2]), P(o, v[0]), ac);
+    cog_sub3(P(o, v[3]), P(o, v[0]), ad);
+    cog_cross3(ac, ad, t);
+    return cog_dot3(ab, t) / 6;
 }
 
 static int32_t label_index(const cog_mesh *m, int32_t label)
@@ -1048,8 +1035,8 @@ static bool smooth_vertex(opt3 *o, cog_index v)
         for (int i = 0; i < 4; i++)
             if (cv[i] != v) {
                 double d[3];
-                sub(P(o, cv[i]), x, d);
-                L += sqrt(dot(d, d));
+                cog_sub3(P(o, cv[i]), x, d);
+                L += sqrt(cog_dot3(d, d));
                 for (int k = 0; k < 3; k++)
                     cen[k] += P(o, cv[i])[k];
                 cnt++;
@@ -1072,20 +1059,20 @@ static bool smooth_vertex(opt3 *o, cog_index v)
         x[k] = keep;
         grad[k] = (qp - qm) / (2 * h);
     }
-    sub(cen, x, lap);
-    double gl = sqrt(dot(grad, grad)), ll = sqrt(dot(lap, lap));
-    if (gl > 0 && ll > 0 && dot(grad, lap) > 0)
+    cog_sub3(cen, x, lap);
+    double gl = sqrt(cog_dot3(grad, grad)), ll = sqrt(cog_dot3(lap, lap));
+    if (gl > 0 && ll > 0 && cog_dot3(grad, lap) > 0)
         for (int k = 0; k < 3; k++)
             grad[k] = grad[k] / gl + lap[k] / ll;
     for (int k = 0; k < 3; k++)
         if (o->vfix[v] >> k & 1)
             grad[k] = 0;
     if (kind == V_SURFACE) {
-        double gn = dot(grad, nrm);
+        double gn = cog_dot3(grad, nrm);
         for (int k = 0; k < 3; k++)
             grad[k] -= gn * nrm[k];
     }
-    gl = sqrt(dot(grad, grad));
+    gl = sqrt(cog_dot3(grad, grad));
     if (!(gl > 0))
         return false;
     /* Backtracking line search: the longest step that improves. */
@@ -1157,16 +1144,16 @@ static void angle_range(const opt3 *o, double *amin, double *amax)
         double n[4][3];
         for (int f = 0; f < 4; f++) {
             double e1[3], e2[3];
-            sub(P(o, v[F[f][1]]), P(o, v[F[f][0]]), e1);
-            sub(P(o, v[F[f][2]]), P(o, v[F[f][0]]), e2);
-            cross(e1, e2, n[f]);
-            double l = sqrt(dot(n[f], n[f]));
+            cog_sub3(P(o, v[F[f][1]]), P(o, v[F[f][0]]), e1);
+            cog_sub3(P(o, v[F[f][2]]), P(o, v[F[f][0]]), e2);
+            cog_cross3(e1, e2, n[f]);
+            double l = sqrt(cog_dot3(n[f], n[f]));
             for (int k = 0; k < 3; k++)
                 n[f][k] = l > 0 ? n[f][k] / l : 0;
         }
         for (int f = 0; f < 4; f++)
             for (int g = f + 1; g < 4; g++) {
-                double cs = -dot(n[f], n[g]);
+                double cs = -cog_dot3(n[f], n[g]);
                 if (cs > cmax) {
                     cmax = cs;
                     at_max = c;
@@ -1189,13 +1176,13 @@ static void angle_range(const opt3 *o, double *amin, double *amax)
         const cog_index *v = o->cv + 4 * (size_t)which[w];
         for (int e = 0; e < 6; e++) {
             double ab[3], ap[3], aq[3], n1[3], n2[3], t[3];
-            sub(P(o, v[E[e][1]]), P(o, v[E[e][0]]), ab);
-            sub(P(o, v[E[e][2]]), P(o, v[E[e][0]]), ap);
-            sub(P(o, v[E[e][3]]), P(o, v[E[e][0]]), aq);
-            cross(ab, ap, n1);
-            cross(ab, aq, n2);
-            cross(n1, n2, t);
-            double ang = atan2(sqrt(dot(t, t)), dot(n1, n2)) * (180 / M_PI);
+            cog_sub3(P(o, v[E[e][1]]), P(o, v[E[e][0]]), ab);
+            cog_sub3(P(o, v[E[e][2]]), P(o, v[E[e][0]]), ap);
+            cog_sub3(P(o, v[E[e][3]]), P(o, v[E[e][0]]), aq);
+            cog_cross3(ab, ap, n1);
+            cog_cross3(ab, aq, n2);
+            cog_cross3(n1, n2, t);
+            double ang = atan2(sqrt(cog_dot3(t, t)), cog_dot3(n1, n2)) * (180 / M_PI);
             *amin = min2(*amin, ang);
             *amax = ang > *amax ? ang : *amax;
         }
@@ -1240,23 +1227,12 @@ static cog_status write_back(opt3 *o)
         m->label_volume[l] = 0;
         m->label_cells[l] = 0;
     }
-    for (cog_index c = 0; c < n; c++) {
-        const cog_index *v = cells + 4 * (size_t)c;
-        double ab[3], ac[3], ad[3], t[3];
-        sub(P(o, v[1]), P(o, v[0]), ab);
-        sub(P(o, v[2]), P(o, v[0]), ac);
-        sub(P(o, v[3]), P(o, v[0]), ad);
-        cross(ac, ad, t);
-        int32_t lo = 0, hi = m->nlabel;
-        while (lo < hi) {
-            int32_t mid = (lo + hi) / 2;
-            if (m->label_value[mid] < lab[c])
-                lo = mid + 1;
-            else
-                hi = mid;
-        }
-        m->label_volume[lo] += dot(ab, t) / 6;
-        m->label_cells[lo]++;
+    for (cog_index c = 0; c < o->nc; c++) {
+        if (o->dead[c])
+            continue;
+        int32_t i = label_index(m, o->lab[c]);
+        m->label_volume[i] += cell_volume(o, c);
+        m->label_cells[i]++;
     }
     return COG_OK;
 }
