@@ -53,8 +53,10 @@
 #define MAX_RING 8
 #define COG_CELL_UNSET ((cog_index)-3)
 /* Passes of flips then smoothing; each smoothing pass takes one step per
- * vertex, which measured cheaper than several steps in fewer passes. */
-#define PASSES 8
+ * vertex, which measured cheaper than several steps in fewer passes. On
+ * the 64^3 phantom at 0.6 x 0.6 x 1.3, 8 passes leave 578 cells under 20
+ * degrees, 12 leave 353 for 3 % more time, 20 leave 280 for 40 % more. */
+#define PASSES 12
 /* The largest change of a label's volume that sliding may make, as a
  * fraction of it: 0.05 percentage points of accuracy. */
 #define VOLUME_DRIFT 5e-4
