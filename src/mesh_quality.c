@@ -203,36 +203,6 @@ static int pseudo_slot(const double t[NSLOT_PAD], double P)
     return j;
 }
 
-/* Circumcentre of a triangle (dim 2, in the plane z = 0) or tetrahedron;
- * returns 0 for a degenerate cell. */
-static int circumcentre(int dim, const double *const p[4], double c[3])
-{
-    double a[3], b[3], d[3];
-    cog_sub3(p[1], p[0], a);
-    cog_sub3(p[2], p[0], b);
-    if (dim == 2) {
-        double den = 2 * (a[0] * b[1] - a[1] * b[0]);
-        if (den == 0)
-            return 0;
-        double aa = a[0] * a[0] + a[1] * a[1], bb = b[0] * b[0] + b[1] * b[1];
-        c[0] = p[0][0] + (b[1] * aa - a[1] * bb) / den;
-        c[1] = p[0][1] + (a[0] * bb - b[0] * aa) / den;
-        c[2] = 0;
-        return 1;
-    }
-    cog_sub3(p[3], p[0], d);
-    double bxd[3], dxa[3], axb[3];
-    cog_cross3(b, d, bxd);
-    cog_cross3(d, a, dxa);
-    cog_cross3(a, b, axb);
-    double den = 2 * cog_dot3(a, bxd);
-    if (den == 0)
-        return 0;
-    double aa = cog_dot3(a, a), bb = cog_dot3(b, b), dd = cog_dot3(d, d);
-    for (int k = 0; k < 3; k++)
-        c[k] = p[0][k] + (aa * bxd[k] + bb * dxa[k] + dd * axb[k]) / den;
-    return 1;
-}
 
 /* Centre and squared radius of the diametral sphere of facet v[0..dim-1]
  * (3D: the circumcircle's centre, in the triangle's plane; 2D: the
@@ -344,7 +314,7 @@ static void cell_figures(const cog_geometry *g, cog_mesh *m)
             }
         double shortest = sqrt(shortest2);
         double cc[3], re = INFINITY;
-        if (circumcentre(dim, p, cc)) {
+        if (cog_circumcentre(dim, p, cc)) {
             double d[3];
             cog_sub3(cc, p[0], d);
             if (dim == 2)

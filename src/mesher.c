@@ -243,7 +243,6 @@ static void centroid(const cog_octree *t, const cog_index *v, int K, double x[3]
             x[d] += t->node_xyz[3 * (size_t)v[i] + d] / K;
 }
 
-static int circumcentre(int dim, const double *const p[4], double c[3]);
 
 /* The tag of finite cell c (§7.4): a cell with unshifted vertices lies on
  * their side of the boundary, so it takes their region; only a cell whose
@@ -283,7 +282,7 @@ static int32_t tag_cell(cog_octree *t, const dt_any *dt, cog_index c)
         for (int i = 0; i < K; i++)
             p[i] = t->node_xyz + 3 * (size_t)v[i];
         double cc[3];
-        bool ok = circumcentre(t->lat.dim, p, cc);
+        bool ok = cog_circumcentre(t->lat.dim, p, cc);
         for (int d = 0; d < t->lat.dim && ok; d++) {
             double lo = p[0][d], hi = p[0][d];
             for (int i = 1; i < K; i++) {
@@ -960,36 +959,6 @@ static double simplex_measure(int dim, const double *const p[4])
     cog_sub3(p[3], p[0], w);
     cog_cross3(u, v, n);
     return fabs(cog_dot3(n, w)) / 6.0;
-}
-
-/* Circumcentre of a triangle (2D) or tetrahedron; returns 0 if degenerate. */
-static int circumcentre(int dim, const double *const p[4], double c[3])
-{
-    double a[3], b[3], d[3];
-    cog_sub3(p[1], p[0], a);
-    cog_sub3(p[2], p[0], b);
-    if (dim == 2) {
-        double den = 2 * (a[0] * b[1] - a[1] * b[0]);
-        if (den == 0)
-            return 0;
-        double aa = cog_dot3(a, a) - a[2] * a[2], bb = cog_dot3(b, b) - b[2] * b[2];
-        c[0] = p[0][0] + (b[1] * aa - a[1] * bb) / den;
-        c[1] = p[0][1] + (a[0] * bb - b[0] * aa) / den;
-        c[2] = 0;
-        return 1;
-    }
-    cog_sub3(p[3], p[0], d);
-    double bxd[3], dxa[3], axb[3];
-    cog_cross3(b, d, bxd);
-    cog_cross3(d, a, dxa);
-    cog_cross3(a, b, axb);
-    double den = 2 * cog_dot3(a, bxd);
-    if (den == 0)
-        return 0;
-    double aa = cog_dot3(a, a), bb = cog_dot3(b, b), dd = cog_dot3(d, d);
-    for (int k = 0; k < 3; k++)
-        c[k] = p[0][k] + (aa * bxd[k] + bb * dxa[k] + dd * axb[k]) / den;
-    return 1;
 }
 
 /* ---- tagging, extraction, quality ------------------------------------------ */
