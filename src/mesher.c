@@ -1176,29 +1176,14 @@ static cog_status extract(cog_context *ctx, extract_state *s, cog_mesh *m)
         const double *p[4];
         for (int i = 0; i < K; i++)
             p[i] = m->xyz + 3 * (size_t)m->cells[(size_t)K * c + i];
-        int32_t lo = 0, hi = nl;
-        while (lo < hi) {
-            int32_t mid = (lo + hi) / 2;
-            if (vals[mid] < m->cell_label[c])
-                lo = mid + 1;
-            else
-                hi = mid;
-        }
-        m->label_volume[lo] += simplex_measure(dim, p);
-        m->label_cells[lo]++;
+        int32_t i = cog_sorted_find(vals, nl, m->cell_label[c]);
+        m->label_volume[i] += simplex_measure(dim, p);
+        m->label_cells[i]++;
     }
     for (cog_index f = 0; f < nf; f++) {
         if (m->facet_labels[2 * (size_t)f + 1] != COG_LABEL_OUTSIDE)
             continue;
-        int32_t lo = 0, hi = nl, v = m->facet_labels[2 * (size_t)f];
-        while (lo < hi) {
-            int32_t mid = (lo + hi) / 2;
-            if (vals[mid] < v)
-                lo = mid + 1;
-            else
-                hi = mid;
-        }
-        m->facet_face[f] = m->nface + lo;
+        m->facet_face[f] = m->nface + cog_sorted_find(vals, nl, m->facet_labels[2 * (size_t)f]);
     }
 fail:
     free(vmap);

@@ -839,19 +839,6 @@ static cog_status load(tri2 *s, cog_mesh *m)
     return COG_OK;
 }
 
-static int cmp_label(const int32_t *vals, int32_t n, int32_t v)
-{
-    int32_t lo = 0, hi = n;
-    while (lo < hi) {
-        int32_t mid = (lo + hi) / 2;
-        if (vals[mid] < v)
-            lo = mid + 1;
-        else
-            hi = mid;
-    }
-    return lo;
-}
-
 static cog_status store(tri2 *s, cog_mesh *m)
 {
     cog_status st = COG_OK;
@@ -897,7 +884,7 @@ static cog_status store(tri2 *s, cog_mesh *m)
     for (cog_index t = 0; t < s->nt; t++) {
         const double *p0 = P(s, V(s, t, 0)), *p1 = P(s, V(s, t, 1)), *p2 = P(s, V(s, t, 2));
         double area = 0.5 * ((p1[0] - p0[0]) * (p2[1] - p0[1]) - (p1[1] - p0[1]) * (p2[0] - p0[0]));
-        int i = cmp_label(m->label_value, m->nlabel, s->tl[t]);
+        int i = cog_sorted_find(m->label_value, m->nlabel, s->tl[t]);
         m->label_volume[i] += area;
         m->label_cells[i]++;
     }

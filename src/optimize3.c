@@ -889,20 +889,29 @@ static void facet_normal(const opt3 *o, cog_index f, double n[3])
     cog_cross3(e1, e2, n);
 }
 
+/* The doubled area vector of interface facet f oriented from v's label vla
+ * to vlb; false for a facet on the box. */
+static bool interface_normal(const opt3 *o, cog_index v, cog_index f, double n[3])
+{
+    const cog_mesh *m = o->m;
+    if (m->facet_labels[2 * (size_t)f + 1] == COG_LABEL_OUTSIDE)
+        return false;
+    facet_normal(o, f, n);
+    if (m->facet_labels[2 * (size_t)f] != o->vla[v])
+        for (int d = 0; d < 3; d++)
+            n[d] = -n[d];
+    return true;
+}
+
 /* The interface normal at v (from label vla to vlb), area weighted. */
 static bool surface_normal(const opt3 *o, cog_index v, double nrm[3])
 {
-    const cog_mesh *m = o->m;
     nrm[0] = nrm[1] = nrm[2] = 0;
     for (cog_index s = o->vf_off[v]; s < o->vf_off[v + 1]; s++) {
-        cog_index f = o->vf[s];
-        if (m->facet_labels[2 * (size_t)f + 1] == COG_LABEL_OUTSIDE)
-            continue;
         double n[3];
-        facet_normal(o, f, n);
-        double sgn = m->facet_labels[2 * (size_t)f] == o->vla[v] ? 1 : -1;
-        for (int d = 0; d < 3; d++)
-            nrm[d] += sgn * n[d];
+        if (interface_normal(o, v, o->vf[s], n))
+            for (int d = 0; d < 3; d++)
+                nrm[d] += n[d];
     }
     /* On a box face the interface is a curve in it: its normal there. */
     for (int d = 0; d < 3; d++)
@@ -919,15 +928,9 @@ static bool surface_normal(const opt3 *o, cog_index v, double nrm[3])
 /* No incident interface facet turns over (a fold of the surface). */
 static bool facets_keep_side(const opt3 *o, cog_index v, const double nrm[3])
 {
-    const cog_mesh *m = o->m;
     for (cog_index s = o->vf_off[v]; s < o->vf_off[v + 1]; s++) {
-        cog_index f = o->vf[s];
-        if (m->facet_labels[2 * (size_t)f + 1] == COG_LABEL_OUTSIDE)
-            continue;
         double n[3];
-        facet_normal(o, f, n);
-        double sgn = m->facet_labels[2 * (size_t)f] == o->vla[v] ? 1 : -1;
-        if (!(sgn * cog_dot3(n, nrm) > 0.2 * sqrt(cog_dot3(n, n))))
+        if (interface_normal(o, v, o->vf[s], n) && !(cog_dot3(n, nrm) > 0.2 * sqrt(cog_dot3(n, n))))
             return false;
     }
     return true;
@@ -967,15 +970,7 @@ static double cell_volume(const opt3 *o, cog_index c)
 
 static int32_t label_index(const cog_mesh *m, int32_t label)
 {
-    int32_t lo = 0, hi = m->nlabel;
-    while (lo < hi) {
-        int32_t mid = (lo + hi) / 2;
-        if (m->label_value[mid] < label)
-            lo = mid + 1;
-        else
-            hi = mid;
-    }
-    return lo < m->nlabel && m->label_value[lo] == label ? lo : -1;
+    return cog_sorted_find(m->label_value, m->nlabel, label);
 }
 
 /* Sliding v (now at its new place, formerly at old) along its interface

@@ -66,4 +66,19 @@ bool cog_u64set_contains(const cog_u64set *s, uint64_t k);
 void cog_u64set_sorted(const cog_u64set *s, uint64_t *out);
 void cog_u64set_free(cog_u64set *s);
 
+/* The index of v in the ascending array vals[0..n), or -1 if it is not
+ * there (label values of a mesh, of a grid). */
+static inline int32_t cog_sorted_find(const int32_t *vals, int32_t n, int32_t v)
+{
+    int32_t lo = 0, hi = n;
+    while (lo < hi) {
+        int32_t mid = lo + (hi - lo) / 2;
+        if (vals[mid] < v)
+            lo = mid + 1;
+        else
+            hi = mid;
+    }
+    return lo < n && vals[lo] == v ? lo : -1;
+}
+
 #endif

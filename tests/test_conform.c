@@ -30,6 +30,7 @@
 #include "cogmesh.h"
 #include "predicates_private.h"
 #include "synth.h"
+#include "testlib_geometry.h"
 #include "testlib_mesh.h"
 
 #include <math.h>
@@ -51,19 +52,9 @@ static void mesh_shape(conform_case *mc, const char *name, int nx, int ny, int n
                        int delaunay)
 {
     memset(mc, 0, sizeof *mc);
-    cog_synth_params_init(&mc->p);
-    snprintf(mc->p.shape, sizeof mc->p.shape, "%s", name);
-    mc->p.n[0] = nx;
-    mc->p.n[1] = ny;
-    mc->p.n[2] = nz;
-    for (int d = 0; d < 3; d++)
-        mc->p.spacing[d] = spacing ? spacing[d] : 1.0;
+    tg_synth(name, nx, ny, nz, spacing, &mc->p, &mc->shape, &mc->grid, &mc->geo);
     cog_context ctx;
     cog_context_init(&ctx);
-    if (cog_synth_shape_init(&ctx, &mc->p, &mc->shape) != COG_OK ||
-        cog_synth_generate(&ctx, &mc->p, &mc->grid, NULL) != COG_OK ||
-        cog_voxel_geometry_create(&ctx, mc->grid, &mc->geo) != COG_OK)
-        fail_msg("%s: %s", name, ctx.message);
     cog_mesh_options o;
     cog_mesh_options_init(&o);
     for (int d = 0; d < 3; d++)

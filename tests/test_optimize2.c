@@ -24,6 +24,7 @@
 
 #include "cogmesh.h"
 #include "synth.h"
+#include "testlib_geometry.h"
 #include "testlib_mesh.h"
 
 #include <math.h>
@@ -67,20 +68,8 @@ static void make_case(case2 *c, const char *name, int nx, int ny, double sx, dou
 {
     memset(c, 0, sizeof *c);
     c->keep_background = keep_background;
-    cog_synth_params_init(&c->p);
-    snprintf(c->p.shape, sizeof c->p.shape, "%s", name);
-    c->p.n[0] = nx;
-    c->p.n[1] = ny;
-    c->p.n[2] = 1;
-    c->p.spacing[0] = sx;
-    c->p.spacing[1] = sy;
-    c->p.spacing[2] = 1;
-    cog_context ctx;
-    cog_context_init(&ctx);
-    if (cog_synth_shape_init(&ctx, &c->p, &c->shape) != COG_OK ||
-        cog_synth_generate(&ctx, &c->p, &c->grid, NULL) != COG_OK ||
-        cog_voxel_geometry_create(&ctx, c->grid, &c->geo) != COG_OK)
-        fail_msg("%s: %s", name, ctx.message);
+    const double spacing[3] = {sx, sy, 1};
+    tg_synth(name, nx, ny, 1, spacing, &c->p, &c->shape, &c->grid, &c->geo);
     c->voxel = fmax(sx, sy);
     c->raw = mesh_of(c, 0);
     c->opt = mesh_of(c, 1);

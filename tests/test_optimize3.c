@@ -20,6 +20,7 @@
  */
 #include "cogmesh.h"
 #include "synth.h"
+#include "testlib_geometry.h"
 #include "testlib_mesh.h"
 
 #include <stdarg.h>
@@ -60,19 +61,7 @@ static cog_mesh *mesh_with(const pair_run *r, int optimize)
 static void make_pair(pair_run *r, const char *shape, int nx, int ny, int nz, const double sp[3])
 {
     memset(r, 0, sizeof *r);
-    cog_synth_params p;
-    cog_synth_params_init(&p);
-    snprintf(p.shape, sizeof p.shape, "%s", shape);
-    p.n[0] = nx;
-    p.n[1] = ny;
-    p.n[2] = nz;
-    for (int d = 0; d < 3; d++)
-        p.spacing[d] = sp[d];
-    cog_context ctx;
-    cog_context_init(&ctx);
-    if (cog_synth_generate(&ctx, &p, &r->grid, NULL) != COG_OK ||
-        cog_voxel_geometry_create(&ctx, r->grid, &r->geo) != COG_OK)
-        fail_msg("%s: %s", shape, ctx.message);
+    tg_synth(shape, nx, ny, nz, sp, NULL, NULL, &r->grid, &r->geo);
     r->voxel = fmax(sp[0], fmax(sp[1], sp[2]));
     r->raw = mesh_with(r, 0);
     r->opt = mesh_with(r, 1);

@@ -35,6 +35,7 @@
 #include "cogmesh.h"
 #include "mesh_quality_private.h"
 #include "synth.h"
+#include "testlib_geometry.h"
 
 #include <float.h>
 #include <math.h>
@@ -1103,20 +1104,11 @@ static void check_against_independent(const cog_mesh *m, const cog_geometry *g, 
 
 static void mesh_and_check(const char *shape, int nx, int ny, int nz, const double spacing[3])
 {
-    cog_synth_params p;
-    cog_synth_params_init(&p);
-    snprintf(p.shape, sizeof p.shape, "%s", shape);
-    p.n[0] = nx;
-    p.n[1] = ny;
-    p.n[2] = nz;
-    for (int d = 0; d < 3; d++)
-        p.spacing[d] = spacing[d];
-    cog_context ctx;
-    cog_context_init(&ctx);
     cog_labelgrid *grid = NULL;
     cog_geometry *geo = NULL;
-    if (cog_synth_generate(&ctx, &p, &grid, NULL) != COG_OK || cog_voxel_geometry_create(&ctx, grid, &geo) != COG_OK)
-        fail_msg("%s: %s", shape, ctx.message);
+    tg_synth(shape, nx, ny, nz, spacing, NULL, NULL, &grid, &geo);
+    cog_context ctx;
+    cog_context_init(&ctx);
     for (int optimize = 0; optimize <= 1; optimize++) {
         cog_mesh_options o;
         cog_mesh_options_init(&o);

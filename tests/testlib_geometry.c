@@ -5,6 +5,12 @@
  */
 #include "testlib_geometry.h"
 
+#include <stdarg.h>
+#include <stddef.h>
+#include <setjmp.h>
+#include <cmocka.h>
+#include <stdio.h>
+
 #include <math.h>
 #include <stddef.h>
 
@@ -103,4 +109,26 @@ void tg_box_labels(const cog_labelgrid *g, const double lo[3], const double hi[3
         for (int32_t j = a[1]; j <= b[1]; j++)
             for (int32_t i = a[0]; i <= b[0]; i++)
                 has[cog_labelgrid_label_index(g, g->labels[i + (size_t)n[0] * (j + (size_t)n[1] * k)])] = 1;
+}
+
+void tg_synth(const char *name, int nx, int ny, int nz, const double spacing[3], cog_synth_params *p,
+              cog_synth_shape *truth, cog_labelgrid **grid, cog_geometry **geo)
+{
+    cog_synth_params own;
+    if (!p)
+        p = &own;
+    cog_synth_params_init(p);
+    snprintf(p->shape, sizeof p->shape, "%s", name);
+    p->n[0] = nx;
+    p->n[1] = ny;
+    p->n[2] = nz;
+    for (int d = 0; d < 3; d++)
+        p->spacing[d] = spacing ? spacing[d] : 1.0;
+    cog_context ctx;
+    cog_context_init(&ctx);
+    *grid = NULL;
+    *geo = NULL;
+    if ((truth && cog_synth_shape_init(&ctx, p, truth) != COG_OK) || cog_synth_generate(&ctx, p, grid, NULL) != COG_OK ||
+        cog_voxel_geometry_create(&ctx, *grid, geo) != COG_OK)
+        fail_msg("%s: %s", name, ctx.message);
 }

@@ -7,6 +7,7 @@
 #define COG_TESTLIB_GEOMETRY_H
 
 #include "cogmesh.h"
+#include "synth.h"
 
 #include <stdint.h>
 
@@ -33,5 +34,13 @@ int32_t tg_classify(const cog_labelgrid *g, const double u[3]);
  * rounded outwards to voxel centres, clamped to the grid): what
  * labels_in_box must report. */
 void tg_box_labels(const cog_labelgrid *g, const double lo[3], const double hi[3], int *has);
+
+/* data-synth's shape `name` at nx x ny x nz voxels of the given spacing
+ * (NULL: 1 in every axis) with its voxel geometry, for the mesher tests.
+ * p (the parameters) and truth (the analytic shape) may be NULL; the grid
+ * and the geometry are the caller's to free. Fails the running test with
+ * the library's message. */
+void tg_synth(const char *name, int nx, int ny, int nz, const double spacing[3], cog_synth_params *p,
+              cog_synth_shape *truth, cog_labelgrid **grid, cog_geometry **geo);
 
 #endif
