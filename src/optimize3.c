@@ -60,6 +60,9 @@
 /* The largest change of a label's volume that sliding may make, as a
  * fraction of it: 0.05 percentage points of accuracy. */
 #define VOLUME_DRIFT 5e-4
+/* Vertex insertion from this pass on, once flips and smoothing have done
+ * what they can. */
+#define INSERT_FROM 4
 
 
 /* Vertex kinds: inside one label; on one interface; on the box only (a
@@ -94,7 +97,8 @@ typedef struct opt3 {
     cog_index *vf_off, *vf; /* vertex -> boundary facets (CSR) */
     cog_index *vs_off, *vs; /* vertex -> cells (CSR), rebuilt before each smoothing pass */
     size_t vs_cap;
-    int64_t flips, smoothed, slid;
+    size_t vcap;            /* room in the per-vertex arrays */
+    int64_t flips, smoothed, slid, inserted;
 } opt3;
 
 static double now(void)
@@ -1124,6 +1128,234 @@ static cog_status smooth_pass(opt3 *o, int64_t *changed)
 }
 
 /* ------------------------------------------------------------------------ */
+/* Vertex insertion.                                                        */
+
+/* Room for one more vertex in every per-vertex array. */
+static cog_status grow_vertices(opt3 *o)
+{
+    if ((size_t)o->nv < o->vcap)
+        return COG_OK;
+    size_t cap = o->vcap + o->vcap / 2 + 64;
+    double *x = realloc(o->m->xyz, 3 * cap * sizeof *x);
+    if (x)
+        o->m->xyz = o->x = x;
+    uint8_t *kind = x ? realloc(o->vkind, cap) : NULL;
+    if (kind)
+        o->vkind = kind;
+    uint8_t *fix = kind ? realloc(o->vfix, cap) : NULL;
+    if (fix)
+        o->vfix = fix;
+    int32_t *la = fix ? realloc(o->vla, cap * sizeof *la) : NULL;
+    if (la)
+        o->vla = la;
+    int32_t *lb = la ? realloc(o->vlb, cap * sizeof *lb) : NULL;
+    if (lb)
+        o->vlb = lb;
+    int32_t *moved = lb ? realloc(o->vmoved, cap * sizeof *moved) : NULL;
+    if (moved)
+        o->vmoved = moved;
+    cog_index *off = moved ? realloc(o->vf_off, (cap + 1) * sizeof *off) : NULL;
+    if (!off)
+        return cog_fail(o->ctx, COG_ERR_NOMEM, "optimiser: out of memory growing the vertices to %zu", cap);
+    o->vf_off = off;
+    o->vcap = cap;
+    return COG_OK;
+}
+
+/* The worst quality of the cells that join p to the cavity's outer faces
+ * (face j of cell cav[k] for each (k, j) in out), -1 if one is flat or
+ * inverted. */
+static double fan_quality(const opt3 *o, const cog_index *cav, const uint8_t (*out)[2], int nout, const double *p)
+{
+    double q = INFINITY;
+    for (int i = 0; i < nout && q > 0; i++) {
+        const cog_index *v = o->cv + 4 * (size_t)cav[out[i][0]];
+        const double *w[4] = {P(o, v[0]), P(o, v[1]), P(o, v[2]), P(o, v[3])};
+        w[out[i][1]] = p;
+        q = min2(q, tet_quality(w[0], w[1], w[2], w[3]));
+    }
+    return q;
+}
+
+static bool in_cavity(const cog_index *cav, int ncav, cog_index c)
+{
+    for (int i = 0; i < ncav; i++)
+        if (cav[i] == c)
+            return true;
+    return false;
+}
+
+#define MAX_CAVITY 7
+
+/* Klingner & Shewchuk's vertex insertion, inside one label: the cavity
+ * grows from bad cell c over the same-label neighbours whose outer face
+ * would make a cell no better than the worst one now, a new vertex is put
+ * where the worst cell of its fan is best (hill climbing from the
+ * cavity's centroid), and the fan replaces the cavity if its worst cell
+ * beats the cavity's. The new vertex lies inside the label, so no
+ * interface, box face or label changes. */
+static cog_status insert_vertex(opt3 *o, cog_index c, bool *done)
+{
+    *done = false;
+    int32_t lab = o->lab[c];
+    cog_index cav[MAX_CAVITY] = {c};
+    int ncav = 1;
+    double q_old = cached(o, c), p[3] = {0, 0, 0};
+    const cog_index *v = o->cv + 4 * (size_t)c;
+    for (int i = 0; i < 4; i++)
+        for (int k = 0; k < 3; k++)
+            p[k] += 0.25 * P(o, v[i])[k];
+    for (bool grew = true; grew;) {
+        grew = false;
+        for (int i = 0; i < ncav && !grew; i++)
+            for (int j = 0; j < 4 && !grew; j++) {
+                cog_index n = o->cn[4 * (size_t)cav[i] + j];
+                if (n == COG_NONE || o->lab[n] != lab || in_cavity(cav, ncav, n) || ncav == MAX_CAVITY)
+                    continue;
+                uint8_t f[1][2] = {{(uint8_t)i, (uint8_t)j}};
+                if (fan_quality(o, cav, (const uint8_t(*)[2])f, 1, p) > q_old)
+                    continue;
+                cav[ncav++] = n;
+                q_old = min2(q_old, cached(o, n));
+                grew = true;
+            }
+    }
+    /* The outer faces, and the cavity's vertices (each must be on one). */
+    uint8_t out[4 * MAX_CAVITY][2];
+    int nout = 0;
+    for (int i = 0; i < ncav; i++)
+        for (int j = 0; j < 4; j++)
+            if (!in_cavity(cav, ncav, o->cn[4 * (size_t)cav[i] + j]) || o->cn[4 * (size_t)cav[i] + j] == COG_NONE) {
+                out[nout][0] = (uint8_t)i;
+                out[nout][1] = (uint8_t)j;
+                nout++;
+            }
+    if (nout > 2 * MAX_RING)
+        return COG_OK;
+    for (int i = 0; i < ncav; i++)
+        for (int a = 0; a < 4; a++) {
+            cog_index w = o->cv[4 * (size_t)cav[i] + a];
+            bool seen = false;
+            for (int f = 0; f < nout && !seen; f++)
+                seen = o->cv[4 * (size_t)cav[out[f][0]] + out[f][1]] != w &&
+                       has_vertex(o->cv + 4 * (size_t)cav[out[f][0]], w);
+            if (!seen)
+                return COG_OK;
+        }
+    /* Start at the better of the bad cell's centroid and the centroid of
+     * the outer faces' corners; then climb along the gradient of the
+     * worst fan cell's quality. */
+    double cen[3] = {0, 0, 0}, L = 0;
+    for (int f = 0; f < nout; f++) {
+        const cog_index *w = o->cv + 4 * (size_t)cav[out[f][0]];
+        for (int a = 0; a < 4; a++)
+            if (a != out[f][1])
+                for (int k = 0; k < 3; k++)
+                    cen[k] += P(o, w[a])[k] / (3.0 * nout);
+    }
+    double qp = fan_quality(o, cav, (const uint8_t(*)[2])out, nout, p);
+    double qc = fan_quality(o, cav, (const uint8_t(*)[2])out, nout, cen);
+    if (qc > qp) {
+        memcpy(p, cen, sizeof p);
+        qp = qc;
+    }
+    for (int f = 0; f < nout; f++) {
+        const cog_index *w = o->cv + 4 * (size_t)cav[out[f][0]];
+        for (int a = 0; a < 4; a++)
+            if (a != out[f][1]) {
+                double d[3];
+                cog_sub3(P(o, w[a]), p, d);
+                L += sqrt(cog_dot3(d, d)) / (3.0 * nout);
+            }
+    }
+    for (int it = 0; it < 24; it++) {
+        /* The worst fan cell and the gradient of its quality in p. */
+        double g[3], h = 1e-4 * L;
+        for (int k = 0; k < 3; k++) {
+            double keep = p[k];
+            p[k] = keep + h;
+            double a = fan_quality(o, cav, (const uint8_t(*)[2])out, nout, p);
+            p[k] = keep - h;
+            double b = fan_quality(o, cav, (const uint8_t(*)[2])out, nout, p);
+            p[k] = keep;
+            g[k] = (a - b) / (2 * h);
+        }
+        double gl = sqrt(cog_dot3(g, g));
+        if (!(gl > 0))
+            break;
+        bool better = false;
+        for (double step = 0.25 * L; step > 0.002 * L && !better; step *= 0.5) {
+            double y[3] = {p[0] + step * g[0] / gl, p[1] + step * g[1] / gl, p[2] + step * g[2] / gl};
+            double qy = fan_quality(o, cav, (const uint8_t(*)[2])out, nout, y);
+            if (qy > qp) {
+                memcpy(p, y, sizeof p);
+                qp = qy;
+                better = true;
+            }
+        }
+        if (!better)
+            break;
+    }
+    /* Worth it, exactly positive, and a tiling of the cavity. */
+    if (!(qp > q_old + 0.01))
+        return COG_OK;
+    cog_index nv4[4 * 2 * MAX_RING];
+    double vol_old = 0, vol_new = 0;
+    for (int i = 0; i < ncav; i++)
+        vol_old += cell_volume(o, cav[i]);
+    for (int f = 0; f < nout; f++) {
+        const cog_index *w = o->cv + 4 * (size_t)cav[out[f][0]];
+        const double *x[4] = {P(o, w[0]), P(o, w[1]), P(o, w[2]), P(o, w[3])};
+        x[out[f][1]] = p;
+        if (cog_orient3d(x[0], x[1], x[2], x[3]) <= 0)
+            return COG_OK;
+        double ab[3], ac[3], ad[3], t[3];
+        cog_sub3(x[1], x[0], ab);
+        cog_sub3(x[2], x[0], ac);
+        cog_sub3(x[3], x[0], ad);
+        cog_cross3(ac, ad, t);
+        vol_new += cog_dot3(ab, t) / 6;
+    }
+    if (!(fabs(vol_new - vol_old) <= 1e-9 * vol_old))
+        return COG_OK;
+    cog_status st = grow_vertices(o);
+    if (st != COG_OK)
+        return st;
+    cog_index nvx = o->nv++;
+    memcpy(o->x + 3 * (size_t)nvx, p, sizeof p);
+    o->vkind[nvx] = V_FREE;
+    o->vfix[nvx] = 0;
+    o->vla[nvx] = o->vlb[nvx] = 0;
+    o->vmoved[nvx] = o->pass;
+    o->vf_off[nvx + 1] = o->vf_off[nvx];
+    for (int f = 0; f < nout; f++) {
+        memcpy(nv4 + 4 * f, o->cv + 4 * (size_t)cav[out[f][0]], 4 * sizeof *nv4);
+        nv4[4 * f + out[f][1]] = nvx;
+    }
+    if ((st = replace_cells(o, cav, ncav, nv4, nout, lab)) != COG_OK)
+        return st;
+    o->inserted++;
+    *done = true;
+    return COG_OK;
+}
+
+static cog_status insert_pass(opt3 *o, int64_t *changed)
+{
+    *changed = 0;
+    cog_index end = o->nc;
+    for (cog_index c = 0; c < end; c++) {
+        if (o->dead[c] || cached(o, c) >= Q_SMOOTH)
+            continue;
+        bool done = false;
+        cog_status st = insert_vertex(o, c, &done);
+        if (st != COG_OK)
+            return st;
+        *changed += done;
+    }
+    return COG_OK;
+}
+
+/* ------------------------------------------------------------------------ */
 
 static void angle_range(const opt3 *o, double *amin, double *amax)
 {
@@ -1246,6 +1478,7 @@ cog_status cog_optimize3(cog_context *ctx, const cog_geometry *g, const cog_mesh
     o.m = m;
     o.x = m->xyz;
     o.nv = m->nvertex;
+    o.vcap = (size_t)m->nvertex;
     o.nc = m->ncell;
     o.cap = (size_t)m->ncell + (size_t)m->ncell / 8 + 16;
     o.cv = cog_alloc_array(ctx, 4 * o.cap, sizeof *o.cv, false, "optimiser cells", &st);
@@ -1278,6 +1511,12 @@ cog_status cog_optimize3(cog_context *ctx, const cog_geometry *g, const cog_mesh
         if ((st = surface_flip_pass(&o, &nsf)) != COG_OK || (st = flip_pass(&o, &nf)) != COG_OK)
             goto done;
         nf += nsf;
+        if (pass >= INSERT_FROM) {
+            int64_t ni = 0;
+            if ((st = insert_pass(&o, &ni)) != COG_OK)
+                goto done;
+            nf += ni;
+        }
         if ((st = smooth_pass(&o, &ns)) != COG_OK)
             goto done;
         if (nf + ns == 0)
@@ -1286,6 +1525,8 @@ cog_status cog_optimize3(cog_context *ctx, const cog_geometry *g, const cog_mesh
     m->stats.flips = o.flips;
     m->stats.smoothed = o.smoothed;
     m->stats.slid = o.slid;
+    m->stats.opt_inserted = o.inserted;
+    m->nvertex = o.nv;
     m->stats.opt_left = count_bad(&o);
     st = write_back(&o);
 done:

@@ -216,11 +216,33 @@ static void check_pair(const char *name, const pair_run *r, double max_share20)
     if (problem)
         fail_msg("%s: optimised mesh not conforming: %s", name, problem);
 
-    /* Same vertices, as many boundary triangles (a surface flip trades two
-     * for two), each vertex on the same label pairs' facets as before, and
-     * the box facets untouched. */
-    assert_int_equal(a->nvertex, b->nvertex);
+    /* The same vertices first, then those inserted (inside one label: on
+     * no boundary facet, all their cells of one label); as many boundary
+     * triangles (a surface flip trades two for two), each old vertex on the
+     * same label pairs' facets as before, and the box facets untouched. */
+    assert_true(b->nvertex >= a->nvertex);
+    assert_int_equal(b->nvertex - a->nvertex, b->stats.opt_inserted);
     assert_int_equal(a->nfacet, b->nfacet);
+    {
+        int32_t *vl = malloc((size_t)b->nvertex * sizeof *vl);
+        assert_non_null(vl);
+        for (cog_index v = 0; v < b->nvertex; v++)
+            vl[v] = INT32_MIN;
+        for (cog_index c = 0; c < b->ncell; c++)
+            for (int i = 0; i < 4; i++) {
+                cog_index v = b->cells[4 * c + i];
+                if (v < a->nvertex)
+                    continue;
+                if (vl[v] != INT32_MIN && vl[v] != b->cell_label[c])
+                    fail_msg("%s: inserted vertex %lld in cells of labels %d and %d", name, (long long)v,
+                             (int)vl[v], (int)b->cell_label[c]);
+                vl[v] = b->cell_label[c];
+            }
+        for (cog_index v = a->nvertex; v < b->nvertex; v++)
+            if (vl[v] == INT32_MIN)
+                fail_msg("%s: inserted vertex %lld in no cell", name, (long long)v);
+        free(vl);
+    }
     int64_t *fa = facet_records(a), *fb = facet_records(b);
     int64_t ha = 0, hb = 0;
     for (cog_index f = 0; f < a->nfacet; f++) {
@@ -235,6 +257,8 @@ static void check_pair(const char *name, const pair_run *r, double max_share20)
     free(fb);
     int64_t *ka = vertex_pairs(a), *kb = vertex_pairs(b);
     assert_memory_equal(ka, kb, (size_t)a->nvertex * sizeof *ka);
+    for (cog_index v = a->nvertex; v < b->nvertex; v++)
+        assert_int_equal(kb[v], 0);
     free(ka);
     free(kb);
 
