@@ -335,6 +335,10 @@ static void check_pair(const char *name, const pair_run *r, double max_share20)
     assert_true(sb.under10 * 20 <= sa.under10 + 20);
     if (max_share20 > 0) {
         assert_true((double)sb.under20 <= max_share20 * (double)b->ncell);
+        /* The finite-element targets, on the smooth shapes: every dihedral
+         * angle between 15 and 165 degrees. */
+        if (max_share20 <= 0.001)
+            assert_true(sb.amin >= 15 && sb.amax <= 165);
         assert_true(sb.over160 * 20 <= sa.over160 + 20);
     } else {
         /* Flat cells made on purpose (layers: long in x and y, short in z):
@@ -363,19 +367,19 @@ static const double ISO[3] = {1, 1, 1}, ANISO[3] = {0.6, 0.6, 1.3};
 static void test_sphere_shells(void **state)
 {
     (void)state;
-    run("sphere", 40, ISO, 0.0005);
-    run("sphere", 48, ANISO, 0.002);
-    run("shells", 48, ISO, 0.0005);
-    run("shells", 48, ANISO, 0.002);
+    run("sphere", 40, ISO, 0.001);
+    run("sphere", 48, ANISO, 0.001);
+    run("shells", 48, ISO, 0.001);
+    run("shells", 48, ANISO, 0.001);
 }
 
 static void test_touching_torus(void **state)
 {
     (void)state;
-    run("touching", 44, ISO, 0.0005);
-    run("touching", 44, ANISO, 0.002);
-    run("torus", 48, ISO, 0.0005);
-    run("torus", 48, ANISO, 0.002);
+    run("touching", 44, ISO, 0.001);
+    run("touching", 44, ANISO, 0.001);
+    run("torus", 48, ISO, 0.001);
+    run("torus", 48, ANISO, 0.001);
 }
 
 static void test_layers_plate_blobs(void **state)
@@ -384,14 +388,14 @@ static void test_layers_plate_blobs(void **state)
     run("layers", 48, ISO, 0);
     run("layers", 48, ANISO, 0);
     run("plate", 36, ISO, 0);
-    run("blobs", 56, ISO, 0.01);
+    run("blobs", 56, ISO, 0.001);
 }
 
 static void test_phantom(void **state)
 {
     (void)state;
-    run("phantom", 48, ISO, 0.005);
-    run("phantom", 56, ANISO, 0.012);
+    run("phantom", 48, ISO, 0.002);
+    run("phantom", 56, ANISO, 0.005);
 }
 
 static void test_deterministic(void **state)
