@@ -969,6 +969,9 @@ typedef struct extract_state {
     dt_any *dt;
     int32_t *slot_label;        /* [nslot] */
     const cog_mesh_options *o;
+    bool want_links;            /* 3D: give the cells' neighbour links */
+    cog_index *links;           /* out: [4*ncell] the cell across the face opposite vertex j,
+                                   or COG_NONE (caller frees) */
 } extract_state;
 
 static bool is_background(const cog_mesh_options *o, int32_t label)
@@ -1043,6 +1046,15 @@ static cog_status extract(cog_context *ctx, extract_state *s, cog_mesh *m)
         memcpy(m->xyz + 3 * (size_t)vmap[v], t->node_xyz + 3 * (size_t)v, 3 * sizeof(double));
         if (dim == 2)
             m->xyz[3 * (size_t)vmap[v] + 2] = 0;
+    }
+    if (s->want_links && dim == 3) {
+        s->links = cog_alloc_array(ctx, 4 * (size_t)ncell, sizeof *s->links, false, "mesh links", &st);
+        if (!s->links)
+            goto fail;
+        for (cog_index c = 0; c < nslot; c++)
+            if (cmap[c] != COG_NONE)
+                for (int j = 0; j < 4; j++)
+                    s->links[4 * (size_t)cmap[c] + j] = cmap[cell_n(dt, c)[j] / 4];
     }
     for (cog_index c = 0; c < nslot; c++) {
         if (cmap[c] == COG_NONE)
@@ -1273,6 +1285,7 @@ cog_status cog_mesh_generate(cog_context *ctx, const cog_geometry *g, const cog_
     m->dim = g->dim;
     cog_mesh_stats *ms = &m->stats;
     cog_octree t;
+    extract_state es = {0};
     memset(&t, 0, sizeof t);
     dt_any dt = {.dim = g->dim, .K = g->dim + 1, .physical = opt->physical_delaunay != 0};
     int32_t *labels = NULL;
@@ -1372,7 +1385,8 @@ cog_status cog_mesh_generate(cog_context *ctx, const cog_geometry *g, const cog_
     }
 
     stage(opt, "tag", 1);
-    extract_state es = {.geo = g, .t = &t, .dt = &dt, .slot_label = labels, .o = opt};
+    es = (extract_state){.geo = g, .t = &t, .dt = &dt, .slot_label = labels, .o = opt,
+                         .want_links = opt->optimize && !opt->delaunay};
     stage(opt, "extract", 0);
     if ((st = extract(ctx, &es, m)) != COG_OK)
         goto done;
@@ -1381,7 +1395,7 @@ cog_status cog_mesh_generate(cog_context *ctx, const cog_geometry *g, const cog_
     if (opt->optimize && !opt->delaunay) {
         /* The finite-element contract: the mesh is worked on as a mesh, the
          * Delaunay structure is done with. */
-        st = g->dim == 3 ? cog_optimize3(ctx, g, opt, m) : cog_optimize2(ctx, g, opt, m);
+        st = g->dim == 3 ? cog_optimize3(ctx, g, opt, es.links, m) : cog_optimize2(ctx, g, opt, m);
         if (st != COG_OK)
             goto done;
     }
@@ -1408,6 +1422,7 @@ cog_status cog_mesh_generate(cog_context *ctx, const cog_geometry *g, const cog_
                       (long long)ms->conform_left);
 done:
     free(labels);
+    free(es.links);
     cog_octree_free(&t);
     cog_dt3_destroy(dt.d3);
     cog_dt2_destroy(dt.d2);

@@ -84,6 +84,7 @@ typedef struct opt3 {
     uint8_t *dead;          /* [cap] */
     double *cq;             /* [cap] quality of each live cell */
     int32_t *tried;         /* [cap] the pass in which flips last failed on the cell, or -1 */
+    int32_t *itried;        /* [cap] the same for vertex insertion */
     int32_t *vmoved;        /* [nv] the pass in which the vertex last moved, or -1 */
     int32_t pass;
     double *drift;          /* [nlabel] volume gained by each label through sliding */
@@ -400,6 +401,9 @@ static cog_status grow_cells(opt3 *o)
     int32_t *tried = cq ? realloc(o->tried, cap * sizeof *tried) : NULL;
     if (tried)
         o->tried = tried;
+    int32_t *itried = tried ? realloc(o->itried, cap * sizeof *itried) : NULL;
+    if (itried)
+        o->itried = itried;
     else
         cq = NULL;
     cog_index *fl = cq ? realloc(o->freelist, cap * sizeof *fl) : NULL;
@@ -461,6 +465,7 @@ static cog_status replace_cells(opt3 *o, const cog_index *old, int nold, const c
         o->dead[slot[i]] = 0;
         o->cq[slot[i]] = cell_quality(o, slot[i]);
         o->tried[slot[i]] = -1;
+        o->itried[slot[i]] = -1;
     }
     for (int i = nnew; i < nold; i++) {
         o->dead[old[i]] = 1;
@@ -1346,11 +1351,22 @@ static cog_status insert_pass(opt3 *o, int64_t *changed)
     for (cog_index c = 0; c < end; c++) {
         if (o->dead[c] || cached(o, c) >= Q_SMOOTH)
             continue;
+        if (o->itried[c] >= 0) {
+            /* Failed before: tried again only where a vertex moved since. */
+            const cog_index *v = o->cv + 4 * (size_t)c;
+            bool moved = false;
+            for (int i = 0; i < 4; i++)
+                moved |= o->vmoved[v[i]] >= o->itried[c];
+            if (!moved)
+                continue;
+        }
         bool done = false;
         cog_status st = insert_vertex(o, c, &done);
         if (st != COG_OK)
             return st;
         *changed += done;
+        if (!done)
+            o->itried[c] = o->pass;
     }
     return COG_OK;
 }
@@ -1466,7 +1482,8 @@ static cog_status write_back(opt3 *o)
     return COG_OK;
 }
 
-cog_status cog_optimize3(cog_context *ctx, const cog_geometry *g, const cog_mesh_options *opt, cog_mesh *m)
+cog_status cog_optimize3(cog_context *ctx, const cog_geometry *g, const cog_mesh_options *opt, const cog_index *links,
+                         cog_mesh *m)
 {
     (void)opt;
     double t0 = now();
@@ -1488,7 +1505,8 @@ cog_status cog_optimize3(cog_context *ctx, const cog_geometry *g, const cog_mesh
     o.freelist = o.dead ? cog_alloc_array(ctx, o.cap, sizeof *o.freelist, false, "optimiser cells", &st) : NULL;
     o.cq = o.freelist ? cog_alloc_array(ctx, o.cap, sizeof *o.cq, false, "optimiser cells", &st) : NULL;
     o.tried = o.cq ? cog_alloc_array(ctx, o.cap, sizeof *o.tried, false, "optimiser cells", &st) : NULL;
-    o.vmoved = o.tried ? cog_alloc_array(ctx, (size_t)o.nv, sizeof *o.vmoved, false, "optimiser vertices", &st) : NULL;
+    o.itried = o.tried ? cog_alloc_array(ctx, o.cap, sizeof *o.itried, false, "optimiser cells", &st) : NULL;
+    o.vmoved = o.itried ? cog_alloc_array(ctx, (size_t)o.nv, sizeof *o.vmoved, false, "optimiser vertices", &st) : NULL;
     o.drift = o.vmoved ? cog_alloc_array(ctx, (size_t)m->nlabel + 1, sizeof *o.drift, true, "optimiser labels", &st) : NULL;
     if (!o.drift)
         goto done;
@@ -1496,10 +1514,14 @@ cog_status cog_optimize3(cog_context *ctx, const cog_geometry *g, const cog_mesh
     memcpy(o.lab, m->cell_label, (size_t)m->ncell * sizeof *o.lab);
     if ((st = classify_vertices(&o)) != COG_OK || (st = build_stars(&o)) != COG_OK)
         goto done;
-    build_links(&o);
+    if (links)
+        memcpy(o.cn, links, 4 * (size_t)m->ncell * sizeof *o.cn);
+    else
+        build_links(&o);
     for (cog_index c = 0; c < o.nc; c++) {
         o.cq[c] = cell_quality(&o, c);
         o.tried[c] = -1;
+        o.itried[c] = -1;
     }
     for (cog_index v = 0; v < o.nv; v++)
         o.vmoved[v] = -1;
@@ -1536,6 +1558,7 @@ done:
     free(o.dead);
     free(o.cq);
     free(o.tried);
+    free(o.itried);
     free(o.vmoved);
     free(o.drift);
     free(o.freelist);

@@ -14,8 +14,12 @@
 
 #include "util_private.h"
 
-/* Tetrahedral meshes (m->dim == 3). */
-cog_status cog_optimize3(cog_context *ctx, const cog_geometry *g, const cog_mesh_options *o, cog_mesh *m);
+/* Tetrahedral meshes (m->dim == 3). links ([4*m->ncell], or NULL to find
+ * them) gives each cell's neighbour across the face opposite its vertex j,
+ * COG_NONE on the hull, as extraction knows them from the Delaunay
+ * structure; it is read only. */
+cog_status cog_optimize3(cog_context *ctx, const cog_geometry *g, const cog_mesh_options *o, const cog_index *links,
+                         cog_mesh *m);
 /* Triangle meshes (m->dim == 2). */
 cog_status cog_optimize2(cog_context *ctx, const cog_geometry *g, const cog_mesh_options *o, cog_mesh *m);
 
