@@ -414,6 +414,16 @@ cog_status cog_boolean_geometry_create(cog_context *ctx, cog_boolean_op op, cog_
  * geometry through the calls above only. 3D geometries give tetrahedra,
  * 2D ones triangles.                                                        */
 
+/* The octree's largest cell aspect when a 3D mesh is optimised and no
+ * max_aspect is given: cells up to 3:1 leave the optimiser cells it can
+ * make good, where the edge refinement's long flat cells next to flat
+ * interfaces (8:1 and more) become slivers it cannot all repair. Measured
+ * on folded layers, 48^3 voxels of 1 mm: 9150 -> 15718 nodes, cells under
+ * 20 degrees 6.3 % -> 0.002 %, the optimiser 3.8x faster; anisotropic
+ * refinement keeps its economy (layers in 1 x 1 x 4 voxels: 14521 nodes,
+ * 13 % of the isotropic run's). */
+#define COG_OPTIMIZE_MAX_ASPECT 3.0
+
 /* The label beyond a facet on the boundary of the domain box. */
 #define COG_LABEL_OUTSIDE INT32_MIN
 
@@ -427,7 +437,9 @@ typedef struct cog_mesh_options {
     int32_t nlabel_size;        /* per-label maximal edge lengths: */
     const int32_t *label_size_label; /* [nlabel_size] label values (caller's) */
     const double *label_size;   /* [nlabel_size] lengths (caller's) */
-    double max_aspect;          /* largest ratio of the edge lengths of an octree cell; 0 = none */
+    double max_aspect;          /* largest ratio of the edge lengths of an octree cell; 0 = none,
+                                   or COG_OPTIMIZE_MAX_ASPECT for a 3D mesh with optimize set
+                                   (and delaunay not) */
     int32_t grading;            /* smoothness of the size transition: a cell is at most one level
                                    coarser than every cell within `grading` of its own edge lengths
                                    of it (0: than its face neighbours), so each size forms about

@@ -1301,7 +1301,9 @@ cog_status cog_mesh_generate(cog_context *ctx, const cog_geometry *g, const cog_
                             .nlabel_size = opt->nlabel_size,
                             .label_size_label = opt->label_size_label,
                             .label_size = opt->label_size,
-                            .max_aspect = opt->max_aspect,
+                            .max_aspect = opt->max_aspect > 0 ? opt->max_aspect
+                                          : opt->optimize && !opt->delaunay && g->dim == 3 ? COG_OPTIMIZE_MAX_ASPECT
+                                                                                           : 0,
                             .grading = opt->grading < 0 ? 0 : opt->grading > 8 ? 8 : opt->grading,
                             .isotropic = opt->isotropic,
                             .progress = opt->progress,

@@ -51,6 +51,8 @@ static cog_mesh *mesh_with(const pair_run *r, int optimize)
         o.boundary_axis[d] = r->grid->spacing[d];
     o.face_table = r->grid;
     o.optimize = optimize;
+    /* The raw mesh of the same octree as the optimised one. */
+    o.max_aspect = COG_OPTIMIZE_MAX_ASPECT;
     cog_mesh *m = NULL;
     cog_status st = cog_mesh_generate(&ctx, r->geo, &o, &m);
     if (st != COG_OK)
@@ -385,8 +387,8 @@ static void test_touching_torus(void **state)
 static void test_layers_plate_blobs(void **state)
 {
     (void)state;
-    run("layers", 48, ISO, 0);
-    run("layers", 48, ANISO, 0);
+    run("layers", 48, ISO, 0.001);
+    run("layers", 48, ANISO, 0.001);
     run("plate", 36, ISO, 0);
     run("blobs", 56, ISO, 0.001);
 }
@@ -394,7 +396,7 @@ static void test_layers_plate_blobs(void **state)
 static void test_phantom(void **state)
 {
     (void)state;
-    run("phantom", 48, ISO, 0.002);
+    run("phantom", 48, ISO, 0.001);
     run("phantom", 56, ANISO, 0.005);
 }
 
