@@ -24,7 +24,7 @@
 
 enum {
     K_SPHERE, K_SHELLS, K_TOUCHING, K_TORUS, K_LAYERS, K_PLATE, K_BLOBS, K_PHANTOM, K_PROFILE,
-    K_COUNT
+    K_ABDOMEN, K_COUNT
 };
 
 static const struct {
@@ -41,6 +41,7 @@ static const struct {
     {"blobs", 6, "50 separate small balls of label 1 (radius 2.5..3.5 voxels, gaps >= 2 voxels), from the seed"},
     {"phantom", 4, "8 labels: two-layer slab, body with skin, two touching organs, nested and small balls"},
     {"profile", 2, "2D geological profile: folded layers with a fault, written as a colour image + palette"},
+    {"abdomen", 4, "CT-like liver 1 (rounded wedge), thin capsule 4, vessel tree 2, two tumours 3; 87 % background"},
 };
 
 int cog_synth_shape_count(void)
@@ -56,6 +57,11 @@ const char *cog_synth_shape_name(int i)
 const char *cog_synth_shape_description(int i)
 {
     return i >= 0 && i < K_COUNT ? shapes[i].description : NULL;
+}
+
+double cog_synth_feature_size(const cog_synth_params *p)
+{
+    return p->feature > 0 ? p->feature : fmax(p->spacing[0], p->spacing[1]);
 }
 
 void cog_synth_params_init(cog_synth_params *p)
@@ -701,6 +707,494 @@ static void truth_phantom(cog_synth_shape *s)
     t->label[2].box_surface = perim * (z2 - z1);
 }
 
+/* ------------------------------------------------------------------------ */
+/* Abdomen: organ P + rho B (a convex frustum P rounded by a ball), its
+ * capsule P + (rho + t) B minus the organ, a tree of 15 capsules and two
+ * tumour balls inside the organ. Template positions are in units of the
+ * half box a (x = c + a u, so that the organ fills the box like the other
+ * shapes); the tree is built in physical units from the root so that its
+ * branching angles, on which its closed forms rely, do not depend on the
+ * box's proportions.                                                      */
+
+enum { AB_NV = 6, AB_NF = 5, AB_NE = 9, AB_GEN = 4 };
+
+/* Vertices 0-2: the right triangle; 3-5: the left one, its image under the
+ * homothety of centre ab_apex and ratio ab_lambda (so the three side faces
+ * are planar trapezoids). */
+static const double ab_right[3][3] = {{0.267, -0.279, -0.248}, {0.205, 0.267, -0.211}, {0.298, -0.062, 0.267}};
+static const double ab_apex[3] = {-0.775, 0.118, 0.062};
+static const double ab_lambda = 0.40;
+static const int ab_face_n[AB_NF] = {3, 3, 4, 4, 4};
+static const int ab_face_v[AB_NF][4] = {{0, 1, 2, -1}, {3, 4, 5, -1}, {0, 1, 4, 3}, {1, 2, 5, 4}, {2, 0, 3, 5}};
+/* Edges: two vertices, the two faces that meet there. */
+static const int ab_edges[AB_NE][4] = {{0, 1, 0, 2}, {1, 2, 0, 3}, {2, 0, 0, 4}, {3, 4, 1, 2}, {4, 5, 1, 3},
+                                       {5, 3, 1, 4}, {0, 3, 2, 4}, {1, 4, 2, 3}, {2, 5, 3, 4}};
+static const double ab_rho_frac = 0.38;              /* rho / min a */
+static const double ab_capsule = 1.75;               /* capsule thickness, feature units */
+static const double ab_gap = 3.0;                    /* least clearance, feature units */
+/* Tree: root start and direction (template units), segment lengths per
+ * generation (units of min a), radii (feature units), branching half-angle. */
+static const double ab_root[3] = {-0.20, -0.03, -0.22};
+static const double ab_root_dir[3] = {1.0, 0.05, 0.15};
+static const double ab_len[AB_GEN] = {0.336, 0.30, 0.228, 0.144};
+static const double ab_rad[AB_GEN] = {4.0, 2.52, 1.5876, 1.0};
+static const double ab_alpha = 45.0 * PI / 180.0;
+/* Tumours: centres (template units), radii (units of min a). */
+static const double ab_tumour[2][4] = {{0.30, 0.0, 0.30, 0.13}, {-0.45, 0.0, 0.05, 0.07}};
+
+static double dot3(const double a[3], const double b[3])
+{
+    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
+}
+
+static void cross3(const double a[3], const double b[3], double out[3])
+{
+    double r[3] = {a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]};
+    memcpy(out, r, sizeof r);
+}
+
+static double norm3(const double a[3])
+{
+    return sqrt(dot3(a, a));
+}
+
+static void unit3(double a[3])
+{
+    double l = norm3(a);
+    for (int d = 0; d < 3; d++)
+        a[d] /= l;
+}
+
+/* Squared distance from x to the segment a b. */
+static double seg_d2(const double a[3], const double b[3], const double x[3])
+{
+    double ab[3] = {b[0] - a[0], b[1] - a[1], b[2] - a[2]}, ax[3] = {x[0] - a[0], x[1] - a[1], x[2] - a[2]};
+    double l2 = dot3(ab, ab), t = l2 > 0 ? dot3(ax, ab) / l2 : 0;
+    t = fmin(1.0, fmax(0.0, t));
+    return sq(ax[0] - t * ab[0]) + sq(ax[1] - t * ab[1]) + sq(ax[2] - t * ab[2]);
+}
+
+/* Distance between the segments p0 p1 and q0 q1: the closest pair of
+ * parameters, each clamped and the other re-solved (both segments have
+ * positive length here). */
+static double seg_seg_distance(const double p0[3], const double p1[3], const double q0[3], const double q1[3])
+{
+    double d1[3], d2[3], r[3];
+    for (int k = 0; k < 3; k++) {
+        d1[k] = p1[k] - p0[k];
+        d2[k] = q1[k] - q0[k];
+        r[k] = p0[k] - q0[k];
+    }
+    double a = dot3(d1, d1), e = dot3(d2, d2), f = dot3(d2, r), c = dot3(d1, r), b = dot3(d1, d2);
+    double den = a * e - b * b, s = den > 1e-14 * a * e ? fmin(1.0, fmax(0.0, (b * f - c * e) / den)) : 0.0;
+    double t = (b * s + f) / e;
+    if (t < 0) {
+        t = 0;
+        s = fmin(1.0, fmax(0.0, -c / a));
+    } else if (t > 1) {
+        t = 1;
+        s = fmin(1.0, fmax(0.0, (b - c) / a));
+    }
+    double best = 0;
+    for (int k = 0; k < 3; k++)
+        best += sq(p0[k] + s * d1[k] - q0[k] - t * d2[k]);
+    return sqrt(best);
+}
+
+/* Largest signed distance of x to the face planes of P (the signed
+ * distance to P itself where it is <= 0). */
+static double ab_planes(const cog_synth_shape *s, const double x[3])
+{
+    double m = -HUGE_VAL;
+    for (int f = 0; f < AB_NF; f++)
+        m = fmax(m, dot3(s->ab_plane[f], x) - s->ab_plane[f][3]);
+    return m;
+}
+
+/* Distance from x outside P to P: a face's plane distance where x lies
+ * over that face, otherwise the nearest edge (vertices are edge ends). */
+static double ab_outside(const cog_synth_shape *s, const double x[3])
+{
+    for (int f = 0; f < AB_NF; f++) {
+        double h = dot3(s->ab_plane[f], x) - s->ab_plane[f][3];
+        if (!(h > 0))
+            continue;
+        int over = 1;
+        for (int k = 0; k < s->ab_fn[f] && over; k++)
+            over = dot3(s->ab_edge[f][k], x) >= s->ab_edge[f][k][3];
+        if (over)
+            return h;
+    }
+    double best = HUGE_VAL;
+    for (int e = 0; e < AB_NE; e++)
+        best = fmin(best, seg_d2(s->ab_v[ab_edges[e][0]], s->ab_v[ab_edges[e][1]], x));
+    return sqrt(best);
+}
+
+static double ab_signed(const cog_synth_shape *s, const double x[3])
+{
+    double m = ab_planes(s, x);
+    return m <= 0 ? m : ab_outside(s, x);
+}
+
+static int abdomen_label(const cog_synth_shape *s, const double x[3])
+{
+    for (int d = 0; d < 3; d++)
+        if (!(x[d] > s->ab_lo[d] && x[d] < s->ab_hi[d]))
+            return 0;
+    double outer = s->ab_rho + s->ab_t, m = ab_planes(s, x);
+    if (m >= outer)
+        return 0;
+    double dp = m <= 0 ? 0 : ab_outside(s, x);
+    if (dp >= outer)
+        return 0;
+    if (dp >= s->ab_rho)
+        return 4;
+    for (int i = 0; i < s->nball; i++)
+        if (dist_dim(3, x, s->ball[i]) < s->ball[i][3])
+            return 3;
+    for (int i = 0; i < s->nseg; i++) {
+        const double *lo = s->seg_lo[i], *hi = s->seg_hi[i];
+        if (x[0] > lo[0] && x[0] < hi[0] && x[1] > lo[1] && x[1] < hi[1] && x[2] > lo[2] && x[2] < hi[2] &&
+            seg_d2(s->seg[i], s->seg[i] + 3, x) < sq(s->seg[i][6]))
+            return 2;
+    }
+    return 1;
+}
+
+static double abdomen_distance(const cog_synth_shape *s, const double x[3])
+{
+    double sd = ab_signed(s, x);
+    double best = fmin(fabs(sd - s->ab_rho), fabs(sd - s->ab_rho - s->ab_t));
+    for (int i = 0; i < s->nball; i++)
+        best = fmin(best, fabs(dist_dim(3, x, s->ball[i]) - s->ball[i][3]));
+    /* Outside the tree the distance to a union is the least distance to its
+     * members; inside, the deepest inscribed ball of any member is exact
+     * away from the branch points (see the file comment of synth.h). */
+    double out = HUGE_VAL, in = -HUGE_VAL;
+    for (int i = 0; i < s->nseg; i++) {
+        double g = sqrt(seg_d2(s->seg[i], s->seg[i] + 3, x)) - s->seg[i][6];
+        out = fmin(out, g);
+        in = fmax(in, -g);
+    }
+    return fmin(best, in > 0 ? in : out);
+}
+
+/* Volume of the part of a child capsule (radius rc, axis from the branch
+ * point along the child) inside the parent's end ball (radius rp >= rc,
+ * centred at the branch point): the child's back half ball plus discs of
+ * radius min(rc, sqrt(rp^2 - s^2)) along the axis. */
+static double ab_overlap_volume(double rp, double rc)
+{
+    double h = sqrt(rp * rp - rc * rc);
+    return 2.0 / 3.0 * PI * rc * rc * rc + PI * rc * rc * h +
+           PI * (rp * rp * (rp - h) - (rp * rp * rp - h * h * h) / 3.0);
+}
+
+/* Surface hidden at a branch: on the child, its back half sphere and its
+ * side up to where it leaves the parent's ball; on the parent, the cap of
+ * its end sphere inside the child. */
+static double ab_overlap_area(double rp, double rc)
+{
+    double h = sqrt(rp * rp - rc * rc);
+    return 2.0 * PI * rc * rc + 2.0 * PI * rc * h + 2.0 * PI * rp * (rp - h);
+}
+
+static cog_status ab_too_small(cog_context *ctx, const cog_synth_shape *s, const char *why)
+{
+    const cog_synth_params *p = &s->p;
+    double side = HUGE_VAL;
+    for (int d = 0; d < 3; d++)
+        side = fmin(side, (p->n[d] - 1) * p->spacing[d]);
+    return cog_fail(ctx, COG_ERR_ARG,
+                    "abdomen: a %d x %d x %d grid is too small for its vessel tree (radii 1 to 4 feature sizes "
+                    "of %g %s): %s; the box's shortest side must be about 87 feature sizes or more, found %.1f",
+                    (int)p->n[0], (int)p->n[1], (int)p->n[2], s->ab_f, p->unit, why, side / s->ab_f);
+}
+
+static void ab_seg_box(cog_synth_shape *s, int i)
+{
+    for (int d = 0; d < 3; d++) {
+        s->seg_lo[i][d] = fmin(s->seg[i][d], s->seg[i][3 + d]) - s->seg[i][6];
+        s->seg_hi[i][d] = fmax(s->seg[i][d], s->seg[i][3 + d]) + s->seg[i][6];
+    }
+}
+
+/* The tree, breadth first: segment i's children are 2i+1, 2i+2. Each
+ * child leaves its parent's end at ab_alpha from the parent's direction,
+ * in a plane perpendicular to the parent's own branching plane. */
+static void ab_build_tree(cog_synth_shape *s, const double a[3], double S)
+{
+    double dir[COG_SYNTH_MAX_SEG][3], side[COG_SYNTH_MAX_SEG][3];
+    double d0[3] = {a[0] * ab_root_dir[0], a[1] * ab_root_dir[1], a[2] * ab_root_dir[2]};
+    const double zax[3] = {0, 0, 1};
+    unit3(d0);
+    double e0[3];
+    cross3(d0, zax, e0);
+    unit3(e0);
+    s->nseg = (1 << AB_GEN) - 1;
+    for (int i = 0; i < s->nseg; i++) {
+        int g = 0;
+        while ((2 << g) - 1 <= i)
+            g++;
+        double *sg = s->seg[i];
+        if (i == 0) {
+            for (int d = 0; d < 3; d++)
+                sg[d] = s->c[d] + a[d] * ab_root[d];
+            memcpy(dir[0], d0, sizeof d0);
+            memcpy(side[0], e0, sizeof e0);
+            s->seg_parent[0] = -1;
+        } else {
+            int par = (i - 1) / 2, sign = (i & 1) ? 1 : -1;
+            memcpy(sg, s->seg[par] + 3, 3 * sizeof(double));
+            for (int d = 0; d < 3; d++)
+                dir[i][d] = cos(ab_alpha) * dir[par][d] + sign * sin(ab_alpha) * side[par][d];
+            unit3(dir[i]);
+            cross3(dir[i], side[par], side[i]);
+            unit3(side[i]);
+            s->seg_parent[i] = par;
+        }
+        /* Unequal siblings, as in real trees. */
+        double len = ab_len[g] * S * (i == 0 ? 1.0 : (i & 1) ? 1.08 : 0.92);
+        sg[6] = ab_rad[g] * s->ab_f;
+        /* Branches end where they would come within the gap (and one more
+         * feature size) of the organ's surface: the signed distance to P
+         * is convex along the branch, so it crosses that level once. */
+        double level = s->ab_rho - sg[6] - (ab_gap + 1.0) * s->ab_f, x[3];
+        for (int d = 0; d < 3; d++)
+            x[d] = sg[d] + len * dir[i][d];
+        if (ab_signed(s, x) > level) {
+            double lo = 0, hi = len;
+            for (int it = 0; it < 100 && hi - lo > 1e-12 * len; it++) {
+                double mid = 0.5 * (lo + hi);
+                for (int d = 0; d < 3; d++)
+                    x[d] = sg[d] + mid * dir[i][d];
+                if (ab_signed(s, x) > level)
+                    hi = mid;
+                else
+                    lo = mid;
+            }
+            len = lo;
+        }
+        for (int d = 0; d < 3; d++)
+            sg[3 + d] = sg[d] + len * dir[i][d];
+        ab_seg_box(s, i);
+    }
+}
+
+/* Checks the conditions under which the closed forms of truth_abdomen
+ * hold, each as a slack in feature units that must be >= 0: at each
+ * branch the children leave the parent's end ball inside its front half
+ * (cos alpha >= rc/rp), siblings meet only inside that ball and their caps
+ * on it are disjoint, children reach past it; members that share no
+ * branch point, the tumours, and the organ's surface keep ab_gap apart. */
+enum { AB_TURN, AB_SIBLING, AB_CAPS, AB_SHORT, AB_CLOSE, AB_VESSEL_OUT, AB_TUMOUR_OUT, AB_TUMOUR_VESSEL,
+       AB_TUMOURS, AB_NCHECK };
+
+static const char *const ab_check_what[AB_NCHECK] = {
+    "a branch turns too sharply", "two sibling branches meet outside their branch point",
+    "two sibling branches overlap on their parent's end", "a branch is shorter than its branch point's ball",
+    "two vessels come too close", "a vessel comes too close to the organ's surface",
+    "a tumour comes too close to the organ's surface", "a tumour comes too close to a vessel",
+    "the tumours come too close"};
+
+static void ab_slack(const cog_synth_shape *s, double slack[AB_NCHECK])
+{
+    double f = s->ab_f, gap = ab_gap * f;
+    for (int c = 0; c < AB_NCHECK; c++)
+        slack[c] = HUGE_VAL;
+    for (int i = 1; i < s->nseg; i++) {
+        const double *pa = s->seg[s->seg_parent[i]], *ch = s->seg[i];
+        double rp = pa[6], rc = ch[6], dp[3], dc[3];
+        for (int d = 0; d < 3; d++) {
+            dp[d] = pa[3 + d] - pa[d];
+            dc[d] = ch[3 + d] - ch[d];
+        }
+        double lc = norm3(dc);
+        /* Angles in radians times rp: arc lengths on the parent's ball. */
+        double turn = acos(fmin(1.0, dot3(dp, dc) / (norm3(dp) * lc)));
+        slack[AB_TURN] = fmin(slack[AB_TURN], rp * (acos(rc / rp) - turn) / f);
+        slack[AB_SHORT] = fmin(slack[AB_SHORT], (lc - rp - rc) / f - 1.0);
+        if (i & 1) {
+            const double *sb = s->seg[i + 1];
+            double ds[3] = {sb[3] - sb[0], sb[4] - sb[1], sb[5] - sb[2]};
+            double cb = dot3(dc, ds) / (lc * norm3(ds)), r2 = sb[6];
+            double reach = sqrt((rc * rc + r2 * r2 + 2 * rc * r2 * fabs(cb)) / (1.0 - cb * cb));
+            slack[AB_SIBLING] = fmin(slack[AB_SIBLING], (rp - reach) / f);
+            slack[AB_CAPS] = fmin(slack[AB_CAPS], rp * (acos(cb) - asin(rc / rp) - asin(r2 / rp)) / f);
+        }
+    }
+    for (int i = 0; i < s->nseg; i++) {
+        for (int j = i + 1; j < s->nseg; j++) {
+            if (s->seg_parent[j] == i || (i > 0 && s->seg_parent[i] == s->seg_parent[j]))
+                continue;
+            double d = seg_seg_distance(s->seg[i], s->seg[i] + 3, s->seg[j], s->seg[j] + 3);
+            slack[AB_CLOSE] = fmin(slack[AB_CLOSE], (d - s->seg[i][6] - s->seg[j][6] - gap) / f);
+        }
+        /* The signed distance to P is convex: its largest value on a
+         * segment is at an end. */
+        for (int e = 0; e < 2; e++)
+            slack[AB_VESSEL_OUT] = fmin(slack[AB_VESSEL_OUT],
+                                        (s->ab_rho - s->seg[i][6] - gap - ab_signed(s, s->seg[i] + 3 * e)) / f);
+    }
+    for (int k = 0; k < s->nball; k++) {
+        const double *b = s->ball[k];
+        slack[AB_TUMOUR_OUT] = fmin(slack[AB_TUMOUR_OUT], (s->ab_rho - b[3] - gap - ab_signed(s, b)) / f);
+        for (int i = 0; i < s->nseg; i++)
+            slack[AB_TUMOUR_VESSEL] = fmin(slack[AB_TUMOUR_VESSEL],
+                                           (sqrt(seg_d2(s->seg[i], s->seg[i] + 3, b)) - b[3] - s->seg[i][6] - gap) / f);
+        for (int j = k + 1; j < s->nball; j++)
+            slack[AB_TUMOURS] = fmin(slack[AB_TUMOURS], (dist_dim(3, b, s->ball[j]) - b[3] - s->ball[j][3] - gap) / f);
+    }
+}
+
+static const char *ab_check(const cog_synth_shape *s)
+{
+    double slack[AB_NCHECK];
+    ab_slack(s, slack);
+    for (int c = 0; c < AB_NCHECK; c++)
+        if (!(slack[c] >= 0))
+            return ab_check_what[c];
+    return NULL;
+}
+
+static cog_status init_abdomen(cog_context *ctx, cog_synth_shape *s, const double a[3])
+{
+    const cog_synth_params *p = &s->p;
+    if (!(p->feature >= 0) || !isfinite(p->feature))
+        return cog_fail(ctx, COG_ERR_ARG, "abdomen: the feature size must be finite and >= 0, found %g", p->feature);
+    s->ab_f = cog_synth_feature_size(p);
+    double S = fmin(a[0], fmin(a[1], a[2]));
+    s->ab_rho = ab_rho_frac * S;
+    s->ab_t = ab_capsule * s->ab_f;
+    for (int i = 0; i < 3; i++)
+        for (int d = 0; d < 3; d++) {
+            double r = ab_right[i][d], l = ab_apex[d] + ab_lambda * (r - ab_apex[d]);
+            s->ab_v[i][d] = s->c[d] + a[d] * r;
+            s->ab_v[3 + i][d] = s->c[d] + a[d] * l;
+        }
+    double cen[3] = {0, 0, 0};
+    for (int v = 0; v < AB_NV; v++)
+        for (int d = 0; d < 3; d++)
+            cen[d] += s->ab_v[v][d] / AB_NV;
+    for (int f = 0; f < AB_NF; f++) {
+        int n = ab_face_n[f];
+        const double *q0 = s->ab_v[ab_face_v[f][0]], *q1 = s->ab_v[ab_face_v[f][1]], *q2 = s->ab_v[ab_face_v[f][2]];
+        double u[3], w[3], nrm[3];
+        for (int d = 0; d < 3; d++) {
+            u[d] = q1[d] - q0[d];
+            w[d] = q2[d] - q0[d];
+        }
+        cross3(u, w, nrm);
+        unit3(nrm);
+        double off = dot3(nrm, q0);
+        int flip = dot3(nrm, cen) > off;
+        if (flip) {
+            for (int d = 0; d < 3; d++)
+                nrm[d] = -nrm[d];
+            off = -off;
+        }
+        memcpy(s->ab_plane[f], nrm, sizeof nrm);
+        s->ab_plane[f][3] = off;
+        s->ab_fn[f] = (int8_t)n;
+        for (int k = 0; k < n; k++)
+            s->ab_fv[f][k] = (int8_t)ab_face_v[f][flip ? n - 1 - k : k];
+        for (int k = 0; k < n; k++) {
+            const double *va = s->ab_v[s->ab_fv[f][k]], *vb = s->ab_v[s->ab_fv[f][(k + 1) % n]];
+            double ed[3] = {vb[0] - va[0], vb[1] - va[1], vb[2] - va[2]}, in[3];
+            cross3(nrm, ed, in);
+            unit3(in);
+            memcpy(s->ab_edge[f][k], in, sizeof in);
+            s->ab_edge[f][k][3] = dot3(in, va);
+        }
+    }
+    double outer = s->ab_rho + s->ab_t;
+    for (int d = 0; d < 3; d++) {
+        s->ab_lo[d] = HUGE_VAL;
+        s->ab_hi[d] = -HUGE_VAL;
+        for (int v = 0; v < AB_NV; v++) {
+            s->ab_lo[d] = fmin(s->ab_lo[d], s->ab_v[v][d] - outer);
+            s->ab_hi[d] = fmax(s->ab_hi[d], s->ab_v[v][d] + outer);
+        }
+    }
+    for (int d = 0; d < 3; d++)
+        if (s->ab_lo[d] < s->c[d] - a[d] || s->ab_hi[d] > s->c[d] + a[d])
+            return ab_too_small(ctx, s, "the capsule leaves the box");
+    ab_build_tree(s, a, S);
+    s->nball = 2;
+    for (int k = 0; k < 2; k++) {
+        for (int d = 0; d < 3; d++)
+            s->ball[k][d] = s->c[d] + a[d] * ab_tumour[k][d];
+        s->ball[k][3] = ab_tumour[k][3] * S;
+    }
+    const char *why = ab_check(s);
+    if (why)
+        return ab_too_small(ctx, s, why);
+    return COG_OK;
+}
+
+static void truth_abdomen(cog_synth_shape *s, double box_bd)
+{
+    cog_synth_truth *t = &s->truth;
+    /* P: volume from the pyramids over its faces, area, and the sum of
+     * edge length times exterior angle. */
+    double cen[3] = {0, 0, 0}, V = 0, S = 0, M = 0;
+    for (int v = 0; v < AB_NV; v++)
+        for (int d = 0; d < 3; d++)
+            cen[d] += s->ab_v[v][d] / AB_NV;
+    for (int f = 0; f < AB_NF; f++) {
+        double area = 0;
+        const double *q0 = s->ab_v[s->ab_fv[f][0]];
+        for (int k = 1; k + 1 < s->ab_fn[f]; k++) {
+            const double *q1 = s->ab_v[s->ab_fv[f][k]], *q2 = s->ab_v[s->ab_fv[f][k + 1]];
+            double u[3] = {q1[0] - q0[0], q1[1] - q0[1], q1[2] - q0[2]};
+            double w[3] = {q2[0] - q0[0], q2[1] - q0[1], q2[2] - q0[2]}, c[3];
+            cross3(u, w, c);
+            area += 0.5 * norm3(c);
+        }
+        S += area;
+        V += area * (s->ab_plane[f][3] - dot3(s->ab_plane[f], cen)) / 3.0;
+    }
+    for (int e = 0; e < AB_NE; e++) {
+        const double *va = s->ab_v[ab_edges[e][0]], *vb = s->ab_v[ab_edges[e][1]];
+        double len = dist_dim(3, va, vb);
+        double c = dot3(s->ab_plane[ab_edges[e][2]], s->ab_plane[ab_edges[e][3]]);
+        M += len * acos(fmax(-1.0, fmin(1.0, c)));
+    }
+    double r1 = s->ab_rho, r2 = s->ab_rho + s->ab_t;
+    double v1 = V + S * r1 + 0.5 * M * r1 * r1 + 4.0 / 3.0 * PI * r1 * r1 * r1;
+    double v2 = V + S * r2 + 0.5 * M * r2 * r2 + 4.0 / 3.0 * PI * r2 * r2 * r2;
+    double a1 = S + M * r1 + 4.0 * PI * r1 * r1, a2 = S + M * r2 + 4.0 * PI * r2 * r2;
+
+    double vt = 0, at = 0;
+    for (int i = 0; i < s->nseg; i++) {
+        const double *sg = s->seg[i];
+        double r = sg[6], len = dist_dim(3, sg, sg + 3);
+        vt += PI * r * r * len + ball_measure(3, r);
+        at += 2.0 * PI * r * len + sphere_measure(3, r);
+        if (s->seg_parent[i] >= 0) {
+            double rp = s->seg[s->seg_parent[i]][6];
+            vt -= ab_overlap_volume(rp, r);
+            at -= ab_overlap_area(rp, r);
+        }
+    }
+    double vb = 0, ab = 0;
+    for (int k = 0; k < s->nball; k++) {
+        vb += ball_measure(3, s->ball[k][3]);
+        ab += sphere_measure(3, s->ball[k][3]);
+    }
+    truth_label(t, 0, "background", t->box_volume - v2, 1, 0);
+    truth_label(t, 1, "liver", v1 - vt - vb, 1, 0);
+    truth_label(t, 2, "vessels", vt, 1, 0);
+    truth_label(t, 3, "tumour", vb, s->nball, 0);
+    truth_label(t, 4, "capsule", v2 - v1, 1, 0);
+    truth_pair(t, 0, 4, a2);
+    truth_pair(t, 1, 2, at);
+    truth_pair(t, 1, 3, ab);
+    truth_pair(t, 1, 4, a1);
+    t->label[0].box_surface = box_bd;
+}
+
 cog_status cog_synth_shape_init(cog_context *ctx, const cog_synth_params *p, cog_synth_shape *s)
 {
     memset(s, 0, sizeof *s);
@@ -893,6 +1387,13 @@ cog_status cog_synth_shape_init(cog_context *ctx, const cog_synth_params *p, cog
         }
         truth_phantom(s);
         break;
+    case K_ABDOMEN: {
+        cog_status st = init_abdomen(ctx, s, a);
+        if (st != COG_OK)
+            return st;
+        truth_abdomen(s, box_bd);
+        break;
+    }
     }
 
     int64_t lo, hi;
@@ -939,6 +1440,8 @@ static int raw_label(const cog_synth_shape *s, const double x[3])
         return lay_label(s, x[0], x[dim - 1]);
     case K_PHANTOM:
         return phantom_label(s, x);
+    case K_ABDOMEN:
+        return abdomen_label(s, x);
     }
     return 0;
 }
@@ -988,6 +1491,8 @@ double cog_synth_shape_distance(const cog_synth_shape *s, const double x[3])
         return lay_distance(s, x[0], x[dim - 1]);
     case K_PHANTOM:
         return phantom_distance(s, x);
+    case K_ABDOMEN:
+        return abdomen_distance(s, x);
     }
     return NAN;
 }

@@ -43,6 +43,11 @@
  *             between voxel centres.                                       3D
  *   profile   the layers shape as a 2D geological profile (nz must be 1),
  *             written as a colour image with a palette.                    2D
+ *   abdomen   a CT-like liver case, meant for 440 x 350 x 165 voxels of
+ *             0.62 x 0.62 x 1.33 mm: liver 1 (a rounded wedge, 12.6 % of
+ *             the box there), a vessel tree 2 inside it, two tumours 3 (one
+ *             label, two components), a thin capsule 4 around the liver;
+ *             87 % background. See below.                                  3D
  *
  * Layers in detail (u = x, w = the vertical axis, box [ul,uh] x [wl,wh],
  * H = wh - wl, L layers): interface j = 1..L-1 is w = f_j(u) =
@@ -54,6 +59,45 @@
  * of (u, w + t) in the unfaulted stack. Layer l lies between f_{l-1} and
  * f_l (f_0 = -inf, f_L = +inf). Since t is less than the thinnest layer,
  * each layer is one connected region and only layers l, l+1 touch.
+ *
+ * Abdomen in detail. Lengths of two kinds: the organ and the tumours scale
+ * with the box (m = its smallest half extent less the margin), the vessel
+ * radii, the capsule and the gaps with the feature size F
+ * (cog_synth_feature_size: the larger in-plane spacing unless p->feature
+ * is set, so that a fixed F gives one continuous shape at every
+ * resolution). The seed is not used.
+ *   liver    P + rho B minus the tree and the tumours: P is a convex frustum
+ *            of a triangular pyramid (six vertices placed in the box,
+ *            oblique to the axes, the right end 2.5 times the left),
+ *            rounded by a ball of radius rho = 0.38 m. Its signed distance
+ *            is that of P minus rho; volume and area are Steiner
+ *            polynomials V(r) = V + S r + M r^2/2 + 4 pi r^3/3, A(r) = S +
+ *            M r + 4 pi r^2 of P (M: edge lengths times exterior angles).
+ *   capsule  P + (rho + t) B minus P + rho B: a shell of exact thickness
+ *            t = 1.75 F, thinner than a 1.33 mm slice at F = 0.62 mm, so
+ *            that in such grids liver voxels meet background voxels (the
+ *            grid's face table has a pair 0|1 the shape has not).
+ *   vessels  15 capsules (segments with end balls) in four generations of
+ *            radii 4, 2.52, 1.59, 1 F: each child leaves its parent's end
+ *            at 45 degrees, siblings in a plane perpendicular to the
+ *            parent's, lengths fixed fractions of m (siblings 1.08 and
+ *            0.92 of it), cut where they would come within 4 F of the
+ *            liver's surface. One component, no loops: genus 0.
+ *   tumours  two balls of radii 0.13 m and 0.07 m.
+ * The tree's union has closed forms because init checks, and fails with
+ * COG_ERR_ARG where they do not hold (boxes with a side under about 87 F),
+ * that a child meets only the end ball B of its parent (it turns by less
+ * than acos(rc/rp)), siblings meet only inside B and cut disjoint caps from
+ * it, and capsules that share no branch point, the tumours and the
+ * liver's surface stay 3 F apart. Then each branch hides, of the child,
+ * its volume inside B (a half ball plus discs of radius min(rc, sqrt(rp^2
+ * - s^2))) and, of the surface, the child's back half sphere and side
+ * inside B and the parent's cap cut by the child. All volumes and areas
+ * are closed forms, exact to rounding (relative 1e-14); tests check them
+ * against line integrals of exact chords (1e-5) and voxel counts.
+ * The distance is exact except inside the tree's branch balls B, where
+ * it is the deepest inscribed ball of any one capsule: a lower bound, zero
+ * on the surface and 1-Lipschitz.
  */
 #ifndef COG_SYNTH_H
 #define COG_SYNTH_H
@@ -70,6 +114,7 @@ extern "C" {
 #define COG_SYNTH_MAX_PAIR 32
 #define COG_SYNTH_MAX_BALL 64
 #define COG_SYNTH_BLOBS 50
+#define COG_SYNTH_MAX_SEG 16
 
 typedef struct cog_synth_params {
     char shape[32];             /* one of the names above */
@@ -81,6 +126,8 @@ typedef struct cog_synth_params {
     cog_sample_type type;       /* sample type of the grid (and of files written) */
     int32_t label_scale;        /* stored label = analytic label * label_scale (!= 0) */
     int32_t layers;             /* layers/profile: number of layers 4..12; 0 = 5 */
+    double feature;             /* abdomen: the "voxel" of its vessel radii, capsule thickness
+                                 * and gaps (physical); 0 = the larger in-plane spacing */
 } cog_synth_params;
 
 /* sphere, 64^3 voxels of 1 mm, origin 0, seed 1, uint8, scale 1. */
@@ -130,7 +177,22 @@ typedef struct cog_synth_shape {
     double lay_amp, lay_k, lay_t, lay_T, lay_uc, lay_wc;
     double lay_ua[COG_SYNTH_MAX_LABEL]; /* interface j meets the fault (footwall side) */
     double lay_ub[COG_SYNTH_MAX_LABEL]; /* ... and, moved down by the throw, hanging side */
+    /* abdomen: frustum, its face planes and in-face edge planes, capsules */
+    double ab_v[6][3];
+    double ab_plane[5][4];      /* outward unit normal, offset */
+    int8_t ab_fn[5], ab_fv[5][4];
+    double ab_edge[5][4][4];    /* inward in-face normal of each face edge, offset */
+    double ab_rho, ab_t, ab_f;
+    double ab_lo[3], ab_hi[3];  /* bounding box of the capsule's outer surface */
+    int32_t nseg;
+    double seg[COG_SYNTH_MAX_SEG][7];   /* ends a, b, radius */
+    double seg_lo[COG_SYNTH_MAX_SEG][3], seg_hi[COG_SYNTH_MAX_SEG][3];
+    int32_t seg_parent[COG_SYNTH_MAX_SEG];
 } cog_synth_shape;
+
+/* The abdomen's feature size: p->feature, or the larger in-plane spacing
+ * where that is 0. */
+double cog_synth_feature_size(const cog_synth_params *p);
 
 /* Validates the parameters and compiles the shape (truth included). Fails
  * with COG_ERR_ARG for an unknown shape, a grid too small for it, a shape of

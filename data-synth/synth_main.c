@@ -24,7 +24,7 @@ static void usage(FILE *f)
           "         [--compression none|deflate|lzw|packbits]\n"
           "         [--tile N] [--rows-per-strip N] [--predictor] [--bigtiff] [--big-endian]\n"
           "         [--no-imagej] [--resolution] [--slice-ext tif|png|bmp] [--no-zero-pad]\n"
-          "         [--grey | --colour] [--seed S]\n"
+          "         [--grey | --colour] [--seed S] [--feature F]\n"
           "       cogmesh-synth --intensity -o PATH [--intensity-offset V] [--type T] [--size ...]\n"
           "         [--spacing ...] [--origin ...] [--format nifti|mha|nrrd|inr] [--gzip]\n"
           "       cogmesh-synth --list\n"
@@ -32,7 +32,9 @@ static void usage(FILE *f)
           ".mhd, .nrrd, .nhdr, .inr, .inr.gz) carry spacing and origin in their header.\n"
           "--intensity writes a CT-like float32 phantom instead of labels (integers with --type):\n"
           "two concentric blurred balls at 1000 and 2000 (+ V) whose thresholds at 500 and 1500\n"
-          "(+ V) give labels 0, 1, 2 with the analytic volumes of the sidecar.\n",
+          "(+ V) give labels 0, 1, 2 with the analytic volumes of the sidecar.\n"
+          "--feature F (abdomen): the length its vessel radii (1 to 4 F), capsule thickness (1.75 F)\n"
+          "and gaps (3 F) are measured in; default the larger in-plane spacing.\n",
           f);
 }
 
@@ -210,6 +212,12 @@ int main(int argc, char **argv)
             if (!parse_long(v, 4, 12, &x))
                 return bad("--layers: expected an integer from 4 to 12, found \"%s\"", v);
             p.layers = (int32_t)x;
+        } else if (strcmp(a, "--feature") == 0) {
+            NEED_VALUE();
+            double d[1];
+            if (parse_doubles(v, d, 1) != 1 || !(d[0] > 0))
+                return bad("--feature: expected a positive length, found \"%s\"", v);
+            p.feature = d[0];
         } else if (strcmp(a, "--seed") == 0) {
             NEED_VALUE();
             char *end;

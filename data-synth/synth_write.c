@@ -149,6 +149,8 @@ static cog_status write_sidecar(cog_context *ctx, const char *json, const char *
             fmt_name);
     json_string(f, data);
     fprintf(f, ",\n  \"seed\": %llu,\n  \"label_scale\": %d,\n", (unsigned long long)p->seed, (int)p->label_scale);
+    if (strcmp(p->shape, "abdomen") == 0)
+        fprintf(f, "  \"feature\": %.17g,\n", cog_synth_feature_size(p));
     if (fmt == COG_SYNTH_FORMAT_RAW)
         fprintf(f, "  \"raw\": {\"dims\": [%d, %d, %d], \"type\": \"%s\", \"endian\": \"%s\", \"header\": 0},\n",
                 (int)g->nx, (int)g->ny, (int)g->nz, cog_sample_type_name(g->type), o->big_endian ? "big" : "little");

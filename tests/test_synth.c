@@ -7,7 +7,8 @@
  * interface areas against the volume of the thin tube {distance < eps}
  * (2 eps S to third order, so areas and distance functions check each
  * other), 2D lengths against a Cauchy-Crofton line count, components by
- * flood fill, genus by the Euler characteristic of the voxel complex.
+ * flood fill, genus by the Euler characteristic of the voxel complex; the
+ * abdomen's volumes and areas against line integrals of exact chords.
  */
 #include <setjmp.h>
 #include <stdarg.h>
@@ -367,7 +368,10 @@ static void test_bad_params(void **state)
                  {"shells", {32, 32, 32}, COG_SAMPLE_U8, 100, "does not fit"},
                  {"phantom", {32, 32, 32}, COG_SAMPLE_I8, 20, "does not fit"},
                  {"sphere", {32, 32, 32}, COG_SAMPLE_U8, 0, "must not be 0"},
-                 {"blobs", {20, 20, 20}, COG_SAMPLE_U8, 1, "could place only"}};
+                 {"blobs", {20, 20, 20}, COG_SAMPLE_U8, 1, "could place only"},
+                 {"abdomen", {64, 64, 64}, COG_SAMPLE_U8, 1, "too small for its vessel tree"},
+                 {"abdomen", {200, 160, 1}, COG_SAMPLE_U8, 1, "3D only"},
+                 {"abdomen", {132, 106, 106}, COG_SAMPLE_U8, 64, "does not fit"}};
     for (size_t c = 0; c < sizeof cases / sizeof cases[0]; c++) {
         cog_synth_params p;
         params(&p, cases[c].shape, cases[c].n[0], cases[c].n[1], cases[c].n[2]);
@@ -547,6 +551,639 @@ static void test_crofton_2d(void **state)
         }
         free(sh);
     }
+}
+
+/* ------------------------------------------------------------------------ */
+/* Abdomen. Its closed forms are checked against line integrals: along each
+ * x-line the shape's convex pieces have exact chords (capsules: two balls
+ * and a clipped cylinder; the rounded frustum: the frustum, a slab over
+ * each face and a capsule along each edge, its hull found here by brute
+ * force from the six vertices), the union of the tree's chords is exact,
+ * and the midpoint rule over the lines converges like h^1.5 (the chords
+ * have square-root edges at the silhouettes). Areas are the derivative of
+ * the volume of the union inflated by +-delta.                              */
+
+static const double ct_spacing[3] = {0.62, 0.62, 1.33};
+
+static void abdomen_params(cog_synth_params *p, int nx, int ny, int nz, const double sp[3], double feature)
+{
+    params(p, "abdomen", nx, ny, nz);
+    memcpy(p->spacing, sp, sizeof p->spacing);
+    p->feature = feature;
+}
+
+static cog_synth_shape *abdomen_shape(int nx, int ny, int nz, const double sp[3], double feature)
+{
+    cog_synth_params p;
+    abdomen_params(&p, nx, ny, nz, sp, feature);
+    cog_synth_shape *sh = malloc(sizeof *sh);
+    assert_non_null(sh);
+    cog_context ctx;
+    cog_context_init(&ctx);
+    if (cog_synth_shape_init(&ctx, &p, sh) != COG_OK)
+        fail_msg("abdomen %d x %d x %d: %s", nx, ny, nz, ctx.message);
+    return sh;
+}
+
+typedef struct chord {
+    double lo, hi;
+} chord;
+
+static void chord_join(chord *acc, chord c)
+{
+    if (c.hi > c.lo) {
+        acc->lo = fmin(acc->lo, c.lo);
+        acc->hi = fmax(acc->hi, c.hi);
+    }
+}
+
+/* The x-line through (y, z) against the half-spaces n.x <= h, four
+ * numbers (n, h) each. */
+static chord clip_chord(const double *pl, int n, double y, double z)
+{
+    chord c = {-HUGE_VAL, HUGE_VAL};
+    for (int i = 0; i < n && c.hi > c.lo; i++, pl += 4) {
+        double rest = pl[3] - pl[1] * y - pl[2] * z;
+        if (pl[0] > 0)
+            c.hi = fmin(c.hi, rest / pl[0]);
+        else if (pl[0] < 0)
+            c.lo = fmax(c.lo, rest / pl[0]);
+        else if (rest < 0)
+            c.hi = c.lo;
+    }
+    return c;
+}
+
+static chord ball_chord(const double c[3], double r, double y, double z)
+{
+    double q = r * r - (y - c[1]) * (y - c[1]) - (z - c[2]) * (z - c[2]);
+    chord out = {HUGE_VAL, -HUGE_VAL};
+    if (q > 0) {
+        out.lo = c[0] - sqrt(q);
+        out.hi = c[0] + sqrt(q);
+    }
+    return out;
+}
+
+/* Capsule a b radius r: the end balls and the cylinder between the end
+ * planes; the capsule is convex, so the hull of the three chords. */
+static chord capsule_chord(const double a[3], const double b[3], double r, double y, double z)
+{
+    chord acc = {HUGE_VAL, -HUGE_VAL};
+    chord_join(&acc, ball_chord(a, r, y, z));
+    chord_join(&acc, ball_chord(b, r, y, z));
+    double d[3] = {b[0] - a[0], b[1] - a[1], b[2] - a[2]}, dd = d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
+    /* w(t) = (t, y, z) - a; its part across the axis is P0 + t P1. */
+    double w0[3] = {-a[0], y - a[1], z - a[2]}, wd0 = w0[0] * d[0] + w0[1] * d[1] + w0[2] * d[2];
+    double P0[3], P1[3];
+    for (int k = 0; k < 3; k++) {
+        P0[k] = w0[k] - wd0 * d[k] / dd;
+        P1[k] = (k == 0) - d[0] * d[k] / dd;
+    }
+    double A = P1[0] * P1[0] + P1[1] * P1[1] + P1[2] * P1[2];
+    double B = 2 * (P0[0] * P1[0] + P0[1] * P1[1] + P0[2] * P1[2]);
+    double C = P0[0] * P0[0] + P0[1] * P0[1] + P0[2] * P0[2] - r * r, disc = B * B - 4 * A * C;
+    if (A > 0 && disc > 0 && d[0] != 0) {
+        chord cyl = {(-B - sqrt(disc)) / (2 * A), (-B + sqrt(disc)) / (2 * A)};
+        double t0 = -wd0 / d[0], t1 = (dd - wd0) / d[0];
+        cyl.lo = fmax(cyl.lo, fmin(t0, t1));
+        cyl.hi = fmin(cyl.hi, fmax(t0, t1));
+        chord_join(&acc, cyl);
+    }
+    return acc;
+}
+
+/* The hull of six points: its face planes (outward), the vertices on each,
+ * and the edges (pairs of vertices on two common planes). */
+typedef struct hull6 {
+    int nplane, nedge;
+    double plane[16][4];
+    int on[16][6];
+    int edge[24][2];
+} hull6;
+
+static void hull_of(double v[6][3], double tol, hull6 *H)
+{
+    H->nplane = H->nedge = 0;
+    for (int i = 0; i < 6; i++)
+        for (int j = i + 1; j < 6; j++)
+            for (int k = j + 1; k < 6; k++) {
+                double u[3], w[3], n[3];
+                for (int d = 0; d < 3; d++) {
+                    u[d] = v[j][d] - v[i][d];
+                    w[d] = v[k][d] - v[i][d];
+                }
+                n[0] = u[1] * w[2] - u[2] * w[1];
+                n[1] = u[2] * w[0] - u[0] * w[2];
+                n[2] = u[0] * w[1] - u[1] * w[0];
+                double len = sqrt(n[0] * n[0] + n[1] * n[1] + n[2] * n[2]);
+                for (int d = 0; d < 3; d++)
+                    n[d] /= len;
+                double h = n[0] * v[i][0] + n[1] * v[i][1] + n[2] * v[i][2];
+                int above = 0, below = 0;
+                for (int l = 0; l < 6; l++) {
+                    double e = n[0] * v[l][0] + n[1] * v[l][1] + n[2] * v[l][2] - h;
+                    above += e > tol;
+                    below += e < -tol;
+                }
+                if (above && below)
+                    continue;
+                if (above) {
+                    for (int d = 0; d < 3; d++)
+                        n[d] = -n[d];
+                    h = -h;
+                }
+                int dup = 0;
+                for (int q = 0; q < H->nplane; q++)
+                    dup |= fabs(H->plane[q][0] - n[0]) + fabs(H->plane[q][1] - n[1]) +
+                               fabs(H->plane[q][2] - n[2]) < 1e-9;
+                if (dup)
+                    continue;
+                assert_true(H->nplane < 16);
+                double *P = H->plane[H->nplane];
+                memcpy(P, n, sizeof n);
+                P[3] = h;
+                for (int l = 0; l < 6; l++)
+                    H->on[H->nplane][l] = fabs(n[0] * v[l][0] + n[1] * v[l][1] + n[2] * v[l][2] - h) <= tol;
+                H->nplane++;
+            }
+    for (int i = 0; i < 6; i++)
+        for (int j = i + 1; j < 6; j++) {
+            int common = 0;
+            for (int q = 0; q < H->nplane; q++)
+                common += H->on[q][i] && H->on[q][j];
+            if (common == 2) {
+                H->edge[H->nedge][0] = i;
+                H->edge[H->nedge][1] = j;
+                H->nedge++;
+            }
+        }
+}
+
+/* P + r B along the x-line: P, the slab over each face, the capsule along
+ * each edge (points whose nearest point of P is inside P, on a face, on an
+ * edge or vertex). */
+static chord rounded_chord(const hull6 *H, const double v[6][3], double r, double y, double z)
+{
+    chord acc = {HUGE_VAL, -HUGE_VAL};
+    chord_join(&acc, clip_chord(H->plane[0], H->nplane, y, z));
+    for (int q = 0; q < H->nplane; q++) {
+        double pl[16][4];
+        int n = 0;
+        const double *F = H->plane[q];
+        memcpy(pl[n], F, 4 * sizeof(double));
+        pl[n++][3] = F[3] + r;
+        for (int d = 0; d < 3; d++)
+            pl[n][d] = -F[d];
+        pl[n++][3] = -F[3] + r;
+        for (int e = 0; e < H->nedge; e++) {
+            int a = H->edge[e][0], b = H->edge[e][1];
+            if (!H->on[q][a] || !H->on[q][b])
+                continue;
+            double ed[3] = {v[b][0] - v[a][0], v[b][1] - v[a][1], v[b][2] - v[a][2]};
+            double m[3] = {ed[1] * F[2] - ed[2] * F[1], ed[2] * F[0] - ed[0] * F[2], ed[0] * F[1] - ed[1] * F[0]};
+            double h = m[0] * v[a][0] + m[1] * v[a][1] + m[2] * v[a][2];
+            /* Orient it away from the face's other vertices. */
+            for (int l = 0; l < 6; l++)
+                if (H->on[q][l] && m[0] * v[l][0] + m[1] * v[l][1] + m[2] * v[l][2] > h + 1e-9 * fabs(h) + 1e-12) {
+                    for (int d = 0; d < 3; d++)
+                        m[d] = -m[d];
+                    h = -h;
+                    break;
+                }
+            memcpy(pl[n], m, sizeof m);
+            pl[n++][3] = h;
+        }
+        chord_join(&acc, clip_chord(pl[0], n, y, z));
+    }
+    for (int e = 0; e < H->nedge; e++)
+        chord_join(&acc, capsule_chord(v[H->edge[e][0]], v[H->edge[e][1]], r, y, z));
+    return acc;
+}
+
+static int cmp_chord(const void *a, const void *b)
+{
+    double x = ((const chord *)a)->lo, y = ((const chord *)b)->lo;
+    return (x > y) - (x < y);
+}
+
+/* Length of the union of the tree's chords, radii grown by dr. */
+static double tree_length(const cog_synth_shape *sh, double dr, double y, double z)
+{
+    chord c[COG_SYNTH_MAX_SEG];
+    int m = 0;
+    for (int i = 0; i < sh->nseg; i++) {
+        const double *a = sh->seg[i], *b = a + 3;
+        double r = a[6] + dr;
+        if (y < fmin(a[1], b[1]) - r || y > fmax(a[1], b[1]) + r || z < fmin(a[2], b[2]) - r ||
+            z > fmax(a[2], b[2]) + r)
+            continue;
+        c[m] = capsule_chord(a, b, r, y, z);
+        m += c[m].hi > c[m].lo;
+    }
+    if (!m)
+        return 0;
+    qsort(c, (size_t)m, sizeof c[0], cmp_chord);
+    double len = 0, lo = c[0].lo, hi = c[0].hi;
+    for (int i = 1; i < m; i++) {
+        if (c[i].lo > hi) {
+            len += hi - lo;
+            lo = c[i].lo;
+        }
+        hi = fmax(hi, c[i].hi);
+    }
+    return len + hi - lo;
+}
+
+/* Volumes by the midpoint rule on n x n x-lines over a y-z extent: of the
+ * tree with radii grown by dr, and of P + (rho + dr) B and P + (rho + t +
+ * dr) B. */
+static double tree_volume(const cog_synth_shape *sh, double dr, int n)
+{
+    double lo[3] = {0, HUGE_VAL, HUGE_VAL}, hi[3] = {0, -HUGE_VAL, -HUGE_VAL};
+    for (int i = 0; i < sh->nseg; i++)
+        for (int d = 1; d < 3; d++)
+            for (int e = 0; e < 2; e++) {
+                lo[d] = fmin(lo[d], sh->seg[i][3 * e + d] - sh->seg[i][6] - dr);
+                hi[d] = fmax(hi[d], sh->seg[i][3 * e + d] + sh->seg[i][6] + dr);
+            }
+    double hy = (hi[1] - lo[1]) / n, hz = (hi[2] - lo[2]) / n, sum = 0;
+    for (int j = 0; j < n; j++)
+        for (int k = 0; k < n; k++)
+            sum += tree_length(sh, dr, lo[1] + (j + 0.5) * hy, lo[2] + (k + 0.5) * hz);
+    return sum * hy * hz;
+}
+
+static void rounded_volumes(const cog_synth_shape *sh, const hull6 *H, double dr, int n, double out[2])
+{
+    double r2 = sh->ab_rho + sh->ab_t + dr, lo[3], hi[3];
+    for (int d = 1; d < 3; d++) {
+        lo[d] = HUGE_VAL;
+        hi[d] = -HUGE_VAL;
+        for (int i = 0; i < 6; i++) {
+            lo[d] = fmin(lo[d], sh->ab_v[i][d] - r2);
+            hi[d] = fmax(hi[d], sh->ab_v[i][d] + r2);
+        }
+    }
+    double hy = (hi[1] - lo[1]) / n, hz = (hi[2] - lo[2]) / n;
+    double sum[2] = {0, 0};
+    for (int j = 0; j < n; j++)
+        for (int k = 0; k < n; k++) {
+            double y = lo[1] + (j + 0.5) * hy, z = lo[2] + (k + 0.5) * hz;
+            chord c2 = rounded_chord(H, sh->ab_v, r2, y, z);
+            if (!(c2.hi > c2.lo))
+                continue;
+            chord c1 = rounded_chord(H, sh->ab_v, sh->ab_rho + dr, y, z);
+            sum[0] += c1.hi > c1.lo ? c1.hi - c1.lo : 0;
+            sum[1] += c2.hi - c2.lo;
+        }
+    for (int q = 0; q < 2; q++)
+        out[q] = sum[q] * hy * hz;
+}
+
+static const cog_synth_label_truth *label_truth(const cog_synth_truth *t, int32_t label)
+{
+    for (int l = 0; l < t->nlabel; l++)
+        if (t->label[l].label == label)
+            return &t->label[l];
+    fail_msg("label %d is not in the truth", (int)label);
+    return NULL;
+}
+
+static double pair_area(const cog_synth_truth *t, int32_t a, int32_t b)
+{
+    for (int k = 0; k < t->npair; k++)
+        if (t->pair[k].a == a && t->pair[k].b == b)
+            return t->pair[k].area;
+    fail_msg("pair %d|%d is not in the truth", (int)a, (int)b);
+    return 0;
+}
+
+static void test_abdomen_truth(void **state)
+{
+    (void)state;
+    cog_synth_shape *sh = abdomen_shape(440, 350, 165, ct_spacing, 0);
+    const cog_synth_truth *t = &sh->truth;
+    static const char *const names[] = {"background", "liver", "vessels", "tumour", "capsule"};
+    static const int comps[] = {1, 1, 1, 2, 1};
+    assert_int_equal(t->nlabel, 5);
+    double total = 0;
+    for (int l = 0; l < 5; l++) {
+        assert_int_equal(t->label[l].label, l);
+        assert_string_equal(t->label[l].name, names[l]);
+        assert_int_equal(t->label[l].components, comps[l]);
+        assert_int_equal(t->label[l].genus, 0);
+        assert_true(t->label[l].volume > 0);
+        total += t->label[l].volume;
+    }
+    assert_float_equal(total, t->box_volume, 1e-12 * t->box_volume);
+    assert_true(t->label[0].volume >= 0.8 * t->box_volume);
+    double liver = t->label[1].volume / t->box_volume;
+    if (!(liver > 0.11 && liver < 0.14))
+        fail_msg("the liver is %.2f %% of the box, expected about 12 %%", 100 * liver);
+    /* The touching pairs: the capsule parts liver and background; vessels
+     * and tumours touch only the liver. */
+    static const int pairs[4][2] = {{0, 4}, {1, 2}, {1, 3}, {1, 4}};
+    assert_int_equal(t->npair, 4);
+    for (int k = 0; k < 4; k++) {
+        assert_int_equal(t->pair[k].a, pairs[k][0]);
+        assert_int_equal(t->pair[k].b, pairs[k][1]);
+    }
+    for (int l = 0; l < 5; l++) {
+        double s = 0;
+        for (int k = 0; k < 4; k++)
+            if (t->pair[k].a == l || t->pair[k].b == l)
+                s += t->pair[k].area;
+        assert_float_equal(t->label[l].surface, s, 1e-12 * s);
+    }
+
+    /* The tumours are balls; all else against line integrals. */
+    double f = sh->ab_f, rt = sh->ball[0][3], rs = sh->ball[1][3];
+    assert_float_equal(label_truth(t, 3)->volume, 4.0 / 3.0 * M_PI * (rt * rt * rt + rs * rs * rs), 1e-12);
+    hull6 H;
+    hull_of(sh->ab_v, 1e-9 * (t->box_hi[0] - t->box_lo[0]), &H);
+    assert_int_equal(H.nplane, 5);
+    assert_int_equal(H.nedge, 9);
+    double v[3], vp[3], vm[3];
+    v[0] = tree_volume(sh, 0, 2000);
+    rounded_volumes(sh, &H, 0, 800, v + 1);
+    double vt = label_truth(t, 2)->volume, v1 = vt + label_truth(t, 1)->volume + label_truth(t, 3)->volume;
+    double v2 = v1 + label_truth(t, 4)->volume;
+    const double want[3] = {vt, v1, v2};
+    for (int q = 0; q < 3; q++)
+        if (fabs(v[q] - want[q]) > 2e-5 * want[q])
+            fail_msg("abdomen volume %d: line integral %.12g, closed form %.12g (%.2e)", q, v[q], want[q],
+                     (v[q] - want[q]) / want[q]);
+    if (fabs((v[2] - v[1]) - label_truth(t, 4)->volume) > 1e-4 * label_truth(t, 4)->volume)
+        fail_msg("capsule volume: line integral %.10g, closed form %.10g", v[2] - v[1], label_truth(t, 4)->volume);
+    /* The volume of a convex body grown by r is a cubic in r whose r^3
+     * coefficient is that of the ball (Steiner), so the central difference
+     * over +-de is the area plus 4 pi de^2 / 3; the tree's is the area to
+     * second order in the small dt. */
+    double dt = 0.1 * f, de = 1.0 * f;
+    vp[0] = tree_volume(sh, dt, 2000);
+    vm[0] = tree_volume(sh, -dt, 2000);
+    rounded_volumes(sh, &H, de, 800, vp + 1);
+    rounded_volumes(sh, &H, -de, 800, vm + 1);
+    const double area[3] = {pair_area(t, 1, 2), pair_area(t, 1, 4), pair_area(t, 0, 4)};
+    for (int q = 0; q < 3; q++) {
+        double a = q == 0 ? (vp[0] - vm[0]) / (2 * dt) : (vp[q] - vm[q]) / (2 * de) - 4.0 * M_PI * de * de / 3.0;
+        if (getenv("COG_SYNTH_VERBOSE"))
+            fprintf(stderr, "abdomen area %d: %.10g vs %.10g (%.2e); volume %.10g vs %.10g (%.2e)\n", q, a, area[q],
+                    (a - area[q]) / area[q], v[q], want[q], (v[q] - want[q]) / want[q]);
+        if (fabs(a - area[q]) > 1e-4 * area[q])
+            fail_msg("abdomen area %d: dV/dr of the line integrals %.10g, closed form %.10g (%.2e)", q, a, area[q],
+                     (a - area[q]) / area[q]);
+    }
+    free(sh);
+}
+
+/* Box-clipped voxel volume error of every label, relative. */
+static void voxel_errors(const cog_labelgrid *g, const cog_synth_truth *t, double err[COG_SYNTH_MAX_LABEL])
+{
+    for (int l = 0; l < t->nlabel; l++)
+        err[l] = (clipped_volume(g, t->label[l].label) - t->label[l].volume) / t->label[l].volume;
+}
+
+static void test_abdomen_grids(void **state)
+{
+    (void)state;
+    /* The intended use: a CT-like grid of 25 M voxels. */
+    cog_synth_params p;
+    abdomen_params(&p, 440, 350, 165, ct_spacing, 0);
+    cog_synth_truth t;
+    cog_labelgrid *g = generate(&p, &t);
+    double err[COG_SYNTH_MAX_LABEL];
+    voxel_errors(g, &t, err);
+    assert_true(clipped_volume(g, 0) >= 0.8 * t.box_volume);
+    double liver = clipped_volume(g, 1) / t.box_volume;
+    assert_true(liver > 0.11 && liver < 0.14);
+    for (int l = 0; l < t.nlabel; l++) {
+        /* Liver, tumours and background are ten and more voxels across:
+         * 1 %; the thin vessels and capsule: a tenth of a slice over their
+         * surface. */
+        int thin = l == 2 || l == 4;
+        double bound = thin ? 0.1 * p.spacing[2] * t.label[l].surface / t.label[l].volume : 0.01;
+        if (getenv("COG_SYNTH_VERBOSE"))
+            fprintf(stderr, "abdomen 440x350x165 label %d: voxel volume error %+.4f %%\n", l, 100 * err[l]);
+        if (!(fabs(err[l]) <= bound))
+            fail_msg("abdomen label %d: voxel volume off by %.3g, allowed %.3g", l, err[l], bound);
+    }
+    /* The capsule (1.085 mm) is thinner than a slice (1.33 mm): somewhere
+     * liver voxels touch background voxels, so the grid has the pair 0|1
+     * that the shape has not; no other pair is new, and tumours never
+     * touch vessels. */
+    for (int k = 0; k < t.npair; k++)
+        assert_int_not_equal(cog_labelgrid_face_id(g, t.pair[k].a, t.pair[k].b), COG_NONE);
+    assert_int_equal(g->nface, t.npair + 1);
+    assert_int_not_equal(cog_labelgrid_face_id(g, 0, 1), COG_NONE);
+    assert_int_equal(cog_labelgrid_face_id(g, 2, 3), COG_NONE);
+    cog_synth_shape *sh = malloc(sizeof *sh);
+    assert_non_null(sh);
+    assert_int_equal(cog_synth_shape_init(NULL, &p, sh), COG_OK);
+    uint64_t rng = 0x9E3779B97F4A7C15ull;
+    for (int q = 0; q < 20000; q++) {
+        rng ^= rng << 13;
+        rng ^= rng >> 7;
+        rng ^= rng << 17;
+        int i = (int)(rng % 440), j = (int)((rng >> 20) % 350), k = (int)((rng >> 40) % 165);
+        double x[3] = {i * p.spacing[0], j * p.spacing[1], k * p.spacing[2]};
+        assert_int_equal(cog_synth_shape_label(sh, x), g->labels[vidx(g, i, j, k)]);
+    }
+    free(sh);
+    cog_labelgrid_free(g);
+
+    /* One continuous shape (the same box, a fixed feature size) at two
+     * resolutions: the voxel volumes converge. */
+    const double box[3] = {439 * 0.62, 349 * 0.62, 164 * 1.33};
+    double e2[2][COG_SYNTH_MAX_LABEL];
+    for (int r = 0; r < 2; r++) {
+        int n[3] = {r ? 240 : 120, r ? 192 : 96, r ? 92 : 46};
+        double sp[3];
+        for (int d = 0; d < 3; d++)
+            sp[d] = box[d] / (n[d] - 1);
+        abdomen_params(&p, n[0], n[1], n[2], sp, box[0] / 119);
+        g = generate(&p, &t);
+        voxel_errors(g, &t, e2[r]);
+        cog_labelgrid_free(g);
+    }
+    /* The liver's error is lattice noise far below 0.1 % at both; the
+     * small and thin labels' at least halves with the voxel size. */
+    for (int l = 1; l < t.nlabel; l++) {
+        if (getenv("COG_SYNTH_VERBOSE"))
+            fprintf(stderr, "abdomen label %d: voxel volume error %+.4f %% at 120x96x46, %+.4f %% at 240x192x92\n", l,
+                    100 * e2[0][l], 100 * e2[1][l]);
+        int ok = l == 1 ? fabs(e2[0][l]) < 1e-3 && fabs(e2[1][l]) < 1e-3 : fabs(e2[1][l]) < 0.5 * fabs(e2[0][l]);
+        if (!ok)
+            fail_msg("abdomen label %d: voxel volume error %g at 120x96x46, %g at 240x192x92", l, e2[0][l], e2[1][l]);
+    }
+}
+
+/* At isotropic spacing every structure is thicker than a cell diagonal
+ * (capsule 1.75 voxels, gaps 3): the grid has exactly the shape's pairs,
+ * its components, and the Euler characteristics of its regions (a ball
+ * 1, two balls 2, a shell 2, a ball with three cavities 4, the box
+ * around a ball 2). */
+static void test_abdomen_topology(void **state)
+{
+    (void)state;
+    const double iso[3] = {1, 1, 1};
+    cog_synth_params p;
+    abdomen_params(&p, 132, 106, 106, iso, 0);
+    cog_synth_truth t;
+    cog_labelgrid *g = generate(&p, &t);
+    assert_int_equal(g->nface, t.npair);
+    for (int k = 0; k < t.npair; k++)
+        assert_int_not_equal(cog_labelgrid_face_id(g, t.pair[k].a, t.pair[k].b), COG_NONE);
+    static const long chi[5] = {2, 4, 1, 2, 2};
+    for (int l = 0; l < t.nlabel; l++) {
+        int c = count_components(g, t.label[l].label);
+        if (c != t.label[l].components)
+            fail_msg("abdomen label %d: %d components in the grid, %d in the truth", l, c, (int)t.label[l].components);
+        long e = euler_voxels(g, t.label[l].label);
+        if (e != chi[l])
+            fail_msg("abdomen label %d: Euler characteristic %ld, expected %ld", l, e, chi[l]);
+    }
+    /* Deterministic: the same grid again, bit for bit. */
+    cog_labelgrid *b = generate(&p, &t);
+    assert_memory_equal(g->labels, b->labels, cog_labelgrid_voxels(g) * sizeof(int32_t));
+    cog_labelgrid_free(b);
+    cog_labelgrid_free(g);
+}
+
+/* Crossing of the x-line from x0 by bisection: the last point with label la. */
+static double bisect_x(const cog_synth_shape *sh, double y, double z, double a, double b, int32_t la)
+{
+    for (int it = 0; it < 60; it++) {
+        double m = 0.5 * (a + b), x[3] = {m, y, z};
+        if (cog_synth_shape_label(sh, x) == la)
+            a = m;
+        else
+            b = m;
+    }
+    return a;
+}
+
+static double xorshift_unit(uint64_t *rng)
+{
+    *rng ^= *rng << 13;
+    *rng ^= *rng >> 7;
+    *rng ^= *rng << 17;
+    return (double)(*rng >> 11) * 0x1.0p-53;
+}
+
+static void test_abdomen_distance(void **state)
+{
+    (void)state;
+    cog_synth_shape *sh = abdomen_shape(110, 88, 42, ct_spacing, 0);
+    const cog_synth_truth *t = &sh->truth;
+    double f = sh->ab_f, step = 0.25 * f;
+    uint64_t rng = 88172645463325252ull;
+    int crossings[5][5] = {{0}};
+    double sum = 0, thin = HUGE_VAL;
+    int nsum = 0;
+    for (int line = 0; line < 600; line++) {
+        double y = t->box_lo[1] + xorshift_unit(&rng) * (t->box_hi[1] - t->box_lo[1]);
+        double z = t->box_lo[2] + xorshift_unit(&rng) * (t->box_hi[2] - t->box_lo[2]);
+        double x0 = t->box_lo[0], in4 = NAN;
+        int32_t prev = 0;
+        for (double x = x0 + step; x <= t->box_hi[0]; x += step) {
+            double q[3] = {x, y, z};
+            int32_t l = cog_synth_shape_label(sh, q);
+            if (l != prev) {
+                double c = bisect_x(sh, y, z, x - step, x, prev), zq[3] = {c, y, z};
+                double dz = cog_synth_shape_distance(sh, zq);
+                if (!(dz < 1e-7 * f))
+                    fail_msg("abdomen: interface point (%g, %g, %g) between %d and %d has distance %g", c, y, z,
+                             (int)prev, (int)l, dz);
+                crossings[prev][l]++;
+                /* Capsule chords are at least its thickness long. */
+                if (l == 4)
+                    in4 = c;
+                if (prev == 4 && !isnan(in4)) {
+                    assert_true(c - in4 >= sh->ab_t * (1 - 1e-9));
+                    thin = fmin(thin, c - in4);
+                    in4 = NAN;
+                }
+                /* Near an interface the distance is at most the distance to
+                 * this point of it, and tight: over random directions its
+                 * mean is the mean of |u.n|, 1/2. */
+                for (int k = 0; k < 4; k++) {
+                    double u[3], len = 0;
+                    do {
+                        len = 0;
+                        for (int d = 0; d < 3; d++) {
+                            u[d] = 2 * xorshift_unit(&rng) - 1;
+                            len += u[d] * u[d];
+                        }
+                    } while (len > 1 || len < 1e-6);
+                    len = sqrt(len);
+                    double delta = 0.05 * f, xq[3];
+                    for (int d = 0; d < 3; d++)
+                        xq[d] = zq[d] + delta * u[d] / len;
+                    double dq = cog_synth_shape_distance(sh, xq);
+                    assert_true(dq <= delta * (1 + 1e-9));
+                    sum += dq / delta;
+                    nsum++;
+                }
+                prev = l;
+            }
+        }
+    }
+    /* Every interface was crossed, and only those. */
+    for (int a = 0; a < 5; a++)
+        for (int b = 0; b < 5; b++) {
+            int is_pair = 0;
+            for (int k = 0; k < t->npair; k++)
+                is_pair |= (t->pair[k].a == a && t->pair[k].b == b) || (t->pair[k].a == b && t->pair[k].b == a);
+            if (crossings[a][b] && !is_pair)
+                fail_msg("abdomen: an x-line crosses from %d to %d, which do not touch", a, b);
+        }
+    for (int k = 0; k < t->npair; k++)
+        assert_true(crossings[t->pair[k].a][t->pair[k].b] + crossings[t->pair[k].b][t->pair[k].a] > 0);
+    assert_true(thin < 1.05 * sh->ab_t);
+    double mean = sum / nsum;
+    if (getenv("COG_SYNTH_VERBOSE"))
+        fprintf(stderr, "abdomen: %d near-interface samples, mean distance / offset %.4f; thinnest capsule chord %.4g "
+                        "(t = %.4g)\n", nsum, mean, thin, sh->ab_t);
+    if (fabs(mean - 0.5) > 0.03)
+        fail_msg("abdomen: mean distance / offset near interfaces %.4f over %d samples, expected 0.5", mean, nsum);
+
+    /* The distance is 1-Lipschitz, and the ball it gives holds one label. */
+    double prevd = -1, prevx[3] = {0, 0, 0};
+    for (int q = 0; q < 20000; q++) {
+        double x[3];
+        for (int d = 0; d < 3; d++)
+            x[d] = sh->ab_lo[d] + xorshift_unit(&rng) * (sh->ab_hi[d] - sh->ab_lo[d]);
+        if (q % 2)
+            for (int d = 0; d < 3; d++)
+                x[d] = prevx[d] + (xorshift_unit(&rng) - 0.5) * f;
+        double d = cog_synth_shape_distance(sh, x);
+        if (prevd >= 0) {
+            double len = sqrt((x[0] - prevx[0]) * (x[0] - prevx[0]) + (x[1] - prevx[1]) * (x[1] - prevx[1]) +
+                              (x[2] - prevx[2]) * (x[2] - prevx[2]));
+            if (fabs(d - prevd) > len * (1 + 1e-9) + 1e-12)
+                fail_msg("abdomen: distance jumps by %g over %g", fabs(d - prevd), len);
+        }
+        int32_t l = cog_synth_shape_label(sh, x);
+        for (int k = 0; k < 8; k++) {
+            double u[3], len = 0;
+            for (int e = 0; e < 3; e++) {
+                u[e] = 2 * xorshift_unit(&rng) - 1;
+                len += u[e] * u[e];
+            }
+            len = sqrt(len);
+            double r = 0.999 * d * xorshift_unit(&rng), y[3];
+            for (int e = 0; e < 3; e++)
+                y[e] = x[e] + r * u[e] / len;
+            if (cog_synth_shape_label(sh, y) != l)
+                fail_msg("abdomen: label changes at %g from (%g, %g, %g), within its distance %g", r, x[0], x[1], x[2],
+                         d);
+        }
+        prevd = d;
+        memcpy(prevx, x, sizeof x);
+    }
+    free(sh);
 }
 
 /* ------------------------------------------------------------------------ */
@@ -1011,6 +1648,29 @@ static void test_sidecar_and_cli(void **state)
     assert_int_equal(test_run(cmd), 0);
     snprintf(one, sizeof one, "%s.palette", path);
     assert_true(test_file_size(one) > 0);
+    /* The abdomen at the CT spacing, at a quarter of its intended size. */
+    test_scratch_path("cli_abdomen.tif", path, sizeof path);
+    snprintf(cmd, sizeof cmd, "%s/cogmesh-synth abdomen --size 110,88,42 --spacing 0.62,0.62,1.33 -o %s > /dev/null",
+             bin, path);
+    assert_int_equal(test_run(cmd), 0);
+    snprintf(json, sizeof json, "%s.json", path);
+    f = fopen(json, "rb");
+    assert_non_null(f);
+    len = fread(text, 1, sizeof text - 1, f);
+    fclose(f);
+    text[len] = 0;
+    assert_non_null(strstr(text, "\"shape\": \"abdomen\""));
+    assert_non_null(strstr(text, "\"feature\": 0.62,"));
+    assert_non_null(strstr(text, "\"dims\": [110, 88, 42]"));
+    static const char *const organ[] = {"background", "liver", "vessels", "tumour", "capsule"};
+    for (int l = 0; l < 5; l++) {
+        snprintf(want, sizeof want, "{\"label\": %d, \"name\": \"%s\"", l, organ[l]);
+        assert_non_null(strstr(text, want));
+    }
+    tif = TIFFOpen(path, "r");
+    assert_non_null(tif);
+    assert_int_equal(TIFFNumberOfDirectories(tif), 42);
+    TIFFClose(tif);
 
     /* Bad arguments: exit 2, one line on stderr, nothing written. */
     static const char *const bad[] = {
@@ -1018,7 +1678,8 @@ static void test_sidecar_and_cli(void **state)
         "sphere --compression zstd", "sphere --tile 20", "sphere --spacing -1", "sphere --origin 1,2",
         "torus --size 30,30,1", "sphere --predictor --compression packbits", "sphere --bogus",
         "shells --label-scale 100", "profile --size 64,64,64", "sphere --seed -3", "sphere --layers 2",
-        "sphere --size 16 --slice-ext gif"};
+        "sphere --size 16 --slice-ext gif", "abdomen --size 40", "abdomen --size 132,106,106 --feature 0",
+        "abdomen --size 132,106,106 --feature 5"};
     for (size_t c = 0; c < sizeof bad / sizeof bad[0]; c++) {
         test_scratch_path("bad.tif", path, sizeof path);
         snprintf(cmd, sizeof cmd, "%s/cogmesh-synth %s -o %s 2> %s/bad.err", bin, bad[c], path, test_scratch_dir());
@@ -1055,6 +1716,10 @@ int main(void)
         cmocka_unit_test(test_bad_params),
         cmocka_unit_test(test_distance),
         cmocka_unit_test(test_crofton_2d),
+        cmocka_unit_test(test_abdomen_truth),
+        cmocka_unit_test(test_abdomen_grids),
+        cmocka_unit_test(test_abdomen_topology),
+        cmocka_unit_test(test_abdomen_distance),
         cmocka_unit_test(test_tiff_writer),
         cmocka_unit_test(test_tiff_writer_errors),
         cmocka_unit_test(test_raw_writer),
