@@ -51,6 +51,10 @@
 /* The target the report counts against: sin 15 degrees. */
 #define Q_TARGET 0.25881904510252074
 #define MAX_RING 8
+/* A flip must raise the worst quality by more than rounding: the same
+ * cells in another vertex order differ in the last bits, and such a
+ * "gain" would only churn. */
+#define FLIP_GAIN 1e-9
 #define COG_CELL_UNSET ((cog_index)-3)
 /* Passes of flips then smoothing; each smoothing pass takes one step per
  * vertex, which measured cheaper than several steps in fewer passes. On
@@ -85,6 +89,10 @@ typedef struct opt3 {
     double *cq;             /* [cap] quality of each live cell */
     int32_t *tried;         /* [cap] the pass in which flips last failed on the cell, or -1 */
     int32_t *itried;        /* [cap] the same for vertex insertion */
+    uint8_t *efail;         /* [cap] bit e: edge removal of the cell's edge e failed in pass
+                               efail_pass (vertices do not move during a flip pass, so the
+                               same ring fails again) */
+    int32_t *efail_pass;    /* [cap] */
     int32_t *vmoved;        /* [nv] the pass in which the vertex last moved, or -1 */
     int32_t pass;
     double *drift;          /* [nlabel] volume gained by each label through sliding */
@@ -404,6 +412,12 @@ static cog_status grow_cells(opt3 *o)
     int32_t *itried = tried ? realloc(o->itried, cap * sizeof *itried) : NULL;
     if (itried)
         o->itried = itried;
+    uint8_t *efail = itried ? realloc(o->efail, cap) : NULL;
+    if (efail)
+        o->efail = efail;
+    int32_t *efail_pass = efail ? realloc(o->efail_pass, cap * sizeof *efail_pass) : NULL;
+    if (efail_pass)
+        o->efail_pass = efail_pass;
     else
         cq = NULL;
     cog_index *fl = cq ? realloc(o->freelist, cap * sizeof *fl) : NULL;
@@ -466,6 +480,7 @@ static cog_status replace_cells(opt3 *o, const cog_index *old, int nold, const c
         o->cq[slot[i]] = cell_quality(o, slot[i]);
         o->tried[slot[i]] = -1;
         o->itried[slot[i]] = -1;
+        o->efail_pass[slot[i]] = -1;
     }
     for (int i = nnew; i < nold; i++) {
         o->dead[old[i]] = 1;
@@ -579,6 +594,20 @@ static int edge_ring(const opt3 *o, cog_index c, cog_index a, cog_index b, cog_i
     return n;
 }
 
+/* The bit of edge ab among the six edges of cell c. */
+static uint8_t edge_bit(const opt3 *o, cog_index c, cog_index a, cog_index b)
+{
+    const cog_index *v = o->cv + 4 * (size_t)c;
+    int i = 0, j = 0;
+    while (v[i] != a)
+        i++;
+    while (v[j] != b)
+        j++;
+    int lo = i < j ? i : j, hi = i < j ? j : i;
+    static const int idx[4][4] = {{-1, 0, 1, 2}, {0, -1, 3, 4}, {1, 3, -1, 5}, {2, 4, 5, -1}};
+    return (uint8_t)(1u << idx[lo][hi]);
+}
+
 /* Edge removal: the best triangulation of the ring (Klingner & Shewchuk's
  * dynamic programme). Returns true if it beats qold and was applied. */
 static cog_status remove_edge(opt3 *o, cog_index c, cog_index a, cog_index b, bool *done)
@@ -588,9 +617,16 @@ static cog_status remove_edge(opt3 *o, cog_index c, cog_index a, cog_index b, bo
     int n = edge_ring(o, c, a, b, cells, r);
     if (n < 3)
         return COG_OK;
+    /* The same ring failed before in this pass: it would again. */
+    bool known = true;
+    for (int i = 0; i < n && known; i++)
+        known = o->efail_pass[cells[i]] == o->pass && (o->efail[cells[i]] & edge_bit(o, cells[i], a, b));
+    if (known)
+        return COG_OK;
     double qold = INFINITY;
     for (int i = 0; i < n; i++)
         qold = min2(qold, cached(o, cells[i]));
+    qold += FLIP_GAIN * fabs(qold);
     double Q[MAX_RING][MAX_RING];
     int K[MAX_RING][MAX_RING];
     for (int i = 0; i + 1 < n; i++)
@@ -614,8 +650,16 @@ static cog_status remove_edge(opt3 *o, cog_index c, cog_index a, cog_index b, bo
                 }
             }
         }
-    if (!(Q[0][n - 1] > qold))
+    if (!(Q[0][n - 1] > qold)) {
+        for (int i = 0; i < n; i++) {
+            if (o->efail_pass[cells[i]] != o->pass) {
+                o->efail_pass[cells[i]] = o->pass;
+                o->efail[cells[i]] = 0;
+            }
+            o->efail[cells[i]] |= edge_bit(o, cells[i], a, b);
+        }
         return COG_OK;
+    }
     cog_index nv4[4 * 2 * MAX_RING];
     int nnew = 0, stack[MAX_RING][2], sp = 0;
     stack[sp][0] = 0;
@@ -662,6 +706,7 @@ static cog_status flip23(opt3 *o, cog_index c, int j, bool *done)
         f[2] = t;
     }
     double qold = min2(cached(o, c), cached(o, d));
+    qold += FLIP_GAIN * fabs(qold);
     cog_index nv4[12];
     double qnew = INFINITY;
     for (int i = 0; i < 3; i++) {
@@ -1506,7 +1551,9 @@ cog_status cog_optimize3(cog_context *ctx, const cog_geometry *g, const cog_mesh
     o.cq = o.freelist ? cog_alloc_array(ctx, o.cap, sizeof *o.cq, false, "optimiser cells", &st) : NULL;
     o.tried = o.cq ? cog_alloc_array(ctx, o.cap, sizeof *o.tried, false, "optimiser cells", &st) : NULL;
     o.itried = o.tried ? cog_alloc_array(ctx, o.cap, sizeof *o.itried, false, "optimiser cells", &st) : NULL;
-    o.vmoved = o.itried ? cog_alloc_array(ctx, (size_t)o.nv, sizeof *o.vmoved, false, "optimiser vertices", &st) : NULL;
+    o.efail = o.itried ? cog_alloc_array(ctx, o.cap, 1, false, "optimiser cells", &st) : NULL;
+    o.efail_pass = o.efail ? cog_alloc_array(ctx, o.cap, sizeof *o.efail_pass, false, "optimiser cells", &st) : NULL;
+    o.vmoved = o.efail_pass ? cog_alloc_array(ctx, (size_t)o.nv, sizeof *o.vmoved, false, "optimiser vertices", &st) : NULL;
     o.drift = o.vmoved ? cog_alloc_array(ctx, (size_t)m->nlabel + 1, sizeof *o.drift, true, "optimiser labels", &st) : NULL;
     if (!o.drift)
         goto done;
@@ -1522,6 +1569,7 @@ cog_status cog_optimize3(cog_context *ctx, const cog_geometry *g, const cog_mesh
         o.cq[c] = cell_quality(&o, c);
         o.tried[c] = -1;
         o.itried[c] = -1;
+        o.efail_pass[c] = -1;
     }
     for (cog_index v = 0; v < o.nv; v++)
         o.vmoved[v] = -1;
@@ -1559,6 +1607,8 @@ done:
     free(o.cq);
     free(o.tried);
     free(o.itried);
+    free(o.efail);
+    free(o.efail_pass);
     free(o.vmoved);
     free(o.drift);
     free(o.freelist);
