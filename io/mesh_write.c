@@ -104,6 +104,21 @@ cog_status cog_out_open(cog_context *ctx, const char *path, cog_out *o)
     return o->st;
 }
 
+cog_status cog_write_file(cog_context *ctx, const char *path, const void *data, size_t n)
+{
+    /* The output's buffer is too large for the stack of a batch worker. */
+    cog_out *o = malloc(sizeof *o);
+    if (!o)
+        return cog_fail(ctx, COG_ERR_NOMEM, "cannot write %s: out of memory for its buffer", path);
+    cog_status st = cog_out_open(ctx, path, o);
+    if (st == COG_OK) {
+        cog_out_bytes(o, data, n);
+        st = cog_out_close(o, COG_OK);
+    }
+    free(o);
+    return st;
+}
+
 void cog_out_stream(cog_context *ctx, FILE *f, const char *path, cog_out *o)
 {
     o->ctx = ctx;
@@ -134,13 +149,17 @@ cog_status cog_out_close(cog_out *o, cog_status st)
         out_failed(o, errno ? errno : EIO);
     o->f = NULL;
     if (o->anon >= 0) {
-        /* Give the complete file a temporary name, then rename it over the
-         * target (linkat cannot replace an existing file). */
+        /* A target that does not exist yet gets the complete file in one
+         * step, so not even a temporary name is ever seen. linkat cannot
+         * replace a file: an existing target gets a temporary name renamed
+         * over it. */
         if (o->st == COG_OK) {
             char proc[64], named[4096 + 16];
             snprintf(proc, sizeof proc, "/proc/self/fd/%d", o->anon);
-            int made = 0;
-            for (int attempt = 0; attempt < 100 && !made; attempt++) {
+            int made = linkat(AT_FDCWD, proc, AT_FDCWD, o->path, AT_SYMLINK_FOLLOW) == 0 ? 2 : 0;
+            if (!made && errno != EEXIST)
+                out_failed(o, errno ? errno : EIO);
+            for (int attempt = 0; attempt < 100 && !made && o->st == COG_OK; attempt++) {
                 snprintf(named, sizeof named, "%s.part%d_%d", o->path, (int)getpid(), attempt);
                 if (linkat(AT_FDCWD, proc, AT_FDCWD, named, AT_SYMLINK_FOLLOW) == 0)
                     made = 1;
@@ -149,7 +168,7 @@ cog_status cog_out_close(cog_out *o, cog_status st)
             }
             if (!made)
                 out_failed(o, errno ? errno : EIO);
-            else
+            else if (made == 1)
                 o->st = cog_temp_commit(o->ctx, named, o->path);
         }
         close(o->anon);

@@ -48,6 +48,16 @@ cog_status cog_write_mesh_opt(cog_context *ctx, const char *path, const cog_mesh
 /* The format name cog_write_mesh would use for path ("msh4" for .msh), or
  * NULL if the extension is unknown. */
 const char *cog_mesh_format_of_path(const char *path);
+/* Writes the n bytes at data (NULL allowed when n == 0) to path the way
+ * every mesh writer writes: into a file in the folder of path that gets
+ * the name only once complete (an unnamed O_TMPFILE file linked in, or
+ * where the file system cannot do that a "path.partXXXXXX" renamed over
+ * path). A failure leaves path as it was and no file behind; a run killed
+ * at any moment leaves path either as it was or complete (and, only if it
+ * is killed between linking and renaming over an existing path, a
+ * "path.part<pid>_<n>" beside it). For a report next to the mesh (the
+ * CLI's --stats JSON). */
+cog_status cog_write_file(cog_context *ctx, const char *path, const void *data, size_t n);
 
 /* ---- Gmsh (msh_writer.c) ------------------------------------------------- */
 

@@ -24,6 +24,9 @@ echo "$out" | grep -q "tetrahedra" && ok || bad "no report"
 [ -s "$dir/sphere.vtu" ] && ok || bad "no sphere.vtu"
 cells=$(sed -n 's/^  "cells": \([0-9]*\),/\1/p' "$dir/sphere.json")
 echo "$out" | grep -q " $cells tetrahedra" && ok || bad "stats cells $cells not in report"
+# The stats file is made like the mesh: the permissions any new file gets.
+[ "$(stat -c %a "$dir/sphere.json")" = "$(stat -c %a "$dir/sphere.vtu")" ] && ok \
+  || bad "stats file mode $(stat -c %a "$dir/sphere.json"), mesh $(stat -c %a "$dir/sphere.vtu")"
 # The default run is optimised for finite elements: flips were made and the
 # smallest angle is no smaller than the raw one.
 grep -q '"optimize": {"mode": "fem", "flips": [1-9]' "$dir/sphere.json" && ok || bad "stats: default run not optimised"

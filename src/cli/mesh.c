@@ -443,18 +443,13 @@ static cog_status write_stats(cog_context *ctx, const char *path, const char *in
                               const cog_labelgrid *g, const cog_mesh *m, const cog_mesh_options *o, double read_s,
                               double write_s)
 {
-    char tmp[4096];
-    if (snprintf(tmp, sizeof tmp, "%s.partXXXXXX", path) >= (int)sizeof tmp)
-        return cog_fail(ctx, COG_ERR_ARG, "%s: expected a shorter path", path);
-    int fd = mkstemp(tmp);
-    if (fd < 0)
-        return cog_fail(ctx, COG_ERR_IO, "%s: cannot create the statistics file: %s", path, strerror(errno));
-    FILE *f = fdopen(fd, "w");
-    if (!f) {
-        close(fd);
-        remove(tmp);
-        return cog_fail(ctx, COG_ERR_IO, "%s: cannot write the statistics file: %s", path, strerror(errno));
-    }
+    /* Composed in memory, then written like the mesh (cog_write_file): a
+     * failed or killed run leaves the old file or the complete new one. */
+    char *text = NULL;
+    size_t len = 0;
+    FILE *f = open_memstream(&text, &len);
+    if (!f)
+        return cog_fail(ctx, COG_ERR_NOMEM, "cannot write %s: out of memory for the statistics", path);
     const cog_mesh_stats *s = &m->stats;
     fprintf(f, "{\n  \"input\": ");
     cli_json_string(f, input);
@@ -517,16 +512,11 @@ static cog_status write_stats(cog_context *ctx, const char *path, const char *in
     fprintf(f, ", \"max_angle_raw\": ");
     json_number(f, false, ran ? s->max_angle_raw : NAN);
     fprintf(f, ", \"seconds_optimize\": %.6f}\n}\n", s->seconds_optimize);
-    if (ferror(f) | (fclose(f) != 0)) {
-        remove(tmp);
-        return cog_fail(ctx, COG_ERR_IO, "%s: cannot write the statistics file: %s", path, strerror(errno));
-    }
-    if (rename(tmp, path) != 0) {
-        int e = errno;
-        remove(tmp);
-        return cog_fail(ctx, COG_ERR_IO, "%s: cannot write the statistics file: %s", path, strerror(e));
-    }
-    return COG_OK;
+    cog_status st = ferror(f) | (fclose(f) != 0)
+                        ? cog_fail(ctx, COG_ERR_NOMEM, "cannot write %s: out of memory for the statistics", path)
+                        : cog_write_file(ctx, path, text, len);
+    free(text);
+    return st;
 }
 
 /* ---- progress ------------------------------------------------------------ */
