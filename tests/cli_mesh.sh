@@ -1,9 +1,10 @@
 #!/usr/bin/env bash
 # cogmesh INPUT -o OUT through the executable: one file with report and
-# stats; a batch with a bad file in it (reported, skipped, exit 1), resumed
-# with --skip-existing, split with --shard, read from --list, run with
-# --jobs 2 giving byte-identical outputs; bad command lines exit 2 with one
-# sentence and leave nothing behind.
+# stats; a batch with a bad file in it (reported, skipped, exit 1), the same
+# under -q (every failure still one sentence on stderr, stdout empty),
+# resumed with --skip-existing, split with --shard, read from --list, run
+# with --jobs 2 giving byte-identical outputs; bad command lines exit 2 with
+# one sentence and leave nothing behind.
 set -u
 bin=${COG_BIN:?COG_BIN must point at the build folder}
 dir=${COG_SCRATCH:-$(mktemp -d)}
@@ -17,6 +18,9 @@ bad() { echo "FAIL: $*"; fails=$((fails + 1)); }
 "$bin/cogmesh-synth" shells --size 40,40,24 --spacing 0.5,0.5,1 -o "$dir/in/shells.tif" >/dev/null || bad "synth shells"
 "$bin/cogmesh-synth" profile --size 80,40,1 -o "$dir/in/profile.png" >/dev/null || bad "synth profile"
 printf 'not an image' > "$dir/in/broken.tif"
+# A TIFF stack cut short, and a gzip file named .nii.gz that holds no NIfTI.
+head -c $(( $(stat -c %s "$dir/in/sphere.tif") / 2 )) "$dir/in/sphere.tif" > "$dir/in/cut.tif"
+printf 'not a NIfTI header, only some text\n' | gzip > "$dir/in/noise.nii.gz"
 
 # One file: report on stdout, stats JSON with the same cell count.
 out=$("$bin/cogmesh" "$dir/in/sphere.tif" -o "$dir/sphere.vtu" --stats "$dir/sphere.json") || bad "single mesh failed"
@@ -86,6 +90,39 @@ done
 grep -q "FAILED.*broken.tif" "$dir/batch.txt" && ok || bad "summary does not name the broken file"
 grep -q "2 converted, 0 skipped, 1 failed" "$dir/batch.txt" && ok || bad "summary counts wrong"
 
+# -q silences progress and the report, never a failure: each bad input is
+# one sentence on stderr naming it (what was expected, what was found), then
+# the count; stdout stays empty, the exit status is 1, the good input's mesh
+# and stats are written and the bad ones' are not. One worker and two.
+sentence() {   # stderr-file input: a line "cogmesh: INPUT: expected ..., found ..."
+  grep -F "cogmesh: $2: expected " "$1" | grep -q ", found "
+}
+for jobs in 1 2; do
+  q=$dir/q$jobs
+  "$bin/cogmesh" -o "$q/" "$dir/in/sphere.tif" "$dir/in/cut.tif" "$dir/in/noise.nii.gz" -q --jobs $jobs \
+    --stats "$q/stats/" > "$q.out" 2> "$q.err"
+  rc=$?
+  [ "$rc" = 1 ] && ok || bad "-q batch ($jobs jobs) with two bad inputs exited $rc, expected 1"
+  [ ! -s "$q.out" ] && ok || bad "-q batch ($jobs jobs) wrote to stdout: $(cat "$q.out")"
+  sentence "$q.err" "$dir/in/cut.tif" && ok || bad "-q batch ($jobs jobs): no sentence on the cut TIFF: $(cat "$q.err")"
+  sentence "$q.err" "$dir/in/noise.nii.gz" && ok \
+    || bad "-q batch ($jobs jobs): no sentence on the bad .nii.gz: $(cat "$q.err")"
+  [ "$(tail -1 "$q.err")" = "cogmesh: 2 of 3 inputs failed (1 converted, 0 skipped)" ] && ok \
+    || bad "-q batch ($jobs jobs): last line '$(tail -1 "$q.err")'"
+  [ "$(wc -l < "$q.err")" = 3 ] && ok || bad "-q batch ($jobs jobs): expected 3 lines on stderr: $(cat "$q.err")"
+  [ -s "$q/sphere.vtu" ] && [ -s "$q/stats/sphere.json" ] && ok || bad "-q batch ($jobs jobs): good input not written"
+  [ "$(ls -A "$q" | tr '\n' ' ')" = "sphere.vtu stats " ] && [ "$(ls -A "$q/stats")" = sphere.json ] && ok \
+    || bad "-q batch ($jobs jobs): left $(ls -A "$q" "$q/stats" | tr '\n' ' ')"
+done
+# One file under -q: the same sentence, nothing on stdout, exit 1.
+for input in "$dir/in/cut.tif" "$dir/in/noise.nii.gz"; do
+  "$bin/cogmesh" "$input" -o "$dir/q1.vtu" -q > "$dir/q1.out" 2> "$dir/q1.err"
+  rc=$?
+  [ "$rc" = 1 ] && [ ! -s "$dir/q1.out" ] && [ ! -e "$dir/q1.vtu" ] && ok || bad "-q $input: exit $rc or output"
+  sentence "$dir/q1.err" "$input" && [ "$(wc -l < "$dir/q1.err")" = 1 ] && ok \
+    || bad "-q $input: stderr '$(cat "$dir/q1.err")'"
+done
+
 # Resume: existing outputs are kept.
 before=$(stat -c %Y "$dir/out/sphere.vtu")
 "$bin/cogmesh" -o "$dir/out/" "$dir/in/sphere.tif" "$dir/in/shells.tif" --skip-existing > "$dir/resume.txt" \
@@ -139,6 +176,7 @@ expect_fail 2 "cannot open the list of inputs" -o "$dir/x/" --list "$dir/none.tx
 expect_fail 1 "expected cells of labels other than the background" "$dir/in/sphere.tif" -o "$dir/x.vtu" --background 0,1
 expect_fail 1 "cannot open the file" "$dir/in/none.tif" -o "$dir/x.vtu"
 expect_fail 1 "$dir/in/broken.tif" "$dir/in/broken.tif" -o "$dir/x.vtu"
+expect_fail 1 "$dir/in/broken.tif" "$dir/in/broken.tif" -o "$dir/x.vtu" -q
 expect_fail 1 "cannot" "$dir/in/sphere.tif" -o "$dir/no/such/folder/x.vtu"
 [ "$(cd "$dir" && find . | sort | md5sum)" = "$snapshot" ] && ok || bad "a failing run left files behind"
 

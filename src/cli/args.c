@@ -14,7 +14,16 @@
 
 void cli_error(const char *fmt, ...)
 {
+    /* One write per line, so that the lines of batch workers never mix. */
+    char line[2048];
     va_list ap;
+    va_start(ap, fmt);
+    int n = vsnprintf(line, sizeof line, fmt, ap);
+    va_end(ap);
+    if (n >= 0 && (size_t)n < sizeof line) {
+        fprintf(stderr, "cogmesh: %s\n", line);
+        return;
+    }
     va_start(ap, fmt);
     fputs("cogmesh: ", stderr);
     vfprintf(stderr, fmt, ap);

@@ -56,7 +56,7 @@ void cli_mesh_usage(FILE *f)
           "  --format F             output format, else from the extension of OUT (vtu)\n"
           "  --stats FILE.json      write counts, per-stage seconds, volumes and quality\n"
           "                         (batch: --stats DIR/ writes DIR/NAME.json per input)\n"
-          "  -q                     no report, no progress\n"
+          "  -q                     no report, no progress (failures are still reported on stderr)\n"
           "batch: --list FILE       inputs, one per line (# comments)\n"
           "       --jobs N          convert N files at once\n"
           "       --skip-existing   keep outputs that exist (outputs are complete or absent)\n"
@@ -718,14 +718,15 @@ static void *worker(void *arg)
         convert_one(b->a, b->a->inputs[i], b->outputs[i], b->stats ? b->stats[i] : NULL, false, &b->results[i]);
         pthread_mutex_lock(&b->lock);
         b->done++;
-        if (!b->a->quiet) {
-            const job_result *r = &b->results[i];
-            if (r->state == 0)
-                fprintf(stderr, "[%zu/%zu] %s -> %s: %d cells, %.2f s\n", b->done, b->ntodo, b->a->inputs[i],
-                        b->outputs[i], (int)r->cells, r->seconds);
-            else
-                fprintf(stderr, "[%zu/%zu] failed: %s\n", b->done, b->ntodo, r->message);
-        }
+        /* -q silences the progress lines, never a failure. */
+        const job_result *r = &b->results[i];
+        if (r->state != 0 && b->a->quiet)
+            cli_error("%s", r->message);
+        else if (r->state != 0)
+            fprintf(stderr, "[%zu/%zu] failed: %s\n", b->done, b->ntodo, r->message);
+        else if (!b->a->quiet)
+            fprintf(stderr, "[%zu/%zu] %s -> %s: %d cells, %.2f s\n", b->done, b->ntodo, b->a->inputs[i],
+                    b->outputs[i], (int)r->cells, r->seconds);
         pthread_mutex_unlock(&b->lock);
     }
 }
@@ -842,6 +843,9 @@ static int run_batch(const mesh_args *a)
     }
     if (!a->quiet)
         printf("%zu converted, %zu skipped, %zu failed\n", ok, skipped, failed);
+    else if (failed)
+        cli_error("%zu of %zu inputs failed (%zu converted, %zu skipped)", failed, ok + skipped + failed, ok,
+                  skipped);
     if (failed)
         code = COG_EXIT_FAILED;
 out:
