@@ -4,7 +4,7 @@
 # under -q (every failure still one sentence on stderr, stdout empty),
 # resumed with --skip-existing, split with --shard, read from --list, run
 # with --jobs 2 giving byte-identical outputs; bad command lines exit 2 with
-# one sentence and leave nothing behind.
+# one sentence and leave nothing behind, and no output replaces an input.
 set -u
 bin=${COG_BIN:?COG_BIN must point at the build folder}
 dir=${COG_SCRATCH:-$(mktemp -d)}
@@ -144,6 +144,12 @@ n1=$(ls "$dir/s" | wc -l)
 n2=$(ls "$dir/s" | wc -l)
 [ "$n1" = 1 ] && [ "$n2" = 2 ] && ok || bad "shards wrote $n1 then $n2 files, expected 1 then 2"
 
+# An input that a batch output or statistics file would replace, named
+# through a symbolic link.
+mkdir -p "$dir/ow"
+printf 'old mesh\n' > "$dir/ow/sphere.vtk" && ln -s ../ow/sphere.vtk "$dir/in/linked.vtk"
+printf 'old stats\n' > "$dir/ow/sphere.json" && ln -s ../ow/sphere.json "$dir/in/linked.json"
+
 # Bad command lines: exit 2, one sentence, nothing written.
 snapshot=$(cd "$dir" && find . | sort | md5sum)
 expect_fail() {   # code fragment args...
@@ -157,6 +163,16 @@ expect_fail() {   # code fragment args...
   case "$err" in "cogmesh: "*"$frag"*) ok ;; *) bad "cogmesh $*: message '$err' lacks '$frag'" ;; esac
 }
 expect_fail 2 "expected an output other than the input" "$dir/in/sphere.tif" -o "$dir/in/sphere.tif"
+expect_fail 2 "$dir/in/sphere.tif: expected a --stats file other than the input" "$dir/in/sphere.tif" \
+  -o "$dir/x.vtu" --stats "$dir/in/sphere.tif"
+expect_fail 2 "$dir/in/sphere.tif: expected a --stats file other than the input" "$dir/in/sphere.tif" \
+  -o "$dir/x.vtu" --stats "$dir/in/sphere.tif" -q
+expect_fail 2 "expected different files for --stats and -o" "$dir/in/sphere.tif" -o "$dir/x.vtu" \
+  --stats "$dir/./x.vtu"
+expect_fail 2 "$dir/ow/sphere.vtk: expected the output of $dir/in/sphere.tif that is not an input, found the input $dir/in/linked.vtk" \
+  -o "$dir/ow/" --format vtk "$dir/in/sphere.tif" "$dir/in/linked.vtk" -q
+expect_fail 2 "$dir/ow/sphere.json: expected the statistics file of $dir/in/sphere.tif that is not an input, found the input $dir/in/linked.json" \
+  -o "$dir/ow2/" --stats "$dir/ow/" "$dir/in/sphere.tif" "$dir/in/linked.json" -q
 expect_fail 2 "expected an output ending in .vtu, .vtk, .msh" "$dir/in/sphere.tif" -o "$dir/sphere.xyz"
 expect_fail 2 "--format: expected vtu, vtk" "$dir/in/sphere.tif" -o "$dir/sphere.vtu" --format off
 expect_fail 1 "expected a 2D input for an SVG picture" "$dir/in/sphere.tif" -o "$dir/sphere.svg"
@@ -179,6 +195,8 @@ expect_fail 1 "$dir/in/broken.tif" "$dir/in/broken.tif" -o "$dir/x.vtu"
 expect_fail 1 "$dir/in/broken.tif" "$dir/in/broken.tif" -o "$dir/x.vtu" -q
 expect_fail 1 "cannot" "$dir/in/sphere.tif" -o "$dir/no/such/folder/x.vtu"
 [ "$(cd "$dir" && find . | sort | md5sum)" = "$snapshot" ] && ok || bad "a failing run left files behind"
+printf 'old mesh\n' | cmp -s - "$dir/in/linked.vtk" && printf 'old stats\n' | cmp -s - "$dir/in/linked.json" && ok \
+  || bad "a batch replaced an input"
 
 echo "$passes passed, $fails failed"
 [ "$fails" = 0 ]

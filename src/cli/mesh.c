@@ -178,13 +178,31 @@ bad:
     return false;
 }
 
-/* Refuses an output that is the input (or the same file by another name). */
+/* The folder of path (into dir, n bytes) and its last component. */
+static const char *split_path(const char *path, char *dir, size_t n)
+{
+    const char *slash = strrchr(path, '/');
+    if (!slash)
+        snprintf(dir, n, ".");
+    else
+        snprintf(dir, n, "%.*s", slash == path ? 1 : (int)(slash - path), path);
+    return slash ? slash + 1 : path;
+}
+
+/* Whether a and b name one file, also by other names (links, "./"); two
+ * files not made yet are one where they have one name in one folder. */
 static bool same_file(const char *a, const char *b)
 {
     if (strcmp(a, b) == 0)
         return true;
     struct stat sa, sb;
-    return stat(a, &sa) == 0 && stat(b, &sb) == 0 && sa.st_dev == sb.st_dev && sa.st_ino == sb.st_ino;
+    bool ea = stat(a, &sa) == 0, eb = stat(b, &sb) == 0;
+    if (ea || eb)
+        return ea && eb && sa.st_dev == sb.st_dev && sa.st_ino == sb.st_ino;
+    char da[4096], db[4096];
+    const char *na = split_path(a, da, sizeof da), *nb = split_path(b, db, sizeof db);
+    return *na && strcmp(na, nb) == 0 && stat(da, &sa) == 0 && stat(db, &sb) == 0 && sa.st_dev == sb.st_dev &&
+           sa.st_ino == sb.st_ino;
 }
 
 static const char *const known_formats[] = {"vtu", "vtk", "msh", "msh4", "msh2", "mesh",
@@ -335,7 +353,7 @@ static int parse(int argc, char **argv, mesh_args *a)
         cli_error("expected an output mesh (-o OUT.vtu, or -o OUTDIR/ for several inputs), found none");
         return COG_EXIT_USAGE;
     }
-    if (a->stats && strcmp(a->stats, a->output) == 0) {
+    if (a->stats && same_file(a->stats, a->output)) {
         cli_error("%s: expected different files for --stats and -o, found the same", a->stats);
         return COG_EXIT_USAGE;
     }
@@ -348,8 +366,12 @@ static int parse(int argc, char **argv, mesh_args *a)
     bool dir_output = a->ninput > 1 || a->list || (ol && a->output[ol - 1] == '/');
     struct stat sb;
     dir_output |= stat(a->output, &sb) == 0 && S_ISDIR(sb.st_mode);
-    if (!dir_output && (same_file(a->inputs[0], a->output) || (a->stats && same_file(a->inputs[0], a->stats)))) {
+    if (!dir_output && same_file(a->inputs[0], a->output)) {
         cli_error("%s: expected an output other than the input, found the input itself", a->output);
+        return COG_EXIT_USAGE;
+    }
+    if (!dir_output && a->stats && same_file(a->inputs[0], a->stats)) {
+        cli_error("%s: expected a --stats file other than the input, found the input itself", a->stats);
         return COG_EXIT_USAGE;
     }
     if (!dir_output && !a->format && !cog_mesh_format_of_path(a->output)) {
@@ -588,9 +610,10 @@ static void convert_one(const mesh_args *a, const char *input, const char *outpu
     cog_context_init(&ctx);
     ctx.memory_limit = a->in.memory_limit;
     if (same_file(input, output) || (stats && same_file(input, stats))) {
+        bool out = same_file(input, output);
         r->state = 1;
-        snprintf(r->message, sizeof r->message,
-                 "%s: expected an output other than the input, found the input itself", output);
+        snprintf(r->message, sizeof r->message, "%s: expected %s other than the input, found the input itself",
+                 out ? output : stats, out ? "an output" : "a --stats file");
         return;
     }
     cog_labelgrid *g = NULL;
@@ -731,6 +754,57 @@ static void *worker(void *arg)
     }
 }
 
+/* A file by device and inode, for finding a batch output that is an input
+ * under another name. */
+typedef struct file_key {
+    dev_t dev;
+    ino_t ino;
+    size_t input;
+} file_key;
+
+static int file_key_cmp(const void *x, const void *y)
+{
+    const file_key *p = x, *q = y;
+    if (p->dev != q->dev)
+        return p->dev < q->dev ? -1 : 1;
+    if (p->ino != q->ino)
+        return p->ino < q->ino ? -1 : 1;
+    return 0;
+}
+
+/* Refuses a batch in which an output or a statistics file would replace an
+ * input (inputs[j] written by the job of inputs[i]). Returns false after
+ * printing the sentence. */
+static bool outputs_spare_inputs(const mesh_args *a, char *const *outputs, char *const *stats, bool *nomem)
+{
+    size_t n = a->ninput, nkey = 0;
+    file_key *keys = calloc(n ? n : 1, sizeof *keys);
+    *nomem = !keys;
+    if (!keys)
+        return false;
+    struct stat sb;
+    for (size_t i = 0; i < n; i++)
+        if (stat(a->inputs[i], &sb) == 0 && !S_ISDIR(sb.st_mode))
+            keys[nkey++] = (file_key){sb.st_dev, sb.st_ino, i};
+    qsort(keys, nkey, sizeof *keys, file_key_cmp);
+    bool spared = true;
+    for (size_t i = 0; i < n && spared; i++)
+        for (int k = 0; k < 2 && spared; k++) {
+            const char *path = k == 0 ? outputs[i] : stats ? stats[i] : NULL;
+            if (!path || stat(path, &sb) != 0)
+                continue;
+            file_key want = {sb.st_dev, sb.st_ino, 0};
+            const file_key *hit = bsearch(&want, keys, nkey, sizeof *keys, file_key_cmp);
+            if (hit) {
+                cli_error("%s: expected %s of %s that is not an input, found the input %s", path,
+                          k == 0 ? "the output" : "the statistics file", a->inputs[i], a->inputs[hit->input]);
+                spared = false;
+            }
+        }
+    free(keys);
+    return spared;
+}
+
 static int run_batch(const mesh_args *a)
 {
     size_t n = a->ninput;
@@ -738,14 +812,9 @@ static int run_batch(const mesh_args *a)
     size_t dl = strlen(dir);
     while (dl > 1 && dir[dl - 1] == '/')
         dl--;
-    /* Create the output folder (one level) if it is missing. */
     char dirbuf[4096];
     snprintf(dirbuf, sizeof dirbuf, "%.*s", (int)dl, dir);
     struct stat sb;
-    if (stat(dirbuf, &sb) != 0 && mkdir(dirbuf, 0777) != 0) {
-        cli_error("%s: cannot create the output folder: %s", dirbuf, strerror(errno));
-        return COG_EXIT_FAILED;
-    }
     const char *sdir = NULL;
     char sdirbuf[4096];
     if (a->stats) {
@@ -758,10 +827,6 @@ static int run_batch(const mesh_args *a)
         while (sl > 1 && a->stats[sl - 1] == '/')
             sl--;
         snprintf(sdirbuf, sizeof sdirbuf, "%.*s", (int)sl, a->stats);
-        if (stat(sdirbuf, &sb) != 0 && mkdir(sdirbuf, 0777) != 0) {
-            cli_error("%s: cannot create the statistics folder: %s", sdirbuf, strerror(errno));
-            return COG_EXIT_FAILED;
-        }
         sdir = sdirbuf;
     }
     batch b = {.a = a};
@@ -784,13 +849,36 @@ static int run_batch(const mesh_args *a)
             snprintf(path, sizeof path, "%s/%s.json", sdir, stem);
             b.stats[i] = strdup(path);
         }
+        if (!b.outputs[i] || (sdir && !b.stats[i])) {
+            cli_error("out of memory for the batch of %zu inputs", n);
+            code = COG_EXIT_FAILED;
+            goto out;
+        }
         for (size_t j = 0; j < i; j++)
-            if (b.outputs[j] && b.outputs[i] && strcmp(b.outputs[j], b.outputs[i]) == 0) {
+            if (strcmp(b.outputs[j], b.outputs[i]) == 0) {
                 cli_error("%s and %s: expected inputs with distinct names, found both writing %s", a->inputs[j],
                           a->inputs[i], b.outputs[i]);
                 code = COG_EXIT_USAGE;
                 goto out;
             }
+    }
+    bool nomem = false;
+    if (!outputs_spare_inputs(a, b.outputs, b.stats, &nomem)) {
+        if (nomem)
+            cli_error("out of memory for the batch of %zu inputs", n);
+        code = nomem ? COG_EXIT_FAILED : COG_EXIT_USAGE;
+        goto out;
+    }
+    /* The folders (one level each), once the command line is known good. */
+    if (stat(dirbuf, &sb) != 0 && mkdir(dirbuf, 0777) != 0) {
+        cli_error("%s: cannot create the output folder: %s", dirbuf, strerror(errno));
+        code = COG_EXIT_FAILED;
+        goto out;
+    }
+    if (sdir && stat(sdir, &sb) != 0 && mkdir(sdir, 0777) != 0) {
+        cli_error("%s: cannot create the statistics folder: %s", sdir, strerror(errno));
+        code = COG_EXIT_FAILED;
+        goto out;
     }
     size_t skipped = 0;
     for (size_t i = 0; i < n; i++) {
