@@ -182,7 +182,9 @@ static bool positive(const opt3 *o, const cog_index v[4])
 /* ------------------------------------------------------------------------ */
 /* Adjacency.                                                               */
 
-static cog_status build_stars(opt3 *o)
+/* Vertex -> cells, for the vertices with want[v] set (all if want is
+ * NULL); the others get empty stars. */
+static cog_status build_stars(opt3 *o, const uint8_t *want)
 {
     cog_status st = COG_OK;
     free(o->vs_off);
@@ -193,9 +195,13 @@ static cog_status build_stars(opt3 *o)
     for (cog_index c = 0; c < o->nc; c++) {
         if (o->dead[c])
             continue;
-        for (int i = 0; i < 4; i++)
-            o->vs_off[o->cv[4 * (size_t)c + i] + 1]++;
-        total += 4;
+        for (int i = 0; i < 4; i++) {
+            cog_index v = o->cv[4 * (size_t)c + i];
+            if (!want || want[v]) {
+                o->vs_off[v + 1]++;
+                total++;
+            }
+        }
     }
     for (cog_index v = 0; v < o->nv; v++)
         o->vs_off[v + 1] += o->vs_off[v];
@@ -213,8 +219,11 @@ static cog_status build_stars(opt3 *o)
     for (cog_index c = 0; c < o->nc; c++) {
         if (o->dead[c])
             continue;
-        for (int i = 0; i < 4; i++)
-            o->vs[fill[o->cv[4 * (size_t)c + i]]++] = c;
+        for (int i = 0; i < 4; i++) {
+            cog_index v = o->cv[4 * (size_t)c + i];
+            if (!want || want[v])
+                o->vs[fill[v]++] = c;
+        }
     }
     free(fill);
     return COG_OK;
@@ -1159,11 +1168,22 @@ static bool smooth_vertex(opt3 *o, cog_index v)
 static cog_status smooth_pass(opt3 *o, int64_t *changed)
 {
     *changed = 0;
-    cog_status st = build_stars(o);
-    if (st != COG_OK)
+    /* Only vertices of cells under the smoothing threshold may move: only
+     * their stars are needed. */
+    uint8_t *want = calloc((size_t)o->nv, 1);
+    if (!want)
+        return cog_fail(o->ctx, COG_ERR_NOMEM, "optimiser: out of memory for the smoothing");
+    for (cog_index c = 0; c < o->nc; c++)
+        if (!o->dead[c] && cached(o, c) < Q_SMOOTH)
+            for (int i = 0; i < 4; i++)
+                want[o->cv[4 * (size_t)c + i]] = o->vkind[o->cv[4 * (size_t)c + i]] != V_FIXED;
+    cog_status st = build_stars(o, want);
+    if (st != COG_OK) {
+        free(want);
         return st;
+    }
     for (cog_index v = 0; v < o->nv; v++) {
-        if (o->vkind[v] == V_FIXED)
+        if (!want[v])
             continue;
         if (smooth_vertex(o, v)) {
             (*changed)++;
@@ -1174,6 +1194,7 @@ static cog_status smooth_pass(opt3 *o, int64_t *changed)
                 o->slid++;
         }
     }
+    free(want);
     return COG_OK;
 }
 
@@ -1559,12 +1580,15 @@ cog_status cog_optimize3(cog_context *ctx, const cog_geometry *g, const cog_mesh
         goto done;
     memcpy(o.cv, m->cells, 4 * (size_t)m->ncell * sizeof *o.cv);
     memcpy(o.lab, m->cell_label, (size_t)m->ncell * sizeof *o.lab);
-    if ((st = classify_vertices(&o)) != COG_OK || (st = build_stars(&o)) != COG_OK)
+    if ((st = classify_vertices(&o)) != COG_OK)
         goto done;
-    if (links)
+    if (links) {
         memcpy(o.cn, links, 4 * (size_t)m->ncell * sizeof *o.cn);
-    else
+    } else {
+        if ((st = build_stars(&o, NULL)) != COG_OK)
+            goto done;
         build_links(&o);
+    }
     for (cog_index c = 0; c < o.nc; c++) {
         o.cq[c] = cell_quality(&o, c);
         o.tried[c] = -1;
