@@ -61,6 +61,7 @@
  * the 64^3 phantom at 0.6 x 0.6 x 1.3, 8 passes leave 578 cells under 20
  * degrees, 12 leave 353 for 3 % more time, 20 leave 280 for 40 % more. */
 #define PASSES 12
+_Static_assert(PASSES < 255, "efail stores pass + 1 in a byte");
 /* The largest change of a label's volume that sliding may make, as a
  * fraction of it: 0.05 percentage points of accuracy. */
 #define VOLUME_DRIFT 5e-4
@@ -89,10 +90,9 @@ typedef struct opt3 {
     double *cq;             /* [cap] quality of each live cell */
     int32_t *tried;         /* [cap] the pass in which flips last failed on the cell, or -1 */
     int32_t *itried;        /* [cap] the same for vertex insertion */
-    uint8_t *efail;         /* [cap] bit e: edge removal of the cell's edge e failed in pass
-                               efail_pass (vertices do not move during a flip pass, so the
-                               same ring fails again) */
-    int32_t *efail_pass;    /* [cap] */
+    uint8_t *efail;         /* [6*cap] per edge of the cell: 1 + the pass in which removing
+                               it failed, or 0 (the same ring fails again as long as none
+                               of its vertices moved) */
     int32_t *vmoved;        /* [nv] the pass in which the vertex last moved, or -1 */
     int32_t pass;
     double *drift;          /* [nlabel] volume gained by each label through sliding */
@@ -421,12 +421,9 @@ static cog_status grow_cells(opt3 *o)
     int32_t *itried = tried ? realloc(o->itried, cap * sizeof *itried) : NULL;
     if (itried)
         o->itried = itried;
-    uint8_t *efail = itried ? realloc(o->efail, cap) : NULL;
+    uint8_t *efail = itried ? realloc(o->efail, 6 * cap) : NULL;
     if (efail)
         o->efail = efail;
-    int32_t *efail_pass = efail ? realloc(o->efail_pass, cap * sizeof *efail_pass) : NULL;
-    if (efail_pass)
-        o->efail_pass = efail_pass;
     else
         cq = NULL;
     cog_index *fl = cq ? realloc(o->freelist, cap * sizeof *fl) : NULL;
@@ -489,7 +486,7 @@ static cog_status replace_cells(opt3 *o, const cog_index *old, int nold, const c
         o->cq[slot[i]] = cell_quality(o, slot[i]);
         o->tried[slot[i]] = -1;
         o->itried[slot[i]] = -1;
-        o->efail_pass[slot[i]] = -1;
+        memset(o->efail + 6 * (size_t)slot[i], 0, 6);
     }
     for (int i = nnew; i < nold; i++) {
         o->dead[old[i]] = 1;
@@ -603,8 +600,8 @@ static int edge_ring(const opt3 *o, cog_index c, cog_index a, cog_index b, cog_i
     return n;
 }
 
-/* The bit of edge ab among the six edges of cell c. */
-static uint8_t edge_bit(const opt3 *o, cog_index c, cog_index a, cog_index b)
+/* The index of edge ab among the six edges of cell c. */
+static int edge_index(const opt3 *o, cog_index c, cog_index a, cog_index b)
 {
     const cog_index *v = o->cv + 4 * (size_t)c;
     int i = 0, j = 0;
@@ -614,7 +611,7 @@ static uint8_t edge_bit(const opt3 *o, cog_index c, cog_index a, cog_index b)
         j++;
     int lo = i < j ? i : j, hi = i < j ? j : i;
     static const int idx[4][4] = {{-1, 0, 1, 2}, {0, -1, 3, 4}, {1, 3, -1, 5}, {2, 4, 5, -1}};
-    return (uint8_t)(1u << idx[lo][hi]);
+    return idx[lo][hi];
 }
 
 /* Edge removal: the best triangulation of the ring (Klingner & Shewchuk's
@@ -626,10 +623,14 @@ static cog_status remove_edge(opt3 *o, cog_index c, cog_index a, cog_index b, bo
     int n = edge_ring(o, c, a, b, cells, r);
     if (n < 3)
         return COG_OK;
-    /* The same ring failed before in this pass: it would again. */
+    /* The same ring failed before, and none of its vertices moved since: it
+     * would fail again. */
+    int32_t moved = o->vmoved[a] > o->vmoved[b] ? o->vmoved[a] : o->vmoved[b];
+    for (int i = 0; i < n; i++)
+        moved = o->vmoved[r[i]] > moved ? o->vmoved[r[i]] : moved;
     bool known = true;
     for (int i = 0; i < n && known; i++)
-        known = o->efail_pass[cells[i]] == o->pass && (o->efail[cells[i]] & edge_bit(o, cells[i], a, b));
+        known = o->efail[6 * (size_t)cells[i] + edge_index(o, cells[i], a, b)] > moved + 1;
     if (known)
         return COG_OK;
     double qold = INFINITY;
@@ -660,13 +661,8 @@ static cog_status remove_edge(opt3 *o, cog_index c, cog_index a, cog_index b, bo
             }
         }
     if (!(Q[0][n - 1] > qold)) {
-        for (int i = 0; i < n; i++) {
-            if (o->efail_pass[cells[i]] != o->pass) {
-                o->efail_pass[cells[i]] = o->pass;
-                o->efail[cells[i]] = 0;
-            }
-            o->efail[cells[i]] |= edge_bit(o, cells[i], a, b);
-        }
+        for (int i = 0; i < n; i++)
+            o->efail[6 * (size_t)cells[i] + edge_index(o, cells[i], a, b)] = (uint8_t)(o->pass + 1);
         return COG_OK;
     }
     cog_index nv4[4 * 2 * MAX_RING];
@@ -1572,9 +1568,8 @@ cog_status cog_optimize3(cog_context *ctx, const cog_geometry *g, const cog_mesh
     o.cq = o.freelist ? cog_alloc_array(ctx, o.cap, sizeof *o.cq, false, "optimiser cells", &st) : NULL;
     o.tried = o.cq ? cog_alloc_array(ctx, o.cap, sizeof *o.tried, false, "optimiser cells", &st) : NULL;
     o.itried = o.tried ? cog_alloc_array(ctx, o.cap, sizeof *o.itried, false, "optimiser cells", &st) : NULL;
-    o.efail = o.itried ? cog_alloc_array(ctx, o.cap, 1, false, "optimiser cells", &st) : NULL;
-    o.efail_pass = o.efail ? cog_alloc_array(ctx, o.cap, sizeof *o.efail_pass, false, "optimiser cells", &st) : NULL;
-    o.vmoved = o.efail_pass ? cog_alloc_array(ctx, (size_t)o.nv, sizeof *o.vmoved, false, "optimiser vertices", &st) : NULL;
+    o.efail = o.itried ? cog_alloc_array(ctx, 6 * o.cap, 1, true, "optimiser cells", &st) : NULL;
+    o.vmoved = o.efail ? cog_alloc_array(ctx, (size_t)o.nv, sizeof *o.vmoved, false, "optimiser vertices", &st) : NULL;
     o.drift = o.vmoved ? cog_alloc_array(ctx, (size_t)m->nlabel + 1, sizeof *o.drift, true, "optimiser labels", &st) : NULL;
     if (!o.drift)
         goto done;
@@ -1593,7 +1588,6 @@ cog_status cog_optimize3(cog_context *ctx, const cog_geometry *g, const cog_mesh
         o.cq[c] = cell_quality(&o, c);
         o.tried[c] = -1;
         o.itried[c] = -1;
-        o.efail_pass[c] = -1;
     }
     for (cog_index v = 0; v < o.nv; v++)
         o.vmoved[v] = -1;
@@ -1632,7 +1626,6 @@ done:
     free(o.tried);
     free(o.itried);
     free(o.efail);
-    free(o.efail_pass);
     free(o.vmoved);
     free(o.drift);
     free(o.freelist);
