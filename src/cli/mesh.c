@@ -44,7 +44,7 @@ void cli_mesh_usage(FILE *f)
           "  --boundary-size H      interface edge length (default: the voxel spacing, per axis)\n"
           "  --label-size L=H,...   maximal edge length inside label L\n"
           "  --isotropic            refine interfaces in every direction\n"
-          "  --max-aspect R         largest edge-length ratio of an octree cell\n"
+          "  --max-aspect R         largest edge-length ratio of an octree cell (3D default: 3)\n"
           "  --grading G            smoother size transitions: about G+1 layers per size (default 0)\n"
           "  --background L,...     labels not meshed (default 0)\n"
           "  --keep-background      mesh the background labels too\n"
