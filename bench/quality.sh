@@ -15,7 +15,8 @@
 # mesh_total without its quality report, and CGAL's generate_from_array.
 # Volumes: the synthetic phantom 128^3 at spacing 1, and 128x128x59 at
 # 0.6,0.6,1.3 (CT-like slices, about the same physical cube); the abdomen
-# shape at 0.6,0.6,1.3 too where cogmesh-synth has one.
+# shape (liver, vessel tree, tumours, a capsule thinner than a slice) at
+# 220x175x83, spacing 1.24,1.24,2.66.
 # Cases: COG_QUALITY_CASES="name,shape,nx,ny,nz,sx,sy,sz,boundary-size,size,cgal-cell,cgal-facet,cgal-distance ..."
 # Needs (Debian 12): python3-pygalmesh python3-meshio python3-scipy python3-numpy time.
 # Measures only: no pass/fail.
@@ -39,8 +40,11 @@ for x in cogmesh cogmesh-synth; do
 done
 # The checker on closed-form cases first, so that its figures can be trusted.
 "$py" "$here/meshstats.py" --self-test || exit 1
-if "$build/cogmesh-synth" --list | grep -q '^abdomen '; then
-  cases="$cases abdomen-ct,abdomen,128,128,59,0.6,0.6,1.3,1.5,10,2.1,1.2,0.3"
+# The abdomen at half the CT resolution (same physical box as 440x350x165
+# at 0.62,0.62,1.33), cogmesh at --size 6 --boundary-size 3 and CGAL at
+# facet distance 1 / cell radius 4, the settings of a first clinical run.
+if [ -z "${COG_QUALITY_CASES:-}" ] && "$build/cogmesh-synth" --list | grep -q '^abdomen '; then
+  cases="$cases abdomen-ct,abdomen,220,175,83,1.24,1.24,2.66,3,6,4,3,1"
 fi
 work=$(mktemp -d "${TMPDIR:-/tmp}/cogmesh-bench-quality.XXXXXX")
 trap 'rm -rf "$work"' EXIT
