@@ -71,8 +71,10 @@ _Static_assert(PASSES < 255, "efail stores pass + 1 in a byte");
 
 
 /* Vertex kinds: inside one label; on one interface; on the box only (a
- * face or an edge of it); on neither alone (triple lines, box corners...). */
-enum { V_FREE = 0, V_SURFACE, V_BOX, V_FIXED };
+ * face or an edge of it); on one triple line of three labels inside the
+ * box; on none of these alone (quadruple points, box corners, interfaces
+ * meeting the box on an edge or with other labels...). */
+enum { V_FREE = 0, V_SURFACE, V_BOX, V_LINE, V_FIXED };
 
 typedef struct opt3 {
     cog_context *ctx;
@@ -103,6 +105,7 @@ typedef struct opt3 {
     uint8_t *vfix;          /* V_BOX, V_SURFACE: bit d set where the vertex lies on a box
                                plane of axis d (that coordinate is kept bit for bit) */
     int32_t *vla, *vlb;     /* V_SURFACE: the label pair of its interface, vla < vlb */
+    int32_t *vlc;           /* V_LINE: vla < vlb < vlc, the three labels of its line */
     cog_index *vf_off, *vf; /* vertex -> boundary facets (CSR) */
     cog_index *vs_off, *vs; /* vertex -> cells (CSR), rebuilt before each smoothing pass */
     size_t vs_cap;
@@ -304,6 +307,50 @@ static cog_status build_vertex_facets(opt3 *o)
     return COG_OK;
 }
 
+/* True if v's interface facets are of exactly the three pairs of three
+ * labels (a triple line, no fourth label near); sets vla < vlb < vlc. */
+static bool triple_line(opt3 *o, cog_index v)
+{
+    const cog_mesh *m = o->m;
+    int32_t lab[4];
+    int n = 0;
+    for (cog_index s = o->vf_off[v]; s < o->vf_off[v + 1]; s++)
+        for (int k = 0; k < 2; k++) {
+            int32_t l = m->facet_labels[2 * (size_t)o->vf[s] + k];
+            bool seen = false;
+            for (int i = 0; i < n; i++)
+                seen |= lab[i] == l;
+            if (!seen) {
+                if (n == 3)
+                    return false;
+                lab[n++] = l;
+            }
+        }
+    if (n != 3)
+        return false;
+    /* All three pairs present. */
+    bool pair[3] = {false, false, false};
+    for (cog_index s = o->vf_off[v]; s < o->vf_off[v + 1]; s++) {
+        int32_t a = m->facet_labels[2 * (size_t)o->vf[s]], b = m->facet_labels[2 * (size_t)o->vf[s] + 1];
+        for (int i = 0; i < 3; i++)
+            if (a != lab[i] && b != lab[i])
+                pair[i] = true;
+    }
+    if (!pair[0] || !pair[1] || !pair[2])
+        return false;
+    for (int i = 0; i < 3; i++)
+        for (int j = i + 1; j < 3; j++)
+            if (lab[j] < lab[i]) {
+                int32_t t = lab[i];
+                lab[i] = lab[j];
+                lab[j] = t;
+            }
+    o->vla[v] = lab[0];
+    o->vlb[v] = lab[1];
+    o->vlc[v] = lab[2];
+    return true;
+}
+
 static cog_status classify_vertices(opt3 *o)
 {
     cog_mesh *m = o->m;
@@ -313,7 +360,8 @@ static cog_status classify_vertices(opt3 *o)
     o->vfix = o->vkind ? cog_alloc_array(o->ctx, nv, 1, true, "optimiser vertices", &st) : NULL;
     o->vla = o->vfix ? cog_alloc_array(o->ctx, nv, sizeof *o->vla, false, "optimiser vertices", &st) : NULL;
     o->vlb = o->vla ? cog_alloc_array(o->ctx, nv, sizeof *o->vlb, false, "optimiser vertices", &st) : NULL;
-    if (!o->vlb || (st = build_vertex_facets(o)) != COG_OK)
+    o->vlc = o->vlb ? cog_alloc_array(o->ctx, nv, sizeof *o->vlc, false, "optimiser vertices", &st) : NULL;
+    if (!o->vlc || (st = build_vertex_facets(o)) != COG_OK)
         return st;
 
     const double *lo = o->g->lo, *hi = o->g->hi;
@@ -364,6 +412,8 @@ static cog_status classify_vertices(opt3 *o)
             o->vkind[v] = V_SURFACE;
             o->vla[v] = a0;
             o->vlb[v] = b0;
+        } else if (!hull && on_box == 0 && triple_line(o, v)) {
+            o->vkind[v] = V_LINE;
         } else {
             o->vkind[v] = V_FIXED;
         }
@@ -1039,9 +1089,10 @@ static int32_t label_index(const cog_mesh *m, int32_t label)
  * taken. On acceptance the drift is booked. */
 static bool volume_kept(opt3 *o, cog_index v, const double old[3])
 {
-    double *x = o->x + 3 * (size_t)v, now_x[3] = {x[0], x[1], x[2]}, dv[2] = {0, 0};
-    int32_t lab[2] = {o->vla[v], o->vlb[v]};
-    for (int side = 0; side < 2; side++) {
+    double *x = o->x + 3 * (size_t)v, now_x[3] = {x[0], x[1], x[2]}, dv[3] = {0, 0, 0};
+    int32_t lab[3] = {o->vla[v], o->vlb[v], o->vkind[v] == V_LINE ? o->vlc[v] : o->vlb[v]};
+    int nl = o->vkind[v] == V_LINE ? 3 : 2;
+    for (int side = 0; side < nl; side++) {
         for (cog_index s = o->vs_off[v]; s < o->vs_off[v + 1]; s++)
             if (o->lab[o->vs[s]] == lab[side])
                 dv[side] += cell_volume(o, o->vs[s]);
@@ -1051,11 +1102,12 @@ static bool volume_kept(opt3 *o, cog_index v, const double old[3])
                 dv[side] -= cell_volume(o, o->vs[s]);
         memcpy(x, now_x, sizeof now_x);
     }
-    /* Either label may be unmeshed (the background): each meshed one is
-     * judged by its own cells. */
-    int32_t idx[2] = {label_index(o->m, lab[0]), label_index(o->m, lab[1])};
-    double drift[2] = {0, 0};
-    for (int side = 0; side < 2; side++) {
+    /* A label may be unmeshed (the background): each meshed one is judged
+     * by its own cells. */
+    int32_t idx[3];
+    double drift[3] = {0, 0, 0};
+    for (int side = 0; side < nl; side++) {
+        idx[side] = label_index(o->m, lab[side]);
         if (idx[side] < 0)
             continue;
         drift[side] = o->drift[idx[side]] + dv[side];
@@ -1063,10 +1115,161 @@ static bool volume_kept(opt3 *o, cog_index v, const double old[3])
             fabs(drift[side]) >= fabs(o->drift[idx[side]]))
             return false;
     }
-    for (int side = 0; side < 2; side++)
+    for (int side = 0; side < nl; side++)
         if (idx[side] >= 0)
             o->drift[idx[side]] = drift[side];
     return true;
+}
+
+/* ---- Triple lines ----------------------------------------------------------
+ * A node where three labels meet along a line moves along it: the tangent
+ * is the cross product of two of its interfaces' normals, and the moved
+ * point is put back onto the line with the geometry's line call (COG §3.4)
+ * across a small triangle normal to the tangent whose corners lie in the
+ * three labels, one each (in the directions of the labels' sectors around
+ * the line). */
+
+/* The area-weighted normal of v's facets between labels a and b, oriented
+ * from a to b. */
+static void pair_normal(const opt3 *o, cog_index v, int32_t a, int32_t b, double nrm[3])
+{
+    const cog_mesh *m = o->m;
+    nrm[0] = nrm[1] = nrm[2] = 0;
+    for (cog_index s = o->vf_off[v]; s < o->vf_off[v + 1]; s++) {
+        cog_index f = o->vf[s];
+        int32_t la = m->facet_labels[2 * (size_t)f], lb = m->facet_labels[2 * (size_t)f + 1];
+        if (!((la == a && lb == b) || (la == b && lb == a)))
+            continue;
+        double n[3];
+        facet_normal(o, f, n);
+        double sg = la == a ? 1 : -1;
+        for (int d = 0; d < 3; d++)
+            nrm[d] += sg * n[d];
+    }
+}
+
+/* The line's tangent at v and, in the plane normal to it, the unit
+ * directions u[k] into the sectors of the labels vla, vlb, vlc; false if
+ * the line has no clear direction there. */
+static bool line_frame(const opt3 *o, cog_index v, double t[3], double u[3][3])
+{
+    double n1[3], n2[3];
+    pair_normal(o, v, o->vla[v], o->vlb[v], n1);
+    pair_normal(o, v, o->vla[v], o->vlc[v], n2);
+    cog_cross3(n1, n2, t);
+    double l = sqrt(cog_dot3(t, t)), l1 = sqrt(cog_dot3(n1, n1)), l2 = sqrt(cog_dot3(n2, n2));
+    /* Interfaces meeting at less than about 10 degrees: no reliable line. */
+    if (!(l > 0.17 * l1 * l2))
+        return false;
+    for (int d = 0; d < 3; d++)
+        t[d] /= l;
+    const int32_t lab[3] = {o->vla[v], o->vlb[v], o->vlc[v]};
+    const double *x = P(o, v);
+    bool have[3] = {false, false, false};
+    for (int k = 0; k < 3; k++) {
+        double c[3] = {0, 0, 0};
+        for (cog_index s = o->vs_off[v]; s < o->vs_off[v + 1]; s++) {
+            cog_index cell = o->vs[s];
+            if (o->lab[cell] != lab[k])
+                continue;
+            const cog_index *w = o->cv + 4 * (size_t)cell;
+            for (int i = 0; i < 4; i++)
+                for (int d = 0; d < 3; d++)
+                    c[d] += P(o, w[i])[d] - x[d];
+        }
+        double ct = cog_dot3(c, t);
+        for (int d = 0; d < 3; d++)
+            c[d] -= ct * t[d];
+        double lc = sqrt(cog_dot3(c, c));
+        if (lc > 0) {
+            for (int d = 0; d < 3; d++)
+                u[k][d] = c[d] / lc;
+            have[k] = true;
+        }
+    }
+    /* An unmeshed label (the background) has no cells: its sector is the
+     * one the others leave. */
+    int missing = -1;
+    for (int k = 0; k < 3; k++)
+        if (!have[k]) {
+            if (missing >= 0)
+                return false;
+            missing = k;
+        }
+    if (missing >= 0) {
+        double c[3] = {0, 0, 0};
+        for (int k = 0; k < 3; k++)
+            if (k != missing)
+                for (int d = 0; d < 3; d++)
+                    c[d] -= u[k][d];
+        double lc = sqrt(cog_dot3(c, c));
+        if (!(lc > 1e-3))
+            return false;
+        for (int d = 0; d < 3; d++)
+            u[missing][d] = c[d] / lc;
+    }
+    return true;
+}
+
+static bool in_box(const opt3 *o, const double *y)
+{
+    for (int d = 0; d < 3; d++)
+        if (!(y[d] >= o->g->lo[d] && y[d] <= o->g->hi[d]))
+            return false;
+    return true;
+}
+
+/* Puts y onto v's triple line: the line call across the triangle with
+ * corners y + h u[k]; false unless the corners lie in their labels and
+ * the call finds the line inside the triangle, with the three labels
+ * around the point it returns. */
+static bool project_to_line(const opt3 *o, cog_index v, double u[3][3], double h, double y[3])
+{
+    const int32_t lab[3] = {o->vla[v], o->vlb[v], o->vlc[v]};
+    cog_node n[3], nf, nl;
+    for (int k = 0; k < 3; k++) {
+        cog_node_init(&n[k], y[0] + h * u[k][0], y[1] + h * u[k][1], y[2] + h * u[k][2]);
+        if (!in_box(o, n[k].x))
+            return false;
+        if (cog_geometry_region(o->g, &n[k], k ? &n[k - 1] : NULL) != lab[k])
+            return false;
+    }
+    cog_node_init(&nf, 0, 0, 0);
+    if (!cog_geometry_face(o->g, &nf, &n[0], &n[1]))
+        return false;
+    cog_node_init(&nl, 0, 0, 0);
+    if (cog_geometry_line(o->g, &nl, &nf, &n[0], &n[1], &n[2]) != COG_HIT_INNER || !in_box(o, nl.x))
+        return false;
+    /* The three labels close around the point. */
+    double eps = 1e-3 * h;
+    for (int k = 0; k < 3; k++) {
+        cog_node q;
+        cog_node_init(&q, nl.x[0] + eps * u[k][0], nl.x[1] + eps * u[k][1], nl.x[2] + eps * u[k][2]);
+        if (!in_box(o, q.x) || cog_geometry_region(o->g, &q, &nl) != lab[k])
+            return false;
+    }
+    memcpy(y, nl.x, sizeof nl.x);
+    return true;
+}
+
+/* No incident interface facet turns over: each keeps its orientation
+ * within 78 degrees of where it was with v at old. */
+static bool facets_keep_orientation(opt3 *o, cog_index v, const double old[3])
+{
+    double *x = o->x + 3 * (size_t)v, now_x[3] = {x[0], x[1], x[2]};
+    bool ok = true;
+    for (cog_index s = o->vf_off[v]; s < o->vf_off[v + 1] && ok; s++) {
+        cog_index f = o->vf[s];
+        if (o->m->facet_labels[2 * (size_t)f + 1] == COG_LABEL_OUTSIDE)
+            continue;
+        double a[3], b[3];
+        facet_normal(o, f, a);
+        memcpy(x, old, sizeof now_x);
+        facet_normal(o, f, b);
+        memcpy(x, now_x, sizeof now_x);
+        ok = cog_dot3(a, b) > 0.2 * sqrt(cog_dot3(a, a) * cog_dot3(b, b));
+    }
+    return ok;
 }
 
 /* Tries to move v to a better place; true if it moved. */
@@ -1080,8 +1283,10 @@ static bool smooth_vertex(opt3 *o, cog_index v)
     if (q0 >= Q_SMOOTH || worst == COG_NONE)
         return false;
     double *x = o->x + 3 * (size_t)v, x0[3] = {x[0], x[1], x[2]};
-    double nrm[3] = {0, 0, 0};
+    double nrm[3] = {0, 0, 0}, tan[3] = {0, 0, 0}, sector[3][3];
     if (kind == V_SURFACE && !surface_normal(o, v, nrm))
+        return false;
+    if (kind == V_LINE && !line_frame(o, v, tan, sector))
         return false;
     /* Length scale: the mean distance to the star's other vertices. */
     double L = 0, cen[3] = {0, 0, 0};
@@ -1127,6 +1332,10 @@ static bool smooth_vertex(opt3 *o, cog_index v)
         double gn = cog_dot3(grad, nrm);
         for (int k = 0; k < 3; k++)
             grad[k] -= gn * nrm[k];
+    } else if (kind == V_LINE) {
+        double gt = cog_dot3(grad, tan);
+        for (int k = 0; k < 3; k++)
+            grad[k] = gt * tan[k];
     }
     gl = sqrt(cog_dot3(grad, grad));
     if (!(gl > 0))
@@ -1139,6 +1348,8 @@ static bool smooth_vertex(opt3 *o, cog_index v)
             y[k] = x0[k] + step * grad[k] / gl;
         if (kind == V_SURFACE && !project_to_interface(o, v, nrm, 0.5 * L, y))
             continue;
+        if (kind == V_LINE && !project_to_line(o, v, sector, 0.5 * L, y))
+            continue;
         for (int k = 0; k < 3; k++)
             if (o->vfix[v] >> k & 1)
                 y[k] = x0[k];
@@ -1150,7 +1361,8 @@ static bool smooth_vertex(opt3 *o, cog_index v)
         memcpy(x, y, sizeof y);
         cog_index w2 = COG_NONE;
         moved = star_quality_above(o, v, q0, &w2) > q0 && star_positive(o, v) &&
-                (kind != V_SURFACE || (facets_keep_side(o, v, nrm) && volume_kept(o, v, x0)));
+                (kind != V_SURFACE || (facets_keep_side(o, v, nrm) && volume_kept(o, v, x0))) &&
+                (kind != V_LINE || (facets_keep_orientation(o, v, x0) && volume_kept(o, v, x0)));
     }
     if (!moved) {
         memcpy(x, x0, sizeof x0);
@@ -1218,7 +1430,10 @@ static cog_status grow_vertices(opt3 *o)
     int32_t *lb = la ? realloc(o->vlb, cap * sizeof *lb) : NULL;
     if (lb)
         o->vlb = lb;
-    int32_t *moved = lb ? realloc(o->vmoved, cap * sizeof *moved) : NULL;
+    int32_t *lc = lb ? realloc(o->vlc, cap * sizeof *lc) : NULL;
+    if (lc)
+        o->vlc = lc;
+    int32_t *moved = lc ? realloc(o->vmoved, cap * sizeof *moved) : NULL;
     if (moved)
         o->vmoved = moved;
     cog_index *off = moved ? realloc(o->vf_off, (cap + 1) * sizeof *off) : NULL;
@@ -1392,7 +1607,7 @@ static cog_status insert_vertex(opt3 *o, cog_index c, bool *done)
     memcpy(o->x + 3 * (size_t)nvx, p, sizeof p);
     o->vkind[nvx] = V_FREE;
     o->vfix[nvx] = 0;
-    o->vla[nvx] = o->vlb[nvx] = 0;
+    o->vla[nvx] = o->vlb[nvx] = o->vlc[nvx] = 0;
     o->vmoved[nvx] = o->pass;
     o->vf_off[nvx + 1] = o->vf_off[nvx];
     for (int f = 0; f < nout; f++) {
@@ -1633,6 +1848,7 @@ done:
     free(o.vfix);
     free(o.vla);
     free(o.vlb);
+    free(o.vlc);
     free(o.vf_off);
     free(o.vf);
     free(o.vs_off);

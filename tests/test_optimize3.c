@@ -191,23 +191,33 @@ static int64_t *vertex_pairs(const cog_mesh *m)
     return k;
 }
 
+/* The number of distinct regions among the points of a 5^3 grid of
+ * spacing eps/2 around x (at most 4 counted). */
+static int regions_near(const cog_geometry *g, const double *x, double eps)
+{
+    int32_t seen[4];
+    int n = 0;
+    for (int k = 0; k < 125 && n < 4; k++) {
+        double y[3] = {x[0] + 0.5 * eps * (k % 5 - 2), x[1] + 0.5 * eps * (k / 5 % 5 - 2),
+                       x[2] + 0.5 * eps * (k / 25 - 2)};
+        for (int d = 0; d < 3; d++)
+            y[d] = fmin(fmax(y[d], g->lo[d]), g->hi[d]);
+        cog_node nd;
+        cog_node_init(&nd, y[0], y[1], y[2]);
+        int32_t r = cog_geometry_region(g, &nd, NULL);
+        bool dup = false;
+        for (int i = 0; i < n; i++)
+            dup |= seen[i] == r;
+        if (!dup)
+            seen[n++] = r;
+    }
+    return n;
+}
+
 static bool on_classification_boundary(const cog_geometry *g, const double *x, double eps)
 {
     /* Some pair of points within eps of x lies in different regions. */
-    int32_t first = INT32_MIN;
-    for (int k = 0; k < 27; k++) {
-        double y[3] = {x[0] + eps * (k % 3 - 1), x[1] + eps * (k / 3 % 3 - 1), x[2] + eps * (k / 9 - 1)};
-        for (int d = 0; d < 3; d++)
-            y[d] = fmin(fmax(y[d], g->lo[d]), g->hi[d]);
-        cog_node n;
-        cog_node_init(&n, y[0], y[1], y[2]);
-        int32_t r = cog_geometry_region(g, &n, NULL);
-        if (first == INT32_MIN)
-            first = r;
-        else if (r != first)
-            return true;
-    }
-    return false;
+    return regions_near(g, x, eps) >= 2;
 }
 
 static void check_pair(const char *name, const pair_run *r, double max_share20)
@@ -268,8 +278,9 @@ static void check_pair(const char *name, const pair_run *r, double max_share20)
      * and the box planes it lies on. */
     size_t nv = (size_t)a->nvertex;
     int32_t *pa = malloc(nv * sizeof *pa), *pb = malloc(nv * sizeof *pb);
-    uint8_t *multi = calloc(nv, 1), *hull = calloc(nv, 1);
-    assert_true(pa && pb && multi && hull);
+    uint8_t *multi = calloc(nv, 1), *hull = calloc(nv, 1), *nlab = calloc(nv, 1);
+    int32_t *labs = malloc(4 * nv * sizeof *labs);
+    assert_true(pa && pb && multi && hull && nlab && labs);
     for (size_t v = 0; v < nv; v++)
         pa[v] = pb[v] = INT32_MIN;
     for (cog_index f = 0; f < a->nfacet; f++) {
@@ -281,6 +292,16 @@ static void check_pair(const char *name, const pair_run *r, double max_share20)
                 continue;
             }
             int32_t x = la < lb ? la : lb, y = la < lb ? lb : la;
+            for (int k = 0; k < 2; k++) {
+                int32_t l = k ? lb : la;
+                bool dup = false;
+                for (int q = 0; q < nlab[v]; q++)
+                    dup |= labs[4 * v + q] == l;
+                if (!dup && nlab[v] < 4)
+                    labs[4 * v + nlab[v]++] = l;
+                else if (!dup)
+                    nlab[v] = 5; /* more than four */
+            }
             if (pa[v] == INT32_MIN) {
                 pa[v] = x;
                 pb[v] = y;
@@ -289,7 +310,7 @@ static void check_pair(const char *name, const pair_run *r, double max_share20)
             }
         }
     }
-    int64_t moved = 0, moved_iface = 0;
+    int64_t moved = 0, moved_iface = 0, moved_line = 0;
     for (size_t v = 0; v < nv; v++) {
         const double *x = a->xyz + 3 * v, *y = b->xyz + 3 * v;
         bool same = x[0] == y[0] && x[1] == y[1] && x[2] == y[2];
@@ -301,20 +322,29 @@ static void check_pair(const char *name, const pair_run *r, double max_share20)
                 fail_msg("%s: vertex %zu left its box plane", name, v);
         }
         bool iface = pa[v] != INT32_MIN;
-        if (multi[v] || on_box >= 3 || (iface && on_box >= 2) || (iface && hull[v] && on_box == 0))
+        /* A triple line (three labels, away from the box) may be followed;
+         * quadruple points, box edges and interfaces meeting the box
+         * elsewhere than in one face stay. */
+        bool line = multi[v] && nlab[v] == 3 && !hull[v] && on_box == 0;
+        if ((multi[v] && !line) || on_box >= 3 || (iface && on_box >= 2) || (iface && hull[v] && on_box == 0))
             if (!same)
-                fail_msg("%s: vertex %zu on a triple line or box edge moved", name, v);
+                fail_msg("%s: vertex %zu on a quadruple point, box edge or corner moved", name, v);
         moved += !same;
         if (!same && iface) {
             moved_iface++;
             if (!on_classification_boundary(r->geo, y, 2e-3 * r->voxel))
                 fail_msg("%s: interface vertex %zu slid off the classification boundary", name, v);
+            if (line && regions_near(r->geo, y, 2e-3 * r->voxel) < 3)
+                fail_msg("%s: triple-line vertex %zu slid off its line", name, v);
+            moved_line += line;
         }
     }
     free(pa);
     free(pb);
     free(multi);
     free(hull);
+    free(nlab);
+    free(labs);
 
     /* Volumes within 0.05 % of the raw mesh's, label by label. */
     assert_int_equal(a->nlabel, b->nlabel);
@@ -328,11 +358,11 @@ static void check_pair(const char *name, const pair_run *r, double max_share20)
     angle_stats sa = angles_of(a), sb = angles_of(b);
     print_message("%s: %lld -> %lld tets, dihedral %.2f-%.2f -> %.2f-%.2f deg, under 10: %lld -> %lld, "
                   "under 20: %lld -> %lld (%.2f %%), over 160: %lld -> %lld; %lld vertices moved (%lld on "
-                  "interfaces), %lld flips\n",
+                  "interfaces, %lld on triple lines), %lld flips\n",
                   name, (long long)a->ncell, (long long)b->ncell, sa.amin, sa.amax, sb.amin, sb.amax,
                   (long long)sa.under10, (long long)sb.under10, (long long)sa.under20, (long long)sb.under20,
                   100.0 * (double)sb.under20 / (double)b->ncell, (long long)sa.over160, (long long)sb.over160,
-                  (long long)moved, (long long)moved_iface, (long long)b->stats.flips);
+                  (long long)moved, (long long)moved_iface, (long long)moved_line, (long long)b->stats.flips);
     assert_true(sb.worst_sine >= sa.worst_sine - 1e-12);
     assert_true(sb.under10 * 20 <= sa.under10 + 20);
     if (max_share20 > 0) {
