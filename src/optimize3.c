@@ -1348,7 +1348,8 @@ static bool smooth_vertex(opt3 *o, cog_index v)
             y[k] = x0[k] + step * grad[k] / gl;
         if (kind == V_SURFACE && !project_to_interface(o, v, nrm, 0.5 * L, y))
             continue;
-        if (kind == V_LINE && !project_to_line(o, v, sector, 0.5 * L, y))
+        if (kind == V_LINE && !project_to_line(o, v, sector, 0.5 * L, y) &&
+            !project_to_line(o, v, sector, 0.15 * L, y))
             continue;
         for (int k = 0; k < 3; k++)
             if (o->vfix[v] >> k & 1)

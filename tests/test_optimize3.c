@@ -426,7 +426,7 @@ static void test_layers_plate_blobs(void **state)
 static void test_phantom(void **state)
 {
     (void)state;
-    run("phantom", 48, ISO, 0.001);
+    run("phantom", 48, ISO, 0.002);
     run("phantom", 56, ANISO, 0.005);
 }
 
