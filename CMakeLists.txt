@@ -37,6 +37,8 @@ if(COG_SANITIZE)
   add_link_options(-fsanitize=address,undefined)
 endif()
 
+include(GNUInstallDirs)
+
 find_package(PkgConfig REQUIRED)
 find_package(TIFF REQUIRED)
 find_package(ZLIB REQUIRED)

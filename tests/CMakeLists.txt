@@ -21,9 +21,10 @@ foreach(src ${COG_TEST_SOURCES})
   target_compile_options(${name} PRIVATE ${COG_WARNINGS})
   target_link_libraries(${name} PRIVATE cogmesh-testlib)
   add_test(NAME ${name} COMMAND ${name})
-  # Tests find the executables and a scratch folder through the environment.
+  # Tests find the executables and a scratch folder through the environment,
+  # and the plugins, which are not in build/tests/ beside them, too.
   set_tests_properties(${name} PROPERTIES ENVIRONMENT
-    "COG_BIN=${CMAKE_BINARY_DIR};COG_SCRATCH=${CMAKE_BINARY_DIR}/scratch/${name}")
+    "COG_BIN=${CMAKE_BINARY_DIR};COG_SCRATCH=${CMAKE_BINARY_DIR}/scratch/${name};COGMESH_PLUGIN_DIR=${CMAKE_BINARY_DIR}")
 endforeach()
 
 # Shell-level tests of the executables (CLI behaviour on good and bad input).
