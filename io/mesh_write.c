@@ -12,6 +12,7 @@
 
 #include "cogmesh_io.h"
 #include "image_write.h"
+#include "plugin_private.h"
 #include "util_private.h"
 
 #include <errno.h>
@@ -363,6 +364,16 @@ const char *cog_mesh_format_of_path(const char *path)
     static const char *canon[] = {"vtu", "vtk", "msh4", "msh2", "mesh", "inp", "stl", "ply", "obj", "svg"};
     fmt f = path ? format_of_path(path) : F_NONE;
     return f == F_NONE ? NULL : canon[f];
+}
+
+cog_status cog_write_mesh_prepare(cog_context *ctx, const char *path, const char *format)
+{
+    fmt f = format ? format_named(format) : path ? format_of_path(path) : F_NONE;
+    if (f == F_VTU)
+        return cog_plugin_require(ctx, COG_PLUGIN_VTK, path, COG_NEED_VTU);
+    if (f == F_VTK)
+        return cog_plugin_require(ctx, COG_PLUGIN_VTK, path, COG_NEED_VTK);
+    return COG_OK;
 }
 
 static cog_status choose(cog_context *ctx, const char *path, const cog_mesh *m, const char *format, fmt *out)

@@ -48,6 +48,12 @@ cog_status cog_write_mesh_opt(cog_context *ctx, const char *path, const cog_mesh
 /* The format name cog_write_mesh would use for path ("msh4" for .msh), or
  * NULL if the extension is unknown. */
 const char *cog_mesh_format_of_path(const char *path);
+/* Loads, before there is a mesh to write, what writing path in format
+ * (NULL: by the extension) needs: the VTK plugin for vtu and vtk
+ * (plugins.h). COG_OK, or COG_ERR_IO with the message of
+ * cog_plugin_require. Formats written without a plugin, and unknown ones
+ * (which cog_write_mesh refuses), give COG_OK. */
+cog_status cog_write_mesh_prepare(cog_context *ctx, const char *path, const char *format);
 
 /* ---- Gmsh (msh_writer.c) ------------------------------------------------- */
 

@@ -98,12 +98,12 @@ cog_status cog_vtk_read_volume(cog_context *ctx, const char *path, cog_medical_f
 
 cog_status cog_write_vtu(cog_context *ctx, const char *path, const cog_mesh *m)
 {
-    const cog_vtk_calls *c = vtk(ctx, path, "writing VTK XML (.vtu) meshes");
+    const cog_vtk_calls *c = vtk(ctx, path, COG_NEED_VTU);
     return c ? c->write_vtu(ctx, path, m) : COG_ERR_IO;
 }
 
 cog_status cog_write_vtk_legacy(cog_context *ctx, const char *path, const cog_mesh *m)
 {
-    const cog_vtk_calls *c = vtk(ctx, path, "writing legacy VTK (.vtk) meshes");
+    const cog_vtk_calls *c = vtk(ctx, path, COG_NEED_VTK);
     return c ? c->write_vtk_legacy(ctx, path, m) : COG_ERR_IO;
 }

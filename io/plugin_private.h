@@ -108,6 +108,10 @@ COG_PLUGIN_EXPORT const void *cog_vtk_plugin_entry(const cog_plugin_host *host);
  * functions; false if its ABI number or size differs from the plugin's. */
 bool cog_plugin_host_set(const cog_plugin_host *host);
 
+/* What needs the VTK plugin, in messages (plugin_calls.c, mesh_write.c). */
+#define COG_NEED_VTU "writing VTK XML (.vtu) meshes"
+#define COG_NEED_VTK "writing legacy VTK (.vtk) meshes"
+
 /* In the library (plugin_load.c): the table of plugin id, loading it on
  * first use; NULL with the message of cog_plugin_require otherwise. */
 const void *cog_plugin_calls(cog_context *ctx, cog_plugin_id id, const char *subject, const char *need);

@@ -7,6 +7,7 @@
  * the exit status is 0 only if every file converted.
  */
 #include "cli_private.h"
+#include "plugins.h"
 #include "util_private.h"
 
 #include <errno.h>
@@ -477,7 +478,13 @@ static cog_status write_stats(cog_context *ctx, const char *path, const char *in
     for (int32_t i = 0; i < m->nface; i++)
         fprintf(f, "%s\n    {\"id\": %d, \"labels\": [%d, %d]}", i ? "," : "", (int)i, (int)m->face_label[2 * i],
                 (int)m->face_label[2 * i + 1]);
-    fprintf(f, "\n  ],\n  \"seconds\": {\"read\": %.6f, \"refine\": %.6f, \"shift\": %.6f, \"delaunay\": %.6f, "
+    /* The plugins this process has loaded so far (plugins.h): none for a
+     * TIFF stack meshed to a format of our own. */
+    fprintf(f, "\n  ],\n  \"plugins\": [");
+    for (int p = 0, n = 0; p < COG_PLUGIN_COUNT; p++)
+        if (cog_plugin_loaded((cog_plugin_id)p))
+            fprintf(f, "%s\"%s\"", n++ ? ", " : "", cog_plugin_name((cog_plugin_id)p));
+    fprintf(f, "],\n  \"seconds\": {\"read\": %.6f, \"refine\": %.6f, \"shift\": %.6f, \"delaunay\": %.6f, "
                "\"correct\": %.6f, \"tag\": %.6f, \"extract\": %.6f, \"quality\": %.6f, \"mesh_total\": %.6f, "
                "\"write\": %.6f},\n",
             read_s, s->seconds_refine, s->seconds_shift, s->seconds_delaunay, s->seconds_correct, s->seconds_tag,
@@ -612,9 +619,14 @@ static void convert_one(const mesh_args *a, const char *input, const char *outpu
         mo.progress = show_progress;
         mo.progress_user = &ps;
     }
-    cog_status st = cog_read_labels(&ctx, input, &a->in.read, &g);
-    double read_s = cli_now() - t0;
+    /* A plugin the output needs is loaded first: when it is missing the
+     * run stops before the input is read and meshed. */
     const char *format = output_format(a, output);
+    cog_status st = cog_write_mesh_prepare(&ctx, output, format);
+    double t_read = cli_now();
+    if (st == COG_OK)
+        st = cog_read_labels(&ctx, input, &a->in.read, &g);
+    double read_s = cli_now() - t_read;
     if (st == COG_OK)
         st = check_dimension(&ctx, output, format, g->nz == 1 ? 2 : 3);
     cog_palette pal = {0};
