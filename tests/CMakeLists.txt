@@ -33,5 +33,5 @@ foreach(src ${COG_SHELL_TESTS})
   get_filename_component(name ${src} NAME_WE)
   add_test(NAME ${name} COMMAND bash ${src})
   set_tests_properties(${name} PROPERTIES ENVIRONMENT
-    "COG_BIN=${CMAKE_BINARY_DIR};COG_SCRATCH=${CMAKE_BINARY_DIR}/scratch/${name}")
+    "COG_BIN=${CMAKE_BINARY_DIR};COG_SCRATCH=${CMAKE_BINARY_DIR}/scratch/${name};COG_CMAKE=${CMAKE_COMMAND}")
 endforeach()
