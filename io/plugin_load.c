@@ -116,8 +116,11 @@ static int plugin_dirs(char dirs[MAX_DIRS][PATH_SIZE])
 {
     const char *env = getenv("COGMESH_PLUGIN_DIR");
     if (env && *env) {
-        /* A folder too long to name is named cut: it fails to load. */
-        return snprintf(dirs[0], PATH_SIZE, "%s", env) >= 0;
+        /* A folder too long for the buffer is kept cut: the load then
+         * fails and the message names what was tried. */
+        if (snprintf(dirs[0], PATH_SIZE, "%s", env) >= PATH_SIZE)
+            dirs[0][PATH_SIZE - 1] = 0;
+        return 1;
     }
     char cand[MAX_DIRS][PATH_SIZE];
     int nc = 0;
