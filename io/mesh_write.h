@@ -58,6 +58,12 @@ const char *cog_mesh_format_of_path(const char *path);
  * "path.part<pid>_<n>" beside it). For a report next to the mesh (the
  * CLI's --stats JSON). */
 cog_status cog_write_file(cog_context *ctx, const char *path, const void *data, size_t n);
+/* Loads, before there is a mesh to write, what writing path in format
+ * (NULL: by the extension) needs: the VTK plugin for vtu and vtk
+ * (plugins.h). COG_OK, or COG_ERR_IO with the message of
+ * cog_plugin_require. Formats written without a plugin, and unknown ones
+ * (which cog_write_mesh refuses), give COG_OK. */
+cog_status cog_write_mesh_prepare(cog_context *ctx, const char *path, const char *format);
 
 /* ---- Gmsh (msh_writer.c) ------------------------------------------------- */
 
