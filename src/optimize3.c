@@ -37,12 +37,14 @@
 #include <string.h>
 #include <time.h>
 
-/* Cells whose quality is below sin 25 degrees get flips, and vertices of
+/* Cells whose quality is below sin 22 degrees get flips, and vertices of
  * cells below sin 20 degrees are smoothed: a margin above the 15-degree
  * target, since improving a cell's neighbourhood is what lifts the worst
- * ones. Measured on the phantom: higher thresholds cost more time than
- * they gain, lower ones leave more cells under 20 degrees. */
-#define Q_WORK 0.42261826174069944
+ * ones. Measured with vertex insertion and triple-line sliding (64^3
+ * CT-like phantom, abdomen, phantom 48^3): flips from 25 degrees cost 15
+ * to 25 % more time for the same cells under 20 degrees, from 20 degrees
+ * leave more cells under 10. */
+#define Q_WORK 0.37460659341591201
 #define Q_SMOOTH 0.34202014332566871
 /* Surface flips only for true slivers (under 5 degrees): measured, a
  * wider use trades the interface's shape for little and spends the
