@@ -447,41 +447,31 @@ static void face_key(const cog_index *v, int j, cog_index k[3])
     sort3(k);
 }
 
+/* realloc of the array whose pointer is at pp (a T ** for any T) to size
+ * bytes; on failure the old array stays (freed later with the rest). The
+ * pointer is read and written as bytes: no T * is accessed as a void *. */
+static bool regrow(void *pp, size_t size)
+{
+    void *p, *q;
+    memcpy(&p, pp, sizeof p);
+    q = realloc(p, size);
+    if (!q)
+        return false;
+    memcpy(pp, &q, sizeof q);
+    return true;
+}
+
 /* Room for more cells: every per-cell array (and the free list, which can
  * hold every cell) grows to the same capacity. */
 static cog_status grow_cells(opt3 *o)
 {
     size_t cap = o->cap + o->cap / 2 + 64;
-    cog_index *cv = realloc(o->cv, 4 * cap * sizeof *cv);
-    if (cv)
-        o->cv = cv;
-    cog_index *cn = cv ? realloc(o->cn, 4 * cap * sizeof *cn) : NULL;
-    if (cn)
-        o->cn = cn;
-    int32_t *lab = cn ? realloc(o->lab, cap * sizeof *lab) : NULL;
-    if (lab)
-        o->lab = lab;
-    uint8_t *dead = lab ? realloc(o->dead, cap) : NULL;
-    if (dead)
-        o->dead = dead;
-    double *cq = dead ? realloc(o->cq, cap * sizeof *cq) : NULL;
-    if (cq)
-        o->cq = cq;
-    int32_t *tried = cq ? realloc(o->tried, cap * sizeof *tried) : NULL;
-    if (tried)
-        o->tried = tried;
-    int32_t *itried = tried ? realloc(o->itried, cap * sizeof *itried) : NULL;
-    if (itried)
-        o->itried = itried;
-    uint8_t *efail = itried ? realloc(o->efail, 6 * cap) : NULL;
-    if (efail)
-        o->efail = efail;
-    else
-        cq = NULL;
-    cog_index *fl = cq ? realloc(o->freelist, cap * sizeof *fl) : NULL;
-    if (!fl)
+    if (!regrow(&o->cv, 4 * cap * sizeof *o->cv) || !regrow(&o->cn, 4 * cap * sizeof *o->cn) ||
+        !regrow(&o->lab, cap * sizeof *o->lab) || !regrow(&o->dead, cap) ||
+        !regrow(&o->cq, cap * sizeof *o->cq) || !regrow(&o->tried, cap * sizeof *o->tried) ||
+        !regrow(&o->itried, cap * sizeof *o->itried) || !regrow(&o->efail, 6 * cap) ||
+        !regrow(&o->freelist, cap * sizeof *o->freelist))
         return cog_fail(o->ctx, COG_ERR_NOMEM, "optimiser: out of memory growing the cells to %zu", cap);
-    o->freelist = fl;
     o->cap = cap;
     return COG_OK;
 }
@@ -1418,31 +1408,13 @@ static cog_status grow_vertices(opt3 *o)
     if ((size_t)o->nv < o->vcap)
         return COG_OK;
     size_t cap = o->vcap + o->vcap / 2 + 64;
-    double *x = realloc(o->m->xyz, 3 * cap * sizeof *x);
-    if (x)
-        o->m->xyz = o->x = x;
-    uint8_t *kind = x ? realloc(o->vkind, cap) : NULL;
-    if (kind)
-        o->vkind = kind;
-    uint8_t *fix = kind ? realloc(o->vfix, cap) : NULL;
-    if (fix)
-        o->vfix = fix;
-    int32_t *la = fix ? realloc(o->vla, cap * sizeof *la) : NULL;
-    if (la)
-        o->vla = la;
-    int32_t *lb = la ? realloc(o->vlb, cap * sizeof *lb) : NULL;
-    if (lb)
-        o->vlb = lb;
-    int32_t *lc = lb ? realloc(o->vlc, cap * sizeof *lc) : NULL;
-    if (lc)
-        o->vlc = lc;
-    int32_t *moved = lc ? realloc(o->vmoved, cap * sizeof *moved) : NULL;
-    if (moved)
-        o->vmoved = moved;
-    cog_index *off = moved ? realloc(o->vf_off, (cap + 1) * sizeof *off) : NULL;
-    if (!off)
+    bool ok = regrow(&o->m->xyz, 3 * cap * sizeof *o->m->xyz);
+    o->x = o->m->xyz;
+    if (!ok || !regrow(&o->vkind, cap) || !regrow(&o->vfix, cap) ||
+        !regrow(&o->vla, cap * sizeof *o->vla) || !regrow(&o->vlb, cap * sizeof *o->vlb) ||
+        !regrow(&o->vlc, cap * sizeof *o->vlc) || !regrow(&o->vmoved, cap * sizeof *o->vmoved) ||
+        !regrow(&o->vf_off, (cap + 1) * sizeof *o->vf_off))
         return cog_fail(o->ctx, COG_ERR_NOMEM, "optimiser: out of memory growing the vertices to %zu", cap);
-    o->vf_off = off;
     o->vcap = cap;
     return COG_OK;
 }
