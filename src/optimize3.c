@@ -447,33 +447,35 @@ static void face_key(const cog_index *v, int j, cog_index k[3])
     sort3(k);
 }
 
-/* realloc of the array whose pointer is at pp (a T ** for any T) to size
- * bytes; on failure the old array stays (freed later with the rest). The
- * pointer is read and written as bytes: no T * is accessed as a void *. */
-static bool regrow(void *pp, size_t size)
+/* Grows n arrays that share one capacity: array i, of elements of size[i]
+ * bytes, to hold need elements (cog_grow: doubling, overflow checks, the
+ * context's memory cap). Every array starts from *cap and so ends with the
+ * same capacity, which goes back into *cap. */
+static cog_status grow_together(opt3 *o, void **const *arr, const size_t *size, int n, size_t *cap, size_t need,
+                                const char *what)
 {
-    void *p, *q;
-    memcpy(&p, pp, sizeof p);
-    q = realloc(p, size);
-    if (!q)
-        return false;
-    memcpy(pp, &q, sizeof q);
-    return true;
+    size_t got = *cap;
+    for (int i = 0; i < n; i++) {
+        size_t k = *cap;
+        cog_status st = cog_grow(o->ctx, arr[i], &k, need, size[i], what);
+        if (st != COG_OK)
+            return st;
+        got = k;
+    }
+    *cap = got;
+    return COG_OK;
 }
 
 /* Room for more cells: every per-cell array (and the free list, which can
  * hold every cell) grows to the same capacity. */
 static cog_status grow_cells(opt3 *o)
 {
-    size_t cap = o->cap + o->cap / 2 + 64;
-    if (!regrow(&o->cv, 4 * cap * sizeof *o->cv) || !regrow(&o->cn, 4 * cap * sizeof *o->cn) ||
-        !regrow(&o->lab, cap * sizeof *o->lab) || !regrow(&o->dead, cap) ||
-        !regrow(&o->cq, cap * sizeof *o->cq) || !regrow(&o->tried, cap * sizeof *o->tried) ||
-        !regrow(&o->itried, cap * sizeof *o->itried) || !regrow(&o->efail, 6 * cap) ||
-        !regrow(&o->freelist, cap * sizeof *o->freelist))
-        return cog_fail(o->ctx, COG_ERR_NOMEM, "optimiser: out of memory growing the cells to %zu", cap);
-    o->cap = cap;
-    return COG_OK;
+    void **const arr[] = {(void **)&o->cv,     (void **)&o->cn,    (void **)&o->lab,
+                          (void **)&o->dead,   (void **)&o->cq,    (void **)&o->tried,
+                          (void **)&o->itried, (void **)&o->efail, (void **)&o->freelist};
+    const size_t size[] = {4 * sizeof *o->cv,  4 * sizeof *o->cn, sizeof *o->lab, 1, sizeof *o->cq,
+                           sizeof *o->tried, sizeof *o->itried, 6, sizeof *o->freelist};
+    return grow_together(o, arr, size, 9, &o->cap, o->cap + 1, "optimiser cells");
 }
 
 static cog_status new_slot(opt3 *o, cog_index *out)
@@ -902,6 +904,20 @@ static cog_status surface_flip_pass(opt3 *o, int64_t *changed)
     return *changed ? build_vertex_facets(o) : COG_OK;
 }
 
+/* A cell on which an operation failed in pass `failed` (-1: never) is
+ * worth a new try only where one of its vertices moved since: nothing
+ * else changes the answer. */
+static bool worth_retry(const opt3 *o, cog_index c, int32_t failed)
+{
+    if (failed < 0)
+        return true;
+    const cog_index *v = o->cv + 4 * (size_t)c;
+    for (int i = 0; i < 4; i++)
+        if (o->vmoved[v[i]] >= failed)
+            return true;
+    return false;
+}
+
 static cog_status flip_pass(opt3 *o, int64_t *changed)
 {
     static const int E[6][2] = {{0, 1}, {0, 2}, {0, 3}, {1, 2}, {1, 3}, {2, 3}};
@@ -910,15 +926,8 @@ static cog_status flip_pass(opt3 *o, int64_t *changed)
     for (cog_index c = 0; c < end; c++) {
         if (o->dead[c] || cached(o, c) >= Q_WORK)
             continue;
-        if (o->tried[c] >= 0) {
-            /* Failed before: worth a new try only where a vertex moved since. */
-            const cog_index *v = o->cv + 4 * (size_t)c;
-            bool moved = false;
-            for (int i = 0; i < 4; i++)
-                moved |= o->vmoved[v[i]] >= o->tried[c];
-            if (!moved)
-                continue;
-        }
+        if (!worth_retry(o, c, o->tried[c]))
+            continue;
         bool done = false;
         for (int e = 0; e < 6 && !done; e++) {
             const cog_index *v = o->cv + 4 * (size_t)c;
@@ -1037,6 +1046,14 @@ static bool facets_keep_side(const opt3 *o, cog_index v, const double nrm[3])
     return true;
 }
 
+static bool in_box(const opt3 *o, const double *y)
+{
+    for (int d = 0; d < 3; d++)
+        if (!(y[d] >= o->g->lo[d] && y[d] <= o->g->hi[d]))
+            return false;
+    return true;
+}
+
 /* Puts y onto the interface (vla | vlb) of v along nrm; false if the face
  * call finds no crossing of that interface within h. */
 static bool project_to_interface(const opt3 *o, cog_index v, const double nrm[3], double h, double y[3])
@@ -1044,9 +1061,8 @@ static bool project_to_interface(const opt3 *o, cog_index v, const double nrm[3]
     cog_node n1, n2, ni;
     cog_node_init(&n1, y[0] - h * nrm[0], y[1] - h * nrm[1], y[2] - h * nrm[2]);
     cog_node_init(&n2, y[0] + h * nrm[0], y[1] + h * nrm[1], y[2] + h * nrm[2]);
-    for (int d = 0; d < 3; d++)
-        if (n1.x[d] < o->g->lo[d] || n1.x[d] > o->g->hi[d] || n2.x[d] < o->g->lo[d] || n2.x[d] > o->g->hi[d])
-            return false;
+    if (!in_box(o, n1.x) || !in_box(o, n2.x))
+        return false;
     n1.region = cog_geometry_region(o->g, &n1, NULL);
     n2.region = cog_geometry_region(o->g, &n2, &n1);
     if (n1.region != o->vla[v] || n2.region != o->vlb[v])
@@ -1203,14 +1219,6 @@ static bool line_frame(const opt3 *o, cog_index v, double t[3], double u[3][3])
     return true;
 }
 
-static bool in_box(const opt3 *o, const double *y)
-{
-    for (int d = 0; d < 3; d++)
-        if (!(y[d] >= o->g->lo[d] && y[d] <= o->g->hi[d]))
-            return false;
-    return true;
-}
-
 /* Puts y onto v's triple line: the line call across the triangle with
  * corners y + h u[k]; false unless the corners lie in their labels and
  * the call finds the line inside the triangle, with the three labels
@@ -1346,10 +1354,7 @@ static bool smooth_vertex(opt3 *o, cog_index v)
         for (int k = 0; k < 3; k++)
             if (o->vfix[v] >> k & 1)
                 y[k] = x0[k];
-        bool in_box = true;
-        for (int k = 0; k < 3; k++)
-            in_box &= y[k] >= o->g->lo[k] && y[k] <= o->g->hi[k];
-        if (!in_box)
+        if (!in_box(o, y))
             continue;
         memcpy(x, y, sizeof y);
         cog_index w2 = COG_NONE;
@@ -1407,16 +1412,16 @@ static cog_status grow_vertices(opt3 *o)
 {
     if ((size_t)o->nv < o->vcap)
         return COG_OK;
-    size_t cap = o->vcap + o->vcap / 2 + 64;
-    bool ok = regrow(&o->m->xyz, 3 * cap * sizeof *o->m->xyz);
+    void **const arr[] = {(void **)&o->m->xyz, (void **)&o->vkind, (void **)&o->vfix,  (void **)&o->vla,
+                          (void **)&o->vlb,    (void **)&o->vlc,   (void **)&o->vmoved};
+    const size_t size[] = {3 * sizeof *o->m->xyz, 1, 1, sizeof *o->vla, sizeof *o->vlb, sizeof *o->vlc,
+                           sizeof *o->vmoved};
+    size_t off_cap = o->vcap + 1;
+    cog_status st = grow_together(o, arr, size, 7, &o->vcap, (size_t)o->nv + 1, "optimiser vertices");
     o->x = o->m->xyz;
-    if (!ok || !regrow(&o->vkind, cap) || !regrow(&o->vfix, cap) ||
-        !regrow(&o->vla, cap * sizeof *o->vla) || !regrow(&o->vlb, cap * sizeof *o->vlb) ||
-        !regrow(&o->vlc, cap * sizeof *o->vlc) || !regrow(&o->vmoved, cap * sizeof *o->vmoved) ||
-        !regrow(&o->vf_off, (cap + 1) * sizeof *o->vf_off))
-        return cog_fail(o->ctx, COG_ERR_NOMEM, "optimiser: out of memory growing the vertices to %zu", cap);
-    o->vcap = cap;
-    return COG_OK;
+    if (st != COG_OK)
+        return st;
+    return cog_grow(o->ctx, (void **)&o->vf_off, &off_cap, o->vcap + 1, sizeof *o->vf_off, "optimiser vertices");
 }
 
 /* The worst quality of the cells that join p to the cavity's outer faces
@@ -1603,15 +1608,8 @@ static cog_status insert_pass(opt3 *o, int64_t *changed)
     for (cog_index c = 0; c < end; c++) {
         if (o->dead[c] || cached(o, c) >= Q_SMOOTH)
             continue;
-        if (o->itried[c] >= 0) {
-            /* Failed before: tried again only where a vertex moved since. */
-            const cog_index *v = o->cv + 4 * (size_t)c;
-            bool moved = false;
-            for (int i = 0; i < 4; i++)
-                moved |= o->vmoved[v[i]] >= o->itried[c];
-            if (!moved)
-                continue;
-        }
+        if (!worth_retry(o, c, o->itried[c]))
+            continue;
         bool done = false;
         cog_status st = insert_vertex(o, c, &done);
         if (st != COG_OK)
