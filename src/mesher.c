@@ -85,12 +85,12 @@ static bool dt_finite(const dt_any *t, cog_index c)
 }
 
 /* Fixed-point resolution of boundary points in the Delaunay stage: 2^-24
- * lattice units, far below the accuracy of any boundary position. */
+ * units of its frame, far below the accuracy of any boundary position. */
 #define FIX_BITS 24
 
 static double physical_to_units(const cog_lattice *L, int d, double x)
 {
-    return (x - L->lo[d]) / L->unit[d];
+    return (x - L->lo[d]) / L->frame[d];
 }
 
 /* Inserts nodes [first, t->nnode) of the octree: in a spatial order, or in
@@ -110,8 +110,9 @@ static cog_status dt_insert_nodes(cog_context *ctx, dt_any *dt, cog_octree *t, c
     double *p = cog_alloc_array(ctx, (size_t)D * n, sizeof *p, false, "Delaunay points", &st);
     if (!p)
         return st;
-    /* In lattice units: a similarity, so the same triangulation, and the
-     * lattice points are exact integers (the far faces of the box aside). */
+    /* In the lattice frame (units of L->frame): a similarity, so the same
+     * triangulation, and the lattice points are exact integers (the far
+     * faces of the box aside). */
     const cog_lattice *L = &t->lat;
     for (size_t i = 0; i < n; i++) {
         size_t v = first + i;
@@ -121,7 +122,8 @@ static cog_status dt_insert_nodes(cog_context *ctx, dt_any *dt, cog_octree *t, c
             /* From the position alone: points at one place get one
              * position in lattice units too. */
             double k = nearbyint(physical_to_units(L, d, x[d]));
-            bool on_plane = k >= 0 && k < L->n[d] && x[d] == L->lo[d] + L->unit[d] * (int32_t)k;
+            bool on_plane = k >= 0 && k * L->frame[d] < L->n[d] * L->unit[d] &&
+                            x[d] == L->lo[d] + L->frame[d] * (int32_t)k;
             if (dt->physical) {
                 *q = x[d];
             } else if (on_plane || x[d] == L->hi[d]) {
@@ -140,7 +142,7 @@ static cog_status dt_insert_nodes(cog_context *ctx, dt_any *dt, cog_octree *t, c
                  * whose sign the two frames may disagree on. */
                 double u = nearbyint(ldexp(physical_to_units(L, d, x[d]), FIX_BITS));
                 *q = ldexp(u, -FIX_BITS);
-                double xs = L->lo[d] + *q * L->unit[d];
+                double xs = L->lo[d] + *q * L->frame[d];
                 x[d] = xs < L->lo[d] ? L->lo[d] : xs > L->hi[d] ? L->hi[d] : xs;
             }
         }
@@ -194,6 +196,31 @@ static cog_status dt_start(cog_context *ctx, dt_any *dt, size_t reserve)
             st = cog_dt2_reserve(ctx, dt->d2, reserve);
     }
     return st;
+}
+
+/* The geometry's resolution per axis, res[], which the lattice unit and
+ * the choice among axes are taken from: the interface sizes the options
+ * give before boundary_size (the voxel spacing), or 1/64 of the largest box
+ * extent; with the isotropic switch the smallest of these in every axis.
+ * Returns the smallest. */
+double cog_mesh_resolution(const cog_geometry *g, const cog_mesh_options *o, double res[3])
+{
+    double ext = 0, r = INFINITY;
+    for (int d = 0; d < g->dim; d++)
+        ext = fmax(ext, g->hi[d] - g->lo[d]);
+    bool any = false;
+    for (int d = 0; d < g->dim; d++)
+        any |= o->boundary_axis[d] > 0;
+    for (int d = 0; d < 3; d++) {
+        double a = any ? o->boundary_axis[d] : ext / 64;
+        res[d] = a > 0 ? a : ext / 64;
+        if (d < g->dim)
+            r = fmin(r, res[d]);
+    }
+    if (o->isotropic)
+        for (int d = 0; d < 3; d++)
+            res[d] = r;
+    return r;
 }
 
 /* Sizes of the lattice from the options. */
@@ -295,7 +322,47 @@ static int32_t tag_cell(cog_octree *t, const dt_any *dt, cog_index c)
             memcpy(x, cc, sizeof x);
     }
     t->region_calls++;
-    return region_at(t, x, v[0]);
+    int32_t got = region_at(t, x, v[0]);
+    /* The regions the vertices allow: a boundary point of a face lies
+     * between its two regions, an unshifted node in its own. A cell
+     * spanning a layer thinner than itself (all its vertices on the
+     * layer's two faces) can have its circumcentre beyond the layer; the
+     * only region all its vertices border is the layer's, and the centroid
+     * or, failing that, that region is taken. */
+    int32_t allow[2];
+    int nallow = -1;
+    for (int i = 0; i < K && nallow != 0; i++) {
+        int32_t side[2] = {t->node_region[v[i]], t->node_beyond[v[i]]};
+        int nside = t->node_flags[v[i]] ? 2 : 1;
+        if (nside == 2 && side[1] == COG_NONE)
+            continue;
+        if (nallow < 0) {
+            nallow = 0;
+            for (int k = 0; k < nside; k++)
+                allow[nallow++] = side[k];
+            continue;
+        }
+        int keep = 0;
+        for (int j = 0; j < nallow; j++)
+            for (int k = 0; k < nside; k++)
+                if (allow[j] == side[k]) {
+                    allow[keep++] = allow[j];
+                    break;
+                }
+        nallow = keep;
+    }
+    bool fits = nallow <= 0;
+    for (int j = 0; j < nallow; j++)
+        fits |= allow[j] == got;
+    if (fits)
+        return got;
+    centroid(t, v, K, x);
+    t->region_calls++;
+    int32_t mid = region_at(t, x, v[0]);
+    for (int j = 0; j < nallow; j++)
+        if (allow[j] == mid)
+            return mid;
+    return nallow == 1 ? allow[0] : got;
 }
 
 static cog_status tag(cog_context *ctx, cog_octree *t, dt_any *dt, int32_t **lab, size_t *cap)
@@ -471,7 +538,34 @@ static iface_rec *interface_records(cog_context *ctx, const dt_any *dt, const in
  * label. A split fan has at least four label changes around the edge, so
  * only edges on four or more interface facets are walked. Returns the
  * number of cells retagged. */
-static int64_t repair_pinches(cog_context *ctx, const cog_octree *t, const dt_any *dt, int32_t *lab)
+/* May cells[0..n) take label `to`? Not if that makes it touch, across a
+ * facet, a label it never meets in the face table ft (NULL: any pair may
+ * meet): a thin layer a pinch runs through (a skin between a body and the
+ * background) would get a hole, a contact of two labels the image does not
+ * have. */
+static bool retag_keeps_pairs(const dt_any *dt, const int32_t *lab, const cog_index *cells, int n, int32_t to,
+                              const cog_labelgrid *ft)
+{
+    if (!ft)
+        return true;
+    int K = dt->K;
+    for (int i = 0; i < n; i++) {
+        for (int j = 0; j < K; j++) {
+            cog_index nb = cell_n(dt, cells[i])[j] / K;
+            if (!dt_finite(dt, nb) || lab[nb] == to)
+                continue;
+            bool inside = false;
+            for (int k = 0; k < n && !inside; k++)
+                inside = cells[k] == nb;
+            if (!inside && cog_labelgrid_face_id(ft, to, lab[nb]) == COG_NONE)
+                return false;
+        }
+    }
+    return true;
+}
+
+static int64_t repair_pinches(cog_context *ctx, const cog_octree *t, const dt_any *dt, int32_t *lab,
+                              const cog_labelgrid *ft)
 {
     enum { MAXRING = 256 };
     /* A retagged cell is not retagged again: two pinches sharing cells would
@@ -544,6 +638,11 @@ static int64_t repair_pinches(cog_context *ctx, const cog_octree *t, const dt_an
             if (best < 0)
                 continue;
             int32_t to = rl[(best + nr - 1) % nr];
+            cog_index run[MAXRING];
+            for (int k = 0; k < rn[best]; k++)
+                run[k] = ring[(rs[best] + k) % n];
+            if (!retag_keeps_pairs(dt, lab, run, rn[best], to, ft))
+                continue;
             for (int k = 0; k < rn[best]; k++) {
                 lab[ring[(rs[best] + k) % n]] = to;
                 frozen[ring[(rs[best] + k) % n]] = 1;
@@ -607,7 +706,8 @@ static bool star_may_pinch(const iface_rec *e, size_t m)
  * The smallest group takes the label around it. Only vertices whose
  * interface facets do not form one simple cycle around them are looked at,
  * and the vertices of retagged cells again. */
-static int64_t repair_vertex_pinches(cog_context *ctx, const cog_octree *t, const dt_any *dt, int32_t *lab)
+static int64_t repair_vertex_pinches(cog_context *ctx, const cog_octree *t, const dt_any *dt, int32_t *lab,
+                                     const cog_labelgrid *ft)
 {
     enum { MAXSTAR = 512 };
     cog_index nslot = dt_nslot(dt);
@@ -639,7 +739,7 @@ static int64_t repair_vertex_pinches(cog_context *ctx, const cog_octree *t, cons
         }
         i = j;
     }
-    cog_index star[MAXSTAR];
+    cog_index star[MAXSTAR], group[MAXSTAR];
     int comp[MAXSTAR], queue[MAXSTAR], group_size[MAXSTAR];
     int32_t group_label[MAXSTAR];
     for (size_t qi = 0; qi < nq; qi++) {
@@ -723,6 +823,12 @@ static int64_t repair_vertex_pinches(cog_context *ctx, const cog_octree *t, cons
                 }
             }
         }
+        int nv = 0;
+        for (int k = 0; k < ns; k++)
+            if (comp[k] == victim)
+                group[nv++] = star[k];
+        if (!retag_keeps_pairs(dt, lab, group, nv, best, ft))
+            continue;
         for (int k = 0; k < ns; k++) {
             if (comp[k] != victim)
                 continue;
@@ -755,12 +861,13 @@ out:
 typedef struct fix_list {
     double *pts;
     cog_index *father;
-    size_t n, pcap, fcap;
+    int32_t *sides;    /* [2n] the regions on either side of each point */
+    size_t n, pcap, fcap, scap;
 } fix_list;
 
 /* The first boundary crossing from node a towards x, unless a vertex of the
- * cell v[K] is already there (within a hundredth of the finest lattice
- * unit: the boundary passes through that vertex). */
+ * cell v[K] is already there (within a hundredth of the shortest finest
+ * cell edge: the boundary passes through that vertex). */
 static cog_status add_fix(cog_context *ctx, cog_octree *t, fix_list *f, cog_index a, const double x[3],
                           int32_t xregion, const cog_index *v, int K)
 {
@@ -782,9 +889,7 @@ static cog_status add_fix(cog_context *ctx, cog_octree *t, fix_list *f, cog_inde
         return COG_OK;
     const cog_node *on[2] = {&na, &nb};
     cog_keep_planes(on, 2, ni.x);
-    double unit = t->lat.unit[0];
-    for (int d = 1; d < t->lat.dim; d++)
-        unit = fmin(unit, t->lat.unit[d]);
+    double unit = t->lat.fine;
     double len2 = 1e-4 * unit * unit / 0.0025;
     for (int i = 0; i < K; i++) {
         const double *y = t->node_xyz + 3 * (size_t)v[i];
@@ -796,9 +901,12 @@ static cog_status add_fix(cog_context *ctx, cog_octree *t, fix_list *f, cog_inde
     }
     cog_status st;
     if ((st = cog_grow(ctx, (void **)&f->pts, &f->pcap, 3 * (f->n + 1), sizeof *f->pts, "correction")) != COG_OK ||
-        (st = cog_grow(ctx, (void **)&f->father, &f->fcap, f->n + 1, sizeof *f->father, "correction")) != COG_OK)
+        (st = cog_grow(ctx, (void **)&f->father, &f->fcap, f->n + 1, sizeof *f->father, "correction")) != COG_OK ||
+        (st = cog_grow(ctx, (void **)&f->sides, &f->scap, 2 * (f->n + 1), sizeof *f->sides, "correction")) != COG_OK)
         return st;
     memcpy(f->pts + 3 * f->n, ni.x, sizeof ni.x);
+    f->sides[2 * f->n] = na.region;
+    f->sides[2 * f->n + 1] = ni.region;
     f->father[f->n++] = a;
     return COG_OK;
 }
@@ -838,9 +946,10 @@ static bool edge_suspect(const cog_octree *t, cog_index a, cog_index b)
     bool sa = t->node_flags[a] != 0, sb = t->node_flags[b] != 0;
     if ((sa && sb) || t->node_region[a] == t->node_region[b])
         return false;
-    /* A boundary point placed on a face of the unshifted end's region needs
-     * no check. */
-    return sa == sb || t->node_beyond[sa ? a : b] != t->node_region[sa ? b : a];
+    /* A node shifted onto a face of the unshifted end's region needs no
+     * check (inserted points are always checked). */
+    cog_index s = sa ? a : b;
+    return sa == sb || (t->node_flags[s] & COG_NODE_INSERTED) || t->node_beyond[s] != t->node_region[sa ? b : a];
 }
 
 static cog_index dt_vertex_cell(const dt_any *dt, cog_index v)
@@ -931,6 +1040,11 @@ static cog_status correct(cog_context *ctx, cog_octree *t, dt_any *dt, int64_t b
         for (size_t i = 0; i < f.n && st == COG_OK; i++) {
             cog_index v;
             st = cog_octree_add_point(ctx, t, f.pts + 3 * i, f.father[i], &v);
+            /* The region across the face it lies on, for the tagging. */
+            if (st == COG_OK && t->node_region[v] == f.sides[2 * i])
+                t->node_beyond[v] = f.sides[2 * i + 1];
+            else if (st == COG_OK && t->node_region[v] == f.sides[2 * i + 1])
+                t->node_beyond[v] = f.sides[2 * i];
         }
         if (st == COG_OK)
             st = dt_insert_nodes(ctx, dt, t, first, true);
@@ -943,6 +1057,7 @@ static cog_status correct(cog_context *ctx, cog_octree *t, dt_any *dt, int64_t b
     free(stamp);
     free(f.pts);
     free(f.father);
+    free(f.sides);
     return st;
 }
 
@@ -1236,7 +1351,7 @@ static int32_t conform_tag(void *user, cog_index c)
  * sign of a cell, everything is triangulated again in physical coordinates
  * and corrected, tagged and made conforming again. */
 static cog_status conform_stage(cog_context *ctx, cog_octree *t, dt_any *dt, int32_t **labels, size_t *cap,
-                                int64_t correction_budget, cog_mesh_stats *ms)
+                                int64_t correction_budget, const cog_labelgrid *ft, cog_mesh_stats *ms)
 {
     conform_user u = {t, dt};
     cog_conform_ops ops = {.user = &u, .insert = conform_insert, .tag = conform_tag};
@@ -1253,8 +1368,8 @@ static cog_status conform_stage(cog_context *ctx, cog_octree *t, dt_any *dt, int
             (st = tag(ctx, t, dt, labels, cap)) != COG_OK)
             return st;
         if (dt->dim == 3) {
-            ms->retagged += repair_pinches(ctx, t, dt, *labels);
-            ms->retagged += repair_vertex_pinches(ctx, t, dt, *labels);
+            ms->retagged += repair_pinches(ctx, t, dt, *labels, ft);
+            ms->retagged += repair_vertex_pinches(ctx, t, dt, *labels, ft);
         }
         st = cog_conform(ctx, t, dt->d2, dt->d3, labels, cap, (int64_t)t->nnode + 1000, &ops, &r);
         r.inserted += inserted;
@@ -1293,7 +1408,9 @@ cog_status cog_mesh_generate(cog_context *ctx, const cog_geometry *g, const cog_
     double hb[3], size;
     cog_mesh_sizes(g, opt, hb, &size);
     cog_lattice lat;
-    if ((st = cog_lattice_init(ctx, &lat, g, hb, size)) != COG_OK)
+    double res[3];
+    cog_mesh_resolution(g, opt, res);
+    if ((st = cog_lattice_init(ctx, &lat, g, hb, size, res)) != COG_OK)
         goto done;
     if ((st = cog_octree_init(ctx, &t, &lat, g)) != COG_OK)
         goto done;
@@ -1372,14 +1489,14 @@ cog_status cog_mesh_generate(cog_context *ctx, const cog_geometry *g, const cog_
     if ((st = tag(ctx, &t, &dt, &labels, &labels_cap)) != COG_OK)
         goto done;
     if (g->dim == 3)
-        ms->retagged = repair_pinches(ctx, &t, &dt, labels);
+        ms->retagged = repair_pinches(ctx, &t, &dt, labels, opt->face_table);
     if (g->dim == 3)
-        ms->retagged += repair_vertex_pinches(ctx, &t, &dt, labels);
+        ms->retagged += repair_vertex_pinches(ctx, &t, &dt, labels, opt->face_table);
     ms->seconds_tag = now() - t1;
     t1 = now();
     if (opt->delaunay) {
         stage(opt, "conform", 0);
-        if ((st = conform_stage(ctx, &t, &dt, &labels, &labels_cap, budget, ms)) != COG_OK)
+        if ((st = conform_stage(ctx, &t, &dt, &labels, &labels_cap, budget, opt->face_table, ms)) != COG_OK)
             goto done;
         stage(opt, "conform", 1);
         ms->seconds_conform = now() - t1;

@@ -4,19 +4,26 @@
  * their regions and shifts (shift.c), and the pipeline that turns them into
  * a Delaunay mesh (mesher.c). Not part of the public interface.
  *
- * The lattice: one unit u in every axis (the smallest interface size), so
- * that lattice points are integers in units of u and the Delaunay kernel,
- * which sees the points scaled by 1/u (a similarity: the same
- * triangulation), decides the massively cospherical octree configurations
- * on its exact integer path. Lattice point i along axis d sits at
- * lo_d + i u, except i = n_d, the last one, which is hi_d: the box is not a
- * whole number of units long, and the last interval is shorter. Root cells
- * are 2^K_d units long (m_d of them cover the box; those reaching past hi_d
- * are clamped to it), and a cell is split in one axis at a time into two
- * halves (edges, not cells, are refined: a cell can be fine in z and coarse
- * in x) down to 2^f_d units, at most the interface size of that axis. A
- * half that lies beyond hi_d is absent. Nodes are lattice points,
- * deduplicated exactly through a hash of their (clamped) coordinates.
+ * The lattice: one unit u in every axis, so that lattice points are
+ * integers in units of u and the Delaunay kernel, which sees the points
+ * scaled by 1/u (a similarity: the same triangulation), decides the
+ * massively cospherical octree configurations on its exact integer path.
+ * The unit comes from the geometry's resolution alone (a quarter of the
+ * smallest voxel spacing), not from the sizes asked for: the finest cells
+ * of axis d are b_d units long, the largest whole number of units within
+ * the interface size of that axis, so each axis gets its own interface
+ * size to within a quarter voxel, and a coarser size never makes any axis
+ * finer (with a unit taken from the sizes, rounding them to powers of two
+ * of it did: a larger interface size in x could halve the cells in z).
+ * Lattice point i along axis d sits at lo_d + i u, except i = n_d, the
+ * last one, which is hi_d: the box is not a whole number of units long,
+ * and the last interval is shorter. Cells of axis d are b_d 2^e units long
+ * (e >= 0, the exponent of the cell); root cells have e = K_d (m_d of them
+ * cover the box; those reaching past hi_d are clamped to it), and a cell
+ * is split in one axis at a time into two halves (edges, not cells, are
+ * refined: a cell can be fine in z and coarse in x) down to e = 0. A half
+ * that lies beyond hi_d is absent. Nodes are lattice points, deduplicated
+ * exactly through a hash of their (clamped) coordinates.
  */
 #ifndef COG_MESHER_PRIVATE_H
 #define COG_MESHER_PRIVATE_H
@@ -36,11 +43,18 @@ typedef struct cog_lattice {
     int dim;
     double lo[3], hi[3];
     double unit[3];           /* physical length of one lattice unit (u, all axes) */
+    double frame[3];          /* the Delaunay stage's unit: u times the largest power of
+                                 two that divides every base (lattice points stay
+                                 integers, in as few units as that allows) */
+    double weight[3];         /* the resolution per axis: a cell splits first where it
+                                 is longest in these units */
+    double fine;              /* the shortest finest cell edge, u min_d base[d]: the
+                                 length scale of "a hair away" at boundaries */
     int32_t m[3];             /* root cells per axis */
-    int32_t K[3];             /* root cells are 2^K units long */
-    int32_t f[3];             /* the finest cells are 2^f units long */
+    int32_t K[3];             /* root cells have exponent K */
+    int32_t base[3];          /* the finest cells are base units long; a cell of
+                                 exponent e is base 2^e */
     int32_t n[3];             /* index of the last lattice point, at hi */
-    double hb[3];             /* interface size per axis */
 } cog_lattice;
 
 /* A growable open-addressing map from 64-bit keys to indices. */
@@ -125,6 +139,12 @@ static inline uint64_t cog_lattice_key(int32_t i, int32_t j, int32_t k)
     return ((uint64_t)(uint32_t)i << 42) | ((uint64_t)(uint32_t)j << 21) | (uint64_t)(uint32_t)k;
 }
 
+/* Length in lattice units of a cell edge of exponent e along axis d. */
+static inline int32_t cog_lattice_len(const cog_lattice *lat, int d, int e)
+{
+    return lat->base[d] << e;
+}
+
 /* Clamps lattice coordinates to the box. */
 static inline void cog_lattice_clamp(const cog_lattice *lat, int32_t ijk[3])
 {
@@ -139,10 +159,12 @@ static inline void cog_lattice_point(const cog_lattice *lat, const int32_t ijk[3
         x[d] = d >= lat->dim ? 0.0 : ijk[d] >= lat->n[d] ? lat->hi[d] : lat->lo[d] + lat->unit[d] * ijk[d];
 }
 
-/* Sets up the lattice for the geometry's box: interface sizes hb[] per axis
- * and the maximal edge length. */
+/* Sets up the lattice for the geometry's box: interface sizes hb[] per axis,
+ * the maximal edge length, and the geometry's resolution per axis (the
+ * voxel spacing: the unit comes from the smallest, at most min hb; and a
+ * cell is split first along its longest edge in units of it). */
 cog_status cog_lattice_init(cog_context *ctx, cog_lattice *lat, const cog_geometry *geo,
-                            const double hb[3], double size);
+                            const double hb[3], double size, const double res[3]);
 
 cog_status cog_octree_init(cog_context *ctx, cog_octree *t, const cog_lattice *lat,
                            const cog_geometry *geo);
@@ -177,5 +199,9 @@ cog_status cog_shift(cog_context *ctx, cog_octree *t, cog_shift_stats *st);
 /* The per-axis interface sizes hb (equal with the isotropic switch) and the
  * maximal edge length the options give for geometry g (mesher.c). */
 void cog_mesh_sizes(const cog_geometry *g, const cog_mesh_options *o, double hb[3], double *size);
+/* The geometry's resolution per axis for the lattice (mesher.c): the voxel
+ * spacing of boundary_axis, whatever the sizes asked for; returns the
+ * smallest. */
+double cog_mesh_resolution(const cog_geometry *g, const cog_mesh_options *o, double res[3]);
 
 #endif

@@ -112,8 +112,17 @@ void cog_keymap_free(cog_keymap *m)
 
 /* ---- lattice and nodes --------------------------------------------------- */
 
+/* Lattice units per voxel of the finest resolution: interface sizes are
+ * met to within a quarter of a voxel in every axis. Four keeps the voxel
+ * lattice of the default sizes (the unit times four is the smallest
+ * spacing, and a slice spacing 2.15 times the pixels gets cells 8 units,
+ * twice the pixels, long as before); more would let sizes follow the
+ * request more closely at the price of longer integer differences in the
+ * Delaunay predicates (whose fastest path ends at 512 units). */
+#define UNITS_PER_VOXEL 4
+
 cog_status cog_lattice_init(cog_context *ctx, cog_lattice *lat, const cog_geometry *geo,
-                            const double hb[3], double size)
+                            const double hb[3], double size, const double res[3])
 {
     static const char axis[3] = {'x', 'y', 'z'};
     memset(lat, 0, sizeof *lat);
@@ -122,11 +131,37 @@ cog_status cog_lattice_init(cog_context *ctx, cog_lattice *lat, const cog_geomet
         lat->lo[d] = geo->lo[d];
         lat->hi[d] = geo->hi[d];
     }
-    double u = INFINITY;
+    double hmin = INFINITY;
     for (int d = 0; d < lat->dim; d++) {
         if (!(hb[d] > 0) || !(size > 0) || !isfinite(hb[d]) || !isfinite(size))
             return cog_fail(ctx, COG_ERR_ARG, "mesher: expected positive sizes, found %g and %g", hb[d], size);
-        u = fmin(u, hb[d]);
+        hmin = fmin(hmin, hb[d]);
+    }
+    for (int d = 0; d < lat->dim; d++) {
+        double len = geo->hi[d] - geo->lo[d];
+        if (!(len > 0) || !isfinite(len))
+            return cog_fail(ctx, COG_ERR_ARG,
+                            "mesher: expected a domain of positive extent along %c, found %g to %g "
+                            "(an image needs at least two voxels along each axis)",
+                            axis[d], geo->lo[d], geo->hi[d]);
+    }
+    /* The unit from the resolution, not from the sizes: then the finest
+     * cells of every axis, whole numbers of units, grow with the sizes
+     * asked for and never shrink. Where the box would need more units than
+     * the lattice keys hold, the unit doubles (up to the smallest interface
+     * size: a larger --boundary-size then helps). */
+    double r = hmin;
+    for (int d = 0; d < lat->dim; d++)
+        if (res[d] > 0 && isfinite(res[d]))
+            r = fmin(r, res[d]);
+    double u = r / UNITS_PER_VOXEL;
+    for (;;) {
+        double most = 0;
+        for (int d = 0; d < lat->dim; d++)
+            most = fmax(most, (geo->hi[d] - geo->lo[d]) / u);
+        if (most < (double)(1 << 20) || 2 * u > hmin * (1 + 1e-9))
+            break;
+        u *= 2;
     }
     /* The unit is shrunk (slightly: less than one part in the number of
      * units) so that as many axes as possible span a whole number of units.
@@ -138,8 +173,6 @@ cog_status cog_lattice_init(cog_context *ctx, cog_lattice *lat, const cog_geomet
     int best_whole = -1;
     for (int a = 0; a < lat->dim; a++) {
         double len = geo->hi[a] - geo->lo[a];
-        if (!(len > 0) || !isfinite(len))
-            continue;
         double ua = len / ceil(len / u - 1e-9);
         int whole = 0;
         for (int d = 0; d < lat->dim; d++) {
@@ -152,35 +185,46 @@ cog_status cog_lattice_init(cog_context *ctx, cog_lattice *lat, const cog_geomet
         }
     }
     u = best_u;
+    lat->fine = INFINITY;
     for (int d = 0; d < lat->dim; d++) {
         double len = geo->hi[d] - geo->lo[d];
-        if (!(len > 0) || !isfinite(len))
-            return cog_fail(ctx, COG_ERR_ARG,
-                            "mesher: expected a domain of positive extent along %c, found %g to %g "
-                            "(an image needs at least two voxels along each axis)",
-                            axis[d], geo->lo[d], geo->hi[d]);
         double units = ceil(len / u - 1e-9);
-        int32_t f = 0, K = 0;
-        while (ldexp(u, f + 1) <= hb[d] * (1 + 1e-9))
-            f++;
-        K = f;
-        while (ldexp(u, K) < size * (1 - 1e-9) && ldexp(1.0, K) < units)
+        double b = fmin(floor(hb[d] / u * (1 + 1e-9)), units);
+        if (b < 1)
+            b = 1;
+        int32_t K = 0;
+        while (ldexp(b * u, K) < size * (1 - 1e-9) && ldexp(b, K) < units)
             K++;
-        double mm = ceil(units / ldexp(1.0, K));
-        if (units >= (double)(1 << 21) || mm * ldexp(1.0, K) >= (double)(1 << 21))
+        double mm = ceil(units / ldexp(b, K));
+        if (units >= (double)(1 << 21) || mm * ldexp(b, K) >= (double)(1 << 21))
             return cog_fail(ctx, COG_ERR_LIMIT,
                             "mesher: an interface size of %g needs %.0f lattice units along %c; expected at "
                             "most 2097151 (raise --boundary-size)",
-                            u, units, axis[d]);
+                            hmin, fmax(units, mm * ldexp(b, K)), axis[d]);
         lat->m[d] = (int32_t)mm;
         lat->K[d] = K;
-        lat->f[d] = f;
+        lat->base[d] = (int32_t)b;
+        lat->weight[d] = res[d] > 0 && isfinite(res[d]) ? res[d] : hb[d];
         lat->n[d] = (int32_t)units;
         lat->unit[d] = u;
-        lat->hb[d] = hb[d];
+        lat->fine = fmin(lat->fine, b * u);
     }
-    for (int d = lat->dim; d < 3; d++)
+    for (int d = lat->dim; d < 3; d++) {
         lat->m[d] = 1;
+        lat->base[d] = 1;
+    }
+    /* The Delaunay frame: with the default sizes every base is a multiple
+     * of UNITS_PER_VOXEL, and the frame's unit is the voxel's. */
+    int32_t p = 1;
+    bool more = true;
+    while (more) {
+        for (int d = 0; d < lat->dim; d++)
+            more &= lat->base[d] % (2 * p) == 0;
+        if (more)
+            p *= 2;
+    }
+    for (int d = 0; d < 3; d++)
+        lat->frame[d] = u * p;
     return COG_OK;
 }
 
@@ -248,7 +292,7 @@ cog_status cog_octree_init(cog_context *ctx, cog_octree *t, const cog_lattice *l
                 cog_index c = t->ncell++;
                 int32_t ijk[3] = {i, j, k};
                 for (int d = 0; d < 3; d++) {
-                    t->cell_lo[3 * c + d] = d < lat->dim ? ijk[d] << lat->K[d] : 0;
+                    t->cell_lo[3 * c + d] = d < lat->dim ? ijk[d] * cog_lattice_len(lat, d, lat->K[d]) : 0;
                     t->cell_ex[3 * c + d] = (int8_t)(d < lat->dim ? lat->K[d] : 0);
                 }
                 t->cell_child[c] = COG_NONE;
@@ -353,7 +397,7 @@ cog_status cog_octree_add_point(cog_context *ctx, cog_octree *t, const double x[
 static bool overlaps(const cog_octree *t, cog_index c, const int32_t lo[3], const int32_t hi[3])
 {
     for (int d = 0; d < t->lat.dim; d++) {
-        int32_t a = t->cell_lo[3 * (size_t)c + d], b = a + (1 << t->cell_ex[3 * (size_t)c + d]);
+        int32_t a = t->cell_lo[3 * (size_t)c + d], b = a + cog_lattice_len(&t->lat, d, t->cell_ex[3 * (size_t)c + d]);
         if (b <= lo[d] || a >= hi[d])
             return false;
     }
@@ -394,8 +438,9 @@ cog_status cog_octree_leaves_in_box(cog_context *ctx, const cog_octree *t, const
         int32_t a = lo[d] < 0 ? 0 : lo[d], b = hi[d] > L->n[d] ? L->n[d] : hi[d];
         if (a >= b)
             return COG_OK;
-        r0[d] = a >> L->K[d];
-        r1[d] = (b - 1) >> L->K[d];
+        int32_t root = cog_lattice_len(L, d, L->K[d]);
+        r0[d] = a / root;
+        r1[d] = (b - 1) / root;
     }
     for (int32_t k = r0[2]; k <= r1[2]; k++)
         for (int32_t j = r0[1]; j <= r1[1]; j++)
@@ -449,7 +494,7 @@ static cog_status split(cog_context *ctx, refine_state *s, cog_index c, int axis
     }
     int8_t ex = (int8_t)(t->cell_ex[3 * (size_t)c + axis] - 1);
     t->cell_ex[3 * (size_t)a + axis] = t->cell_ex[3 * (size_t)b + axis] = ex;
-    t->cell_lo[3 * (size_t)b + axis] += 1 << ex;
+    t->cell_lo[3 * (size_t)b + axis] += cog_lattice_len(&t->lat, axis, ex);
     t->cell_child[a] = t->cell_child[b] = COG_NONE;
     t->cell_child[c] = a;
     if ((st = push(ctx, s, a)) != COG_OK)
@@ -468,7 +513,7 @@ static void corner_ijk(const cog_octree *t, cog_index c, int q, int32_t ijk[3])
     for (int d = 0; d < 3; d++) {
         ijk[d] = t->cell_lo[3 * (size_t)c + d];
         if (d < t->lat.dim && ((q >> d) & 1))
-            ijk[d] += 1 << t->cell_ex[3 * (size_t)c + d];
+            ijk[d] += cog_lattice_len(&t->lat, d, t->cell_ex[3 * (size_t)c + d]);
     }
     cog_lattice_clamp(&t->lat, ijk);
 }
@@ -563,7 +608,7 @@ static cog_status decide(cog_context *ctx, refine_state *s, cog_index c, int *ax
     /* Axes that may still be split. */
     bool can[3] = {false, false, false};
     for (int d = 0; d < dim; d++)
-        can[d] = ex[d] > L->f[d];
+        can[d] = ex[d] > 0;
 
     bool differ = false;
     for (int q = 1; q < ncorner; q++)
@@ -652,9 +697,21 @@ static cog_status decide(cog_context *ctx, refine_state *s, cog_index c, int *ax
                 missing = !at_corner;
             }
         }
+        /* An interface cell splits its physically longest edge among the
+         * candidates; one split for the guard alone, its longest edge in
+         * units of the resolution (a layer missed between the corners is
+         * most likely thin along the coarsest axis of the voxels, not
+         * along the longest edge). Measured on the abdomen (220 x 175 x 83
+         * voxels of 1.24 x 1.24 x 2.66 mm): 9 % fewer tetrahedra than
+         * with the resolution units for both, volumes as accurate; and
+         * sizes then behave (a larger --size never gives more nodes). */
+        bool crossing = false;
+        for (int d = 0; d < dim; d++)
+            crossing |= cand[d];
         for (int d = 0; d < dim; d++) {
             bool ok = cand[d] || (missing && can[d]);
-            if (ok && (best < 0 || e[d] / L->hb[d] > e[best] / L->hb[best]))
+            double wd = crossing ? 1 : L->weight[d], wb = best < 0 || crossing ? 1 : L->weight[best];
+            if (ok && (best < 0 || e[d] / wd > e[best] / wb))
                 best = d;
         }
         if (best >= 0) {
@@ -664,14 +721,26 @@ static cog_status decide(cog_context *ctx, refine_state *s, cog_index c, int *ax
     }
 
     if (p->max_aspect > 0) {
+        /* A cell cut off by the far face of the box counts as at least half
+         * its whole length there: the sliver of box left beyond the last
+         * full cells (its length is what the box's extent leaves over, not
+         * a size) is thin whatever the other axes do, and splitting them
+         * down to three times its length would refine the whole face, by an
+         * amount that jumps with the sizes. */
+        double a[3] = {0, 0, 0};
+        for (int d = 0; d < dim; d++) {
+            int32_t len = cog_lattice_len(L, d, ex[d]);
+            bool cut = t->cell_lo[3 * (size_t)c + d] + len > L->n[d];
+            a[d] = cut ? fmax(e[d], 0.5 * L->unit[d] * len) : e[d];
+        }
         int lo = 0, hi = 0;
         for (int d = 1; d < dim; d++) {
-            if (e[d] < e[lo])
+            if (a[d] < a[lo])
                 lo = d;
-            if (e[d] > e[hi])
+            if (a[d] > a[hi])
                 hi = d;
         }
-        if (can[hi] && e[hi] > p->max_aspect * e[lo] * (1 + 1e-9))
+        if (can[hi] && a[hi] > p->max_aspect * a[lo] * (1 + 1e-9))
             *axis_out = hi;
     }
     return COG_OK;
@@ -690,9 +759,9 @@ static cog_status balance(cog_context *ctx, refine_state *s, cog_index c)
                 int32_t lo[3], hi[3];
                 for (int d = 0; d < 3; d++) {
                     lo[d] = t->cell_lo[3 * (size_t)c + d];
-                    hi[d] = lo[d] + (d < L->dim ? 1 << t->cell_ex[3 * (size_t)c + d] : 1);
+                    hi[d] = lo[d] + (d < L->dim ? cog_lattice_len(L, d, t->cell_ex[3 * (size_t)c + d]) : 1);
                 }
-                int32_t reach = (s->p->grading << (t->cell_ex[3 * (size_t)c + a] + 1)) + 1;
+                int32_t reach = 2 * s->p->grading * cog_lattice_len(L, a, t->cell_ex[3 * (size_t)c + a]) + 1;
                 if (side == 0) {
                     if (lo[a] == 0)
                         break;

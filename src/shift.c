@@ -143,17 +143,17 @@ static cog_status shift_edge(cog_context *ctx, shift_state *s, cog_index a, cog_
     return st;
 }
 
-/* Splits the edge from ijk a along axis d of length 2^e (clamped to the
+/* Splits the edge from ijk a along axis d of exponent e (clamped to the
  * box) at hanging nodes. */
 static cog_status walk_edge(cog_context *ctx, shift_state *s, const int32_t a[3], int d, int e)
 {
     cog_octree *t = s->t;
     int32_t b[3] = {a[0], a[1], a[2]};
-    b[d] += 1 << e;
+    b[d] += cog_lattice_len(&t->lat, d, e);
     cog_lattice_clamp(&t->lat, b);
     if (e > 0) {
         int32_t m[3] = {a[0], a[1], a[2]};
-        m[d] += 1 << (e - 1);
+        m[d] += cog_lattice_len(&t->lat, d, e - 1);
         if (m[d] >= t->lat.n[d])
             return walk_edge(ctx, s, a, d, e - 1);
         if (cog_keymap_get(&t->node_of, cog_lattice_key(m[0], m[1], m[2])) != COG_NONE) {
@@ -296,8 +296,8 @@ static cog_status shift_cell_vertex(cog_context *ctx, shift_state *s, const cog_
     return COG_OK;
 }
 
-/* A node closer to a boundary than a small fraction of the finest lattice
- * unit, yet on no crossing edge (the boundary passes by it tangentially),
+/* A node closer to a boundary than a small fraction of the finest cell
+ * edge, yet on no crossing edge (the boundary passes by it tangentially),
  * is snapped onto it: left where it is, it would later ask for a boundary
  * point next to itself, a sliver in the making. */
 static void snap_close_nodes(shift_state *s)
@@ -315,7 +315,7 @@ static void snap_close_nodes(shift_state *s)
             for (int side = -1; side <= 1 && !moved; side += 2) {
                 cog_node np, ni;
                 double y[3] = {nv.x[0], nv.x[1], nv.x[2]};
-                y[d] += side * 0.05 * L->unit[d];
+                y[d] += side * 0.05 * L->fine;
                 if (y[d] < L->lo[d] || y[d] > L->hi[d])
                     continue;
                 cog_node_init(&np, y[0], y[1], y[2]);
@@ -340,7 +340,7 @@ static void snap_close_nodes(shift_state *s)
 /* Boundary points of different origin (a face shift, a triple point, an
  * insertion) can land a hair apart on the same spot: two mesh vertices
  * there make cells of no angle. Points closer than a hundredth of the
- * finest lattice unit are made one: the later moves exactly onto the
+ * shortest finest cell edge are made one: the later moves exactly onto the
  * earlier (the Delaunay stage then drops it as a duplicate), triple and
  * inserted points (no single face beyond) taking precedence over face
  * points. Neighbours are found among the points sorted by grid cell. */
@@ -372,10 +372,7 @@ static cog_status merge_close_points(cog_context *ctx, shift_state *s)
 {
     cog_octree *t = s->t;
     const cog_lattice *L = &t->lat;
-    double eps = L->unit[0];
-    for (int d = 1; d < L->dim; d++)
-        eps = fmin(eps, L->unit[d]);
-    eps *= 0.01;
+    double eps = 0.01 * L->fine;
     /* Grid cells of 4 eps: a point's eps-ball meets one or two per axis. */
     double h = 4 * eps;
     size_t n = 0;
@@ -464,7 +461,7 @@ cog_status cog_shift(cog_context *ctx, cog_octree *t, cog_shift_stats *stats)
         for (int q = 0; q < ncorner && st == COG_OK; q++) {
             int32_t a[3];
             for (int d = 0; d < 3; d++)
-                a[d] = lo[d] + (d < dim && ((q >> d) & 1) ? 1 << ex[d] : 0);
+                a[d] = lo[d] + (d < dim && ((q >> d) & 1) ? cog_lattice_len(L, d, ex[d]) : 0);
             cog_lattice_clamp(L, a);
             for (int d = 0; d < dim && st == COG_OK; d++)
                 if (!((q >> d) & 1))
@@ -486,7 +483,7 @@ cog_status cog_shift(cog_context *ctx, cog_octree *t, cog_shift_stats *stats)
             if (dim == 3 && (f & 1)) {
                 /* The upper face of each axis belongs to the neighbour's lower
                  * face unless it is on the box boundary. */
-                base[normal] += 1 << ex[normal];
+                base[normal] += cog_lattice_len(L, normal, ex[normal]);
                 if (base[normal] < L->n[normal])
                     continue;
             }
@@ -494,9 +491,9 @@ cog_status cog_shift(cog_context *ctx, cog_octree *t, cog_shift_stats *stats)
             for (int k = 0; k < 4; k++) {
                 memcpy(p[k], base, sizeof base);
                 if (k == 1 || k == 2)
-                    p[k][u] += 1 << ex[u];
+                    p[k][u] += cog_lattice_len(L, u, ex[u]);
                 if (k == 2 || k == 3)
-                    p[k][v] += 1 << ex[v];
+                    p[k][v] += cog_lattice_len(L, v, ex[v]);
                 cog_lattice_clamp(L, p[k]);
             }
             cog_index cn[4];
@@ -505,7 +502,7 @@ cog_status cog_shift(cog_context *ctx, cog_octree *t, cog_shift_stats *stats)
                 ok = (cn[k] = node_at(t, p[k])) != COG_NONE;
             if (!ok)
                 continue;
-            double len = fmin(ldexp(L->unit[u], ex[u]), ldexp(L->unit[v], ex[v]));
+            double len = fmin(L->unit[u] * cog_lattice_len(L, u, ex[u]), L->unit[v] * cog_lattice_len(L, v, ex[v]));
             st = shift_rectangle(ctx, &s, cn, len);
         }
     }
@@ -519,15 +516,15 @@ cog_status cog_shift(cog_context *ctx, cog_octree *t, cog_shift_stats *stats)
         for (int q = 0; q < 8 && ok; q++) {
             int32_t a[3];
             for (int d = 0; d < 3; d++)
-                a[d] = t->cell_lo[3 * (size_t)c + d] + (((q >> d) & 1) ? 1 << t->cell_ex[3 * (size_t)c + d] : 0);
+                a[d] = t->cell_lo[3 * (size_t)c + d] + (((q >> d) & 1) ? cog_lattice_len(L, d, t->cell_ex[3 * (size_t)c + d]) : 0);
             cog_lattice_clamp(L, a);
             ok = (cn[q] = node_at(t, a)) != COG_NONE;
         }
         if (!ok)
             continue;
-        double len = ldexp(L->unit[0], t->cell_ex[3 * (size_t)c]);
+        double len = L->unit[0] * cog_lattice_len(L, 0, t->cell_ex[3 * (size_t)c]);
         for (int d = 1; d < 3; d++)
-            len = fmin(len, ldexp(L->unit[d], t->cell_ex[3 * (size_t)c + d]));
+            len = fmin(len, L->unit[d] * cog_lattice_len(L, d, t->cell_ex[3 * (size_t)c + d]));
         st = shift_cell_vertex(ctx, &s, cn, len);
     }
     if (st == COG_OK)
