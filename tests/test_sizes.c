@@ -1,0 +1,154 @@
+/*
+ * test_sizes.c: sizes behave. With every other option fixed, a coarser
+ * request never gives a finer mesh: the node count does not grow when the
+ * interface size (boundary_size) or the maximal edge length (size) grows. Three data-synth shapes at
+ * anisotropic spacing (slices thicker than the pixels: the abdomen at a
+ * small size, the phantom, the shells), each option swept over five values
+ * that cross the spacings (interface sizes between the pixel and the slice
+ * spacing are where rounding sizes to the lattice once made z finer when x
+ * got coarser).
+ *
+ * The counts are the mesher's own, not the optimiser's: the raw pipeline
+ * (optimize = 0) with the octree's aspect bound of the optimised default
+ * (COG_OPTIMIZE_MAX_ASPECT, the octree a default run optimises). Asserted:
+ * the pipeline's nodes (stats.nodes: the octree's lattice nodes, background
+ * included, and the boundary points of the shift and the correction) never
+ * grow along a sweep, and are fewer at its end than at its start (the
+ * option acts at all). The mesh's vertices (m->nvertex: the nodes of cells
+ * of meshed labels) are printed, not asserted step by step: a coarser
+ * octree is not always a coarsening of the finer
+ * one (a cell may be split along another axis first), and a few more
+ * boundary points where its edges are longer can outnumber the interior
+ * nodes saved (size 4 to 6 on the abdomen: 0.4 % more vertices, 13 % fewer
+ * nodes).
+ */
+#include <stdarg.h>
+#include <stddef.h>
+#include <setjmp.h>
+#include <cmocka.h>
+
+#include "cogmesh.h"
+#include "synth.h"
+#include "testlib_geometry.h"
+
+#include <stdio.h>
+#include <string.h>
+
+enum { NVALUE = 5 };
+
+typedef enum swept { BOUNDARY, SIZE } swept;
+
+typedef struct volume {
+    const char *shape;
+    int n[3];
+    double spacing[3];
+} volume;
+
+static const volume volumes[] = {
+    {"abdomen", {110, 88, 42}, {0.62, 0.62, 1.33}},
+    {"phantom", {56, 56, 26}, {0.6, 0.6, 1.3}},
+    {"shells", {48, 48, 22}, {0.6, 0.6, 1.3}},
+};
+
+/* The swept values in units of the spacing: the smallest for the
+ * interface size (0 = the default), the largest for the maximal edge
+ * length. */
+static const double factors[2][NVALUE] = {
+    {0, 1.2, 1.6, 2.2, 3.0},   /* boundary_size: the default (the spacing), then coarser */
+    {3, 4.5, 6, 9, 13},        /* size */
+};
+
+static const char *names[2] = {"boundary_size", "size"};
+
+static void mesh_once(const cog_geometry *geo, const cog_labelgrid *grid, swept what, double value,
+                      int64_t *vertices, int64_t *nodes)
+{
+    cog_context ctx;
+    cog_context_init(&ctx);
+    cog_mesh_options o;
+    cog_mesh_options_init(&o);
+    for (int d = 0; d < 3; d++)
+        o.boundary_axis[d] = grid->spacing[d];
+    o.face_table = grid;
+    o.optimize = 0;
+    o.quality = 0;
+    o.max_aspect = COG_OPTIMIZE_MAX_ASPECT;
+    if (what == BOUNDARY)
+        o.boundary_size = value;
+    else
+        o.size = value;
+    cog_mesh *m = NULL;
+    cog_status st = cog_mesh_generate(&ctx, geo, &o, &m);
+    if (st != COG_OK)
+        fail_msg("%s = %g: %s: %s", names[what], value, cog_status_string(st), ctx.message);
+    *vertices = m->nvertex;
+    *nodes = m->stats.nodes;
+    cog_mesh_free(m);
+}
+
+/* Meshes volume v at the five values of option `what`; returns the number
+ * of steps at which the nodes grew (each reported) plus 1 if the sweep
+ * left them where they were. */
+static int sweep(const volume *v, swept what)
+{
+    cog_labelgrid *grid = NULL;
+    cog_geometry *geo = NULL;
+    tg_synth(v->shape, v->n[0], v->n[1], v->n[2], v->spacing, NULL, NULL, &grid, &geo);
+    double lo = v->spacing[0], hi = v->spacing[0];
+    for (int d = 1; d < 3; d++) {
+        lo = v->spacing[d] < lo ? v->spacing[d] : lo;
+        hi = v->spacing[d] > hi ? v->spacing[d] : hi;
+    }
+    int64_t vert[NVALUE], node[NVALUE];
+    double value[NVALUE];
+    char line[512];
+    int len = snprintf(line, sizeof line, "%s %s:", v->shape, names[what]);
+    for (int i = 0; i < NVALUE; i++) {
+        double f = factors[what][i];
+        value[i] = f <= 0 ? f : f * (what == SIZE ? hi : lo);
+        mesh_once(geo, grid, what, value[i], &vert[i], &node[i]);
+        if (len < (int)sizeof line)
+            len += snprintf(line + len, sizeof line - (size_t)len, " %g -> %lld (%lld)", value[i],
+                            (long long)vert[i], (long long)node[i]);
+    }
+    print_message("%s\n", line);
+    int bad = 0;
+    for (int i = 1; i < NVALUE; i++) {
+        if (node[i] > node[i - 1] && ++bad)
+            print_error("%s: %s %g gives %lld nodes, more than %lld at %g\n", v->shape, names[what], value[i],
+                        (long long)node[i], (long long)node[i - 1], value[i - 1]);
+    }
+    if (!(node[NVALUE - 1] < node[0]) && ++bad)
+        print_error("%s: %s from %g to %g leaves the pipeline at %lld nodes\n", v->shape, names[what], value[0],
+                    value[NVALUE - 1], (long long)node[0]);
+    cog_geometry_free(geo);
+    cog_labelgrid_free(grid);
+    return bad;
+}
+
+static void test_boundary_size(void **state)
+{
+    (void)state;
+    int bad = 0;
+    for (size_t i = 0; i < sizeof volumes / sizeof volumes[0]; i++)
+        bad += sweep(&volumes[i], BOUNDARY);
+    assert_int_equal(bad, 0);
+}
+
+static void test_size(void **state)
+{
+    (void)state;
+    int bad = 0;
+    for (size_t i = 0; i < sizeof volumes / sizeof volumes[0]; i++)
+        bad += sweep(&volumes[i], SIZE);
+    assert_int_equal(bad, 0);
+}
+
+int main(void)
+{
+    const struct CMUnitTest tests[] = {
+        cmocka_unit_test(test_boundary_size),
+        cmocka_unit_test(test_size),
+    };
+    return cmocka_run_group_tests(tests, NULL, NULL);
+}
