@@ -424,6 +424,18 @@ cog_status cog_boolean_geometry_create(cog_context *ctx, cog_boolean_op op, cog_
  * 13 % of the isotropic run's). */
 #define COG_OPTIMIZE_MAX_ASPECT 3.0
 
+/* The approximation distance the command line takes unless told otherwise
+ * (3D images, no --delaunay), in units of the smallest voxel spacing: half
+ * a voxel. Below it the classification boundary's own steps between voxels
+ * keep nearly every interface fine; above it small round parts lose
+ * volume. On data-synth's abdomen (220 x 175 x 83 voxels of 1.24 x 1.24 x
+ * 2.66 mm, optimised) 605k tetrahedra against 781k without a distance, the
+ * label volumes as accurate (README.md has the table). Not the library's
+ * default (distance 0 is none): on some small shapes the optimiser is left
+ * with a few more cells under 15 degrees (touching balls 44 x 44 x 20: 7
+ * against 3), where tests/test_optimize3.c wants none. */
+#define COG_DISTANCE_AUTO 0.5
+
 /* The label beyond a facet on the boundary of the domain box. */
 #define COG_LABEL_OUTSIDE INT32_MIN
 
@@ -434,6 +446,14 @@ typedef struct cog_mesh_options {
                                    are refined along axis d to max(boundary_size,
                                    boundary_axis[d]); with isotropic to the smallest of these
                                    over the axes. All 0 = 1/64 of the largest box extent */
+    double distance;            /* approximation distance (physical): an interface cell is
+                                   split (down to the interface size at most) only where the
+                                   mesh's boundary through the crossings on its edges would
+                                   lie farther than this from the boundary, so flat and gently
+                                   curved interfaces stay coarse while curved and thin parts
+                                   get fine (the topology guard keeps every component and
+                                   voxel-thick layer regardless); 0 = none: every interface
+                                   down to its interface size. Not with delaunay (COG_ERR_ARG) */
     int32_t nlabel_size;        /* per-label maximal edge lengths: */
     const int32_t *label_size_label; /* [nlabel_size] label values (caller's) */
     const double *label_size;   /* [nlabel_size] lengths (caller's) */
@@ -486,6 +506,7 @@ typedef struct cog_mesh_stats {
                                    volume with the other sign */
     int64_t retagged;           /* sliver cells retagged so that interfaces are manifold */
     int64_t region_calls, face_calls;
+    double distance;            /* the approximation distance the refinement used (0: none) */
     double seconds_refine, seconds_shift, seconds_delaunay, seconds_correct, seconds_tag,
         seconds_extract, seconds_quality, seconds_total;
     int64_t non_delaunay;       /* interior facets (between two cells) whose opposite vertex is

@@ -1392,6 +1392,18 @@ cog_status cog_mesh_generate(cog_context *ctx, const cog_geometry *g, const cog_
     }
     if (!g || (g->dim != 2 && g->dim != 3))
         return cog_fail(ctx, COG_ERR_ARG, "mesher: expected a 2D or 3D geometry");
+    /* Boundary conforming needs interface cells of the interface size:
+     * with coarse ones it leaves encroached facets it cannot split away
+     * (folded layers 56^3 at 0.5: 80 against 25) and pinches interfaces. */
+    double distance = opt->distance > 0 ? opt->distance : 0;
+    if (!isfinite(distance))
+        return cog_fail(ctx, COG_ERR_ARG, "mesher: expected a finite approximation distance, found %g",
+                        opt->distance);
+    if (distance > 0 && opt->delaunay)
+        return cog_fail(ctx, COG_ERR_ARG,
+                        "mesher: expected no approximation distance with delaunay (boundary conforming needs "
+                        "interfaces at the interface size), found %g",
+                        distance);
     double t0 = now(), t1;
     cog_status st;
     cog_mesh *m = cog_alloc_array(ctx, 1, sizeof *m, true, "mesh", &st);
@@ -1414,7 +1426,9 @@ cog_status cog_mesh_generate(cog_context *ctx, const cog_geometry *g, const cog_
         goto done;
     if ((st = cog_octree_init(ctx, &t, &lat, g)) != COG_OK)
         goto done;
+    ms->distance = distance;
     cog_refine_params rp = {.size = size,
+                            .distance = distance,
                             .nlabel_size = opt->nlabel_size,
                             .label_size_label = opt->label_size_label,
                             .label_size = opt->label_size,

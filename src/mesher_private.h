@@ -123,6 +123,9 @@ typedef struct cog_refine_params {
     int32_t nlabel_size;
     const int32_t *label_size_label;
     const double *label_size;
+    double distance;          /* the distance criterion: an interface cell is split only
+                                 where that moves the boundary by more (0: none, every
+                                 interface down to its size) */
     double max_aspect;        /* 0: none */
     int32_t grading;          /* balance reach in own edge lengths (0: face neighbours) */
     int isotropic;

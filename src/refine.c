@@ -10,6 +10,11 @@
  *     is split across its own direction until it is as short as the
  *     interface size there; with the isotropic switch every direction of a
  *     cell whose box holds more than one label is;
+ *   - approximation distance: with one, such a cell is split only where
+ *     that would move the mesh's boundary by more than the distance (the
+ *     sagitta of the boundary in the cell's faces, measured with the
+ *     geometry's face calls), so flat and gently curved interfaces keep
+ *     coarse cells;
  *   - topology guard: a cell holding voxels of a label found at none of its
  *     corners is split, so that no component and no layer at least one
  *     voxel thick falls between nodes (the weakness of §4.1). Labels whose
@@ -575,6 +580,246 @@ static double label_size(const cog_refine_params *p, int32_t label)
     return 0;
 }
 
+/* ---- the distance criterion ------------------------------------------------ */
+
+/* Up to two boundary crossings on a segment: the first from each end (one
+ * if they coincide), with their face ids. */
+typedef struct crossings {
+    int n;
+    double x[2][3];
+    cog_id face[2];
+} crossings;
+
+static void node_record(const cog_octree *t, cog_index v, cog_node *n)
+{
+    const double *x = t->node_xyz + 3 * (size_t)v;
+    cog_node_init(n, x[0], x[1], x[2]);
+    n->region = t->node_region[v];
+    n->hint = t->node_hint[v];
+}
+
+/* The crossings of segment a -> b, whose ends lie in different regions
+ * (none if they do not: such a segment is no lattice edge the shift puts a
+ * boundary point on). */
+static void cross(refine_state *s, const cog_node *a, const cog_node *b, crossings *out)
+{
+    out->n = 0;
+    if (a->region == b->region)
+        return;
+    const cog_node *on[2] = {a, b};
+    cog_node p1, p2;
+    cog_node_init(&p1, 0, 0, 0);
+    cog_node_init(&p2, 0, 0, 0);
+    s->t->face_calls += 2;
+    if (!cog_geometry_face(s->t->geo, &p1, a, b) || !cog_geometry_face(s->t->geo, &p2, b, a))
+        return;
+    cog_keep_planes(on, 2, p1.x);
+    cog_keep_planes(on, 2, p2.x);
+    memcpy(out->x[0], p1.x, sizeof p1.x);
+    out->face[0] = p1.face;
+    out->n = 1;
+    /* One crossing found from both ends, up to rounding (as the shift
+     * judges it), or two. */
+    double len = 0, gap = 0;
+    for (int d = 0; d < 3; d++) {
+        len += (b->x[d] - a->x[d]) * (b->x[d] - a->x[d]);
+        gap += (p2.x[d] - p1.x[d]) * (p2.x[d] - p1.x[d]);
+    }
+    if (gap > 1e-12 * len) {
+        memcpy(out->x[1], p2.x, sizeof p2.x);
+        out->face[1] = p2.face;
+        out->n = 2;
+    }
+}
+
+/* A region is thin across a cell when it is thinner than this times the
+ * cell's longest edge: such a cell keeps the interface size whatever the
+ * distance. Twice the layer's thickness kept every component, layer and
+ * genus of the test shapes (a plate two voxels thick under cells four
+ * voxels long); the abdomen's capsule, a shell thinner than a slice,
+ * refined at once (THIN 1): 720k tetrahedra against 605k, volumes alike. */
+#define THIN 0.5
+
+/* The first boundary crossing on the segment from node `from` to point y,
+ * if any: 1 and its position and face id in *hit. */
+static int probe(refine_state *s, const cog_node *from, const double y[3], cog_node *hit)
+{
+    cog_node to;
+    cog_node_init(&to, y[0], y[1], y[2]);
+    s->t->region_calls++;
+    cog_geometry_region(s->t->geo, &to, from);
+    cog_node_init(hit, 0, 0, 0);
+    s->t->face_calls++;
+    return cog_geometry_face(s->t->geo, hit, from, &to);
+}
+
+static double distance3(const double a[3], const double b[3])
+{
+    double q = 0;
+    for (int d = 0; d < 3; d++)
+        q += (a[d] - b[d]) * (a[d] - b[d]);
+    return sqrt(q);
+}
+
+/* Is the region of corner `from` a layer thinner than len beyond the
+ * crossing x of its edge? The line of the edge is followed from the corner
+ * away from x, up to len from x (within the box): another boundary there
+ * means the region between is thin across the cell, and cells much longer
+ * than that along it let the Delaunay mesh join nodes on both sides of it
+ * (holes in a plate, a blob's volume lost). */
+static bool thin_beyond(refine_state *s, const cog_node *from, const double x[3], double len)
+{
+    const cog_lattice *L = &s->t->lat;
+    double u[3] = {0, 0, 0}, ul = 0;
+    for (int d = 0; d < 3; d++) {
+        u[d] = from->x[d] - x[d];
+        ul += u[d] * u[d];
+    }
+    ul = sqrt(ul);
+    if (!(ul > 0) || ul >= len)
+        return false;
+    /* From the corner on, as far as the box lets the line go. */
+    double reach = len - ul;
+    for (int d = 0; d < L->dim; d++) {
+        double v = u[d] / ul;
+        if (v > 0)
+            reach = fmin(reach, (L->hi[d] - from->x[d]) / v);
+        else if (v < 0)
+            reach = fmin(reach, (L->lo[d] - from->x[d]) / v);
+    }
+    if (!(reach > 0))
+        return false;
+    double y[3];
+    for (int d = 0; d < 3; d++)
+        y[d] = d < L->dim ? from->x[d] + u[d] / ul * reach : from->x[d];
+    cog_node hit;
+    return probe(s, from, y, &hit) != 0;
+}
+
+/* How far the mesh's boundary in the cell of corners node[] (edges e[]),
+ * running straight between the crossings on the cell's edges (they become
+ * boundary points), would lie from the boundary; INFINITY where that
+ * cannot be judged so (the cell is then refined as without a distance).
+ * In each face the boundary is a curve between two crossings of one face
+ * id: its distance from their chord is found at the chord's middle, along
+ * the chord's normal in the face (the sagitta). The cell's distance is the
+ * sum of the largest sagittas of the faces of two normal directions (the
+ * boundary bends two ways at once, and the mesh's triangles span the
+ * cell's diagonals; the largest alone let a ball of radius 35 mm pass at
+ * 16 mm cells for a distance of 1 mm, its volume 3 % short). Infinite: a
+ * face showing a face id other than twice (a triple line ends in it, the
+ * boundary wiggles back), a boundary of another face id nearer than the
+ * curve, or a region thinner across the cell than THIN times its longest
+ * edge (a thin layer, a small component, a narrow gap: thin parts get the
+ * interface size). */
+static double cell_distance(refine_state *s, const cog_index node[8], const double e[3])
+{
+    cog_octree *t = s->t;
+    const cog_lattice *L = &t->lat;
+    int dim = L->dim, ncorner = 1 << dim;
+    double len = fmax(e[0], fmax(e[1], e[2]));
+    cog_node corner[8];
+    for (int q = 0; q < ncorner; q++)
+        node_record(t, node[q], &corner[q]);
+    /* Crossings on the cell's edges: edge (d, q) runs from corner q (bit d
+     * clear) to corner q | 1 << d. */
+    crossings edge[3][8];
+    for (int d = 0; d < dim; d++)
+        for (int q = 0; q < ncorner; q++) {
+            edge[d][q].n = 0;
+            if ((q >> d) & 1)
+                continue;
+            crossings *x = &edge[d][q];
+            const cog_node *a = &corner[q], *b = &corner[q | 1 << d];
+            cross(s, a, b, x);
+            if (x->n > 0 && (thin_beyond(s, a, x->x[0], THIN * len) || thin_beyond(s, b, x->x[x->n - 1], THIN * len)))
+                return INFINITY;
+        }
+    double sag[3] = {0, 0, 0};
+    int nface = dim == 2 ? 1 : 6;
+    for (int f = 0; f < nface; f++) {
+        int normal = dim == 2 ? 2 : f / 2, side = dim == 2 ? 0 : f & 1;
+        int in[2], k = 0;
+        for (int d = 0; d < dim; d++)
+            if (d != normal)
+                in[k++] = d;
+        /* The face's crossings, on its four sides. */
+        double px[8][3];
+        cog_id pf[8];
+        int np = 0;
+        for (int i = 0; i < 2; i++)
+            for (int w = 0; w < 2; w++) {
+                const crossings *x = &edge[in[i]][side << normal | w << in[1 - i]];
+                for (int j = 0; j < x->n; j++) {
+                    memcpy(px[np], x->x[j], sizeof px[np]);
+                    pf[np++] = x->face[j];
+                }
+            }
+        double lo[3], hi[3];
+        memcpy(lo, corner[side << normal].x, sizeof lo);
+        memcpy(hi, corner[side << normal | 1 << in[0] | 1 << in[1]].x, sizeof hi);
+        for (int i = 0; i < np; i++) {
+            int j = -1, same = 0;
+            for (int r = 0; r < np; r++)
+                if (pf[r] == pf[i]) {
+                    same++;
+                    if (r != i)
+                        j = r;
+                }
+            if (same != 2)
+                return INFINITY;
+            if (j < i)
+                continue;
+            /* The chord's middle and its normal in the face, to the face's
+             * sides both ways. */
+            double m[3], w[3] = {0, 0, 0};
+            for (int d = 0; d < 3; d++)
+                m[d] = 0.5 * (px[i][d] + px[j][d]);
+            w[in[0]] = -(px[j][in[1]] - px[i][in[1]]);
+            w[in[1]] = px[j][in[0]] - px[i][in[0]];
+            double wl = sqrt(w[in[0]] * w[in[0]] + w[in[1]] * w[in[1]]);
+            if (!(wl > 0))
+                continue;
+            cog_node mid;
+            cog_node_init(&mid, m[0], m[1], m[2]);
+            t->region_calls++;
+            cog_geometry_region(t->geo, &mid, &corner[0]);
+            double best = INFINITY;
+            bool other = false;
+            for (int dir = -1; dir <= 1; dir += 2) {
+                double reach = INFINITY;
+                for (int h = 0; h < 2; h++) {
+                    double v = dir * w[in[h]] / wl;
+                    if (v > 0)
+                        reach = fmin(reach, (hi[in[h]] - m[in[h]]) / v);
+                    else if (v < 0)
+                        reach = fmin(reach, (lo[in[h]] - m[in[h]]) / v);
+                }
+                if (!(reach > 0) || !isfinite(reach))
+                    continue;
+                double y[3];
+                memcpy(y, m, sizeof y);
+                for (int h = 0; h < 2; h++)
+                    y[in[h]] += dir * w[in[h]] / wl * reach;
+                cog_node hit;
+                if (!probe(s, &mid, y, &hit))
+                    continue;
+                if (hit.face == pf[i])
+                    best = fmin(best, distance3(hit.x, m));
+                else
+                    other = true;
+            }
+            if (other && !isfinite(best))
+                return INFINITY;
+            if (isfinite(best))
+                sag[dim == 2 ? 0 : normal] = fmax(sag[dim == 2 ? 0 : normal], best);
+        }
+    }
+    double top = fmax(sag[0], fmax(sag[1], sag[2]));
+    double low = fmin(sag[0], fmin(sag[1], sag[2]));
+    return dim == 2 ? top : sag[0] + sag[1] + sag[2] - low;
+}
+
 /* Picks the axis to split cell c in, or -1 if it is fine as it is. */
 static cog_status decide(cog_context *ctx, refine_state *s, cog_index c, int *axis_out)
 {
@@ -660,9 +905,18 @@ static cog_status decide(cog_context *ctx, refine_state *s, cog_index c, int *ax
     }
 
     if (multi) {
-        /* Candidates: axes along which labels change within the cell. */
+        /* Candidates: axes along which labels change within the cell; with
+         * a distance, only if splitting the cell would move the boundary by
+         * more than it. The distance only takes splits away: splitting
+         * instead along the axis of the largest sagitta refined along the
+         * boundary wherever the classification steps between voxels, to
+         * more tetrahedra than no distance at all (abdomen 220 x 175 x 83,
+         * 0.5 mm: 926k against 847k, raw). */
         bool cand[3] = {false, false, false};
-        for (int d = 0; d < dim; d++) {
+        bool close = false;
+        if (p->distance > 0 && differ)
+            close = cell_distance(s, node, e) <= p->distance;
+        for (int d = 0; d < dim && !close; d++) {
             if (!can[d])
                 continue;
             if (p->isotropic) {
@@ -697,15 +951,16 @@ static cog_status decide(cog_context *ctx, refine_state *s, cog_index c, int *ax
                 missing = !at_corner;
             }
         }
-        /* An interface cell splits its physically longest edge among the
-         * candidates; one split for the guard alone, its longest edge in
-         * units of the resolution (a layer missed between the corners is
-         * most likely thin along the coarsest axis of the voxels, not
-         * along the longest edge). Measured on the abdomen (220 x 175 x 83
-         * voxels of 1.24 x 1.24 x 2.66 mm): 9 % fewer tetrahedra than
-         * with the resolution units for both, volumes as accurate; and
-         * sizes then behave (a larger --size never gives more nodes). */
-        bool crossing = false;
+        /* An interface cell (a candidate, or one the distance let pass)
+         * splits its physically longest edge among the axes allowed; a
+         * split for the guard alone, the edge across the most voxels (in
+         * units of the resolution: the missing label hides among them).
+         * Measured on the abdomen (220 x 175 x 83 voxels of 1.24 x 1.24 x
+         * 2.66 mm, raw, no distance): 9 % fewer tetrahedra than with
+         * resolution units for both, volumes as accurate; and a larger
+         * --size no longer gives more nodes (phantom 56 x 56 x 26: 31991
+         * nodes at 3.9 mm, 32096 at 11.7 with resolution units). */
+        bool crossing = close;
         for (int d = 0; d < dim; d++)
             crossing |= cand[d];
         for (int d = 0; d < dim; d++) {

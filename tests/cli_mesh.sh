@@ -58,6 +58,18 @@ grep -q "dihedral angles: $u10 cells (.*%) under 10 deg, $u15 (.*%) under 15, $u
   "$dir/shells.txt" && ok || bad "report: angle counts"
 grep -q "Gabriel: $gf of $bf boundary triangles" "$dir/shells.txt" && ok || bad "report: Gabriel line"
 grep -q "Delaunay: $nd non-Delaunay facets" "$dir/shells.txt" && ok || bad "report: Delaunay line"
+# The default approximation distance of a 3D image is half its smallest
+# spacing, in the report and the stats; --distance 0 is none, and fewer
+# tetrahedra are the point of having one.
+sp=$(sed -n 's/.*"spacing": \[\([0-9.e+-]*\),.*/\1/p' "$dir/shells.json")
+dist=$(num distance)
+awk -v d="$dist" -v s="$sp" 'BEGIN { exit !(d > 0 && (d - s / 2) < 1e-6 * s && (s / 2 - d) < 1e-6 * s) }' \
+  && ok || bad "stats: default distance $dist, spacing $sp"
+grep -q "approximation distance $dist: interfaces refined only where" "$dir/shells.txt" && ok || bad "report: distance line"
+"$bin/cogmesh" "$dir/in/shells.tif" -o "$dir/shells0.vtu" --stats "$dir/shells0.json" --no-optimize --distance 0 -q \
+  || bad "shells mesh without a distance failed"
+d0=$(sed -n 's/.*"distance": \([0-9.e+-]*\),.*/\1/p' "$dir/shells0.json"); c0=$(sed -n 's/.*"cells": \([0-9]*\),.*/\1/p' "$dir/shells0.json" | head -1)
+[ "$d0" = 0 ] && [ "$c0" -gt "$cells" ] && ok || bad "--distance 0: distance $d0, $c0 cells against $cells"
 grep -q "optimisation: off" "$dir/shells.txt" && ok || bad "report: optimisation line"
 grep -q '"optimize": {"mode": "fem", "flips": [0-9]*, "smoothed": [0-9]*, "slid": [0-9]*, "opt_inserted": [0-9]*, "opt_left": [0-9]*, "min_angle_raw": [0-9.]*, "max_angle_raw": [0-9.]*, "seconds_optimize": [0-9.]*}' \
   "$dir/sphere.json" && ok || bad "stats: optimize object of a default run"
@@ -130,6 +142,10 @@ expect_fail 2 "--label-size: expected LABEL=LENGTH" "$dir/in/sphere.tif" -o "$di
 expect_fail 2 "--background: expected labels" "$dir/in/sphere.tif" -o "$dir/x.vtu" --background 1,,2
 expect_fail 2 "--max-aspect: expected a ratio of at least 1" "$dir/in/sphere.tif" -o "$dir/x.vtu" --max-aspect 0.5
 expect_fail 2 "--grading: expected an integer from 0 to 8" "$dir/in/sphere.tif" -o "$dir/x.vtu" --grading 9
+expect_fail 2 "--distance: expected a distance of at least 0" "$dir/in/sphere.tif" -o "$dir/x.vtu" --distance -0.5
+expect_fail 2 "--distance: expected a distance of at least 0" "$dir/in/sphere.tif" -o "$dir/x.vtu" --distance 1mm
+expect_fail 2 "--distance: expected a distance of at least 0" "$dir/in/sphere.tif" -o "$dir/x.vtu" --distance inf
+expect_fail 2 "--distance: expected 0 with --delaunay" "$dir/in/sphere.tif" -o "$dir/x.vtu" --distance 0.5 --delaunay
 expect_fail 2 "expected an output mesh" "$dir/in/sphere.tif"
 expect_fail 2 "unknown option" "$dir/in/sphere.tif" -o "$dir/x.vtu" --frobnicate
 expect_fail 2 "cannot open the list of inputs" -o "$dir/x/" --list "$dir/none.txt"

@@ -34,10 +34,11 @@ typedef struct mesh_case {
     bool optimized;     /* the finite-element optimisation ran (default in 3D) */
 } mesh_case;
 
-/* Meshes the shape at interface size `boundary` and maximal edge `size`
- * (0: the defaults, voxel spacing and auto). */
-static void mesh_sized(mesh_case *mc, const char *name, int nx, int ny, int nz, const double spacing[3],
-                       int isotropic, double boundary, double size)
+/* Meshes the shape at interface size `boundary`, maximal edge `size` and
+ * approximation distance `distance` (0: the defaults, voxel spacing, auto
+ * and none). */
+static void mesh_with(mesh_case *mc, const char *name, int nx, int ny, int nz, const double spacing[3],
+                      int isotropic, double boundary, double size, double distance)
 {
     memset(mc, 0, sizeof *mc);
     tg_synth(name, nx, ny, nz, spacing, &mc->p, &mc->shape, &mc->grid, &mc->geo);
@@ -51,6 +52,7 @@ static void mesh_sized(mesh_case *mc, const char *name, int nx, int ny, int nz, 
     o.isotropic = isotropic;
     o.boundary_size = boundary;
     o.size = size;
+    o.distance = distance;
     /* check_structure asserts the Delaunay property of the pipeline: 2D
      * meshes here are the raw ones (test_optimize2 checks the optimised). */
     o.optimize = nz > 1;
@@ -59,6 +61,12 @@ static void mesh_sized(mesh_case *mc, const char *name, int nx, int ny, int nz, 
     if (st != COG_OK)
         fail_msg("%s: %s: %s", name, cog_status_string(st), ctx.message);
     mc->voxel = fmax(mc->grid->spacing[0], fmax(mc->grid->spacing[1], nz > 1 ? mc->grid->spacing[2] : 0));
+}
+
+static void mesh_sized(mesh_case *mc, const char *name, int nx, int ny, int nz, const double spacing[3],
+                       int isotropic, double boundary, double size)
+{
+    mesh_with(mc, name, nx, ny, nz, spacing, isotropic, boundary, size, 0);
 }
 
 static void mesh_it(mesh_case *mc, const char *name, int nx, int ny, int nz, const double spacing[3], int isotropic)
@@ -286,6 +294,66 @@ static void test_plate_and_blobs(void **state)
     run_shape("plate", 40, NULL, false, true);
     run_shape("plate", 40, aniso, false, true);
     run_shape("blobs", 56, NULL, false, false);
+}
+
+/* With the command line's default approximation distance (half the
+ * smallest voxel spacing) the meshes keep every structural, boundary and
+ * topological property above, the volumes too where the structures are at
+ * least ten voxels across, and the pipeline has fewer nodes than without
+ * it (as many where all is thin: the plate is two voxels thick). */
+static void run_shape_distance(const char *name, int n, const double spacing[3], bool volumes, bool distance,
+                               bool saves)
+{
+    int nz = spacing ? (int)lround(n * spacing[0] / spacing[2]) : n;
+    double voxel = spacing ? fmin(spacing[0], fmin(spacing[1], spacing[2])) : 1;
+    mesh_case mc, plain;
+    mesh_with(&mc, name, n, n, nz, spacing, 0, 0, 0, COG_DISTANCE_AUTO * voxel);
+    check_structure(&mc);
+    if (volumes)
+        check_volumes(&mc, 0.01);
+    check_interface_vertices(&mc, distance);
+    check_topology(&mc);
+    mesh_it(&plain, name, n, n, nz, spacing, 0);
+    int64_t with = mc.mesh->stats.nodes, without = plain.mesh->stats.nodes;
+    print_message("%s %d at %s voxels, distance %g: %lld nodes (%d vertices), %lld (%d) without it\n", name,
+                  n, spacing ? "anisotropic" : "cubic", COG_DISTANCE_AUTO * voxel, (long long)with,
+                  (int)mc.mesh->nvertex, (long long)without, (int)plain.mesh->nvertex);
+    assert_true(mc.mesh->stats.distance > 0 && plain.mesh->stats.distance == 0);
+    assert_true(saves ? with < without : with <= without);
+    release(&plain);
+    release(&mc);
+}
+
+static void test_distance(void **state)
+{
+    (void)state;
+    run_shape_distance("sphere", 48, NULL, true, true, true);
+    run_shape_distance("sphere", 56, aniso, true, true, true);
+    run_shape_distance("shells", 56, NULL, true, true, true);
+    run_shape_distance("shells", 56, aniso, false, true, true);
+    run_shape_distance("torus", 56, aniso, false, true, true);
+    run_shape_distance("layers", 56, NULL, true, true, true);
+    run_shape_distance("layers", 56, aniso, false, true, true);
+    run_shape_distance("plate", 40, NULL, false, true, false);
+    run_shape_distance("plate", 40, aniso, false, true, false);
+    run_shape_distance("blobs", 56, NULL, false, false, true);
+    run_shape_distance("touching", 56, NULL, true, true, true);
+
+    /* Not with boundary conforming: refused with one sentence, no mesh. */
+    mesh_case mc;
+    memset(&mc, 0, sizeof mc);
+    tg_synth("sphere", 24, 24, 24, NULL, &mc.p, &mc.shape, &mc.grid, &mc.geo);
+    cog_context ctx;
+    cog_context_init(&ctx);
+    cog_mesh_options o;
+    cog_mesh_options_init(&o);
+    o.delaunay = 1;
+    o.distance = 0.5;
+    cog_mesh *m = (cog_mesh *)&o;
+    assert_int_equal(cog_mesh_generate(&ctx, mc.geo, &o, &m), COG_ERR_ARG);
+    assert_null(m);
+    assert_non_null(strstr(ctx.message, "expected no approximation distance with delaunay"));
+    release(&mc);
 }
 
 static void test_touching_triple_line(void **state)
@@ -617,6 +685,7 @@ int main(void)
         cmocka_unit_test(test_torus),
         cmocka_unit_test(test_layers),
         cmocka_unit_test(test_plate_and_blobs),
+        cmocka_unit_test(test_distance),
         cmocka_unit_test(test_touching_triple_line),
         cmocka_unit_test(test_profile_2d),
         cmocka_unit_test(test_node_economy),

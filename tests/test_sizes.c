@@ -1,12 +1,15 @@
 /*
  * test_sizes.c: sizes behave. With every other option fixed, a coarser
  * request never gives a finer mesh: the node count does not grow when the
- * interface size (boundary_size) or the maximal edge length (size) grows. Three data-synth shapes at
+ * interface size (boundary_size), the maximal edge length (size) or the
+ * approximation distance (distance) grows. Three data-synth shapes at
  * anisotropic spacing (slices thicker than the pixels: the abdomen at a
  * small size, the phantom, the shells), each option swept over five values
  * that cross the spacings (interface sizes between the pixel and the slice
  * spacing are where rounding sizes to the lattice once made z finer when x
- * got coarser).
+ * got coarser); the interface size and the maximal edge length both without
+ * a distance (the library's default) and with the command line's default
+ * one (COG_DISTANCE_AUTO voxels).
  *
  * The counts are the mesher's own, not the optimiser's: the raw pipeline
  * (optimize = 0) with the octree's aspect bound of the optimised default
@@ -16,11 +19,10 @@
  * grow along a sweep, and are fewer at its end than at its start (the
  * option acts at all). The mesh's vertices (m->nvertex: the nodes of cells
  * of meshed labels) are printed, not asserted step by step: a coarser
- * octree is not always a coarsening of the finer
- * one (a cell may be split along another axis first), and a few more
- * boundary points where its edges are longer can outnumber the interior
- * nodes saved (size 4 to 6 on the abdomen: 0.4 % more vertices, 13 % fewer
- * nodes).
+ * octree is not always a coarsening of the finer one (a cell may be split
+ * along another axis first), and a few more boundary points where its
+ * edges are longer can outnumber the interior nodes saved (size 8 to 12 on
+ * the abdomen: 7 more vertices, 1.3 % fewer nodes).
  */
 #include <stdarg.h>
 #include <stddef.h>
@@ -36,7 +38,7 @@
 
 enum { NVALUE = 5 };
 
-typedef enum swept { BOUNDARY, SIZE } swept;
+typedef enum swept { BOUNDARY, SIZE, DISTANCE } swept;
 
 typedef struct volume {
     const char *shape;
@@ -51,17 +53,18 @@ static const volume volumes[] = {
 };
 
 /* The swept values in units of the spacing: the smallest for the
- * interface size (0 = the default), the largest for the maximal edge
- * length. */
-static const double factors[2][NVALUE] = {
+ * interface size (0 = the default) and the distance (0 = none), the
+ * largest for the maximal edge length. */
+static const double factors[3][NVALUE] = {
     {0, 1.2, 1.6, 2.2, 3.0},   /* boundary_size: the default (the spacing), then coarser */
     {3, 4.5, 6, 9, 13},        /* size */
+    {0, 0.25, 0.5, 1, 2},      /* distance: none (every interface down to its size), then larger */
 };
 
-static const char *names[2] = {"boundary_size", "size"};
+static const char *names[3] = {"boundary_size", "size", "distance"};
 
 static void mesh_once(const cog_geometry *geo, const cog_labelgrid *grid, swept what, double value,
-                      int64_t *vertices, int64_t *nodes)
+                      double distance, int64_t *vertices, int64_t *nodes)
 {
     cog_context ctx;
     cog_context_init(&ctx);
@@ -73,10 +76,13 @@ static void mesh_once(const cog_geometry *geo, const cog_labelgrid *grid, swept 
     o.optimize = 0;
     o.quality = 0;
     o.max_aspect = COG_OPTIMIZE_MAX_ASPECT;
+    o.distance = distance;
     if (what == BOUNDARY)
         o.boundary_size = value;
-    else
+    else if (what == SIZE)
         o.size = value;
+    else
+        o.distance = value;
     cog_mesh *m = NULL;
     cog_status st = cog_mesh_generate(&ctx, geo, &o, &m);
     if (st != COG_OK)
@@ -86,10 +92,11 @@ static void mesh_once(const cog_geometry *geo, const cog_labelgrid *grid, swept 
     cog_mesh_free(m);
 }
 
-/* Meshes volume v at the five values of option `what`; returns the number
- * of steps at which the nodes grew (each reported) plus 1 if the sweep
- * left them where they were. */
-static int sweep(const volume *v, swept what)
+/* Meshes volume v at the five values of option `what`, the distance at
+ * `distance` voxels (0: none) unless it is what is swept; returns the
+ * number of steps at which the nodes grew (each reported) plus 1 if the
+ * sweep left them where they were. */
+static int sweep(const volume *v, swept what, double distance)
 {
     cog_labelgrid *grid = NULL;
     cog_geometry *geo = NULL;
@@ -102,11 +109,13 @@ static int sweep(const volume *v, swept what)
     int64_t vert[NVALUE], node[NVALUE];
     double value[NVALUE];
     char line[512];
-    int len = snprintf(line, sizeof line, "%s %s:", v->shape, names[what]);
+    int len = what == DISTANCE ? snprintf(line, sizeof line, "%s %s:", v->shape, names[what])
+                               : snprintf(line, sizeof line, "%s %s (distance %g):", v->shape, names[what],
+                                          distance * lo);
     for (int i = 0; i < NVALUE; i++) {
         double f = factors[what][i];
-        value[i] = f <= 0 ? f : f * (what == SIZE ? hi : lo);
-        mesh_once(geo, grid, what, value[i], &vert[i], &node[i]);
+        value[i] = f * (what == SIZE ? hi : lo);
+        mesh_once(geo, grid, what, value[i], distance * lo, &vert[i], &node[i]);
         if (len < (int)sizeof line)
             len += snprintf(line + len, sizeof line - (size_t)len, " %g -> %lld (%lld)", value[i],
                             (long long)vert[i], (long long)node[i]);
@@ -130,8 +139,10 @@ static void test_boundary_size(void **state)
 {
     (void)state;
     int bad = 0;
-    for (size_t i = 0; i < sizeof volumes / sizeof volumes[0]; i++)
-        bad += sweep(&volumes[i], BOUNDARY);
+    for (size_t i = 0; i < sizeof volumes / sizeof volumes[0]; i++) {
+        bad += sweep(&volumes[i], BOUNDARY, 0);
+        bad += sweep(&volumes[i], BOUNDARY, COG_DISTANCE_AUTO);
+    }
     assert_int_equal(bad, 0);
 }
 
@@ -139,8 +150,19 @@ static void test_size(void **state)
 {
     (void)state;
     int bad = 0;
+    for (size_t i = 0; i < sizeof volumes / sizeof volumes[0]; i++) {
+        bad += sweep(&volumes[i], SIZE, 0);
+        bad += sweep(&volumes[i], SIZE, COG_DISTANCE_AUTO);
+    }
+    assert_int_equal(bad, 0);
+}
+
+static void test_distance(void **state)
+{
+    (void)state;
+    int bad = 0;
     for (size_t i = 0; i < sizeof volumes / sizeof volumes[0]; i++)
-        bad += sweep(&volumes[i], SIZE);
+        bad += sweep(&volumes[i], DISTANCE, 0);
     assert_int_equal(bad, 0);
 }
 
@@ -149,6 +171,7 @@ int main(void)
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_boundary_size),
         cmocka_unit_test(test_size),
+        cmocka_unit_test(test_distance),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

@@ -31,6 +31,7 @@ typedef struct mesh_args {
     int jobs;
     int skip_existing;
     int shard_k, shard_n;       /* 1-based shard K of N; 0 = all */
+    int distance_given;         /* --distance was on the command line */
     int32_t background[MAX_LIST];
     int32_t size_label[MAX_LIST];
     double size_value[MAX_LIST];
@@ -42,6 +43,9 @@ void cli_mesh_usage(FILE *f)
           "       cogmesh -o OUTDIR/ INPUT... [--list FILE] [--jobs N] [--skip-existing] [--shard K/N]\n"
           "  --size H               maximal edge length (physical units; default 8 x the interface size)\n"
           "  --boundary-size H      interface edge length (default: the voxel spacing, per axis)\n"
+          "  --distance D           refine interfaces only where the mesh would lie farther than D\n"
+          "                         from them (3D default: half the smallest spacing; 0: every\n"
+          "                         interface down to the interface size)\n"
           "  --label-size L=H,...   maximal edge length inside label L\n"
           "  --isotropic            refine interfaces in every direction\n"
           "  --max-aspect R         largest edge-length ratio of an octree cell\n"
@@ -229,6 +233,19 @@ static int parse(int argc, char **argv, mesh_args *a)
             if (!(v = value_of(argc, argv, &i)) || !cli_parse_doubles(o, v, 1, false, true, x))
                 return COG_EXIT_USAGE;
             a->mesh.boundary_size = x[0];
+        } else if (strcmp(o, "--distance") == 0) {
+            if (!(v = value_of(argc, argv, &i)))
+                return COG_EXIT_USAGE;
+            char *end;
+            errno = 0;
+            double dd = strtod(v, &end);
+            if (end == v || *end || errno == ERANGE || !isfinite(dd) || dd < 0) {
+                cli_error("--distance: expected a distance of at least 0 in physical units (0: none, every "
+                          "interface down to its interface size), found \"%s\"", v);
+                return COG_EXIT_USAGE;
+            }
+            a->mesh.distance = dd;
+            a->distance_given = 1;
         } else if (strcmp(o, "--max-aspect") == 0) {
             if (!(v = value_of(argc, argv, &i)) || !cli_parse_doubles(o, v, 1, false, true, x))
                 return COG_EXIT_USAGE;
@@ -327,6 +344,11 @@ static int parse(int argc, char **argv, mesh_args *a)
             return COG_EXIT_USAGE;
         }
     }
+    if (a->distance_given && a->mesh.distance > 0 && a->mesh.delaunay) {
+        cli_error("--distance: expected 0 with --delaunay (boundary conforming needs interfaces at the "
+                  "interface size), found %g", a->mesh.distance);
+        return COG_EXIT_USAGE;
+    }
     if (a->ninput == 0) {
         cli_error("expected an input image, stack or folder, found none (see cogmesh --help)");
         return COG_EXIT_USAGE;
@@ -371,6 +393,9 @@ static void print_report(const char *input, const char *output, const cog_labelg
     printf("%s -> %s\n", input, output);
     printf("  %lld nodes, %d %s, %d %s, %d faces\n", (long long)m->nvertex, (int)m->ncell, cell,
            (int)m->nfacet, facet, (int)m->nface);
+    if (s->distance > 0)
+        printf("  approximation distance %.3g: interfaces refined only where the mesh would lie farther\n",
+               s->distance);
     printf("  %12s %12s %16s %16s\n", "label", m->dim == 3 ? "tetrahedra" : "triangles",
            m->dim == 3 ? "volume" : "area", "image (voxels)");
     for (int32_t i = 0; i < m->nlabel; i++) {
@@ -465,6 +490,7 @@ static cog_status write_stats(cog_context *ctx, const char *path, const char *in
             (int)g->nz, g->spacing[0], g->spacing[1], g->spacing[2]);
     fprintf(f, "  \"nodes\": %lld,\n  \"cells\": %lld,\n  \"facets\": %lld,\n  \"faces\": %d,\n",
             (long long)m->nvertex, (long long)m->ncell, (long long)m->nfacet, (int)m->nface);
+    fprintf(f, "  \"distance\": %.17g,\n", s->distance);
     fprintf(f, "  \"labels\": [");
     double voxel = g->spacing[0] * g->spacing[1] * (m->dim == 3 ? g->spacing[2] : 1.0);
     for (int32_t i = 0; i < m->nlabel; i++) {
@@ -628,6 +654,10 @@ static void convert_one(const mesh_args *a, const char *input, const char *outpu
     if (st == COG_OK) {
         for (int d = 0; d < 3; d++)
             mo.boundary_axis[d] = g->spacing[d];
+        /* The default approximation distance: half a voxel, for 3D images
+         * that are not made boundary conforming. */
+        if (!a->distance_given && g->nz > 1 && !mo.delaunay)
+            mo.distance = COG_DISTANCE_AUTO * fmin(g->spacing[0], fmin(g->spacing[1], g->spacing[2]));
         mo.face_table = g;
         st = cog_mesh_generate(&ctx, geo, &mo, &m);
         if (st == COG_PARTIAL && !a->quiet)
