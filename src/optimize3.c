@@ -12,8 +12,9 @@
  *    an edge replaced by the 2n - 4 cells of the best triangulation of
  *    their ring, found by dynamic programming; n = 3 is the 3-2 flip, 4 the
  *    4-4 flip) and the 2-3 flip of a facet between two cells of one label.
- *    A facet between labels is never touched, so interfaces keep their
- *    triangles;
+ *    A facet between labels is touched only by the surface flip: a flat
+ *    cell lying on an interface by two faces changes sides (the 2-2 flip
+ *    of the interface's edge, its four vertices staying on the boundary);
  *  - smoothing: a vertex inside one label moves freely, a vertex on exactly
  *    one interface slides in its tangent plane and is put back onto the
  *    classification boundary with the geometry's face call (so it stays on
@@ -815,15 +816,19 @@ static void set_facet(opt3 *o, cog_index f, cog_index c, int j, int32_t inside, 
 static double cell_volume(const opt3 *o, cog_index c);
 static int32_t label_index(const cog_mesh *m, int32_t label);
 
-/* Surface flips: a flat cell lying on the interface to the unmeshed
- * background by two of its faces (all four vertices on that interface) is
- * dropped, and its two other faces become the interface: the 2-2 flip of
- * the interface's edge; the vertices stay where they are, on the
- * classification boundary. Taken where the new interface edge is not one
- * already (the surface stays a manifold) and the volume lost stays within
- * the label's drift budget. (Handing such a cell to a meshed label beyond
- * measured worse: the sliver stays, only in the other label.) One flip per
- * vertex in a pass; the vertex-facet lists are rebuilt after it. */
+/* Surface flips: a flat cell lying on an interface by two of its faces
+ * (all four vertices on that interface) changes sides, and its two other
+ * faces become the interface: the 2-2 flip of the interface's edge; the
+ * vertices stay where they are, on the classification boundary. Beyond an
+ * unmeshed label the cell is dropped. Beyond a meshed label it is handed
+ * over and the old interface edge, now inside that label with the cell in
+ * its ring, is removed at once (edge removal): the flip is kept only if
+ * that removal beats the ring's worst cell, the cell itself among them, so
+ * the sliver goes (handed over alone, it stays, only in the other label).
+ * Taken where the new interface edge is not one already (the surface
+ * stays a manifold) and the volumes moved stay within the labels' drift
+ * budgets. One flip per vertex in a pass; the vertex-facet lists are
+ * rebuilt after it. */
 static cog_status surface_flip_pass(opt3 *o, int64_t *changed)
 {
     *changed = 0;
@@ -833,7 +838,7 @@ static cog_status surface_flip_pass(opt3 *o, int64_t *changed)
         return cog_fail(o->ctx, COG_ERR_NOMEM, "optimiser: out of memory for the surface flips");
     cog_index end = o->nc;
     for (cog_index c = 0; c < end; c++) {
-        if (o->dead[c] || o->cq[c] >= Q_SURFACE_FLIP)
+        if (o->dead[c] || o->cq[c] >= Q_WORK)
             continue;
         const cog_index *v = o->cv + 4 * (size_t)c;
         bool ok = true;
@@ -863,12 +868,15 @@ static cog_status surface_flip_pass(opt3 *o, int64_t *changed)
         cog_index p = v[on[0]], q = v[on[1]];
         if (interface_edge(o, p, q))
             continue;
-        if (label_index(m, M) >= 0)
+        int32_t iL = label_index(m, L), iM = label_index(m, M);
+        if (iM < 0 && o->cq[c] >= Q_SURFACE_FLIP)
             continue;
-        int32_t iL = label_index(m, L);
         double vol = cell_volume(o, c);
         if (iL >= 0 && fabs(o->drift[iL] - vol) > VOLUME_DRIFT * m->label_volume[iL] &&
             fabs(o->drift[iL] - vol) >= fabs(o->drift[iL]))
+            continue;
+        if (iM >= 0 && fabs(o->drift[iM] + vol) > VOLUME_DRIFT * m->label_volume[iM] &&
+            fabs(o->drift[iM] + vol) >= fabs(o->drift[iM]))
             continue;
         int32_t beyond = m->facet_labels[2 * (size_t)fid[on[0]]] == L ? m->facet_labels[2 * (size_t)fid[on[0]] + 1]
                                                                        : m->facet_labels[2 * (size_t)fid[on[0]]];
@@ -876,27 +884,58 @@ static cog_status surface_flip_pass(opt3 *o, int64_t *changed)
         int32_t face0 = m->facet_face[fid[on[0]]], face1 = m->facet_face[fid[on[1]]];
         /* The old facets' slots take the new ones. */
         cog_index nf[2] = {n3, n4};
+        cog_index saved_v[2][3];
+        int32_t saved_l[2][2];
+        for (int k = 0; k < 2; k++) {
+            memcpy(saved_v[k], m->facets + 3 * (size_t)fid[on[k]], sizeof saved_v[k]);
+            memcpy(saved_l[k], m->facet_labels + 2 * (size_t)fid[on[k]], sizeof saved_l[k]);
+        }
         for (int k = 0; k < 2; k++) {
             cog_index f = fid[on[k]], n = nf[k];
             int jn = -1;
             for (int jj = 0; jj < 4; jj++)
                 if (o->cn[4 * (size_t)n + jj] == c)
                     jn = jj;
-            set_facet(o, f, n, jn, L, beyond);
+            /* A face keeps its inside label (its facets' orientation). */
+            if (iM >= 0 && saved_l[k][0] == M)
+                set_facet(o, f, c, off[k], M, L);
+            else
+                set_facet(o, f, n, jn, L, beyond);
             m->facet_face[f] = k == 0 ? face0 : face1;
         }
-        for (int k = 0; k < 2; k++) {
-            cog_index n = nf[k];
-            for (int jj = 0; jj < 4; jj++)
-                if (o->cn[4 * (size_t)n + jj] == c)
-                    o->cn[4 * (size_t)n + jj] = COG_NONE;
+        cog_index vv[4] = {v[0], v[1], v[2], v[3]};
+        if (iM >= 0) {
+            o->lab[c] = M;
+            bool done = false;
+            cog_status st = remove_edge(o, c, vv[off[0]], vv[off[1]], &done);
+            if (st != COG_OK) {
+                free(used);
+                return st;
+            }
+            if (!done) {
+                o->lab[c] = L;
+                for (int k = 0; k < 2; k++) {
+                    memcpy(m->facets + 3 * (size_t)fid[on[k]], saved_v[k], sizeof saved_v[k]);
+                    memcpy(m->facet_labels + 2 * (size_t)fid[on[k]], saved_l[k], sizeof saved_l[k]);
+                    m->facet_face[fid[on[k]]] = k == 0 ? face0 : face1;
+                }
+                continue;
+            }
+            o->drift[iM] += vol;
+        } else {
+            for (int k = 0; k < 2; k++) {
+                cog_index n = nf[k];
+                for (int jj = 0; jj < 4; jj++)
+                    if (o->cn[4 * (size_t)n + jj] == c)
+                        o->cn[4 * (size_t)n + jj] = COG_NONE;
+            }
+            o->dead[c] = 1;
+            o->freelist[o->nfree++] = c;
         }
-        o->dead[c] = 1;
-        o->freelist[o->nfree++] = c;
         if (iL >= 0)
             o->drift[iL] -= vol;
         for (int i = 0; i < 4; i++)
-            used[v[i]] = 1;
+            used[vv[i]] = 1;
         (*changed)++;
         o->flips++;
     }

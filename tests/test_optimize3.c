@@ -220,6 +220,10 @@ static bool on_classification_boundary(const cog_geometry *g, const double *x, d
     return regions_near(g, x, eps) >= 2;
 }
 
+/* Set by check_pair: interface facets of the optimised mesh between two
+ * meshed labels that are not facets of the raw one. */
+static int64_t last_iface_flips;
+
 static void check_pair(const char *name, const pair_run *r, double max_share20)
 {
     const cog_mesh *a = r->raw, *b = r->opt;
@@ -256,6 +260,13 @@ static void check_pair(const char *name, const pair_run *r, double max_share20)
         free(vl);
     }
     int64_t *fa = facet_records(a), *fb = facet_records(b);
+    /* Interface facets between two meshed labels that the raw mesh does
+     * not have: surface flips there. */
+    last_iface_flips = 0;
+    for (cog_index f = 0; f < b->nfacet; f++)
+        if (fb[5 * f + 4] != COG_LABEL_OUTSIDE &&
+            !bsearch(fb + 5 * f, fa, (size_t)a->nfacet, 5 * sizeof *fa, cmp_facet))
+            last_iface_flips++;
     int64_t ha = 0, hb = 0;
     for (cog_index f = 0; f < a->nfacet; f++) {
         if (fa[5 * f + 4] == COG_LABEL_OUTSIDE)
@@ -358,11 +369,12 @@ static void check_pair(const char *name, const pair_run *r, double max_share20)
     angle_stats sa = angles_of(a), sb = angles_of(b);
     print_message("%s: %lld -> %lld tets, dihedral %.2f-%.2f -> %.2f-%.2f deg, under 10: %lld -> %lld, "
                   "under 20: %lld -> %lld (%.2f %%), over 160: %lld -> %lld; %lld vertices moved (%lld on "
-                  "interfaces, %lld on triple lines), %lld flips\n",
+                  "interfaces, %lld on triple lines), %lld flips, %lld new facets between meshed labels\n",
                   name, (long long)a->ncell, (long long)b->ncell, sa.amin, sa.amax, sb.amin, sb.amax,
                   (long long)sa.under10, (long long)sb.under10, (long long)sa.under20, (long long)sb.under20,
                   100.0 * (double)sb.under20 / (double)b->ncell, (long long)sa.over160, (long long)sb.over160,
-                  (long long)moved, (long long)moved_iface, (long long)moved_line, (long long)b->stats.flips);
+                  (long long)moved, (long long)moved_iface, (long long)moved_line, (long long)b->stats.flips,
+                  (long long)last_iface_flips);
     assert_true(sb.worst_sine >= sa.worst_sine - 1e-12);
     assert_true(sb.under10 * 20 <= sa.under10 + 20);
     if (max_share20 > 0) {
@@ -427,7 +439,12 @@ static void test_phantom(void **state)
 {
     (void)state;
     run("phantom", 48, ISO, 0.002);
+    /* The interface between two meshed labels is flipped where a flat cell
+     * lies on it (checked above: conforming, the same label pairs at every
+     * vertex, the volumes within their budget). */
+    assert_true(last_iface_flips > 0);
     run("phantom", 56, ANISO, 0.005);
+    assert_true(last_iface_flips > 0);
 }
 
 static void test_deterministic(void **state)
