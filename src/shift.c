@@ -8,9 +8,11 @@
  * along that edge only, so anisotropic alignment is kept), then the
  * boundary lines (rectangles with three or more regions: the line call gives
  * the triple point), then the boundary vertices (cells with four or more:
- * the vertex call). Each node moves at most once; where no node of the
- * edge, rectangle or cell may move, the boundary point is inserted as a new
- * node instead (the paper's "refinement plus shift" of one edge).
+ * the vertex call). Each node moves at most once, except that a face point
+ * within a fifth of the finest edge of a line or vertex point moves on to
+ * it (the two would make a flat cell); where no node of the edge,
+ * rectangle or cell may move, the boundary point is inserted as a new node
+ * instead (the paper's "refinement plus shift" of one edge).
  *
  * Lattice edges are atomic: an edge of a leaf that carries hanging nodes of
  * finer neighbours is processed as its pieces.
@@ -81,6 +83,23 @@ static cog_status place(cog_context *ctx, shift_state *s, const double x[3], con
 {
     int best = -1;
     double bd = 0;
+    /* A face point already within `near` of x moves on to it: left beside
+     * the line or vertex point, the two make a flat cell. */
+    for (int i = 0; i < n; i++) {
+        cog_index v = cand[i];
+        if (is_free(s->t, v) || s->t->node_beyond[v] == COG_NONE || (s->t->node_flags[v] & COG_NODE_INSERTED))
+            continue;
+        double d = dist(s->t->node_xyz + 3 * (size_t)v, x);
+        if (d < near && (best < 0 || d < bd)) {
+            best = i;
+            bd = d;
+        }
+    }
+    if (best >= 0) {
+        memcpy(s->t->node_xyz + 3 * (size_t)cand[best], x, 3 * sizeof(double));
+        s->t->node_beyond[cand[best]] = COG_NONE;
+        return COG_OK;
+    }
     for (int i = 0; i < n; i++) {
         if (!is_free(s->t, cand[i]))
             continue;
@@ -241,7 +260,7 @@ static cog_status shift_rectangle(cog_context *ctx, shift_state *s, const cog_in
         double x[3];
         if (triangle_line(t, c[tri[k][0]], c[tri[k][1]], c[tri[k][2]], x)) {
             s->stats->line_points++;
-            return place(ctx, s, x, c, 4, 0.1 * len);
+            return place(ctx, s, x, c, 4, fmax(0.1 * len, 0.2 * t->lat.fine));
         }
     }
     return COG_OK;
@@ -294,7 +313,7 @@ static cog_status shift_cell_vertex(cog_context *ctx, shift_state *s, const cog_
             t->vertex_calls++;
             if (cog_geometry_vertex(t->geo, &nv, &nl, e1, e2, e3, &n4) == COG_HIT_INNER) {
                 s->stats->vertex_points++;
-                return place(ctx, s, nv.x, c, 8, 0.1 * len);
+                return place(ctx, s, nv.x, c, 8, fmax(0.1 * len, 0.2 * t->lat.fine));
             }
         }
     }
