@@ -48,8 +48,8 @@ static double peak_mb(void)
 
 typedef struct bench_args {
     cog_synth_params p;
-    double size, boundary;
-    int isotropic;
+    double size, boundary, distance;
+    int isotropic, dims;
     int repeat;
     const char *dump, *file;
 } bench_args;
@@ -73,6 +73,14 @@ static int parse(int argc, char **argv, bench_args *a)
             if (sscanf(v, "%lf,%lf,%lf", &a->p.spacing[0], &a->p.spacing[1], &a->p.spacing[2]) != 3)
                 return -1;
             i++;
+        } else if (strcmp(o, "--dims") == 0 && v) {
+            if (sscanf(v, "%d,%d,%d", &a->p.n[0], &a->p.n[1], &a->p.n[2]) != 3)
+                return -1;
+            a->dims = 1;
+            i++;
+        } else if (strcmp(o, "--distance") == 0 && v) {
+            a->distance = atof(v);
+            i++;
         } else if (strcmp(o, "--size") == 0 && v) {
             a->size = atof(v);
             i++;
@@ -93,8 +101,9 @@ static int parse(int argc, char **argv, bench_args *a)
             return -1;
         }
     }
-    /* Same physical box whatever the spacing: n scales inversely. */
-    for (int d = 0; d < 3; d++)
+    /* Same physical box whatever the spacing: n scales inversely (unless
+     * --dims gives the voxels per axis). */
+    for (int d = 0; d < 3 && !a->dims; d++)
         a->p.n[d] = (int32_t)lround(a->p.n[d] / a->p.spacing[d] * a->p.spacing[0]);
     return 0;
 }
@@ -311,6 +320,7 @@ static cog_status mesh_once(cog_context *ctx, const cog_labelgrid *g, cog_geomet
         o.boundary_axis[d] = g->spacing[d];
     o.boundary_size = a->boundary;
     o.size = a->size;
+    o.distance = a->distance;
     o.isotropic = a->isotropic;
     o.face_table = g;
     o.quality = 0;
@@ -321,8 +331,9 @@ int bench_mesh(int argc, char **argv)
 {
     bench_args a;
     if (parse(argc, argv, &a) != 0) {
-        fprintf(stderr, "usage: cogmesh-bench mesh --shape S --n N [--spacing SX,SY,SZ] [--size H] "
-                        "[--boundary-size H] [--isotropic] [--repeat K] [--dump-raw FILE]\n");
+        fprintf(stderr, "usage: cogmesh-bench mesh --shape S (--n N | --dims NX,NY,NZ) [--spacing SX,SY,SZ] "
+                        "[--size H] [--boundary-size H] [--distance D] [--isotropic] [--repeat K] "
+                        "[--dump-raw FILE]\n");
         return 2;
     }
     cog_context ctx;
