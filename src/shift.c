@@ -367,7 +367,14 @@ static void snap_close_nodes(shift_state *s)
  * shortest finest cell edge are made one: the later moves exactly onto the
  * earlier (the Delaunay stage then drops it as a duplicate), triple and
  * inserted points (no single face beyond) taking precedence over face
- * points. Neighbours are found among the points sorted by grid cell. */
+ * points. A point within a fifth of that edge of a kept triple or inserted
+ * point is made one with it too: that point lies on every interface there,
+ * and two line points of neighbouring rectangles a tenth of a voxel apart
+ * made the worst cells of thin layers (abdomen 220 x 175 x 83, its capsule
+ * thinner than a slice: cells under 20 degrees after optimisation 741 ->
+ * 301). Two face points are never moved that far: they may lie on the two
+ * sides of a thin layer. Neighbours are found among the points sorted by
+ * grid cell. */
 typedef struct close_rec {
     uint64_t key;
     cog_index v;
@@ -396,9 +403,9 @@ static cog_status merge_close_points(cog_context *ctx, shift_state *s)
 {
     cog_octree *t = s->t;
     const cog_lattice *L = &t->lat;
-    double eps = 0.01 * L->fine;
-    /* Grid cells of 4 eps: a point's eps-ball meets one or two per axis. */
-    double h = 4 * eps;
+    double eps = 0.01 * L->fine, reach = 0.2 * L->fine;
+    /* Grid cells of 2 reach: a point's reach-ball meets one or two per axis. */
+    double h = 2 * reach;
     size_t n = 0;
     for (cog_index v = 0; v < t->nnode; v++)
         n += t->node_flags[v] != 0;
@@ -432,8 +439,8 @@ static cog_status merge_close_points(cog_context *ctx, shift_state *s)
         cog_index v = order[i];
         double *x = t->node_xyz + 3 * (size_t)v;
         int64_t c0[3], c1[3];
-        close_cell(t, x, -eps, h, c0);
-        close_cell(t, x, eps, h, c1);
+        close_cell(t, x, -reach, h, c0);
+        close_cell(t, x, reach, h, c1);
         cog_index to = COG_NONE;
         for (int64_t qz = c0[2]; qz <= c1[2] && to == COG_NONE; qz++)
             for (int64_t qy = c0[1]; qy <= c1[1] && to == COG_NONE; qy++)
@@ -450,7 +457,8 @@ static cog_status merge_close_points(cog_context *ctx, shift_state *s)
                     }
                     for (size_t j = lo; j < n && r[j].key == key.key && to == COG_NONE; j++) {
                         cog_index w = r[j].v;
-                        if (w != v && kept[w] && dist(x, t->node_xyz + 3 * (size_t)w) < eps)
+                        double d = w != v && kept[w] ? dist(x, t->node_xyz + 3 * (size_t)w) : INFINITY;
+                        if (d < eps || (d < reach && t->node_beyond[w] == COG_NONE))
                             to = w;
                     }
                 }
