@@ -367,13 +367,13 @@ static void snap_close_nodes(shift_state *s)
  * shortest finest cell edge are made one: the later moves exactly onto the
  * earlier (the Delaunay stage then drops it as a duplicate), triple and
  * inserted points (no single face beyond) taking precedence over face
- * points. A point within a fifth of that edge of a kept triple or inserted
+ * points. A point within 0.3 of that edge of a kept triple or inserted
  * point is made one with it too: that point lies on every interface there,
  * and two line points of neighbouring rectangles a tenth of a voxel apart
  * made the worst cells of thin layers (abdomen 220 x 175 x 83, its capsule
  * thinner than a slice: cells under 20 degrees after optimisation 741 ->
- * 301). Two face points are never moved that far: they may lie on the two
- * sides of a thin layer. Neighbours are found among the points sorted by
+ * 287; 0.2 gave 301, 0.4 381). Two face points are never moved that far:
+ * they may lie on the two sides of a thin layer. Neighbours are found among the points sorted by
  * grid cell. */
 typedef struct close_rec {
     uint64_t key;
@@ -403,7 +403,7 @@ static cog_status merge_close_points(cog_context *ctx, shift_state *s)
 {
     cog_octree *t = s->t;
     const cog_lattice *L = &t->lat;
-    double eps = 0.01 * L->fine, reach = 0.2 * L->fine;
+    double eps = 0.01 * L->fine, reach = 0.3 * L->fine;
     /* Grid cells of 2 reach: a point's reach-ball meets one or two per axis. */
     double h = 2 * reach;
     size_t n = 0;
