@@ -55,12 +55,107 @@ typedef struct cog_read_options {
                                    call cog_labelgrid_analyze themselves) */
     int32_t nthreshold;         /* 0: values are labels; else thresholds */
     double threshold[COG_READ_MAX_THRESHOLDS]; /* [nthreshold], finite, strictly ascending */
+    int flatten_layers;         /* 1: a multi-layer Slicer .seg.nrrd whose segments overlap is
+                                   flattened (a later segment covers earlier ones, as 3D
+                                   Slicer's export to a labelmap does); 0: refused */
 } cog_read_options;
 
 void cog_read_options_init(cog_read_options *o);
 
 cog_status cog_read_labels(cog_context *ctx, const char *input, const cog_read_options *opt,
                            cog_labelgrid **out);
+
+/* ---- label names (label_names.c) ----------------------------------------- */
+
+/* Longest name kept, in bytes (UTF-8); a longer one is refused. */
+#define COG_LABEL_NAME_MAX 255
+
+/* One named label: the name as its source wrote it (trimmed; UTF-8) and
+ * where it came from, for messages ("labels.txt:12", "--names",
+ * "scan.seg.nrrd Segment2_Name"). */
+typedef struct cog_label_name_entry {
+    int32_t label;
+    char *name;
+    char *where;
+} cog_label_name_entry;
+
+/* A label -> name table, entries in ascending label order, every label and
+ * every name at most once. Zero-initialise; free with
+ * cog_label_names_free. */
+typedef struct cog_label_names {
+    int32_t n;
+    cog_label_name_entry *entry; /* [n] */
+} cog_label_names;
+
+void cog_label_names_free(cog_label_names *t);
+/* The name of label, or NULL. t may be NULL. */
+const char *cog_label_names_get(const cog_label_names *t, int32_t label);
+/* Sets the name of label (replacing an earlier one of the same label);
+ * where is copied. A name that another label already has fails with
+ * COG_ERR_FORMAT and a sentence naming both places; an empty name, one
+ * longer than COG_LABEL_NAME_MAX or one with a control character fails
+ * too (naming where). */
+cog_status cog_label_names_set(cog_context *ctx, cog_label_names *t, int32_t label, const char *name,
+                               const char *where);
+/* Copies every entry of src into dst (src's names replace dst's for the
+ * same label), with the checks of cog_label_names_set. */
+cog_status cog_label_names_merge(cog_context *ctx, cog_label_names *dst, const cog_label_names *src);
+/* Reads a label description file into t (added to what t holds), the
+ * format recognised from its first entry line:
+ *  - ITK-SNAP label descriptions: IDX R G B A VIS MSH "LABEL";
+ *  - 3D Slicer colour tables (.ctbl, .txt) and FreeSurfer LUTs
+ *    (FreeSurferColorLUT.txt): LABEL NAME R G B A;
+ *  - 3D Slicer CSV colour tables: a header line "LabelValue,Name,..." then
+ *    LABEL,NAME,... lines;
+ *  - cogmesh palettes: #rrggbb LABEL [NAME] (entries without a name name
+ *    nothing).
+ * Blank lines and comment lines ('#', for palettes a '#' not followed by
+ * a hex digit) are skipped. A line of another shape, a label that appears
+ * twice, or two labels with one name fail with COG_ERR_FORMAT and one
+ * sentence naming the file and line. */
+cog_status cog_label_names_read(cog_context *ctx, const char *path, cog_label_names *t);
+/* Parses "L=NAME,L=NAME,..." (the command line's --names) into t; a name
+ * runs to the next comma. */
+cog_status cog_label_names_parse(cog_context *ctx, const char *list, cog_label_names *t);
+
+/* ---- what an input says besides its labels (read_labels.c) --------------- */
+
+/* The world frame of an input: the anatomical frame its coordinates are
+ * in, as three letters toward which x, y, z grow ("RAS": right, anterior,
+ * superior; "LPS"; "LAS"), another frame a NRRD space names verbatim
+ * ("scanner-xyz", "3D-right-handed"), or "" where the format has none
+ * (TIFF, INR, raw, PNG and other images, NIfTI without qform and sform,
+ * NRRD without a space). */
+typedef struct cog_image_meta {
+    char frame[32];
+    char frame_source[160];     /* what said so ("NIfTI sform", "NRRD space: left-posterior-superior"),
+                                   or, for "", why there is none ("TIFF stacks carry no world frame") */
+    cog_label_names names;      /* names the input carries: 3D Slicer segments, palette names */
+    char note[320];             /* what reading did that the user should know, or "" */
+} cog_image_meta;
+
+void cog_image_meta_free(cog_image_meta *m);
+
+/* cog_read_labels, and into *meta (zero-initialised by the call; free
+ * with cog_image_meta_free, also after a failure) the input's world frame
+ * and the names it carries: a 3D Slicer segmentation (.seg.nrrd: the
+ * SegmentN_Name of each SegmentN_LabelValue; a multi-layer one is read
+ * here, its layers combined into one label image, see flatten_layers) and
+ * the names of opt->palette_path. */
+cog_status cog_read_labels_meta(cog_context *ctx, const char *input, const cog_read_options *opt,
+                                cog_labelgrid **out, cog_image_meta *meta);
+
+/* Signs of the axes of frame against RAS (+1: the same direction, -1:
+ * opposite): RAS (1,1,1), LPS (-1,-1,1), LAS (-1,1,1). Returns 1 for an
+ * anatomical frame of three letters from R/L, A/P, S/I, else 0. */
+int cog_frame_signs(const char *frame, int sign[3]);
+/* Moves m from the anatomical frame `from` into `to` (both as
+ * cog_frame_signs reads them): coordinates along an axis the frames
+ * disagree on change sign; where an odd number of axes do (a
+ * reflection), cells and facets are reordered so that cells stay
+ * positively oriented and facets keep their side. COG_ERR_ARG if either
+ * frame is not anatomical. */
+cog_status cog_mesh_convert_frame(cog_context *ctx, cog_mesh *m, const char *from, const char *to);
 
 /* Reads a palette file: one entry a line, "#rrggbb LABEL [name]". Blank
  * lines and comment lines (a '#' not followed by a hex digit, e.g. "# ...")

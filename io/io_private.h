@@ -141,6 +141,43 @@ typedef struct cog_text_header {
 } cog_text_header;
 cog_status cog_meta_header_read(cog_context *ctx, const char *path, cog_text_header *h);
 cog_status cog_nrrd_header_read(cog_context *ctx, const char *path, cog_text_header *h);
+/* The same, but a leading non-spatial axis (the layers of a 3D Slicer
+ * segmentation, kinds "list") may hold up to 65536 values per voxel; their
+ * number goes to *layers (1 without such an axis), and the data size check
+ * counts them. */
+cog_status cog_nrrd_header_read_layers(cog_context *ctx, const char *path, cog_text_header *h, int64_t *layers);
+
+/* What a NRRD header says beyond the volume (seg_nrrd.c): the space (its
+ * world frame) and the segments of a 3D Slicer segmentation
+ * (SegmentN_ID, _Name, _LabelValue, _Layer key/value pairs; N from 0 up
+ * while SegmentN_ID is there; LabelValue 1 and Layer N where they are
+ * missing, as Slicer reads its older files). */
+typedef struct cog_nrrd_segment {
+    int32_t layer, value;
+    char name[COG_LABEL_NAME_MAX + 1];   /* "" if the header has no SegmentN_Name */
+} cog_nrrd_segment;
+typedef struct cog_nrrd_meta {
+    char space[64];                      /* "" without a space field */
+    int32_t nsegment;
+    cog_nrrd_segment *segment;           /* [nsegment], malloc'ed */
+} cog_nrrd_meta;
+cog_status cog_nrrd_meta_read(cog_context *ctx, const char *path, cog_nrrd_meta *m);
+void cog_nrrd_meta_free(cog_nrrd_meta *m);
+/* A multi-layer 3D Slicer segmentation (layers > 1, already checked by
+ * cog_nrrd_header_read_layers into th) read without VTK and combined into
+ * one label image: each voxel gets the label of the segment whose layer
+ * holds its label value there. Labels are the segments' label values when
+ * those are distinct, else the segments' numbers 1, 2, ... in file order
+ * (said in note[note_size]). A voxel in two segments fails unless
+ * opt->flatten_layers (then the later segment wins). */
+cog_status cog_seg_layers_read(cog_context *ctx, const char *path, const cog_text_header *th, int64_t layers,
+                               const cog_nrrd_meta *meta, const cog_read_options *opt, cog_labelgrid **out,
+                               char *note, size_t note_size);
+
+/* The world frame of a volume file from its header (world_frame.c), into
+ * meta->frame and meta->frame_source (see cog_image_meta). */
+void cog_nifti_frame(const char *path, cog_image_meta *meta);
+void cog_nrrd_frame(const char *space, cog_image_meta *meta);
 
 /* CGAL's INR format (inr_reader.c), plain or gzip-compressed. */
 cog_status cog_inr_read(cog_context *ctx, const char *path, const cog_read_options *opt,

@@ -96,15 +96,16 @@ static void set_data_path(cog_text_header *h, const char *header_path, const cha
     snprintf(h->data_path, sizeof h->data_path, "%.*s%s", dir, header_path, name);
 }
 
-/* A detached or attached uncompressed data file must hold every sample. */
-static cog_status check_data_size(cog_context *ctx, const char *path, const cog_text_header *h)
+/* A detached or attached uncompressed data file must hold every sample
+ * (of every one of `layers` values per voxel). */
+static cog_status check_data_size(cog_context *ctx, const char *path, const cog_text_header *h, int64_t layers)
 {
     struct stat sb;
     if (stat(h->data_path, &sb) != 0)
         return cog_fail(ctx, COG_ERR_IO, "%s: cannot open its data file %s: %s", path, h->data_path, strerror(errno));
     if (h->compressed || h->ascii)
         return COG_OK;
-    size_t bytes = cog_volume_bytes(&h->vol);
+    size_t bytes = cog_volume_bytes(&h->vol) * (size_t)layers;
     long long off = h->data_offset < 0 ? 0 : h->data_offset;
     if ((uint64_t)sb.st_size < (uint64_t)off + bytes)
         return cog_fail(ctx, COG_ERR_FORMAT, "%s: expected %zu bytes of samples%s, found %lld (truncated file)", path,
@@ -298,7 +299,7 @@ cog_status cog_meta_header_read(cog_context *ctx, const char *path, cog_text_hea
         if (stat(h->data_path, &sb) == 0 && (uint64_t)sb.st_size >= cog_volume_bytes(&h->vol))
             h->data_offset = (long long)sb.st_size - (long long)cog_volume_bytes(&h->vol);
     }
-    return check_data_size(ctx, path, h);
+    return check_data_size(ctx, path, h, 1);
 }
 
 /* ---- NRRD ----------------------------------------------------------------- */
@@ -365,7 +366,9 @@ static int parse_vectors(const char *s, double v[4][3], bool none[4])
     }
 }
 
-cog_status cog_nrrd_header_read(cog_context *ctx, const char *path, cog_text_header *h)
+/* layers NULL: a leading non-spatial axis must hold one value; else its
+ * size (1 without one) goes to *layers (a 3D Slicer segmentation's). */
+static cog_status nrrd_header(cog_context *ctx, const char *path, cog_text_header *h, int64_t *layers)
 {
     memset(h, 0, sizeof *h);
     cog_volume_header_init(&h->vol);
@@ -510,7 +513,7 @@ cog_status cog_nrrd_header_read(cog_context *ctx, const char *path, cog_text_hea
     /* A leading non-spatial axis (vector, RGB) must hold a single value. */
     int first = 0;
     if (dim == 4 || !first_kind_spatial || (ndir > 0 && ndir == dim && dir_none[0])) {
-        if (sizes[0] != 1)
+        if (sizes[0] != 1 && !(layers && sizes[0] >= 1 && sizes[0] <= 65536))
             return cog_fail(ctx, COG_ERR_FORMAT,
                             "%s: expected one value per voxel (a label or intensity image), found %.0f per voxel", path,
                             sizes[0]);
@@ -518,6 +521,8 @@ cog_status cog_nrrd_header_read(cog_context *ctx, const char *path, cog_text_hea
     }
     if (dim - first > 3 || dim - first < 1)
         return cog_fail(ctx, COG_ERR_FORMAT, "%s: expected 2 or 3 spatial axes, found %d", path, dim - first);
+    if (layers)
+        *layers = first ? (int64_t)sizes[0] : 1;
     for (int d = first; d < dim; d++) {
         int a = d - first;
         h->vol.n[a] = (int64_t)sizes[d];
@@ -541,10 +546,21 @@ cog_status cog_nrrd_header_read(cog_context *ctx, const char *path, cog_text_hea
         return cog_fail(ctx, COG_ERR_FORMAT, "%s: expected no line skip, found %lld", path, line_skip);
     if (byte_skip == -1) {
         struct stat sb;
-        if (!h->compressed && stat(h->data_path, &sb) == 0 && (uint64_t)sb.st_size >= cog_volume_bytes(&h->vol))
-            h->data_offset = (long long)sb.st_size - (long long)cog_volume_bytes(&h->vol);
+        size_t bytes = cog_volume_bytes(&h->vol) * (size_t)(layers ? *layers : 1);
+        if (!h->compressed && stat(h->data_path, &sb) == 0 && (uint64_t)sb.st_size >= bytes)
+            h->data_offset = (long long)sb.st_size - (long long)bytes;
     } else {
         h->data_offset = (detached ? 0 : header_end) + byte_skip;
     }
-    return check_data_size(ctx, path, h);
+    return check_data_size(ctx, path, h, layers ? *layers : 1);
+}
+
+cog_status cog_nrrd_header_read(cog_context *ctx, const char *path, cog_text_header *h)
+{
+    return nrrd_header(ctx, path, h, NULL);
+}
+
+cog_status cog_nrrd_header_read_layers(cog_context *ctx, const char *path, cog_text_header *h, int64_t *layers)
+{
+    return nrrd_header(ctx, path, h, layers);
 }

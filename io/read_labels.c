@@ -539,10 +539,89 @@ static cog_status read_raw(cog_context *ctx, const char *path, const cog_read_op
     return COG_OK;
 }
 
+void cog_image_meta_free(cog_image_meta *m)
+{
+    if (m)
+        cog_label_names_free(&m->names);
+}
+
+/* The names of a 3D Slicer segmentation's segments, keyed by the labels
+ * they have in the grid. Slicer lets two segments share a name; the
+ * second becomes "name_2" (said in the note), so that each keeps a group. */
+static cog_status segment_names(cog_context *ctx, const char *path, const cog_nrrd_meta *sm, bool numbered,
+                                cog_image_meta *meta)
+{
+    cog_status st = COG_OK;
+    bool renamed = false;
+    for (int32_t s = 0; s < sm->nsegment && st == COG_OK; s++) {
+        const cog_nrrd_segment *seg = &sm->segment[s];
+        if (!seg->name[0])
+            continue;
+        int32_t label = numbered ? s + 1 : seg->value;
+        char name[COG_LABEL_NAME_MAX + 16], where[4200];
+        snprintf(name, sizeof name, "%s", seg->name);
+        for (int k = 2; k < 1000; k++) {
+            bool taken = false;
+            for (int32_t i = 0; i < meta->names.n; i++)
+                taken |= meta->names.entry[i].label != label && strcmp(meta->names.entry[i].name, name) == 0;
+            if (!taken)
+                break;
+            snprintf(name, sizeof name, "%.*s_%d", COG_LABEL_NAME_MAX - 4, seg->name, k);
+            renamed = true;
+        }
+        snprintf(where, sizeof where, "%s Segment%d_Name", path, (int)s);
+        st = cog_label_names_set(ctx, &meta->names, label, name, where);
+    }
+    if (st == COG_OK && renamed) {
+        size_t k = strlen(meta->note);
+        snprintf(meta->note + k, sizeof meta->note - k, "%ssegments that share a name got _2, _3, ... after it",
+                 k ? "; " : "");
+    }
+    return st;
+}
+
+/* A NRRD volume, and what 3D Slicer writes beside the samples. */
+static cog_status read_nrrd(cog_context *ctx, const char *input, const cog_read_options *opt, cog_labelgrid **g,
+                            cog_image_meta *meta)
+{
+    cog_nrrd_meta sm;
+    cog_status st = cog_nrrd_meta_read(ctx, input, &sm);
+    if (st != COG_OK)
+        return st;
+    cog_nrrd_frame(sm.space, meta);
+    int64_t layers = 1;
+    cog_text_header th;
+    if (sm.nsegment > 0)
+        st = cog_nrrd_header_read_layers(ctx, input, &th, &layers);
+    if (st == COG_OK && layers > 1)
+        st = cog_seg_layers_read(ctx, input, &th, layers, &sm, opt, g, meta->note, sizeof meta->note);
+    else if (st == COG_OK)
+        st = cog_vtk_read_volume(ctx, input, COG_MEDICAL_NRRD, opt, g);
+    if (st == COG_OK) {
+        bool numbered = false;
+        for (int32_t s = 0; s < sm.nsegment && layers > 1; s++)
+            for (int32_t t = 0; t < s; t++)
+                numbered |= sm.segment[s].value == sm.segment[t].value;
+        st = segment_names(ctx, input, &sm, numbered, meta);
+    }
+    cog_nrrd_meta_free(&sm);
+    return st;
+}
+
 cog_status cog_read_labels(cog_context *ctx, const char *input, const cog_read_options *opt,
                            cog_labelgrid **out)
 {
+    cog_image_meta meta;
+    cog_status st = cog_read_labels_meta(ctx, input, opt, out, &meta);
+    cog_image_meta_free(&meta);
+    return st;
+}
+
+cog_status cog_read_labels_meta(cog_context *ctx, const char *input, const cog_read_options *opt,
+                                cog_labelgrid **out, cog_image_meta *meta)
+{
     *out = NULL;
+    memset(meta, 0, sizeof *meta);
     cog_read_options defaults;
     if (!opt) {
         cog_read_options_init(&defaults);
@@ -559,10 +638,12 @@ cog_status cog_read_labels(cog_context *ctx, const char *input, const cog_read_o
     cog_medical_format vfmt = COG_MEDICAL_NIFTI;
     struct stat sb;
     bool exists = stat(input, &sb) == 0;
+    snprintf(meta->frame_source, sizeof meta->frame_source, "images and slice stacks carry no world frame");
     if (raw) {
         if (opt->raw_dims[0] <= 0 || opt->raw_dims[1] <= 0 || opt->raw_dims[2] <= 0)
             return cog_fail(ctx, COG_ERR_ARG, "%s: expected positive raw dimensions, found %d x %d x %d", input,
                             (int)opt->raw_dims[0], (int)opt->raw_dims[1], (int)opt->raw_dims[2]);
+        snprintf(meta->frame_source, sizeof meta->frame_source, "raw samples carry no world frame");
         st = read_raw(ctx, input, opt, &g);
     } else if (exists && S_ISDIR(sb.st_mode)) {
         st = read_slices(ctx, input, true, opt, &g);
@@ -573,17 +654,31 @@ cog_status cog_read_labels(cog_context *ctx, const char *input, const cog_read_o
     } else if (strcasecmp(extension(input), "raw") == 0) {
         return cog_fail(ctx, COG_ERR_ARG,
                         "%s: a raw volume needs its dimensions and sample type (--dims NX,NY,NZ --type T)", input);
+    } else if (volume_format(input, &vfmt) == 1 && vfmt == COG_MEDICAL_NRRD) {
+        st = read_nrrd(ctx, input, opt, &g, meta);
     } else if (volume_format(input, &vfmt) == 1) {
         st = cog_vtk_read_volume(ctx, input, vfmt, opt, &g);
+        if (st == COG_OK && vfmt == COG_MEDICAL_NIFTI) {
+            cog_nifti_frame(input, meta);
+        } else if (st == COG_OK) {
+            snprintf(meta->frame, sizeof meta->frame, "LPS");
+            snprintf(meta->frame_source, sizeof meta->frame_source, "MetaImage (ITK's world is LPS)");
+        }
     } else if (volume_format(input, &vfmt) == 2) {
+        snprintf(meta->frame_source, sizeof meta->frame_source, "INR volumes carry no world frame");
         st = cog_inr_read(ctx, input, opt, &g);
     } else if (is_tiff_name(input)) {
+        snprintf(meta->frame_source, sizeof meta->frame_source, "TIFF stacks carry no world frame");
         st = read_tiff_stack(ctx, input, opt, &g);
     } else {
         st = read_single_image(ctx, input, opt, &g);
     }
-    if (st != COG_OK)
+    if (st == COG_OK && opt->palette_path)
+        st = cog_label_names_read(ctx, opt->palette_path, &meta->names);
+    if (st != COG_OK) {
+        cog_labelgrid_free(g);
         return st;
+    }
     if (opt->have_spacing)
         memcpy(g->spacing, opt->spacing, sizeof g->spacing);
     if (opt->have_origin)
