@@ -94,10 +94,13 @@ static void write_id_list(cog_out *o, const cog_index *ids, int64_t n, int64_t o
     }
 }
 
-cog_status cog_abaqus_body(cog_out *o, const cog_mesh *m)
+cog_status cog_abaqus_body(cog_out *o, const cog_mesh *m, const cog_mesh_write_options *opt)
 {
     int K = m->dim + 1, nfaces = K;
-    cog_status st;
+    cog_group_names names;
+    cog_status st = cog_group_names_build(o->ctx, m, opt, COG_NAMES_ABAQUS, &names);
+    if (st != COG_OK)
+        return st;
     size_t nf = (size_t)m->nfacet;
     cog_index *cell = cog_alloc_array(o->ctx, nf, sizeof *cell, false, "inp writer facet cells", &st);
     int8_t *face = cell ? cog_alloc_array(o->ctx, nf, sizeof *face, false, "inp writer facet cells", &st) : NULL;
@@ -134,10 +137,21 @@ cog_status cog_abaqus_body(cog_out *o, const cog_mesh *m)
     lstart[0] = 0;
 
     cog_out_str(o, "*HEADING\n");
-    cog_out_printf(o, "cogmesh %s mesh: %lld nodes, %lld elements; element sets LABEL_<label>, surfaces "
-                   "FACE_<a>_<b> and BOUNDARY_<label>\n", COG_VERSION_STRING, (long long)m->nvertex,
-                   (long long)m->ncell);
+    if (names.any_named)
+        cog_out_printf(o, "cogmesh %s mesh: %lld nodes, %lld elements; element sets named after the labels, "
+                       "surfaces A__B between labels and A__BOX on the domain box\n", COG_VERSION_STRING,
+                       (long long)m->nvertex, (long long)m->ncell);
+    else
+        cog_out_printf(o, "cogmesh %s mesh: %lld nodes, %lld elements; element sets LABEL_<label>, surfaces "
+                       "FACE_<a>_<b> and BOUNDARY_<label>\n", COG_VERSION_STRING, (long long)m->nvertex,
+                       (long long)m->ncell);
     cog_out_str(o, "** Negative labels are written M<n>. Surfaces lie on the cells of the first label.\n");
+    for (int32_t i = 0; i < m->nlabel && names.any_named; i++)
+        cog_out_printf(o, "** label %lld: %s\n", (long long)m->label_value[i], names.label[i]);
+    char frame[512];
+    cog_frame_line(opt, frame, sizeof frame);
+    if (frame[0])
+        cog_out_printf(o, "** %s\n", frame);
     cog_out_str(o, "*NODE\n");
     for (cog_index v = 0; v < m->nvertex; v++) {
         cog_out_int(o, (int64_t)v + 1);
@@ -147,11 +161,10 @@ cog_status cog_abaqus_body(cog_out *o, const cog_mesh *m)
         }
         cog_out_char(o, '\n');
     }
-    char name[128];
     for (int32_t i = 0; i < m->nlabel; i++) {
         if (lstart[i + 1] == lstart[i])
             continue;
-        cog_label_name(m->label_value[i], 1, name, sizeof name);
+        const char *name = names.label[i];
         cog_out_printf(o, "*ELEMENT, TYPE=%s, ELSET=%s\n", m->dim == 3 ? "C3D4" : "CPS3", name);
         for (int64_t r = lstart[i]; r < lstart[i + 1]; r++) {
             cog_index c = lorder[r];
@@ -167,7 +180,7 @@ cog_status cog_abaqus_body(cog_out *o, const cog_mesh *m)
         size_t base = (size_t)id * (size_t)nfaces;
         if (start[base + (size_t)nfaces] == start[base])
             continue;
-        cog_face_name(m, id, 1, name, sizeof name);
+        const char *name = names.face[id];
         for (int k = 0; k < nfaces; k++) {
             int64_t a = start[base + (size_t)k], b = start[base + (size_t)k + 1];
             if (a == b)
@@ -181,6 +194,7 @@ cog_status cog_abaqus_body(cog_out *o, const cog_mesh *m)
                 cog_out_printf(o, "%s_S%d, S%d\n", name, k + 1, k + 1);
     }
 done:
+    cog_group_names_free(&names);
     free(lorder);
     free(lstart);
     free(order);

@@ -2,7 +2,8 @@
  * medit_writer.c: Medit .mesh files (ASCII, MeshVersionFormatted 2, as
  * read by Medit, MMG, Gmsh and meshio): vertices, the volume cells with
  * their label as reference and the boundary facets with face id + 1 as
- * reference (0 is the format's "no reference").
+ * reference (0 is the format's "no reference"). The format has no names;
+ * the world frame is a '#' comment line.
  */
 #include "mesh_write_private.h"
 
@@ -23,11 +24,15 @@ static void write_simplices(cog_out *o, const char *keyword, const cog_index *v,
     }
 }
 
-cog_status cog_medit_body(cog_out *o, const cog_mesh *m)
+cog_status cog_medit_body(cog_out *o, const cog_mesh *m, const cog_mesh_write_options *opt)
 {
     int dim = m->dim;
     /* The dimension on its own line: Gmsh's reader takes it from there. */
     cog_out_printf(o, "MeshVersionFormatted 2\nDimension\n%d\n", dim);
+    char frame[512];
+    cog_frame_line(opt, frame, sizeof frame);
+    if (frame[0])
+        cog_out_printf(o, "# %s\n", frame);
     cog_out_printf(o, "Vertices\n%lld\n", (long long)m->nvertex);
     for (cog_index v = 0; v < m->nvertex; v++) {
         for (int d = 0; d < dim; d++) {

@@ -294,6 +294,17 @@ void cog_face_name(const cog_mesh *m, int32_t f, int upper, char *out, size_t n)
     }
 }
 
+void cog_frame_line(const cog_mesh_write_options *o, char *out, size_t n)
+{
+    if (!o || !o->frame) {
+        snprintf(out, n, "%s", "");
+        return;
+    }
+    const char *src = o->frame_source && o->frame_source[0] ? o->frame_source : NULL;
+    snprintf(out, n, "world frame %s%s%.300s%s", o->frame[0] ? o->frame : "none", src ? " (" : "", src ? src : "",
+             src ? ")" : "");
+}
+
 int32_t cog_mesh_label_index(const cog_mesh *m, int32_t v)
 {
     int32_t lo = 0, hi = m->nlabel - 1;
@@ -433,13 +444,13 @@ static cog_status choose(cog_context *ctx, const char *path, const cog_mesh *m, 
 static cog_status body(cog_out *o, const cog_mesh *m, fmt f, const cog_mesh_write_options *opt)
 {
     switch (f) {
-    case F_MSH4: return cog_msh_body(o, m, 4);
-    case F_MSH2: return cog_msh_body(o, m, 2);
-    case F_MEDIT: return cog_medit_body(o, m);
-    case F_INP: return cog_abaqus_body(o, m);
-    case F_STL: return cog_stl_body(o, m);
-    case F_PLY: return cog_ply_body(o, m);
-    case F_OBJ: return cog_obj_body(o, m);
+    case F_MSH4: return cog_msh_body(o, m, 4, opt);
+    case F_MSH2: return cog_msh_body(o, m, 2, opt);
+    case F_MEDIT: return cog_medit_body(o, m, opt);
+    case F_INP: return cog_abaqus_body(o, m, opt);
+    case F_STL: return cog_stl_body(o, m, opt);
+    case F_PLY: return cog_ply_body(o, m, opt);
+    case F_OBJ: return cog_obj_body(o, m, opt);
     case F_SVG: return cog_svg_body(o, m, opt);
     default: break;
     }
@@ -454,9 +465,9 @@ cog_status cog_write_mesh_opt(cog_context *ctx, const char *path, const cog_mesh
     if (st != COG_OK)
         return st;
     if (f == F_VTU)
-        return cog_write_vtu(ctx, path, m);
+        return cog_write_vtu_opt(ctx, path, m, o);
     if (f == F_VTK)
-        return cog_write_vtk_legacy(ctx, path, m);
+        return cog_write_vtk_legacy_opt(ctx, path, m, o);
     cog_out *out = cog_alloc_array(ctx, 1, sizeof *out, false, "mesh writer buffer", &st);
     if (!out)
         return st;

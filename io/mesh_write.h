@@ -27,10 +27,27 @@ extern "C" {
 
 /* ---- dispatcher (mesh_write.c) ------------------------------------------ */
 
+struct cog_label_names; /* cogmesh_io.h */
+
 /* Options of cog_write_mesh_opt; zero-initialised = defaults. */
 typedef struct cog_mesh_write_options {
     const cog_palette *palette; /* svg: colours of labels found in it (NULL = built-in) */
     int svg_cell_edges;         /* svg: 1 = also stroke every triangle's edges */
+    /* Names of labels (NULL = none): every format with group names uses
+     * them, sanitised for it and kept unique (group_names.c): Gmsh
+     * physical names "liver", "liver|portal_vein", "liver|box"; Abaqus
+     * element sets and surfaces LIVER, LIVER__PORTAL_VEIN, LIVER__BOX;
+     * STL solids and OBJ groups as Gmsh; SVG group titles; vtu/vtk field
+     * data "label_names" (the names as given, "LABEL<TAB>NAME" lines of
+     * UTF-8 in a UInt8 array). Labels without a name keep label_<L>,
+     * face_<A>_<B> and boundary_<L>. */
+    const struct cog_label_names *names;
+    /* The world frame of the coordinates ("RAS", "LPS", ...; "" = the
+     * input has none), recorded by every format that can hold a comment
+     * (msh $Comments, inp "**", Medit and OBJ "#", PLY comment, SVG
+     * comment, vtu/vtk field data "world_frame"); NULL = not recorded. */
+    const char *frame;
+    const char *frame_source;   /* what said so, or why there is none (NULL allowed) */
 } cog_mesh_write_options;
 
 /* Writes m to path in `format`: "vtu", "vtk" (legacy), "msh" (= "msh4",
@@ -78,6 +95,9 @@ cog_status cog_write_mesh_prepare(cog_context *ctx, const char *path, const char
  *    labels; the name always carries the value;
  *  - facets of face id f: dimension dim - 1, tag f + 1, name "face_<A>_<B>"
  *    or "boundary_<L>".
+ * With label names (cog_mesh_write_options.names) the groups are named
+ * after them ("liver", "liver|portal_vein", "liver|box"); the world frame
+ * (.frame) is recorded in a $Comments section, which readers skip.
  * Elementary entities (4.1 $Entities, 2.2 second tag) are one per physical
  * group with the same tag. 4.1 lists all nodes in one block on the entity
  * of the first label. Only groups that have elements are written. */
@@ -103,7 +123,9 @@ cog_status cog_write_medit(cog_context *ctx, const char *path, const cog_mesh *m
  * the Abaqus element library: C3D4 S1 = nodes 1-2-3, S2 = 1-4-2, S3 = 2-4-3,
  * S4 = 3-4-1; CPS3 S1 = 1-2, S2 = 2-3, S3 = 3-1. Names are upper case
  * (Abaqus folds case); a negative label -5 is written M5. Node and element
- * numbers are 1-based (element c is c + 1). A facet without a cell of its
+ * numbers are 1-based (element c is c + 1). With label names the sets
+ * and surfaces are LIVER, LIVER__PORTAL_VEIN, LIVER__BOX (group_names.c);
+ * the world frame is a "**" comment line. A facet without a cell of its
  * inside label beside it is an invalid mesh: COG_ERR_ARG. */
 cog_status cog_write_abaqus(cog_context *ctx, const char *path, const cog_mesh *m);
 

@@ -57,6 +57,33 @@ void cog_out_printf(cog_out *o, const char *fmt, ...)
  * negative labels as M<n>, for Abaqus); "label_<L>" / "LABEL_<L>". */
 void cog_face_name(const cog_mesh *m, int32_t f, int upper, char *out, size_t n);
 void cog_label_name(int32_t label, int upper, char *out, size_t n);
+/* The names of a mesh's groups in one format's style (group_names.c):
+ * label i of m->label_value, face id f (interfaces, then the domain
+ * boundary per label), and every label value they are made of. Without
+ * names (o NULL, or o->names NULL) they are the numbered names of
+ * cog_label_name and cog_face_name. */
+typedef enum cog_name_style {
+    COG_NAMES_GMSH = 0,   /* also STL, OBJ, SVG titles: "liver", "liver|portal_vein", "liver|box" */
+    COG_NAMES_ABAQUS      /* "LIVER", "LIVER__PORTAL_VEIN", "LIVER__BOX" */
+} cog_name_style;
+typedef struct cog_group_names {
+    int32_t nlabel, nid, nvalue;
+    char **label;              /* [nlabel] */
+    char **face;               /* [nid] = [nface + nlabel] */
+    int32_t *value;            /* [nvalue] ascending */
+    char **value_name;         /* [nvalue] */
+    int any_named;             /* 1: some label has a given name */
+} cog_group_names;
+cog_status cog_group_names_build(cog_context *ctx, const cog_mesh *m, const cog_mesh_write_options *o,
+                                 cog_name_style style, cog_group_names *g);
+void cog_group_names_free(cog_group_names *g);
+/* The name of label value v in g ("" if v is none of them). */
+const char *cog_group_value_name(const cog_group_names *g, int32_t v);
+/* The world-frame line every text format records, e.g. "world frame LPS
+ * (NRRD space: left-posterior-superior)" or "world frame none (TIFF
+ * stacks carry no world frame)"; "" when o says nothing about it. */
+void cog_frame_line(const cog_mesh_write_options *o, char *out, size_t n);
+
 /* Index of label value v in m->label_value, or -1. */
 int32_t cog_mesh_label_index(const cog_mesh *m, int32_t v);
 /* Checks the face ids of the facets and the labels of the cells against
@@ -64,13 +91,19 @@ int32_t cog_mesh_label_index(const cog_mesh *m, int32_t v);
 cog_status cog_mesh_check_tables(cog_context *ctx, const char *path, const cog_mesh *m);
 
 /* Format bodies on an open output (defined by the writers' files). */
-cog_status cog_msh_body(cog_out *o, const cog_mesh *m, int version);
-cog_status cog_medit_body(cog_out *o, const cog_mesh *m);
-cog_status cog_abaqus_body(cog_out *o, const cog_mesh *m);
-cog_status cog_stl_body(cog_out *o, const cog_mesh *m);
-cog_status cog_ply_body(cog_out *o, const cog_mesh *m);
-cog_status cog_obj_body(cog_out *o, const cog_mesh *m);
+cog_status cog_msh_body(cog_out *o, const cog_mesh *m, int version, const cog_mesh_write_options *opt);
+cog_status cog_medit_body(cog_out *o, const cog_mesh *m, const cog_mesh_write_options *opt);
+cog_status cog_abaqus_body(cog_out *o, const cog_mesh *m, const cog_mesh_write_options *opt);
+cog_status cog_stl_body(cog_out *o, const cog_mesh *m, const cog_mesh_write_options *opt);
+cog_status cog_ply_body(cog_out *o, const cog_mesh *m, const cog_mesh_write_options *opt);
+cog_status cog_obj_body(cog_out *o, const cog_mesh *m, const cog_mesh_write_options *opt);
 cog_status cog_svg_body(cog_out *o, const cog_mesh *m, const cog_mesh_write_options *opt);
+
+/* cog_write_vtu and cog_write_vtk_legacy with options (names, frame): in
+ * the VTK plugin, and in the library the calls that load it. */
+cog_status cog_write_vtu_opt(cog_context *ctx, const char *path, const cog_mesh *m, const cog_mesh_write_options *o);
+cog_status cog_write_vtk_legacy_opt(cog_context *ctx, const char *path, const cog_mesh *m,
+                                    const cog_mesh_write_options *o);
 
 /* Writes m in a text `format` (as cog_write_mesh; not vtu/vtk) to the
  * caller's stream f. */
@@ -85,8 +118,9 @@ class vtkAlgorithm;
 class vtkUnstructuredGrid;
 /* The VTK grid of m (vtk_legacy_writer.cpp): volume cells, then facets,
  * cell arrays label, label_beyond, face, dimension and field data
- * face_labels. May throw std::bad_alloc. */
-vtkSmartPointer<vtkUnstructuredGrid> cog_vtk_mesh_grid(const cog_mesh *m);
+ * face_labels, and with o: label_names and world_frame. May throw
+ * std::bad_alloc. */
+vtkSmartPointer<vtkUnstructuredGrid> cog_vtk_mesh_grid(const cog_mesh *m, const cog_mesh_write_options *o);
 /* Writes the bytes a VTK writer produced in memory to path through the
  * checked output (a temporary file renamed when complete). VTK's writers
  * are run on memory because the XML writer of VTK 9.1 crashes when its

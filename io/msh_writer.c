@@ -117,15 +117,12 @@ static int group_dim(const cog_mesh *m, const groups *g, int32_t i)
     return i < m->nlabel ? m->dim : m->dim - 1;
 }
 
-static void group_name(const cog_mesh *m, int32_t i, char *out, size_t n)
+static const char *group_name(const cog_mesh *m, const cog_group_names *names, int32_t i)
 {
-    if (i < m->nlabel)
-        cog_label_name(m->label_value[i], 0, out, n);
-    else
-        cog_face_name(m, i - m->nlabel, 0, out, n);
+    return i < m->nlabel ? names->label[i] : names->face[i - m->nlabel];
 }
 
-static void write_physical_names(cog_out *o, const cog_mesh *m, const groups *g)
+static void write_physical_names(cog_out *o, const cog_mesh *m, const groups *g, const cog_group_names *names)
 {
     int64_t used = 0;
     for (int32_t i = 0; i < g->nid; i++)
@@ -133,12 +130,12 @@ static void write_physical_names(cog_out *o, const cog_mesh *m, const groups *g)
     cog_out_str(o, "$PhysicalNames\n");
     cog_out_int(o, used);
     cog_out_char(o, '\n');
-    char name[128];
     for (int32_t i = 0; i < g->nid; i++) {
         if (!g->count[i])
             continue;
-        group_name(m, i, name, sizeof name);
-        cog_out_printf(o, "%d %d \"%s\"\n", group_dim(m, g, i), (int)g->tag[i], name);
+        cog_out_printf(o, "%d %d \"", group_dim(m, g, i), (int)g->tag[i]);
+        cog_out_str(o, group_name(m, names, i));
+        cog_out_str(o, "\"\n");
     }
     cog_out_str(o, "$EndPhysicalNames\n");
 }
@@ -178,10 +175,25 @@ static void write_point(cog_out *o, const double *x)
     cog_out_char(o, '\n');
 }
 
-static void write_v41(cog_out *o, const cog_mesh *m, const groups *g)
+/* Gmsh skips sections it does not know: a comment section is the
+ * manual's own advice for remarks in a mesh file. */
+static void write_comments(cog_out *o, const cog_mesh_write_options *opt)
+{
+    char line[512];
+    cog_frame_line(opt, line, sizeof line);
+    if (!line[0])
+        return;
+    cog_out_str(o, "$Comments\ncogmesh " COG_VERSION_STRING ": ");
+    cog_out_str(o, line);
+    cog_out_str(o, "\n$EndComments\n");
+}
+
+static void write_v41(cog_out *o, const cog_mesh *m, const groups *g, const cog_group_names *names,
+                      const cog_mesh_write_options *opt)
 {
     cog_out_str(o, "$MeshFormat\n4.1 0 8\n$EndMeshFormat\n");
-    write_physical_names(o, m, g);
+    write_comments(o, opt);
+    write_physical_names(o, m, g, names);
     /* Entities: one per group, per dimension. */
     int64_t ent[4] = {0, 0, 0, 0};
     for (int32_t i = 0; i < g->nid; i++)
@@ -247,10 +259,12 @@ static void write_v41(cog_out *o, const cog_mesh *m, const groups *g)
     cog_out_str(o, "$EndElements\n");
 }
 
-static void write_v22(cog_out *o, const cog_mesh *m, const groups *g)
+static void write_v22(cog_out *o, const cog_mesh *m, const groups *g, const cog_group_names *names,
+                      const cog_mesh_write_options *opt)
 {
     cog_out_str(o, "$MeshFormat\n2.2 0 8\n$EndMeshFormat\n");
-    write_physical_names(o, m, g);
+    write_comments(o, opt);
+    write_physical_names(o, m, g, names);
     cog_out_str(o, "$Nodes\n");
     cog_out_int(o, m->nvertex);
     cog_out_char(o, '\n');
@@ -279,19 +293,24 @@ static void write_v22(cog_out *o, const cog_mesh *m, const groups *g)
     cog_out_str(o, "$EndElements\n");
 }
 
-cog_status cog_msh_body(cog_out *o, const cog_mesh *m, int version)
+cog_status cog_msh_body(cog_out *o, const cog_mesh *m, int version, const cog_mesh_write_options *opt)
 {
     if ((int64_t)m->ncell + m->nfacet >= INT32_MAX)
         return cog_fail(o->ctx, COG_ERR_LIMIT, "cannot write %s: %lld elements exceed the tags Gmsh reads",
                         o->path, (long long)m->ncell + m->nfacet);
     groups g;
-    cog_status st = groups_build(o, m, &g);
+    cog_group_names names;
+    cog_status st = cog_group_names_build(o->ctx, m, opt, COG_NAMES_GMSH, &names);
+    if (st != COG_OK)
+        return st;
+    st = groups_build(o, m, &g);
     if (st == COG_OK) {
         if (version == 2)
-            write_v22(o, m, &g);
+            write_v22(o, m, &g, &names, opt);
         else
-            write_v41(o, m, &g);
+            write_v41(o, m, &g, &names, opt);
     }
     groups_free(&g);
+    cog_group_names_free(&names);
     return st;
 }

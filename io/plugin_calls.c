@@ -96,14 +96,25 @@ cog_status cog_vtk_read_volume(cog_context *ctx, const char *path, cog_medical_f
     return c ? c->read_volume(ctx, path, fmt, opt, out) : COG_ERR_IO;
 }
 
-cog_status cog_write_vtu(cog_context *ctx, const char *path, const cog_mesh *m)
+cog_status cog_write_vtu_opt(cog_context *ctx, const char *path, const cog_mesh *m, const cog_mesh_write_options *o)
 {
     const cog_vtk_calls *c = vtk(ctx, path, COG_NEED_VTU);
-    return c ? c->write_vtu(ctx, path, m) : COG_ERR_IO;
+    return c ? c->write_vtu(ctx, path, m, o) : COG_ERR_IO;
+}
+
+cog_status cog_write_vtu(cog_context *ctx, const char *path, const cog_mesh *m)
+{
+    return cog_write_vtu_opt(ctx, path, m, NULL);
+}
+
+cog_status cog_write_vtk_legacy_opt(cog_context *ctx, const char *path, const cog_mesh *m,
+                                    const cog_mesh_write_options *o)
+{
+    const cog_vtk_calls *c = vtk(ctx, path, COG_NEED_VTK);
+    return c ? c->write_vtk_legacy(ctx, path, m, o) : COG_ERR_IO;
 }
 
 cog_status cog_write_vtk_legacy(cog_context *ctx, const char *path, const cog_mesh *m)
 {
-    const cog_vtk_calls *c = vtk(ctx, path, COG_NEED_VTK);
-    return c ? c->write_vtk_legacy(ctx, path, m) : COG_ERR_IO;
+    return cog_write_vtk_legacy_opt(ctx, path, m, NULL);
 }

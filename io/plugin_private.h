@@ -31,7 +31,7 @@
 extern "C" {
 #endif
 
-#define COG_PLUGIN_ABI 1u
+#define COG_PLUGIN_ABI 2u
 
 /* The first member of every table: its ABI number and its size in bytes. */
 typedef struct cog_plugin_header {
@@ -92,8 +92,9 @@ typedef struct cog_vtk_calls {
     cog_plugin_header head;
     cog_status (*read_volume)(cog_context *ctx, const char *path, cog_medical_format fmt,
                               const cog_read_options *opt, cog_labelgrid **out);
-    cog_status (*write_vtu)(cog_context *ctx, const char *path, const cog_mesh *m);
-    cog_status (*write_vtk_legacy)(cog_context *ctx, const char *path, const cog_mesh *m);
+    cog_status (*write_vtu)(cog_context *ctx, const char *path, const cog_mesh *m, const cog_mesh_write_options *o);
+    cog_status (*write_vtk_legacy)(cog_context *ctx, const char *path, const cog_mesh *m,
+                                   const cog_mesh_write_options *o);
 } cog_vtk_calls;
 
 /* The entry points, the only symbols a plugin exports. Each keeps host

@@ -72,18 +72,23 @@ static void write_xyz(cog_out *o, const double *x)
     cog_out_double(o, x[2]);
 }
 
-cog_status cog_stl_body(cog_out *o, const cog_mesh *m)
+cog_status cog_stl_body(cog_out *o, const cog_mesh *m, const cog_mesh_write_options *opt)
 {
     int64_t *start;
     cog_index *order;
-    cog_status st = by_face(o, m, &start, &order);
+    cog_group_names names;
+    cog_status st = cog_group_names_build(o->ctx, m, opt, COG_NAMES_GMSH, &names);
     if (st != COG_OK)
         return st;
-    char name[128];
+    st = by_face(o, m, &start, &order);
+    if (st != COG_OK) {
+        cog_group_names_free(&names);
+        return st;
+    }
     for (int32_t id = 0; id < m->nface + m->nlabel; id++) {
         if (start[id + 1] == start[id])
             continue;
-        cog_face_name(m, id, 0, name, sizeof name);
+        const char *name = names.face[id];
         cog_out_printf(o, "solid %s\n", name);
         for (int64_t r = start[id]; r < start[id + 1]; r++) {
             const cog_index *v = m->facets + 3 * (size_t)order[r];
@@ -109,10 +114,11 @@ cog_status cog_stl_body(cog_out *o, const cog_mesh *m)
     }
     free(order);
     free(start);
+    cog_group_names_free(&names);
     return COG_OK;
 }
 
-cog_status cog_ply_body(cog_out *o, const cog_mesh *m)
+cog_status cog_ply_body(cog_out *o, const cog_mesh *m, const cog_mesh_write_options *opt)
 {
     cog_index *map, nv;
     cog_status st = used_vertices(o, m, &map, &nv);
@@ -121,6 +127,21 @@ cog_status cog_ply_body(cog_out *o, const cog_mesh *m)
     cog_out_str(o, "ply\nformat ascii 1.0\n");
     cog_out_str(o, "comment cogmesh interface surfaces: face = face id (label pairs, then the domain boundary "
                    "per label), label_beyond -2147483648 = outside the domain\n");
+    char frame[512];
+    cog_frame_line(opt, frame, sizeof frame);
+    if (frame[0])
+        cog_out_printf(o, "comment %s\n", frame);
+    if (opt && opt->names) {
+        cog_group_names names;
+        st = cog_group_names_build(o->ctx, m, opt, COG_NAMES_GMSH, &names);
+        if (st != COG_OK) {
+            free(map);
+            return st;
+        }
+        for (int32_t i = 0; i < names.nvalue && names.any_named; i++)
+            cog_out_printf(o, "comment label %lld %s\n", (long long)names.value[i], names.value_name[i]);
+        cog_group_names_free(&names);
+    }
     cog_out_printf(o, "element vertex %lld\nproperty double x\nproperty double y\nproperty double z\n",
                    (long long)nv);
     cog_out_printf(o, "element face %lld\nproperty list uchar int vertex_indices\nproperty int face\n"
@@ -149,7 +170,7 @@ cog_status cog_ply_body(cog_out *o, const cog_mesh *m)
     return COG_OK;
 }
 
-cog_status cog_obj_body(cog_out *o, const cog_mesh *m)
+cog_status cog_obj_body(cog_out *o, const cog_mesh *m, const cog_mesh_write_options *opt)
 {
     cog_index *map, nv;
     cog_status st = used_vertices(o, m, &map, &nv);
@@ -162,8 +183,20 @@ cog_status cog_obj_body(cog_out *o, const cog_mesh *m)
         free(map);
         return st;
     }
+    cog_group_names names;
+    st = cog_group_names_build(o->ctx, m, opt, COG_NAMES_GMSH, &names);
+    if (st != COG_OK) {
+        free(order);
+        free(start);
+        free(map);
+        return st;
+    }
     cog_out_printf(o, "# cogmesh interface surfaces: %lld vertices, %lld triangles, one group per face id\n",
                    (long long)nv, (long long)m->nfacet);
+    char frame[512];
+    cog_frame_line(opt, frame, sizeof frame);
+    if (frame[0])
+        cog_out_printf(o, "# %s\n", frame);
     for (cog_index v = 0; v < m->nvertex; v++) {
         if (map[v] < 0)
             continue;
@@ -171,12 +204,12 @@ cog_status cog_obj_body(cog_out *o, const cog_mesh *m)
         write_xyz(o, m->xyz + 3 * (size_t)v);
         cog_out_char(o, '\n');
     }
-    char name[128];
     for (int32_t id = 0; id < m->nface + m->nlabel; id++) {
         if (start[id + 1] == start[id])
             continue;
-        cog_face_name(m, id, 0, name, sizeof name);
-        cog_out_printf(o, "g %s\n", name);
+        cog_out_str(o, "g ");
+        cog_out_str(o, names.face[id]);
+        cog_out_char(o, '\n');
         for (int64_t r = start[id]; r < start[id + 1]; r++) {
             cog_out_char(o, 'f');
             for (int k = 0; k < 3; k++) {
@@ -189,5 +222,6 @@ cog_status cog_obj_body(cog_out *o, const cog_mesh *m)
     free(order);
     free(start);
     free(map);
+    cog_group_names_free(&names);
     return COG_OK;
 }

@@ -47,6 +47,21 @@ static uint32_t colour_of(int32_t label, const cog_palette *pal)
     return cog_label_colour(label);
 }
 
+/* Text with XML's five special characters escaped. */
+static void xml_text(cog_out *o, const char *s)
+{
+    for (; *s; s++) {
+        switch (*s) {
+        case '&': cog_out_str(o, "&amp;"); break;
+        case '<': cog_out_str(o, "&lt;"); break;
+        case '>': cog_out_str(o, "&gt;"); break;
+        case '"': cog_out_str(o, "&quot;"); break;
+        case '\'': cog_out_str(o, "&apos;"); break;
+        default: cog_out_char(o, *s); break;
+        }
+    }
+}
+
 static void write_xy(cog_out *o, const double *x, char sep)
 {
     cog_out_double(o, x[0]);
@@ -82,16 +97,26 @@ cog_status cog_svg_body(cog_out *o, const cog_mesh *m, const cog_mesh_write_opti
     cog_out_str(o, "\">\n");
     cog_out_printf(o, "<!-- cogmesh 2D mesh: %lld vertices, %lld triangles, %lld boundary segments; y downward "
                    "as in the image -->\n", (long long)m->nvertex, (long long)m->ncell, (long long)m->nfacet);
+    char frame[512];
+    cog_frame_line(opt, frame, sizeof frame);
+    if (frame[0]) {
+        cog_out_str(o, "<!-- ");
+        xml_text(o, frame);
+        cog_out_str(o, " -->\n");
+    }
+    cog_group_names names;
+    cog_status st = cog_group_names_build(o->ctx, m, opt, COG_NAMES_GMSH, &names);
+    if (st != COG_OK)
+        return st;
 
     /* Cells grouped by label: counting sort by label index. */
-    cog_status st;
     int64_t *start = cog_alloc_array(o->ctx, (size_t)m->nlabel + 1, sizeof *start, true, "svg writer groups",
                                      &st);
-    if (!start)
-        return st;
-    cog_index *order = cog_alloc_array(o->ctx, (size_t)m->ncell, sizeof *order, false, "svg writer groups", &st);
+    cog_index *order = start ? cog_alloc_array(o->ctx, (size_t)m->ncell, sizeof *order, false,
+                                               "svg writer groups", &st) : NULL;
     if (!order) {
         free(start);
+        cog_group_names_free(&names);
         return st;
     }
     for (cog_index c = 0; c < m->ncell; c++)
@@ -117,6 +142,12 @@ cog_status cog_svg_body(cog_out *o, const cog_mesh *m, const cog_mesh_write_opti
                        edges ? 0x808080u : (unsigned)c);
         cog_out_double(o, seam);
         cog_out_str(o, "\">\n");
+        if (names.any_named) {
+            /* The label's name where viewers show one (tooltips, Inkscape). */
+            cog_out_str(o, "<title>");
+            xml_text(o, names.label[i]);
+            cog_out_str(o, "</title>\n");
+        }
         for (int64_t r = start[i]; r < start[i + 1]; r++) {
             const cog_index *v = m->cells + 3 * (size_t)order[r];
             cog_out_str(o, "<polygon points=\"");
@@ -140,11 +171,11 @@ cog_status cog_svg_body(cog_out *o, const cog_mesh *m, const cog_mesh_write_opti
     cog_out_str(o, "\">\n");
     int32_t nid = m->nface + m->nlabel;
     start = cog_alloc_array(o->ctx, (size_t)nid + 1, sizeof *start, true, "svg writer faces", &st);
-    if (!start)
-        return st;
-    order = cog_alloc_array(o->ctx, (size_t)m->nfacet, sizeof *order, false, "svg writer faces", &st);
+    order = start ? cog_alloc_array(o->ctx, (size_t)m->nfacet, sizeof *order, false, "svg writer faces", &st)
+                  : NULL;
     if (!order) {
         free(start);
+        cog_group_names_free(&names);
         return st;
     }
     for (cog_index f = 0; f < m->nfacet; f++)
@@ -160,7 +191,13 @@ cog_status cog_svg_body(cog_out *o, const cog_mesh *m, const cog_mesh_write_opti
         if (start[id + 1] == start[id])
             continue;
         cog_face_name(m, id, 0, name, sizeof name);
-        cog_out_printf(o, "<path id=\"%s\" d=\"", name);
+        cog_out_printf(o, "<path id=\"%s\" ", name);
+        if (names.any_named) {
+            cog_out_str(o, "data-name=\"");
+            xml_text(o, names.face[id]);
+            cog_out_str(o, "\" ");
+        }
+        cog_out_str(o, "d=\"");
         for (int64_t r = start[id]; r < start[id + 1]; r++) {
             const cog_index *v = m->facets + 2 * (size_t)order[r];
             cog_out_str(o, r == start[id] ? "M" : " M");
@@ -172,6 +209,7 @@ cog_status cog_svg_body(cog_out *o, const cog_mesh *m, const cog_mesh_write_opti
     }
     free(order);
     free(start);
+    cog_group_names_free(&names);
     cog_out_str(o, "</g>\n</svg>\n");
     return COG_OK;
 }

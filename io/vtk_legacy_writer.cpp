@@ -12,7 +12,10 @@
 //                 the domain); volume cell: the same as label
 //   face          facet: its face id; volume cell: -1
 //   dimension     3 (2D: 2) for volume cells, one less for facets
-// Field data "face_labels" (nface x 2) is the face table of the ids.
+// Field data "face_labels" (nface x 2) is the face table of the ids; with
+// label names "label_names" (UTF-8 text "LABEL<TAB>NAME" lines, one per
+// named label that a group is made of) and with a frame "world_frame"
+// ("RAS", "LPS", ..., "none"), both UInt8 arrays of text.
 #include "cogmesh_io.h"
 #include "mesh_write_private.h"
 
@@ -29,11 +32,13 @@
 #include <vtkUnstructuredGrid.h>
 #include <vtkUnstructuredGridWriter.h>
 
+#include <algorithm>
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
 #include <new>
 #include <string>
+#include <vector>
 
 namespace {
 
@@ -53,9 +58,30 @@ vtkSmartPointer<vtkIntArray> int_array(const char *name, vtkIdType n, int compon
     return a;
 }
 
+// The name of label v in t (entries ascending), or nullptr; the plugin
+// calls nothing of the library but through its host table.
+const char *name_of(const cog_label_names *t, int32_t v)
+{
+    const cog_label_name_entry *e = t->entry, *end = t->entry + t->n;
+    const cog_label_name_entry *it = std::lower_bound(e, end, v, [](const cog_label_name_entry &a, int32_t x) { return a.label < x; });
+    return it != end && it->label == v ? it->name : nullptr;
+}
+
+// UTF-8 text as a UInt8 array: the numeric arrays every reader of the
+// format knows (meshio refuses VTK's String arrays).
+vtkSmartPointer<vtkUnsignedCharArray> text_array(const char *name, const std::string &text)
+{
+    auto a = vtkSmartPointer<vtkUnsignedCharArray>::New();
+    a->SetName(name);
+    a->SetNumberOfValues((vtkIdType)text.size());
+    if (!text.empty())
+        std::memcpy(a->GetPointer(0), text.data(), text.size());
+    return a;
+}
+
 } // namespace
 
-vtkSmartPointer<vtkUnstructuredGrid> cog_vtk_mesh_grid(const cog_mesh *m)
+vtkSmartPointer<vtkUnstructuredGrid> cog_vtk_mesh_grid(const cog_mesh *m, const cog_mesh_write_options *o)
 {
     const int K = m->dim + 1, F = m->dim;
     // Whole arrays handed to VTK at once: inserting cell by cell costs
@@ -126,6 +152,21 @@ vtkSmartPointer<vtkUnstructuredGrid> cog_vtk_mesh_grid(const cog_mesh *m)
     }
     vtkNew<vtkFieldData> fd;
     fd->AddArray(table);
+    const cog_label_names *names = o ? o->names : nullptr;
+    if (names && names->n > 0) {
+        // The names of the labels the mesh's groups are made of, as given.
+        std::vector<int32_t> vals(m->label_value, m->label_value + m->nlabel);
+        vals.insert(vals.end(), m->face_label, m->face_label + 2 * (size_t)m->nface);
+        std::sort(vals.begin(), vals.end());
+        vals.erase(std::unique(vals.begin(), vals.end()), vals.end());
+        std::string text;
+        for (int32_t v : vals)
+            if (const char *n = name_of(names, v))
+                text += std::to_string(v) + "\t" + n + "\n";
+        fd->AddArray(text_array("label_names", text));
+    }
+    if (o && o->frame)
+        fd->AddArray(text_array("world_frame", o->frame[0] ? o->frame : "none"));
     grid->SetFieldData(fd);
     return grid;
 }
@@ -154,13 +195,14 @@ cog_status cog_vtk_store(cog_context *ctx, const char *path, const char *data, s
     return st;
 }
 
-extern "C" cog_status cog_write_vtk_legacy(cog_context *ctx, const char *path, const cog_mesh *m)
+extern "C" cog_status cog_write_vtk_legacy_opt(cog_context *ctx, const char *path, const cog_mesh *m,
+                                               const cog_mesh_write_options *o)
 {
     try {
         cog_status st = cog_mesh_check_tables(ctx, path, m);
         if (st != COG_OK)
             return st;
-        auto grid = cog_vtk_mesh_grid(m);
+        auto grid = cog_vtk_mesh_grid(m, o);
         vtkNew<vtkUnstructuredGridWriter> w;
         w->SetInputData(grid);
         // Binary, so coordinates are exact (ASCII has 11 digits), in the

@@ -8,8 +8,8 @@
 static const cog_vtk_calls calls = {
     .head = {COG_PLUGIN_ABI, sizeof(cog_vtk_calls)},
     .read_volume = cog_vtk_read_volume,
-    .write_vtu = cog_write_vtu,
-    .write_vtk_legacy = cog_write_vtk_legacy,
+    .write_vtu = cog_write_vtu_opt,
+    .write_vtk_legacy = cog_write_vtk_legacy_opt,
 };
 
 const void *cog_vtk_plugin_entry(const cog_plugin_host *host)

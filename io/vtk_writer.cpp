@@ -5,7 +5,8 @@
 // legacy writer, vtk_legacy_writer.cpp): the volume cells (tetrahedra, 2D:
 // triangles) followed by the boundary facets (triangles, 2D: segments),
 // cell arrays "label", "label_beyond", "face", "dimension" and field data
-// "face_labels". VTK writes to memory; the bytes go to a temporary file
+// "face_labels", and with options "label_names" and "world_frame" (see
+// vtk_legacy_writer.cpp). VTK writes to memory; the bytes go to a temporary file
 // through the checked output and it is renamed when complete.
 #include "cogmesh_io.h"
 #include "mesh_write_private.h"
@@ -29,10 +30,11 @@ cog_status fail(cog_context *ctx, cog_status s, const std::string &msg)
 
 } // namespace
 
-extern "C" cog_status cog_write_vtu(cog_context *ctx, const char *path, const cog_mesh *m)
+extern "C" cog_status cog_write_vtu_opt(cog_context *ctx, const char *path, const cog_mesh *m,
+                                        const cog_mesh_write_options *o)
 {
     try {
-        auto grid = cog_vtk_mesh_grid(m);
+        auto grid = cog_vtk_mesh_grid(m, o);
         vtkNew<vtkXMLUnstructuredGridWriter> w;
         w->SetInputData(grid);
         w->SetDataModeToBinary();

@@ -954,7 +954,7 @@ static void test_profile_2d_formats(void **state)
     cog_palette_entry entry[2] = {{{0x12, 0x34, 0x56}, mc.mesh->label_value[0], ""},
                                   {{0xfe, 0xdc, 0xba}, mc.mesh->label_value[1], ""}};
     cog_palette pal = {2, entry};
-    cog_mesh_write_options o = {&pal, 1};
+    cog_mesh_write_options o = {.palette = &pal, .svg_cell_edges = 1};
     cog_context ctx;
     cog_context_init(&ctx);
     test_scratch_path("profile_palette.svg", svg[1].path, sizeof svg[1].path);
