@@ -10,6 +10,7 @@
 #include <stdarg.h>
 #include <stdlib.h>
 #include <string.h>
+#include <strings.h>
 #include <time.h>
 
 void cli_error(const char *fmt, ...)
@@ -57,6 +58,34 @@ void cli_input_options_init(cli_input_options *o)
 {
     memset(o, 0, sizeof *o);
     cog_read_options_init(&o->read);
+}
+
+void cli_input_options_free(cli_input_options *o)
+{
+    cog_label_names_free(&o->given);
+}
+
+int cli_input_options_load(cli_input_options *o)
+{
+    cog_context ctx;
+    cog_context_init(&ctx);
+    cog_label_names_free(&o->given);
+    if (o->label_names_path && cog_label_names_read(&ctx, o->label_names_path, &o->given) != COG_OK) {
+        cli_error("%s", ctx.message);
+        return COG_EXIT_FAILED;
+    }
+    if (o->names_list) {
+        cog_label_names list = {0};
+        cog_status st = cog_label_names_parse(&ctx, o->names_list, &list);
+        if (st == COG_OK)
+            st = cog_label_names_merge(&ctx, &o->given, &list);
+        cog_label_names_free(&list);
+        if (st != COG_OK) {
+            cli_error("%s", ctx.message);
+            return st == COG_ERR_ARG ? COG_EXIT_USAGE : COG_EXIT_FAILED;
+        }
+    }
+    return COG_EXIT_OK;
 }
 
 bool cli_parse_doubles(const char *opt, const char *s, int n, bool allow_one, bool positive, double *v)
@@ -206,6 +235,27 @@ int cli_parse_input_option(cli_input_options *o, int argc, char **argv, int *i)
     } else if (strcmp(a, "--threshold") == 0 || strcmp(a, "--thresholds") == 0) {
         if (!(v = value_of(argc, argv, i)) || !parse_thresholds(a, v, a[11] == 's', r))
             return -1;
+    } else if (strcmp(a, "--label-names") == 0) {
+        if (!(v = value_of(argc, argv, i)))
+            return -1;
+        o->label_names_path = v;
+    } else if (strcmp(a, "--names") == 0) {
+        if (!(v = value_of(argc, argv, i)))
+            return -1;
+        o->names_list = v;
+    } else if (strcmp(a, "--world") == 0) {
+        if (!(v = value_of(argc, argv, i)))
+            return -1;
+        if (strcasecmp(v, "ras") == 0)
+            o->world = "RAS";
+        else if (strcasecmp(v, "lps") == 0)
+            o->world = "LPS";
+        else {
+            cli_error("--world: expected ras or lps, found \"%s\"", v);
+            return -1;
+        }
+    } else if (strcmp(a, "--flatten-layers") == 0) {
+        r->flatten_layers = 1;
     } else if (strcmp(a, "--memory-limit") == 0) {
         double mb[1];
         if (!(v = value_of(argc, argv, i)) || !cli_parse_doubles(a, v, 1, false, true, mb))

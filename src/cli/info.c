@@ -2,7 +2,8 @@
  * info.c: `cogmesh info INPUT [--json]`: what a label image holds before it
  * is meshed: size, spacing, origin, sample type, every label with its voxel
  * count and physical volume (area in 2D), and the pairs of labels that touch
- * (the face table, with the ids every output uses).
+ * (the face table, with the ids every output uses), the names of the
+ * labels (the input's own, --label-names, --names) and the world frame.
  */
 #include "cli_private.h"
 
@@ -13,11 +14,12 @@ static void usage(FILE *f)
 {
     fputs("usage: cogmesh info INPUT [--json] [--spacing SX,SY,SZ] [--origin X,Y,Z]\n"
           "                     [--palette FILE] [--palette-nearest] [--threshold T | --thresholds T1,T2,...]\n"
-          "                     [--dims NX,NY,NZ --type T [--big-endian] [--header-bytes N]]\n",
+          "                     [--dims NX,NY,NZ --type T [--big-endian] [--header-bytes N]]\n"
+          "                     [--label-names FILE] [--names L=NAME,...] [--world ras|lps] [--flatten-layers]\n",
           f);
 }
 
-static void print_json(const char *input, const cog_labelgrid *g, double cell)
+static void print_json(const char *input, const cog_labelgrid *g, double cell, const cli_labels *l)
 {
     printf("{\n  \"input\": ");
     cli_json_string(stdout, input);
@@ -28,10 +30,22 @@ static void print_json(const char *input, const cog_labelgrid *g, double cell)
     printf("  \"unit\": ");
     cli_json_string(stdout, g->unit);
     printf(",\n  \"type\": \"%s\",\n  \"voxels\": %zu,\n", cog_sample_type_name(g->type), cog_labelgrid_voxels(g));
+    double lo[3], hi[3];
+    cli_labels_box(l, g, lo, hi);
+    printf("  \"box\": [[%.17g, %.17g, %.17g], [%.17g, %.17g, %.17g]],\n", lo[0], lo[1], lo[2], hi[0], hi[1], hi[2]);
+    fflush(stdout);
+    cli_labels_json(stdout, l);
     printf("  \"labels\": [");
-    for (int32_t i = 0; i < g->nlabel; i++)
-        printf("%s\n    {\"label\": %d, \"voxels\": %lld, \"volume\": %.17g}", i ? "," : "",
+    for (int32_t i = 0; i < g->nlabel; i++) {
+        printf("%s\n    {\"label\": %d, \"voxels\": %lld, \"volume\": %.17g, \"name\": ", i ? "," : "",
                (int)g->label_value[i], (long long)g->label_voxels[i], (double)g->label_voxels[i] * cell);
+        const char *name = cog_label_names_get(&l->names, g->label_value[i]);
+        if (name)
+            cli_json_string(stdout, name);
+        else
+            fputs("null", stdout);
+        putchar('}');
+    }
     printf("\n  ],\n  \"faces\": [");
     for (int32_t f = 0; f < g->nface; f++)
         printf("%s\n    {\"id\": %d, \"labels\": [%d, %d]}", f ? "," : "", (int)f, (int)g->face_label[2 * f],
@@ -39,7 +53,7 @@ static void print_json(const char *input, const cog_labelgrid *g, double cell)
     printf("\n  ]\n}\n");
 }
 
-static void print_text(const char *input, const cog_labelgrid *g, double cell)
+static void print_text(const char *input, const cog_labelgrid *g, double cell, const cli_labels *l)
 {
     const char *u = g->unit[0] ? g->unit : "(unit unknown)";
     printf("input     %s\n", input);
@@ -50,15 +64,34 @@ static void print_text(const char *input, const cog_labelgrid *g, double cell)
                cog_labelgrid_voxels(g));
     printf("spacing   %g %g %g %s\n", g->spacing[0], g->spacing[1], g->spacing[2], u);
     printf("origin    %g %g %g\n", g->origin[0], g->origin[1], g->origin[2]);
+    printf("frame     %s (%s)\n", l->frame[0] ? l->frame : "none", l->frame_source);
+    if (l->converted_from[0]) {
+        double lo[3], hi[3];
+        cli_labels_box(l, g, lo, hi);
+        printf("box       %g %g %g to %g %g %g (voxel centres, in %s)\n", lo[0], lo[1], lo[2], hi[0], hi[1], hi[2],
+               l->frame);
+    }
     printf("type      %s\n", cog_sample_type_name(g->type));
     printf("labels    %d\n", (int)g->nlabel);
-    printf("  %12s %14s %16s\n", "label", g->nz == 1 ? "pixels" : "voxels", g->nz == 1 ? "area" : "volume");
-    for (int32_t i = 0; i < g->nlabel; i++)
-        printf("  %12d %14lld %16.6g\n", (int)g->label_value[i], (long long)g->label_voxels[i],
-               (double)g->label_voxels[i] * cell);
+    printf("  %12s %14s %16s  %s\n", "label", g->nz == 1 ? "pixels" : "voxels", g->nz == 1 ? "area" : "volume",
+           l->names.n ? "name" : "");
+    for (int32_t i = 0; i < g->nlabel; i++) {
+        const char *name = cog_label_names_get(&l->names, g->label_value[i]);
+        printf("  %12d %14lld %16.6g  %s\n", (int)g->label_value[i], (long long)g->label_voxels[i],
+               (double)g->label_voxels[i] * cell, name ? name : "");
+    }
+    for (int32_t i = 0; i < l->nabsent; i++)
+        printf("  %12d %14s %16s  %s (named at %s, not in the image)\n", (int)l->absent[i]->label, "-", "-",
+               l->absent[i]->name, l->absent[i]->where);
     printf("faces     %d\n", (int)g->nface);
-    for (int32_t f = 0; f < g->nface; f++)
-        printf("  %6d  %d | %d\n", (int)f, (int)g->face_label[2 * f], (int)g->face_label[2 * f + 1]);
+    for (int32_t f = 0; f < g->nface; f++) {
+        const char *a = cog_label_names_get(&l->names, g->face_label[2 * f]);
+        const char *b = cog_label_names_get(&l->names, g->face_label[2 * f + 1]);
+        printf("  %6d  %d | %d", (int)f, (int)g->face_label[2 * f], (int)g->face_label[2 * f + 1]);
+        if (a || b)
+            printf("  (%s | %s)", a ? a : "-", b ? b : "-");
+        putchar('\n');
+    }
 }
 
 int cli_info(int argc, char **argv)
@@ -92,20 +125,30 @@ int cli_info(int argc, char **argv)
         cli_error("info: expected an input image, stack or folder, found none (see cogmesh info --help)");
         return COG_EXIT_USAGE;
     }
+    int code = cli_input_options_load(&in);
+    if (code != COG_EXIT_OK) {
+        cli_input_options_free(&in);
+        return code;
+    }
     cog_context ctx;
     cog_context_init(&ctx);
     ctx.memory_limit = in.memory_limit;
     cog_labelgrid *g = NULL;
-    cog_status st = cog_read_labels(&ctx, input, &in.read, &g);
+    cli_labels l;
+    cog_status st = cli_labels_read(&ctx, input, &in, &g, &l);
+    cli_input_options_free(&in);
     if (st != COG_OK) {
         cli_error("%s", ctx.message);
         return COG_EXIT_FAILED;
     }
+    if (l.meta.note[0])
+        cli_error("note: %s: %s", input, l.meta.note);
     double cell = g->spacing[0] * g->spacing[1] * (g->nz == 1 ? 1.0 : g->spacing[2]);
     if (json)
-        print_json(input, g, cell);
+        print_json(input, g, cell, &l);
     else
-        print_text(input, g, cell);
+        print_text(input, g, cell, &l);
+    cli_labels_free(&l);
     cog_labelgrid_free(g);
     return COG_EXIT_OK;
 }

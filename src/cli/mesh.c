@@ -66,6 +66,16 @@ void cli_mesh_usage(FILE *f)
           "       --jobs N          convert N files at once\n"
           "       --skip-existing   keep outputs that exist (outputs are complete or absent)\n"
           "       --shard K/N       convert only inputs K, K+N, K+2N, ... (1 <= K <= N)\n"
+          "names and frames:\n"
+          "  --label-names FILE     names of labels: an ITK-SNAP label description, a 3D Slicer\n"
+          "                         colour table, a FreeSurfer LUT or a palette (over the input's\n"
+          "                         own: 3D Slicer segment names, palette names)\n"
+          "  --names L=NAME,...     names of labels, over every other (e.g. 1=liver,2=portal vein);\n"
+          "                         outputs name groups after them: liver, liver|portal_vein, liver|box\n"
+          "  --world ras|lps        move the mesh into this world frame (default: the input's own;\n"
+          "                         NIfTI is RAS, MetaImage and 3D Slicer's NRRD LPS)\n"
+          "  --flatten-layers       a 3D Slicer segmentation whose segments overlap: the later\n"
+          "                         segment covers the earlier (default: refused)\n"
           "  input options: --spacing SX,SY,SZ --origin X,Y,Z --palette FILE --palette-nearest\n"
           "                 --threshold T --thresholds T1,T2,... --dims NX,NY,NZ --type T\n"
           "                 --big-endian --header-bytes N\n",
@@ -126,6 +136,7 @@ static bool read_list(mesh_args *a, const char *path)
 
 static void free_args(mesh_args *a)
 {
+    cli_input_options_free(&a->in);
     for (size_t i = 0; i < a->ninput; i++)
         free(a->inputs[i]);
     free(a->inputs);
@@ -407,7 +418,7 @@ static int parse(int argc, char **argv, mesh_args *a)
 }
 
 static void print_report(const char *input, const char *output, const cog_labelgrid *g, const cog_mesh *m,
-                         const cog_mesh_options *o)
+                         const cog_mesh_options *o, const cli_labels *l)
 {
     const cog_mesh_stats *s = &m->stats;
     const char *cell = m->dim == 3 ? "tetrahedra" : "triangles";
@@ -419,13 +430,15 @@ static void print_report(const char *input, const char *output, const cog_labelg
     if (s->distance > 0)
         printf("  approximation distance %.3g: interfaces refined only where the mesh would lie farther\n",
                s->distance);
-    printf("  %12s %12s %16s %16s\n", "label", m->dim == 3 ? "tetrahedra" : "triangles",
-           m->dim == 3 ? "volume" : "area", "image (voxels)");
+    printf("  world frame %s (%s)\n", l->frame[0] ? l->frame : "none", l->frame_source);
+    printf("  %12s %12s %16s %16s  %s\n", "label", m->dim == 3 ? "tetrahedra" : "triangles",
+           m->dim == 3 ? "volume" : "area", "image (voxels)", l->names.n ? "name" : "");
     for (int32_t i = 0; i < m->nlabel; i++) {
         cog_index li = cog_labelgrid_label_index(g, m->label_value[i]);
         double img = li == COG_NONE ? 0 : (double)g->label_voxels[li] * voxel;
-        printf("  %12d %12lld %16.6g %16.6g\n", (int)m->label_value[i], (long long)m->label_cells[i],
-               m->label_volume[i], img);
+        const char *name = cog_label_names_get(&l->names, m->label_value[i]);
+        printf("  %12d %12lld %16.6g %16.6g  %s\n", (int)m->label_value[i], (long long)m->label_cells[i],
+               m->label_volume[i], img, name ? name : "");
     }
     const char *angles = m->dim == 3 ? "dihedral" : "triangle";
     double cells = m->ncell > 0 ? (double)m->ncell : 1;
@@ -489,7 +502,7 @@ static void json_number(FILE *f, bool general, double x)
 
 static cog_status write_stats(cog_context *ctx, const char *path, const char *input, const char *output,
                               const cog_labelgrid *g, const cog_mesh *m, const cog_mesh_options *o, double read_s,
-                              double write_s)
+                              double write_s, const cli_labels *l)
 {
     /* Composed in memory, then written like the mesh (cog_write_file): a
      * failed or killed run leaves the old file or the complete new one. */
@@ -509,13 +522,20 @@ static cog_status write_stats(cog_context *ctx, const char *path, const char *in
     fprintf(f, "  \"nodes\": %lld,\n  \"cells\": %lld,\n  \"facets\": %lld,\n  \"faces\": %d,\n",
             (long long)m->nvertex, (long long)m->ncell, (long long)m->nfacet, (int)m->nface);
     fprintf(f, "  \"distance\": %.17g,\n", s->distance);
+    cli_labels_json(f, l);
     fprintf(f, "  \"labels\": [");
     double voxel = g->spacing[0] * g->spacing[1] * (m->dim == 3 ? g->spacing[2] : 1.0);
     for (int32_t i = 0; i < m->nlabel; i++) {
         cog_index li = cog_labelgrid_label_index(g, m->label_value[i]);
-        fprintf(f, "%s\n    {\"label\": %d, \"cells\": %lld, \"volume\": %.17g, \"image_volume\": %.17g}",
-                i ? "," : "", (int)m->label_value[i], (long long)m->label_cells[i], m->label_volume[i],
+        fprintf(f, "%s\n    {\"label\": %d, \"cells\": %lld, \"volume\": %.17g, \"image_volume\": %.17g, "
+                "\"name\": ", i ? "," : "", (int)m->label_value[i], (long long)m->label_cells[i], m->label_volume[i],
                 li == COG_NONE ? 0.0 : (double)g->label_voxels[li] * voxel);
+        const char *name = cog_label_names_get(&l->names, m->label_value[i]);
+        if (name)
+            cli_json_string(f, name);
+        else
+            fputs("null", f);
+        fputc('}', f);
     }
     fprintf(f, "\n  ],\n  \"face_table\": [");
     for (int32_t i = 0; i < m->nface; i++)
@@ -626,9 +646,12 @@ static cog_status check_dimension(cog_context *ctx, const char *output, const ch
 }
 
 static cog_status write_output(cog_context *ctx, const char *path, const cog_mesh *m, const char *format,
-                               const cog_palette *pal)
+                               const cog_palette *pal, const cli_labels *l)
 {
-    cog_mesh_write_options wo = {.palette = pal};
+    cog_mesh_write_options wo = {.palette = pal,
+                                 .names = l->names.n ? &l->names : NULL,
+                                 .frame = l->frame,
+                                 .frame_source = l->frame_source};
     return cog_write_mesh_opt(ctx, path, m, format, &wo);
 }
 
@@ -663,9 +686,13 @@ static void convert_one(const mesh_args *a, const char *input, const char *outpu
     const char *format = output_format(a, output);
     cog_status st = cog_write_mesh_prepare(&ctx, output, format);
     double t_read = cli_now();
+    cli_labels lab;
+    memset(&lab, 0, sizeof lab);
     if (st == COG_OK)
-        st = cog_read_labels(&ctx, input, &a->in.read, &g);
+        st = cli_labels_read(&ctx, input, &a->in, &g, &lab);
     double read_s = cli_now() - t_read;
+    if (st == COG_OK && report && !a->quiet)
+        cli_labels_notes(input, &lab);
     if (st == COG_OK)
         st = check_dimension(&ctx, output, format, g->nz == 1 ? 2 : 3);
     cog_palette pal = {0};
@@ -688,11 +715,14 @@ static void convert_one(const mesh_args *a, const char *input, const char *outpu
         if (st == COG_PARTIAL && !a->quiet)
             cli_error("%s: %s", input, ctx.message);
     }
+    if (st == COG_OK || st == COG_PARTIAL)
+        st = cli_labels_convert(&ctx, &lab, m);
     if (st == COG_OK || st == COG_PARTIAL) {
         double t1 = cli_now();
-        st = write_output(&ctx, output, m, format, pal.n ? &pal : NULL);
+        st = write_output(&ctx, output, m, format, pal.n ? &pal : NULL, &lab);
         double write_s = cli_now() - t1;
-        if (st == COG_OK && stats && (st = write_stats(&ctx, stats, input, output, g, m, &mo, read_s, write_s)) != COG_OK)
+        if (st == COG_OK && stats &&
+            (st = write_stats(&ctx, stats, input, output, g, m, &mo, read_s, write_s, &lab)) != COG_OK)
             remove(output);
     }
     if (st != COG_OK) {
@@ -705,9 +735,10 @@ static void convert_one(const mesh_args *a, const char *input, const char *outpu
         r->nodes = m->nvertex;
         r->cells = m->ncell;
         if (report && !a->quiet)
-            print_report(input, output, g, m, &mo);
+            print_report(input, output, g, m, &mo, &lab);
     }
     r->seconds = cli_now() - t0;
+    cli_labels_free(&lab);
     cog_palette_free(&pal);
     cog_mesh_free(m);
     cog_geometry_free(geo);
@@ -999,6 +1030,8 @@ int cli_mesh(int argc, char **argv)
     cli_input_options_init(&a.in);
     cog_mesh_options_init(&a.mesh);
     int r = parse(argc, argv, &a);
+    if (r == COG_EXIT_OK)
+        r = cli_input_options_load(&a.in);
     if (r != COG_EXIT_OK) {
         free_args(&a);
         return r;
