@@ -10,7 +10,7 @@ target_include_directories(cogmesh-testlib PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}
   ${CMOCKA_INCLUDE_DIR} ${CMAKE_SOURCE_DIR}/src)
 target_compile_options(cogmesh-testlib PRIVATE $<$<COMPILE_LANGUAGE:C>:${COG_WARNINGS}>
   $<$<COMPILE_LANGUAGE:CXX>:${COG_CXX_WARNINGS}>)
-target_link_libraries(cogmesh-testlib PUBLIC cogmesh-synthlib cogmesh-io cogmesh
+target_link_libraries(cogmesh-testlib PUBLIC cogmesh-synthlib cogmesh-io cogmesh ZLIB::ZLIB
   TIFF::TIFF ${CMOCKA_LIBRARY} m PRIVATE ${VTK_LIBRARIES})
 
 file(GLOB COG_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/test_*.c)
