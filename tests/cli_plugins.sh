@@ -74,7 +74,11 @@ check_run '"vtk"' "$dir/out/sphere_legacy.vtk" "$dir/in/sphere.tif"
 check_run '"vtk"' "$dir/out/sphere_nii.msh" "$dir/in/sphere.nii"
 check_run '"oiio"' "$dir/out/profile.msh" "$dir/in/profile.png" --palette "$pal"
 check_run '"oiio", "vtk"' "$dir/out/profile.vtu" "$dir/in/profile.png" --palette "$pal"
-cmp -s "$dir/out/sphere.msh" "$dir/out/sphere_nii.msh" && ok || bad "the NIfTI copy of the sphere meshed differently"
+# The same mesh; only the comment that records the world frame differs (TIFF: none, NIfTI: RAS).
+nocomment() { sed '/^\$Comments$/,/^\$EndComments$/d' "$1"; }
+cmp -s <(nocomment "$dir/out/sphere.msh") <(nocomment "$dir/out/sphere_nii.msh") && ok ||
+  bad "the NIfTI copy of the sphere meshed differently"
+grep -q '^cogmesh .*: world frame RAS (NIfTI' "$dir/out/sphere_nii.msh" && ok || bad "the NIfTI mesh does not say it is in RAS"
 
 # A missing plugin: exit 1, one sentence naming the format, the plugin file
 # tried and dlerror(), and nothing written.
