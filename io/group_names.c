@@ -72,6 +72,8 @@ static void sanitise(const char *in, cog_name_style style, char *out, size_t n)
         char tmp[NAME_BUF];
         snprintf(tmp, sizeof tmp, "L_%s", out);
         snprintf(out, n, "%.*s", (int)max, tmp);
+        for (k = strlen(out); k > 0 && out[k - 1] == '_'; k--)
+            out[k - 1] = 0;
     }
 }
 
@@ -93,19 +95,18 @@ static bool taken(char *const *list, int32_t n, const char *name, cog_name_style
 }
 
 /* name, or name_2, name_3, ...: the first in neither a[0..na) nor
- * b[0..nb) (and, for a label, not "box"). */
-static void unique(char *const *a, int32_t na, char *const *b, int32_t nb, bool label, const char *name,
-                   cog_name_style style, char *out, size_t size)
+ * b[0..nb), and not "box". */
+static void unique(char *const *a, int32_t na, char *const *b, int32_t nb, const char *name, cog_name_style style,
+                   char *out, size_t size)
 {
     const char *box = style == COG_NAMES_ABAQUS ? "BOX" : "box";
     snprintf(out, size, "%s", name);
-    for (int k = 2; taken(a, na, out, style) || taken(b, nb, out, style) || (label && strcasecmp(out, box) == 0);
-         k++) {
+    for (int k = 2; taken(a, na, out, style) || taken(b, nb, out, style) || strcasecmp(out, box) == 0; k++) {
         char suffix[16];
         int len = snprintf(suffix, sizeof suffix, "_%d", k);
         int keep = (int)strlen(name);
         int max = style == COG_NAMES_ABAQUS ? ABAQUS_LABEL_MAX : GMSH_LABEL_MAX;
-        if (label && keep + len > max)
+        if (keep + len > max)
             keep = max - len;
         snprintf(out, size, "%.*s%s", keep, name, suffix);
     }
@@ -187,6 +188,14 @@ cog_status cog_group_names_build(cog_context *ctx, const cog_mesh *m, const cog_
                 snprintf(buf, sizeof buf, "%s_%lld", upper ? "BACKGROUND" : "background", (long long)vals[i]);
             g->value_name[i] = copy(ctx, buf, &st);
         }
+    /* The numbered face names, which a given name must not take either.
+     * Names made of two unique label names (no '|', no "__": sanitising
+     * leaves neither) and "box" (which no label name is) are unique by
+     * construction, so only the label names need checking. */
+    for (int32_t f = 0; f < g->nid && st == COG_OK; f++) {
+        cog_face_name(m, f, upper, buf, sizeof buf);
+        g->face[f] = copy(ctx, buf, &st);
+    }
     for (size_t i = 0; i < u && st == COG_OK; i++) {
         const char *given = cog_label_names_get(names, vals[i]);
         if (!given)
@@ -196,7 +205,7 @@ cog_status cog_group_names_build(cog_context *ctx, const cog_mesh *m, const cog_
             cog_label_name(vals[i], upper, buf, sizeof buf);
         else
             g->any_named = 1;
-        unique(g->value_name, (int32_t)u, NULL, 0, true, buf, style, uniq, sizeof uniq);
+        unique(g->value_name, (int32_t)u, g->face, g->nid, buf, style, uniq, sizeof uniq);
         g->value_name[i] = copy(ctx, uniq, &st);
     }
     for (int32_t i = 0; i < m->nlabel && st == COG_OK; i++)
@@ -212,19 +221,16 @@ cog_status cog_group_names_build(cog_context *ctx, const cog_mesh *m, const cog_
                 b = t;
             }
             if (!cog_label_names_get(names, a) && !cog_label_names_get(names, b))
-                cog_face_name(m, f, upper, buf, sizeof buf);
-            else
-                snprintf(buf, sizeof buf, "%s%s%s", cog_group_value_name(g, a), sep, cog_group_value_name(g, b));
+                continue;
+            snprintf(buf, sizeof buf, "%s%s%s", cog_group_value_name(g, a), sep, cog_group_value_name(g, b));
         } else {
             int32_t l = m->label_value[f - m->nface];
             if (!cog_label_names_get(names, l))
-                cog_face_name(m, f, upper, buf, sizeof buf);
-            else
-                snprintf(buf, sizeof buf, "%s%s%s", cog_group_value_name(g, l), sep, box);
+                continue;
+            snprintf(buf, sizeof buf, "%s%s%s", cog_group_value_name(g, l), sep, box);
         }
-        /* Unique among the label groups and the faces before it. */
-        unique(g->label, g->nlabel, g->face, f, false, buf, style, uniq, sizeof uniq);
-        g->face[f] = copy(ctx, uniq, &st);
+        free(g->face[f]);
+        g->face[f] = copy(ctx, buf, &st);
     }
     if (st != COG_OK)
         cog_group_names_free(g);
