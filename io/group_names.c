@@ -69,11 +69,14 @@ static void sanitise(const char *in, cog_name_style style, char *out, size_t n)
     }
     out[k] = 0;
     if (style == COG_NAMES_ABAQUS && k > 0 && !isalpha((unsigned char)out[0])) {
-        char tmp[NAME_BUF];
-        snprintf(tmp, sizeof tmp, "L_%s", out);
-        snprintf(out, n, "%.*s", (int)max, tmp);
-        for (k = strlen(out); k > 0 && out[k - 1] == '_'; k--)
-            out[k - 1] = 0;
+        /* "L_" before it, cut to max again, no '_' at the end. */
+        size_t keep = k + 2 > max ? max - 2 : k;
+        memmove(out + 2, out, keep);
+        out[0] = 'L';
+        out[1] = '_';
+        for (k = keep + 2; k > 0 && out[k - 1] == '_'; k--)
+            ;
+        out[k] = 0;
     }
 }
 

@@ -691,7 +691,8 @@ static void convert_one(const mesh_args *a, const char *input, const char *outpu
     if (st == COG_OK)
         st = cli_labels_read(&ctx, input, &a->in, &g, &lab);
     double read_s = cli_now() - t_read;
-    if (st == COG_OK && report && !a->quiet)
+    /* Notes (names of absent labels, layers combined) also in a batch, one line each. */
+    if (st == COG_OK && !a->quiet)
         cli_labels_notes(input, &lab);
     if (st == COG_OK)
         st = check_dimension(&ctx, output, format, g->nz == 1 ? 2 : 3);
