@@ -280,14 +280,33 @@ cog_status cog_seg_layers_read(cog_context *ctx, const char *path, const cog_tex
         return cog_fail(ctx, COG_ERR_LIMIT, "%s: %lld layers of %zu voxels overflow the address space", path,
                         (long long)layers, nvox);
     }
+    /* The label of each segment, and the smallest sample type holding them
+     * for the combined image (the grid holds int32 anyway). */
+    int32_t *seg_out = cog_alloc_array(ctx, (size_t)ns, sizeof *seg_out, false, "segment table", &st);
+    if (!seg_out) {
+        free(keys);
+        return st;
+    }
+    int32_t maxout = 0;
+    for (int32_t s = 0; s < ns; s++) {
+        seg_out[s] = distinct ? meta->segment[s].value : s + 1;
+        maxout = seg_out[s] > maxout ? seg_out[s] : maxout;
+    }
+    cog_value_type out_type = maxout <= 255 ? COG_VALUE_U8 : maxout <= 65535 ? COG_VALUE_U16 : COG_VALUE_I32;
     void *raw = cog_alloc_array(ctx, bytes, 1, false, "segmentation layers", &st);
-    int32_t *lab = raw ? cog_alloc_array(ctx, nvox, sizeof *lab, false, "segmentation labels", &st) : NULL;
+    void *lab = raw ? cog_alloc_array(ctx, nvox, cog_value_size(out_type), false, "segmentation labels", &st) : NULL;
     if (lab)
         st = read_samples(ctx, path, th, raw, bytes);
     if (st == COG_OK && vsize > 1 && h->big_endian != cog_host_big_endian())
         cog_swap_bytes(raw, nvox * (size_t)layers, vsize);
     int64_t overlaps = 0;
     int32_t maxlabel = 0;
+    /* The segment of the last value seen in each layer: label maps are
+     * runs of a few values, so the search is rarely needed. */
+    int64_t last_value[64];
+    int32_t last_seg[64];
+    for (int l = 0; l < 64; l++)
+        last_value[l] = 0;
     for (size_t v = 0; v < nvox && st == COG_OK; v++) {
         int32_t chosen = -1;
         bool two = false;
@@ -295,20 +314,32 @@ cog_status cog_seg_layers_read(cog_context *ctx, const char *path, const cog_tex
             int64_t x = sample_at(raw, h->type, v * (size_t)layers + (size_t)l);
             if (x == 0)
                 continue;
-            seg_key want = {l, x, 0};
-            const seg_key *k = bsearch(&want, keys, (size_t)ns, sizeof *keys, key_cmp);
-            size_t i = v % (size_t)h->n[0], j = v / (size_t)h->n[0] % (size_t)h->n[1],
-                   kk = v / ((size_t)h->n[0] * (size_t)h->n[1]);
-            if (!k) {
-                st = cog_fail(ctx, COG_ERR_FORMAT, "%s: expected label values of its segments, found %lld in layer "
-                              "%lld at voxel (%zu, %zu, %zu), which no SegmentN_LabelValue names", path, (long long)x,
-                              (long long)l, i, j, kk);
-                break;
+            int32_t seg;
+            if (l < 64 && x == last_value[l]) {
+                seg = last_seg[l];
+            } else {
+                seg_key want = {l, x, 0};
+                const seg_key *k = bsearch(&want, keys, (size_t)ns, sizeof *keys, key_cmp);
+                if (!k) {
+                    size_t i = v % (size_t)h->n[0], j = v / (size_t)h->n[0] % (size_t)h->n[1],
+                           kk = v / ((size_t)h->n[0] * (size_t)h->n[1]);
+                    st = cog_fail(ctx, COG_ERR_FORMAT, "%s: expected label values of its segments, found %lld in "
+                                  "layer %lld at voxel (%zu, %zu, %zu), which no SegmentN_LabelValue names", path,
+                                  (long long)x, (long long)l, i, j, kk);
+                    break;
+                }
+                seg = k->seg;
+                if (l < 64) {
+                    last_value[l] = x;
+                    last_seg[l] = seg;
+                }
             }
             if (chosen >= 0) {
                 if (!opt->flatten_layers) {
                     char a[300], b[300];
-                    int32_t first = chosen < k->seg ? chosen : k->seg, second = chosen < k->seg ? k->seg : chosen;
+                    int32_t first = chosen < seg ? chosen : seg, second = chosen < seg ? seg : chosen;
+                    size_t i = v % (size_t)h->n[0], j = v / (size_t)h->n[0] % (size_t)h->n[1],
+                           kk = v / ((size_t)h->n[0] * (size_t)h->n[1]);
                     st = cog_fail(ctx, COG_ERR_FORMAT, "%s: expected segments that do not overlap, found %s (layer %d) "
                                   "and %s (layer %d) both at voxel (%zu, %zu, %zu); --flatten-layers lets the later "
                                   "segment cover the earlier one, as 3D Slicer's export to a labelmap does", path,
@@ -317,22 +348,28 @@ cog_status cog_seg_layers_read(cog_context *ctx, const char *path, const cog_tex
                     break;
                 }
                 two = true;
-                if (k->seg < chosen)
+                if (seg < chosen)
                     continue;
             }
-            chosen = k->seg;
+            chosen = seg;
         }
         overlaps += two;
-        int32_t label = chosen < 0 ? 0 : distinct ? meta->segment[chosen].value : chosen + 1;
-        lab[v] = label;
+        int32_t label = chosen < 0 ? 0 : seg_out[chosen];
+        if (out_type == COG_VALUE_U8)
+            ((uint8_t *)lab)[v] = (uint8_t)label;
+        else if (out_type == COG_VALUE_U16)
+            ((uint16_t *)lab)[v] = (uint16_t)label;
+        else
+            ((int32_t *)lab)[v] = label;
         if (label > maxlabel)
             maxlabel = label;
     }
     free(raw);
     free(keys);
+    free(seg_out);
     if (st == COG_OK) {
         cog_volume_header flat = *h;
-        flat.type = COG_VALUE_I32;
+        flat.type = out_type;
         flat.slope = 1;
         flat.inter = 0;
         cog_read_options plain = *opt;
