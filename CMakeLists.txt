@@ -18,6 +18,7 @@ option(COG_WERROR "Treat warnings as errors" OFF)
 option(COG_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
 option(COG_BUILD_TESTS "Build the CMocka tests" ON)
 option(COG_BUILD_BENCH "Build the benchmark programs" ON)
+option(COG_FUZZ "Build the libFuzzer targets of tests/fuzz with AddressSanitizer and UndefinedBehaviorSanitizer (clang)" OFF)
 
 # Predicates and everything that feeds them must not fuse multiply-adds:
 # the exact fallback relies on every product being rounded on its own.
@@ -34,6 +35,17 @@ endif()
 if(COG_SANITIZE)
   add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer
                       -fno-sanitize-recover=undefined)
+  add_link_options(-fsanitize=address,undefined)
+endif()
+
+if(COG_FUZZ)
+  if(NOT CMAKE_C_COMPILER_ID STREQUAL "Clang" OR NOT CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
+    message(FATAL_ERROR "COG_FUZZ needs clang and clang++ (CC=clang CXX=clang++), found ${CMAKE_C_COMPILER_ID}")
+  endif()
+  # Coverage for libFuzzer in every file, the plugins' too; the fuzz
+  # targets themselves link libFuzzer (tests/fuzz).
+  add_compile_options(-fsanitize=fuzzer-no-link,address,undefined -fno-omit-frame-pointer
+                      -fno-sanitize-recover=undefined -g)
   add_link_options(-fsanitize=address,undefined)
 endif()
 
@@ -59,6 +71,9 @@ add_subdirectory(src/cli)
 if(COG_BUILD_TESTS)
   enable_testing()
   add_subdirectory(tests)
+endif()
+if(COG_BUILD_TESTS OR COG_FUZZ)
+  add_subdirectory(tests/fuzz)
 endif()
 if(COG_BUILD_BENCH)
   add_subdirectory(bench)

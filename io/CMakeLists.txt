@@ -34,7 +34,10 @@ function(cog_plugin target)
   set_target_properties(${target} PROPERTIES
     C_VISIBILITY_PRESET hidden CXX_VISIBILITY_PRESET hidden VISIBILITY_INLINES_HIDDEN ON
     LIBRARY_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR})
-  target_link_options(${target} PRIVATE -Wl,-z,defs)
+  # With clang's sanitizers the runtime lives in the executable only.
+  if(NOT COG_FUZZ)
+    target_link_options(${target} PRIVATE -Wl,-z,defs)
+  endif()
   install(TARGETS ${target} LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}/cogmesh)
 endfunction()
 

@@ -27,6 +27,8 @@ typedef struct tiff_handle {
 } tiff_handle;
 
 static int on_error(TIFF *tif, void *user, const char *module, const char *fmt, va_list ap)
+    COG_PRINTF(4, 0);
+static int on_error(TIFF *tif, void *user, const char *module, const char *fmt, va_list ap)
 {
     (void)tif;
     (void)module;
@@ -85,6 +87,7 @@ typedef struct page_header {
     uint32_t w, h;
     uint16_t bps, spp, fmt, planar, compression;
     int tiled;
+    uint64_t stored;     /* bytes of pixel data the strips or tiles hold */
 } page_header;
 
 static void read_page_header(TIFF *tif, page_header *p)
@@ -98,6 +101,24 @@ static void read_page_header(TIFF *tif, page_header *p)
     TIFFGetFieldDefaulted(tif, TIFFTAG_PLANARCONFIG, &p->planar);
     TIFFGetFieldDefaulted(tif, TIFFTAG_COMPRESSION, &p->compression);
     p->tiled = TIFFIsTiled(tif);
+    uint32_t n = p->tiled ? TIFFNumberOfTiles(tif) : TIFFNumberOfStrips(tif);
+    for (uint32_t i = 0; i < n && p->stored < UINT64_MAX / 2; i++)
+        p->stored += TIFFGetStrileByteCount(tif, i);
+}
+
+/* The largest expansion of a codec (0: unknown): a page whose strips or
+ * tiles hold too few bytes for its pixels is refused before the stack's
+ * label grid is allocated. */
+static double codec_ratio(uint16_t compression)
+{
+    switch (compression) {
+    case COMPRESSION_NONE: return 1;
+    case COMPRESSION_PACKBITS: return 64;     /* 2 bytes give a run of 128 */
+    case COMPRESSION_ADOBE_DEFLATE:
+    case COMPRESSION_DEFLATE: return 1032;    /* zlib's limit */
+    case COMPRESSION_LZW: return 2731;        /* 12-bit codes of strings up to 4094 bytes */
+    }
+    return 0;
 }
 
 static const char *format_name(uint16_t fmt)
@@ -136,6 +157,13 @@ static cog_status check_page(cog_context *ctx, const char *path, int32_t page, c
         return cog_fail(ctx, COG_ERR_FORMAT,
                         "%s: page %d: expected interleaved samples, found %u planes (planar configuration 2)",
                         path, (int)page + 1, (unsigned)p->spp);
+    double ratio = codec_ratio(p->compression);
+    double need = (double)p->h * (double)(((uint64_t)p->w * p->spp * p->bps + 7) / 8);
+    if (ratio > 0 && (double)p->stored * ratio + (ratio > 1 ? 64 : 0) < need)
+        return cog_fail(ctx, COG_ERR_FORMAT,
+                        "%s: page %d: expected %.0f bytes of pixels (%u x %u), found %llu bytes stored, too few "
+                        "to hold them (truncated file)",
+                        path, (int)page + 1, need, (unsigned)p->w, (unsigned)p->h, (unsigned long long)p->stored);
     if (first && (p->w != first->w || p->h != first->h))
         return cog_fail(ctx, COG_ERR_FORMAT, "%s: page %d is %u x %u, expected %u x %u like page 1",
                         path, (int)page + 1, (unsigned)p->w, (unsigned)p->h, (unsigned)first->w,

@@ -28,7 +28,7 @@ int *int_copy(vtkDataArray *a, long long n, int components)
     if (!ia || ia->GetNumberOfTuples() != n || ia->GetNumberOfComponents() != components)
         return nullptr;
     int *out = static_cast<int *>(std::malloc(sizeof(int) * (size_t)(n * components + 1)));
-    if (out)
+    if (out && n > 0)
         std::memcpy(out, ia->GetPointer(0), sizeof(int) * (size_t)(n * components));
     return out;
 }

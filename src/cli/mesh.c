@@ -567,7 +567,7 @@ static cog_status write_stats(cog_context *ctx, const char *path, const char *in
     fprintf(f, ", \"max_angle_raw\": ");
     json_number(f, false, ran ? s->max_angle_raw : NAN);
     fprintf(f, ", \"seconds_optimize\": %.6f}\n}\n", s->seconds_optimize);
-    cog_status st = ferror(f) | (fclose(f) != 0)
+    cog_status st = (ferror(f) | (fclose(f) != 0))
                         ? cog_fail(ctx, COG_ERR_NOMEM, "cannot write %s: out of memory for the statistics", path)
                         : cog_write_file(ctx, path, text, len);
     free(text);
