@@ -279,7 +279,12 @@ cog_status cog_inr_read(cog_context *ctx, const char *path, const cog_read_optio
         goto done;
     size_t bytes = cog_volume_bytes(&h);
     /* An uncompressed file's size is known: a short one fails before any allocation. */
-    if (gzdirect(f) && (uint64_t)sb.st_size < (uint64_t)header + bytes) {
+    if (!gzdirect(f)) {
+        /* Compressed: what the file holds bounds what it can expand to. */
+        st = cog_volume_fits(ctx, path, &h, (long long)sb.st_size, COG_ENCODING_DEFLATE);
+        if (st != COG_OK)
+            goto done;
+    } else if ((uint64_t)sb.st_size < (uint64_t)header + bytes) {
         st = cog_fail(ctx, COG_ERR_FORMAT,
                       "%s: expected %zu bytes of samples after the %zu-byte header, found %lld (truncated file)", path,
                       bytes, header, (long long)sb.st_size - (long long)header);

@@ -102,6 +102,20 @@ cog_status cog_volume_check(cog_context *ctx, const char *path, const cog_volume
 /* Bytes of the sample data (cog_volume_check makes it fit size_t). */
 size_t cog_volume_bytes(const cog_volume_header *h);
 
+/* How the samples are stored in the file. */
+typedef enum cog_volume_encoding {
+    COG_ENCODING_RAW = 0,   /* as they are */
+    COG_ENCODING_DEFLATE,   /* zlib or gzip */
+    COG_ENCODING_TEXT       /* numbers in ASCII */
+} cog_volume_encoding;
+
+/* Checks, before anything is allocated for them, that `avail` bytes of a
+ * file can hold the samples h describes: at least their size when raw, a
+ * 1032th of it when deflated (zlib's largest ratio), two bytes a sample as
+ * text. COG_ERR_FORMAT with a sentence naming path otherwise. */
+cog_status cog_volume_fits(cog_context *ctx, const char *path, const cog_volume_header *h, long long avail,
+                           cog_volume_encoding enc);
+
 /* Turns the samples (host byte order, file axis order) into a new label
  * grid on the axis-aligned world grid: file axes are permuted and flipped
  * so that grid axis d runs along +world axis d, the origin is the world
@@ -141,6 +155,12 @@ typedef struct cog_text_header {
 } cog_text_header;
 cog_status cog_meta_header_read(cog_context *ctx, const char *path, cog_text_header *h);
 cog_status cog_nrrd_header_read(cog_context *ctx, const char *path, cog_text_header *h);
+
+/* Checks a NIfTI-1 header (nifti_header.c) before VTK reads the file:
+ * size 348 in either byte order, magic "n+1", dim[0] 1..7 and positive
+ * dimensions, bitpix matching a known datatype, finite pixdim, vox_offset
+ * a whole number of at least 352. */
+cog_status cog_nifti_header_check(cog_context *ctx, const char *path);
 
 /* CGAL's INR format (inr_reader.c), plain or gzip-compressed. */
 cog_status cog_inr_read(cog_context *ctx, const char *path, const cog_read_options *opt,

@@ -19,6 +19,7 @@
 #include <string.h>
 #include <strings.h>
 #include <sys/stat.h>
+#include <zlib.h>
 
 enum { MAX_HEADER = 1 << 16, MAX_LINE = 8192 };
 
@@ -96,16 +97,79 @@ static void set_data_path(cog_text_header *h, const char *header_path, const cha
     snprintf(h->data_path, sizeof h->data_path, "%.*s%s", dir, header_path, name);
 }
 
+/* Compressed samples are inflated here once, into nothing, before VTK
+ * sees them: a corrupt stream (VTK 9.1's MetaImage reader loops forever
+ * on some) or one that holds too few samples is refused with a sentence.
+ * windowBits 15 + 32 takes zlib and gzip streams alike; `limit` bytes of
+ * compressed data at most (-1: to the end of the file). */
+static cog_status check_deflate(cog_context *ctx, const char *path, const cog_text_header *h, long long limit)
+{
+    FILE *f = fopen(h->data_path, "rb");
+    if (!f)
+        return cog_fail(ctx, COG_ERR_IO, "%s: cannot open its data file %s: %s", path, h->data_path, strerror(errno));
+    long long off = h->data_offset < 0 ? 0 : h->data_offset;
+    if (fseek(f, (long)off, SEEK_SET) != 0) {
+        fclose(f);
+        return cog_fail(ctx, COG_ERR_FORMAT, "%s: expected compressed samples at byte %lld, found the end of the file",
+                        path, off);
+    }
+    z_stream z;
+    memset(&z, 0, sizeof z);
+    if (inflateInit2(&z, 15 + 32) != Z_OK) {
+        fclose(f);
+        return cog_fail(ctx, COG_ERR_NOMEM, "%s: cannot start zlib", path);
+    }
+    enum { CHUNK = 1 << 16 };
+    unsigned char in[CHUNK], out[CHUNK];
+    size_t want = cog_volume_bytes(&h->vol), got = 0;
+    long long left = limit < 0 ? -1 : limit;
+    int r = Z_OK;
+    while (r != Z_STREAM_END && got < want) {
+        if (z.avail_in == 0) {
+            size_t n = left >= 0 && left < CHUNK ? (size_t)left : CHUNK;
+            n = n ? fread(in, 1, n, f) : 0;
+            if (n == 0)
+                break;
+            if (left >= 0)
+                left -= (long long)n;
+            z.next_in = in;
+            z.avail_in = (unsigned)n;
+        }
+        z.next_out = out;
+        z.avail_out = CHUNK;
+        r = inflate(&z, Z_NO_FLUSH);
+        got += CHUNK - z.avail_out;
+        if (r != Z_OK && r != Z_STREAM_END)
+            break;
+    }
+    const char *why = z.msg ? z.msg : "data error";
+    cog_status st = COG_OK;
+    if (r != Z_OK && r != Z_STREAM_END && got < want)
+        st = cog_fail(ctx, COG_ERR_FORMAT, "%s: expected zlib-compressed samples, found corrupt data (%s)", path, why);
+    else if (got < want)
+        st = cog_fail(ctx, COG_ERR_FORMAT,
+                      "%s: expected %zu bytes of samples, found compressed data that holds %zu (truncated file)", path,
+                      want, got);
+    inflateEnd(&z);
+    fclose(f);
+    return st;
+}
+
 /* A detached or attached uncompressed data file must hold every sample. */
-static cog_status check_data_size(cog_context *ctx, const char *path, const cog_text_header *h)
+static cog_status check_data_size(cog_context *ctx, const char *path, const cog_text_header *h,
+                                  long long compressed_size)
 {
     struct stat sb;
     if (stat(h->data_path, &sb) != 0)
         return cog_fail(ctx, COG_ERR_IO, "%s: cannot open its data file %s: %s", path, h->data_path, strerror(errno));
-    if (h->compressed || h->ascii)
-        return COG_OK;
-    size_t bytes = cog_volume_bytes(&h->vol);
     long long off = h->data_offset < 0 ? 0 : h->data_offset;
+    if (h->compressed) {
+        cog_status st = cog_volume_fits(ctx, path, &h->vol, (long long)sb.st_size - off, COG_ENCODING_DEFLATE);
+        return st == COG_OK ? check_deflate(ctx, path, h, compressed_size) : st;
+    }
+    if (h->ascii)
+        return cog_volume_fits(ctx, path, &h->vol, (long long)sb.st_size - off, COG_ENCODING_TEXT);
+    size_t bytes = cog_volume_bytes(&h->vol);
     if ((uint64_t)sb.st_size < (uint64_t)off + bytes)
         return cog_fail(ctx, COG_ERR_FORMAT, "%s: expected %zu bytes of samples%s, found %lld (truncated file)", path,
                         bytes, h->data_offset > 0 ? " after the header" : "", (long long)sb.st_size - off);
@@ -147,7 +211,7 @@ cog_status cog_meta_header_read(cog_context *ctx, const char *path, cog_text_hea
     int ndims = 0, channels = 1, nsize = 0;
     double size[4] = {1, 1, 1, 1}, spacing[3] = {0}, element_size[3] = {0};
     bool have_spacing = false, have_size = false, have_type = false, have_file = false;
-    long long header_size = 0;
+    long long header_size = 0, compressed_size = -1;
     int lines = 0;
     while (st == COG_OK && r.offset < MAX_HEADER && next_line(&r)) {
         lines++;
@@ -243,6 +307,13 @@ cog_status cog_meta_header_read(cog_context *ctx, const char *path, cog_text_hea
                               path, val);
         } else if (strcasecmp(key, "BinaryDataByteOrderMSB") == 0 || strcasecmp(key, "ElementByteOrderMSB") == 0) {
             h->vol.big_endian = meta_true(val);
+        } else if (strcasecmp(key, "CompressedDataSize") == 0) {
+            /* VTK inflates this many bytes: so does the check. */
+            k = parse_numbers(val, v, 1, &clean);
+            compressed_size = k == 1 && clean && v[0] >= 0 && v[0] < 9e18 ? (long long)v[0] : -2;
+            if (compressed_size < -1)
+                st = cog_fail(ctx, COG_ERR_FORMAT, "%s: expected CompressedDataSize = N (bytes), found %.40s", path,
+                              val);
         } else if (strcasecmp(key, "CompressedData") == 0) {
             h->compressed = meta_true(val);
         } else if (strcasecmp(key, "HeaderSize") == 0) {
@@ -298,7 +369,7 @@ cog_status cog_meta_header_read(cog_context *ctx, const char *path, cog_text_hea
         if (stat(h->data_path, &sb) == 0 && (uint64_t)sb.st_size >= cog_volume_bytes(&h->vol))
             h->data_offset = (long long)sb.st_size - (long long)cog_volume_bytes(&h->vol);
     }
-    return check_data_size(ctx, path, h);
+    return check_data_size(ctx, path, h, compressed_size);
 }
 
 /* ---- NRRD ----------------------------------------------------------------- */
@@ -374,12 +445,18 @@ cog_status cog_nrrd_header_read(cog_context *ctx, const char *path, cog_text_hea
     cog_status st = open_text(ctx, path, "NRRD", &r);
     if (st != COG_OK)
         return st;
-    if (!next_line(&r) || strncmp(r.line, "NRRD000", 7) != 0 || !isdigit((unsigned char)r.line[7])) {
+    /* A NUL or other control byte in the header ends VTK's copy of it
+     * early, and its reader then loops forever: the first line too. */
+    if (!next_line(&r) || r.binary || strncmp(r.line, "NRRD000", 7) != 0 || !isdigit((unsigned char)r.line[7])) {
         fclose(r.f);
         return cog_fail(ctx, COG_ERR_FORMAT, "%s: expected a NRRD file starting with \"NRRD000N\", found other data",
                         path);
     }
     int dim = 0, nsizes = 0, nspacing = 0, ndir = -1;
+    /* VTK 9.1's reader sizes its axis list by the last "dimension",
+     * "space dimension" or "space" (3) before "sizes" and reads missing
+     * sizes as 0 (it then faults): that count must be the sizes'. */
+    int vtk_dim = 0;
     double sizes[4] = {1, 1, 1, 1}, spacing[4] = {0}, dir[4][3] = {{0}};
     bool dir_none[4] = {false};
     bool have_type = false, have_encoding = false, detached = false, ended = false, first_kind_spatial = true;
@@ -418,10 +495,19 @@ cog_status cog_nrrd_header_read(cog_context *ctx, const char *path, cog_text_hea
         } else if (strcmp(key, "dimension") == 0) {
             k = parse_numbers(val, v, 1, &clean);
             dim = k == 1 && clean ? (int)v[0] : -1;
+            vtk_dim = dim;
             if (dim < 1 || dim > 4)
                 st = cog_fail(ctx, COG_ERR_FORMAT, "%s: expected dimension 2 or 3, found %.20s", path, val);
+        } else if (strcmp(key, "space dimension") == 0 || strcmp(key, "space") == 0) {
+            k = strcmp(key, "space") == 0 ? 1 : parse_numbers(val, v, 1, &clean);
+            vtk_dim = strcmp(key, "space") == 0 ? 3 : k == 1 && clean ? (int)v[0] : -1;
+            if (vtk_dim < 2 || vtk_dim > 3)
+                st = cog_fail(ctx, COG_ERR_FORMAT, "%s: expected space dimension 2 or 3, found \"%.20s\"", path, val);
         } else if (strcmp(key, "sizes") == 0) {
             nsizes = parse_numbers(val, sizes, 4, &clean);
+            if (vtk_dim != nsizes && clean && nsizes >= 1)
+                st = cog_fail(ctx, COG_ERR_FORMAT, "%s: expected %d sizes (the %s above them), found \"sizes: %.60s\"",
+                              path, vtk_dim, vtk_dim == dim ? "dimension" : "space dimension", val);
             bool ok = clean && nsizes >= 1 && nsizes <= 4;
             for (int d = 0; d < nsizes && d < 4; d++)
                 ok = ok && sizes[d] == floor(sizes[d]) && fabs(sizes[d]) <= 9.2e18;
@@ -546,5 +632,5 @@ cog_status cog_nrrd_header_read(cog_context *ctx, const char *path, cog_text_hea
     } else {
         h->data_offset = (detached ? 0 : header_end) + byte_skip;
     }
-    return check_data_size(ctx, path, h);
+    return check_data_size(ctx, path, h, -1);
 }

@@ -17,8 +17,15 @@ namespace {
 
 cog_status fail(cog_context *ctx, cog_status s, const std::string &msg)
 {
+    // One line: the libraries' own messages may hold line breaks.
+    std::string line = msg;
+    for (char &c : line)
+        if (c == '\n' || c == '\r')
+            c = ' ';
+    while (!line.empty() && line.back() == ' ')
+        line.pop_back();
     if (ctx)
-        std::snprintf(ctx->message, sizeof ctx->message, "%s", msg.c_str());
+        std::snprintf(ctx->message, sizeof ctx->message, "%s", line.c_str());
     return s;
 }
 

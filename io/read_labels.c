@@ -574,7 +574,9 @@ cog_status cog_read_labels(cog_context *ctx, const char *input, const cog_read_o
         return cog_fail(ctx, COG_ERR_ARG,
                         "%s: a raw volume needs its dimensions and sample type (--dims NX,NY,NZ --type T)", input);
     } else if (volume_format(input, &vfmt) == 1) {
-        st = cog_vtk_read_volume(ctx, input, vfmt, opt, &g);
+        st = vfmt == COG_MEDICAL_NIFTI ? cog_nifti_header_check(ctx, input) : COG_OK;
+        if (st == COG_OK)
+            st = cog_vtk_read_volume(ctx, input, vfmt, opt, &g);
     } else if (volume_format(input, &vfmt) == 2) {
         st = cog_inr_read(ctx, input, opt, &g);
     } else if (is_tiff_name(input)) {
@@ -593,8 +595,8 @@ cog_status cog_read_labels(cog_context *ctx, const char *input, const cog_read_o
     st = cog_labelgrid_check(ctx, g);
     if (st != COG_OK)
         st = prefix_message(ctx, st, input);
-    if (st == COG_OK && !opt->skip_analysis)
-        st = cog_labelgrid_analyze(ctx, g);
+    if (st == COG_OK && !opt->skip_analysis && (st = cog_labelgrid_analyze(ctx, g)) != COG_OK)
+        st = prefix_message(ctx, st, input);
     if (st != COG_OK) {
         cog_labelgrid_free(g);
         return st;

@@ -110,6 +110,14 @@ cog_status cog_volume_check(cog_context *ctx, const char *path, const cog_volume
         n > (size_t)INT64_MAX / 8)
         return cog_fail(ctx, COG_ERR_LIMIT, "%s: %lld x %lld x %lld voxels overflow the index range", path,
                         (long long)h->n[0], (long long)h->n[1], (long long)h->n[2]);
+    /* The samples and the labels are allocated whole: a header asking for
+     * more than the memory cap is refused before either is. */
+    size_t samples = n * cog_value_size(h->type), labels = n * sizeof(int32_t);
+    size_t need = samples > labels ? samples : labels;
+    if (ctx && ctx->memory_limit && need > ctx->memory_limit)
+        return cog_fail(ctx, COG_ERR_LIMIT, "%s: %lld x %lld x %lld voxels need %zu bytes, more than the memory cap of "
+                        "%zu bytes", path, (long long)h->n[0], (long long)h->n[1], (long long)h->n[2], need,
+                        ctx->memory_limit);
     for (int d = 0; d < 3; d++)
         if (!isfinite(h->spacing[d]) || !(h->spacing[d] > 0))
             return cog_fail(ctx, COG_ERR_FORMAT,
@@ -139,6 +147,27 @@ cog_status cog_volume_check(cog_context *ctx, const char *path, const cog_volume
 size_t cog_volume_bytes(const cog_volume_header *h)
 {
     return (size_t)h->n[0] * (size_t)h->n[1] * (size_t)h->n[2] * cog_value_size(h->type);
+}
+
+cog_status cog_volume_fits(cog_context *ctx, const char *path, const cog_volume_header *h, long long avail,
+                           cog_volume_encoding enc)
+{
+    size_t bytes = cog_volume_bytes(h), n = bytes / cog_value_size(h->type);
+    double have = avail > 0 ? (double)avail : 0;
+    /* Deflate (zlib, gzip) never expands more than 1032 times; a text
+     * sample takes at least a digit and a separator. */
+    bool fits = enc == COG_ENCODING_RAW     ? have >= (double)bytes
+              : enc == COG_ENCODING_DEFLATE ? have * 1032.0 + 64.0 >= (double)bytes
+                                            : have + 1.0 >= 2.0 * (double)n;
+    if (fits)
+        return COG_OK;
+    return cog_fail(ctx, COG_ERR_FORMAT,
+                    "%s: expected %zu bytes of samples for %lld x %lld x %lld %s voxels, found %s %lld bytes "
+                    "(truncated file)",
+                    path, bytes, (long long)h->n[0], (long long)h->n[1], (long long)h->n[2],
+                    cog_value_type_name(h->type),
+                    enc == COG_ENCODING_RAW ? "" : enc == COG_ENCODING_DEFLATE ? "compressed data of" : "text of",
+                    avail > 0 ? avail : 0);
 }
 
 /* ---- thresholds ----------------------------------------------------------- */

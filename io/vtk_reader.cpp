@@ -54,8 +54,15 @@ namespace {
 
 cog_status fail(cog_context *ctx, cog_status s, const std::string &msg)
 {
+    // One line: the libraries' own messages may hold line breaks.
+    std::string line = msg;
+    for (char &c : line)
+        if (c == '\n' || c == '\r')
+            c = ' ';
+    while (!line.empty() && line.back() == ' ')
+        line.pop_back();
     if (ctx)
-        std::snprintf(ctx->message, sizeof ctx->message, "%s", msg.c_str());
+        std::snprintf(ctx->message, sizeof ctx->message, "%s", line.c_str());
     return s;
 }
 
@@ -259,16 +266,24 @@ cog_status nifti_header(cog_context *ctx, const char *path, vtkNIFTIImageReader 
     return cog_volume_check(ctx, path, h);
 }
 
+// VTK 9.1's vtkNrrdReader takes a first axis of at most 9 samples for the
+// components of a vector (NRRD does not tell them apart without "kinds",
+// which it ignores): a 5 x 7 x 3 volume comes back as 7 x 3 x 1 tuples of 5
+// components. Those are the same samples in the same order, so with
+// vector_first such an image is taken as the volume its header describes.
 cog_status samples_of(cog_context *ctx, const char *path, vtkImageData *img, const cog_volume_header *h,
-                      const void **data)
+                      bool vector_first, const void **data)
 {
     vtkDataArray *a = img ? img->GetPointData()->GetScalars() : nullptr;
     int dims[3] = {0, 0, 0};
     if (img)
         img->GetDimensions(dims);
     cog_value_type t;
-    if (!a || a->GetNumberOfComponents() != 1 || !value_type_of(a->GetDataType(), &t) || t != h->type ||
-        dims[0] != h->n[0] || dims[1] != h->n[1] || dims[2] != h->n[2])
+    bool as_vector = vector_first && a && h->n[0] <= 9 && a->GetNumberOfComponents() == h->n[0] &&
+                     dims[0] == h->n[1] && dims[1] == h->n[2] && dims[2] == 1;
+    if (!a || (a->GetNumberOfComponents() != 1 && !as_vector) || !value_type_of(a->GetDataType(), &t) ||
+        t != h->type ||
+        (!as_vector && (dims[0] != h->n[0] || dims[1] != h->n[1] || dims[2] != h->n[2])))
         return fail(ctx, COG_ERR_FORMAT, std::string(path) + ": expected the " + std::to_string((long long)h->n[0]) +
                     " x " + std::to_string((long long)h->n[1]) + " x " + std::to_string((long long)h->n[2]) + " " +
                     cog_value_type_name(h->type) + " samples its header describes, found other data");
@@ -292,6 +307,11 @@ cog_status read_nifti(cog_context *ctx, const char *path, const cog_read_options
         return st;
     vtkNIFTIImageHeader *hd = r->GetNIFTIHeader();
     long long offset = (long long)hd->GetVoxOffset();
+    // Compressed, the file bounds what it expands to (deflate: 1032 times).
+    if (ends_with_gz(path) && (double)size * 1032.0 + 64.0 < (double)cog_volume_bytes(&h))
+        return fail(ctx, COG_ERR_FORMAT, std::string(path) + ": expected " + std::to_string(cog_volume_bytes(&h)) +
+                    " bytes of samples, found " + std::to_string(size) +
+                    " bytes of compressed data, too few to hold them (truncated file)");
     if (!ends_with_gz(path) && (unsigned long long)size < (unsigned long long)offset + cog_volume_bytes(&h))
         return fail(ctx, COG_ERR_FORMAT, std::string(path) + ": expected " + std::to_string(cog_volume_bytes(&h)) +
                     " bytes of samples after the " + std::to_string(offset) + "-byte header, found " +
@@ -308,7 +328,7 @@ cog_status read_nifti(cog_context *ctx, const char *path, const cog_read_options
         }
     }
     const void *data = nullptr;
-    st = samples_of(ctx, path, r->GetOutput(), &h, &data);
+    st = samples_of(ctx, path, r->GetOutput(), &h, false, &data);
     if (st != COG_OK)
         return st;
     return cog_volume_to_grid(ctx, path, &h, data, opt, out);
@@ -335,7 +355,7 @@ cog_status read_text_format(cog_context *ctx, const char *path, cog_medical_form
         return fail(ctx, COG_ERR_FORMAT, std::string(path) + ": expected a readable " + what + " volume, found " +
                     cap->why());
     const void *data = nullptr;
-    st = samples_of(ctx, path, r->GetOutput(), &th.vol, &data);
+    st = samples_of(ctx, path, r->GetOutput(), &th.vol, fmt == COG_MEDICAL_NRRD, &data);
     if (st != COG_OK)
         return st;
     // VTK 9.1's vtkNrrdReader swaps raw samples into host order but leaves

@@ -160,6 +160,34 @@ static void test_round_trips(void **state)
         cog_labelgrid_free(r);
     }
     cog_labelgrid_free(g);
+
+    /* Narrow volumes (VTK's NRRD reader takes a first axis of up to 9
+     * samples for vector components): 1 to 9 voxels along x, 2D and 3D. */
+    for (int nx = 1; nx <= 9; nx++) {
+        for (int nz = 1; nz <= 3; nz += 2) {
+            cog_labelgrid *n = NULL;
+            assert_int_equal(cog_labelgrid_create(NULL, nx, 5, nz, &n), COG_OK);
+            for (size_t i = 0; i < cog_labelgrid_voxels(n); i++)
+                n->labels[i] = (int32_t)(i * 7 % 5);
+            n->type = COG_SAMPLE_I16;
+            n->spacing[0] = 0.5;
+            n->origin[1] = -2;
+            assert_int_equal(cog_labelgrid_analyze(NULL, n), COG_OK);
+            for (size_t f = 0; f < sizeof names / sizeof names[0]; f++) {
+                cog_volume_write_options o;
+                cog_volume_write_options_init(&o);
+                o.type = COG_VOLUME_I16;
+                test_scratch_path(names[f], path, sizeof path);
+                write_ok(path, n, NULL, &o);
+                cog_labelgrid *r = read_ok(path, NULL);
+                if (nz == 1)
+                    n->spacing[2] = r->spacing[2];
+                assert_same_grid(path, n, r);
+                cog_labelgrid_free(r);
+            }
+            cog_labelgrid_free(n);
+        }
+    }
 }
 
 /* Spacing and origin come from the header; the command line overrides them. */
