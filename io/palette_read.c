@@ -56,6 +56,11 @@ static cog_status parse_line(cog_context *ctx, const char *path, int lineno, cha
     if (end == p || errno || v < INT32_MIN || v > INT32_MAX || (*end && !isspace((unsigned char)*end)))
         return cog_fail(ctx, COG_ERR_FORMAT, "%s:%d: expected an integer label after the colour, found \"%.60s\"",
                         path, lineno, p);
+    if (v == COG_LABEL_OUTSIDE)
+        return cog_fail(ctx, COG_ERR_FORMAT,
+                        "%s:%d: expected a label above %d (that value marks the domain boundary beyond a mesh "
+                        "facet), found it",
+                        path, lineno, (int)COG_LABEL_OUTSIDE);
     e->label = (int32_t)v;
     while (isspace((unsigned char)*end))
         end++;

@@ -116,7 +116,9 @@ size_t cog_labelgrid_voxels(const cog_labelgrid *g);
 cog_status cog_labelgrid_check(cog_context *ctx, const cog_labelgrid *g);
 
 /* Fills the summary: labels present with voxel counts, and the face table.
- * O(voxels). May be called again after the labels change. */
+ * O(voxels). May be called again after the labels change. A label equal to
+ * COG_LABEL_OUTSIDE (INT32_MIN, which marks the domain boundary beyond a
+ * mesh facet) is refused with COG_ERR_FORMAT and the summary left empty. */
 cog_status cog_labelgrid_analyze(cog_context *ctx, cog_labelgrid *g);
 
 /* Index of label value v in label_value[], or COG_NONE. */

@@ -379,6 +379,18 @@ cog_status cog_labelgrid_analyze(cog_context *ctx, cog_labelgrid *g)
 {
     clear_summary(g);
     cog_status st = count_labels(ctx, g);
+    if (st == COG_OK && g->nlabel > 0 && g->label_value[0] == COG_LABEL_OUTSIDE) {
+        /* The value names the domain boundary beyond a mesh facet
+         * (label_beyond): as a label it would be mistaken for it. */
+        size_t n = cog_labelgrid_voxels(g), at = 0;
+        while (at < n && g->labels[at] != COG_LABEL_OUTSIDE)
+            at++;
+        size_t nx = (size_t)g->nx, ny = (size_t)g->ny;
+        st = cog_fail(ctx, COG_ERR_FORMAT,
+                      "label grid: expected labels above %d (that value marks the domain boundary beyond a "
+                      "mesh facet), found it at voxel (%zu, %zu, %zu)",
+                      (int)COG_LABEL_OUTSIDE, at % nx, at / nx % ny, at / (nx * ny));
+    }
     if (st == COG_OK)
         st = collect_faces(ctx, g);
     if (st != COG_OK)
