@@ -502,7 +502,9 @@ typedef struct cog_mesh_stats {
     int64_t octree_cells, nodes, crossings, shifted, inserted, line_points, vertex_points;
     int64_t merged;             /* boundary points made one with a point a hair away */
     int64_t corrected;          /* points inserted by the correction */
-    int64_t correction_left;    /* violations left when the budget ran out (then COG_PARTIAL) */
+    int64_t correction_left;    /* violations left when the budget ran out, plus the inserted
+                                   points whose star (over 1024 cells) was too large to check
+                                   (then COG_PARTIAL) */
     int32_t physical_delaunay;  /* 1: triangulated again in physical coordinates, where the
                                    lattice-unit triangulation had a cell of rounding-size
                                    volume with the other sign */

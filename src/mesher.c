@@ -971,6 +971,9 @@ static cog_status correct(cog_context *ctx, cog_octree *t, dt_any *dt, int64_t b
     cog_status st = COG_OK;
     cog_index *stamp = NULL, star[MAXSTAR];
     cog_index fresh = t->nnode, fresh_end = t->nnode;
+    /* Points whose star had more than MAXSTAR cells: the edges of the
+     * cells left out were not checked, and count as left. */
+    int64_t cut = 0;
     for (int round = 0; round < 32 && st == COG_OK; round++) {
         f.n = 0;
         int64_t violations = 0;
@@ -1001,6 +1004,7 @@ static cog_status correct(cog_context *ctx, cog_octree *t, dt_any *dt, int64_t b
                     continue;
                 /* The star of p, breadth first over facets through p. */
                 int ns = 0;
+                bool full = false;
                 star[ns++] = c0;
                 for (int h = 0; h < ns && st == COG_OK; h++) {
                     cog_index x = star[h];
@@ -1009,12 +1013,14 @@ static cog_status correct(cog_context *ctx, cog_octree *t, dt_any *dt, int64_t b
                         if (v[j] == p)
                             continue;
                         cog_index nb = cell_n(dt, x)[j] / K;
-                        if (dt_finite(dt, nb) && ns < MAXSTAR) {
+                        if (dt_finite(dt, nb)) {
                             bool in = false;
                             for (int q = 0; q < ns && !in; q++)
                                 in = star[q] == nb;
-                            if (!in)
+                            if (!in && ns < MAXSTAR)
                                 star[ns++] = nb;
+                            else if (!in)
+                                full = true;
                         }
                     }
                     if (!dt_finite(dt, x))
@@ -1027,6 +1033,7 @@ static cog_status correct(cog_context *ctx, cog_octree *t, dt_any *dt, int64_t b
                         st = correct_edge(ctx, t, &f, u < p ? u : p, u < p ? p : u, v, K, budget, ms, &violations);
                     }
                 }
+                cut += full;
             }
         }
         if (st != COG_OK || violations == 0)
@@ -1054,6 +1061,7 @@ static cog_status correct(cog_context *ctx, cog_octree *t, dt_any *dt, int64_t b
         free(stamp);
         stamp = st == COG_OK ? cog_alloc_array(ctx, (size_t)t->nnode, sizeof *stamp, true, "correction", &st) : NULL;
     }
+    ms->correction_left += cut;
     free(stamp);
     free(f.pts);
     free(f.father);
@@ -1546,7 +1554,8 @@ cog_status cog_mesh_generate(cog_context *ctx, const cog_geometry *g, const cog_
     ms->seconds_total = now() - t0;
     if (ms->correction_left > 0)
         st = cog_fail(ctx, COG_PARTIAL,
-                      "mesher: the correction budget ran out with %lld boundary crossings left without a node",
+                      "mesher: the correction left %lld boundary crossings without a node (its budget ran out, "
+                      "or a point had more cells around it than the correction checks)",
                       (long long)ms->correction_left);
     else if (ms->conform_left > 0)
         st = cog_fail(ctx, COG_PARTIAL,
