@@ -973,7 +973,7 @@ static cog_status correct(cog_context *ctx, cog_octree *t, dt_any *dt, int64_t b
     cog_index fresh = t->nnode, fresh_end = t->nnode;
     /* Points whose star had more than MAXSTAR cells: the edges of the
      * cells left out were not checked, and count as left. */
-    int64_t cut = 0;
+    int64_t cut = 0, left = 0;
     for (int round = 0; round < 32 && st == COG_OK; round++) {
         f.n = 0;
         int64_t violations = 0;
@@ -1038,11 +1038,12 @@ static cog_status correct(cog_context *ctx, cog_octree *t, dt_any *dt, int64_t b
         }
         if (st != COG_OK || violations == 0)
             break;
-        if (f.n == 0) {
-            if ((int64_t)ms->corrected >= budget)
-                ms->correction_left = violations;
+        /* With the budget spent, what this round found and could not fix
+         * stays: later rounds look only at the stars of new points. */
+        if ((int64_t)f.n + ms->corrected >= budget && violations > (int64_t)f.n)
+            left += violations - (int64_t)f.n;
+        if (f.n == 0)
             break;
-        }
         cog_index first = t->nnode;
         for (size_t i = 0; i < f.n && st == COG_OK; i++) {
             cog_index v;
@@ -1061,7 +1062,8 @@ static cog_status correct(cog_context *ctx, cog_octree *t, dt_any *dt, int64_t b
         free(stamp);
         stamp = st == COG_OK ? cog_alloc_array(ctx, (size_t)t->nnode, sizeof *stamp, true, "correction", &st) : NULL;
     }
-    ms->correction_left += cut;
+    /* Of the last triangulation corrected (a redone one replaces it). */
+    ms->correction_left = left + cut;
     free(stamp);
     free(f.pts);
     free(f.father);
