@@ -620,6 +620,14 @@ cog_status cog_nrrd_header_read(cog_context *ctx, const char *path, cog_text_hea
             h->vol.spacing[a] = spacing[d];
         }
     }
+    /* VTK 9.1 takes a first axis of up to 9 samples for the components of
+     * a vector; in 3D the samples still come back as they are (vtk_reader),
+     * in 2D its reader faults on what is left. */
+    if (dim - first == 2 && h->vol.n[0] <= 9)
+        return cog_fail(ctx, COG_ERR_FORMAT,
+                        "%s: expected a 2D NRRD image more than 9 samples wide, found %lld (VTK's reader takes such "
+                        "an axis for the components of a vector); save it as 3D with one slice, or as NIfTI",
+                        path, (long long)h->vol.n[0]);
     st = cog_volume_check(ctx, path, &h->vol);
     if (st != COG_OK)
         return st;

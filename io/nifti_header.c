@@ -13,6 +13,7 @@
 #include <math.h>
 #include <stdio.h>
 #include <string.h>
+#include <sys/stat.h>
 #include <zlib.h>
 
 enum { NIFTI_HEADER = 348 };
@@ -59,6 +60,9 @@ static int datatype_bits(int code)
 
 cog_status cog_nifti_header_check(cog_context *ctx, const char *path)
 {
+    struct stat sb;
+    if (stat(path, &sb) == 0 && S_ISREG(sb.st_mode) && sb.st_size == 0)
+        return cog_fail(ctx, COG_ERR_FORMAT, "%s: expected a NIfTI file, found an empty file", path);
     gzFile f = gzopen(path, "rb");
     if (!f)
         return cog_fail(ctx, COG_ERR_IO, "%s: cannot open the file: %s", path, strerror(errno ? errno : ENOMEM));

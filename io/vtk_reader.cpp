@@ -293,7 +293,7 @@ cog_status samples_of(cog_context *ctx, const char *path, vtkImageData *img, con
 
 cog_status read_nifti(cog_context *ctx, const char *path, const cog_read_options *opt, cog_labelgrid **out)
 {
-    long long size;
+    long long size = 0;
     cog_status st = check_file(ctx, path, "NIfTI", &size);
     if (st != COG_OK)
         return st;

@@ -24,6 +24,7 @@
 #include "testlib_scratch.h"
 
 #include <math.h>
+#include <stdbool.h>
 #include <stdint.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -179,6 +180,17 @@ static void test_round_trips(void **state)
                 o.type = COG_VOLUME_I16;
                 test_scratch_path(names[f], path, sizeof path);
                 write_ok(path, n, NULL, &o);
+                bool nrrd = strstr(names[f], ".nrrd") || strstr(names[f], ".nhdr");
+                if (nrrd && nz == 1) {
+                    /* VTK's reader faults on these: refused with a sentence. */
+                    cog_context ctx;
+                    cog_context_init(&ctx);
+                    cog_labelgrid *r = NULL;
+                    assert_int_equal(cog_read_labels(&ctx, path, NULL, &r), COG_ERR_FORMAT);
+                    assert_null(r);
+                    assert_non_null(strstr(ctx.message, "expected a 2D NRRD image more than 9 samples wide"));
+                    continue;
+                }
                 cog_labelgrid *r = read_ok(path, NULL);
                 if (nz == 1)
                     n->spacing[2] = r->spacing[2];
