@@ -40,6 +40,29 @@ static double urand(void)
     return (double)(rng_state >> 11) * 0x1p-53;
 }
 
+static int cmp_xy(const void *a, const void *b)
+{
+    const double *p = a, *q = b;
+    for (int k = 0; k < 2; k++)
+        if (p[k] != q[k])
+            return p[k] < q[k] ? -1 : 1;
+    return 0;
+}
+
+/* Distinct positions among n points, by sorting a copy: independent of the
+ * triangulation's own duplicate detection. */
+static size_t count_distinct(const double *p, size_t n)
+{
+    double *c = malloc(2 * n * sizeof *c + 1);
+    memcpy(c, p, 2 * n * sizeof *c);
+    qsort(c, n, 2 * sizeof *c, cmp_xy);
+    size_t d = 0;
+    for (size_t i = 0; i < n; i++)
+        d += i == 0 || cmp_xy(c + 2 * i, c + 2 * (i - 1)) != 0;
+    free(c);
+    return d;
+}
+
 static const double *pt(const cog_dt2 *dt, cog_index v)
 {
     return dt->xy + 2 * (size_t)v;
@@ -337,7 +360,9 @@ static void test_collinear_subsets(void **state)
         p[2 * i + 1] = y;
     }
     cog_dt2 *dt = build(p, n, NULL);
-    check_dt2(dt, n - dt->nduplicate);
+    size_t distinct = count_distinct(p, n);
+    check_dt2(dt, distinct);
+    assert_int_equal((size_t)dt->nduplicate, n - distinct);
     assert_true(dt->nduplicate < 5);
     cog_dt2_destroy(dt);
     free(p);
@@ -389,6 +414,8 @@ static void test_duplicates_incremental(void **state)
             p[2 * i + 1] = 4 * urand() - 2;
         }
     }
+    /* The copies are the only coincident points. */
+    assert_int_equal(count_distinct(p, n), n - expect_dup);
     cog_dt2 *dt = build(p, n0, NULL);
     check_dt2(dt, n0);
     cog_index *hint = malloc(n1 * sizeof *hint);

@@ -441,7 +441,9 @@ static void test_node_economy(void **state)
     double ea = max_volume_error(&an), ei = max_volume_error(&iso);
     print_message("node economy: %d anisotropic / %d isotropic nodes = %.3f; worst volume error %.3f%% / %.3f%%\n",
                   (int)an.mesh->nvertex, (int)iso.mesh->nvertex, ratio, 100 * ea, 100 * ei);
-    assert_true(ratio <= 1.0 / 3.0);
+    /* What the README claims: under a tenth of --isotropic's nodes
+     * (measured: 15406 against 167365, 0.092). */
+    assert_true(ratio < 0.1);
     /* The same interface accuracy: volumes as good as the isotropic mesh's. */
     assert_true(ea <= fmax(0.01, 1.25 * ei));
     release(&an);

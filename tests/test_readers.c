@@ -161,6 +161,71 @@ static void test_tiff_spacing(void **state)
     cog_labelgrid_free(g);
 }
 
+/* 1-bit (bilevel) stacks, as scanners and ImageJ's binary masks write
+ * them: rows padded to whole bytes, most significant bit first, in strips
+ * of two rows and in 16 x 16 tiles; widths that are not multiples of 8. */
+static void test_tiff_one_bit(void **state)
+{
+    (void)state;
+    char path[4096];
+    for (int tiled = 0; tiled < 2; tiled++) {
+        for (uint32_t w = 5; w <= 21; w += 8) {
+            const uint32_t h = 7, pages = 3;
+            test_scratch_path(tiled ? "bits_tiled.tif" : "bits.tif", path, sizeof path);
+            TIFF *t = TIFFOpen(path, "w");
+            assert_non_null(t);
+            for (uint32_t p = 0; p < pages; p++) {
+                TIFFSetField(t, TIFFTAG_IMAGEWIDTH, w);
+                TIFFSetField(t, TIFFTAG_IMAGELENGTH, h);
+                TIFFSetField(t, TIFFTAG_BITSPERSAMPLE, 1);
+                TIFFSetField(t, TIFFTAG_SAMPLESPERPIXEL, 1);
+                TIFFSetField(t, TIFFTAG_PHOTOMETRIC, PHOTOMETRIC_MINISBLACK);
+                TIFFSetField(t, TIFFTAG_COMPRESSION, p == 1 ? COMPRESSION_PACKBITS : COMPRESSION_NONE);
+                uint8_t buf[16 * 16 / 8];
+                if (tiled) {
+                    TIFFSetField(t, TIFFTAG_TILEWIDTH, 16);
+                    TIFFSetField(t, TIFFTAG_TILELENGTH, 16);
+                    for (uint32_t x0 = 0; x0 < w; x0 += 16) {
+                        memset(buf, 0, sizeof buf);
+                        for (uint32_t y = 0; y < h; y++)
+                            for (uint32_t x = x0; x < w && x < x0 + 16; x++)
+                                if ((x * 3 + y * 5 + p) % 7 < 3)
+                                    buf[y * 2 + (x - x0) / 8] |= (uint8_t)(0x80 >> ((x - x0) % 8));
+                        assert_true(TIFFWriteTile(t, buf, x0, 0, 0, 0) > 0);
+                    }
+                } else {
+                    TIFFSetField(t, TIFFTAG_ROWSPERSTRIP, 2);
+                    for (uint32_t y = 0; y < h; y++) {
+                        memset(buf, 0, sizeof buf);
+                        for (uint32_t x = 0; x < w; x++)
+                            if ((x * 3 + y * 5 + p) % 7 < 3)
+                                buf[x / 8] |= (uint8_t)(0x80 >> (x % 8));
+                        assert_true(TIFFWriteScanline(t, buf, y, 0) >= 0);
+                    }
+                }
+                TIFFWriteDirectory(t);
+            }
+            TIFFClose(t);
+            cog_labelgrid *g = read_ok(path, NULL);
+            assert_int_equal(g->nx, w);
+            assert_int_equal(g->ny, h);
+            assert_int_equal(g->nz, pages);
+            assert_int_equal(g->type, COG_SAMPLE_U8);
+            for (uint32_t p = 0; p < pages; p++)
+                for (uint32_t y = 0; y < h; y++)
+                    for (uint32_t x = 0; x < w; x++) {
+                        int32_t want = (x * 3 + y * 5 + p) % 7 < 3;
+                        int32_t got = g->labels[x + w * (y + h * p)];
+                        if (got != want)
+                            fail_msg("%s (%u wide): pixel (%u, %u) of page %u is %d, the file holds %d", path,
+                                     (unsigned)w, (unsigned)x, (unsigned)y, (unsigned)p, (int)got, (int)want);
+                    }
+            assert_int_equal(g->nlabel, 2);
+            cog_labelgrid_free(g);
+        }
+    }
+}
+
 static void test_natural_sort(void **state)
 {
     (void)state;
@@ -311,7 +376,19 @@ static void test_images_2d(void **state)
 
 /* ---- bad input -------------------------------------------------------- */
 
+static void expect_fail_naming(const char *path, const char *names, const cog_read_options *o, cog_status want,
+                               const char *fragment);
+
+/* The message must name the input itself. */
 static void expect_fail(const char *path, const cog_read_options *o, cog_status want, const char *fragment)
+{
+    expect_fail_naming(path, path, o, want, fragment);
+}
+
+/* The message must name `names`: the input, or the file at fault beside it
+ * (a palette, a slice of a folder). */
+static void expect_fail_naming(const char *path, const char *names, const cog_read_options *o, cog_status want,
+                               const char *fragment)
 {
     cog_context ctx;
     cog_context_init(&ctx);
@@ -321,9 +398,9 @@ static void expect_fail(const char *path, const cog_read_options *o, cog_status 
         fail_msg("%s: status %s, expected %s (%s)", path, cog_status_string(st), cog_status_string(want),
                  ctx.message);
     assert_null(g);
-    /* One sentence: names the input, says what was expected, one line. */
-    if (!strstr(ctx.message, path) && !strstr(ctx.message, fragment))
-        fail_msg("message \"%s\" does not name %s", ctx.message, path);
+    /* One sentence: names the file, says what was expected, one line. */
+    if (!strstr(ctx.message, names))
+        fail_msg("message \"%s\" does not name %s", ctx.message, names);
     if (!strstr(ctx.message, fragment))
         fail_msg("message \"%s\" lacks \"%s\"", ctx.message, fragment);
     assert_null(strchr(ctx.message, '\n'));
@@ -382,6 +459,51 @@ static void test_bad_inputs(void **state)
     test_scratch_path("garbage.png", path, sizeof path);
     test_write_text(path, "\x89PNG garbage");
     expect_fail(path, NULL, COG_ERR_FORMAT, "expected an image file");
+
+    /* -2147483648 marks the domain boundary beyond a mesh facet
+     * (label_beyond): as a label it is refused, naming the file and the
+     * voxel, in a raw int32 volume, an int32 TIFF stack and a palette. */
+    {
+        int32_t v[2 * 3 * 2] = {0};
+        v[1 + 2 * (2 + 3 * 1)] = INT32_MIN;
+        test_scratch_path("min.raw", path, sizeof path);
+        FILE *f = fopen(path, "wb");
+        assert_non_null(f);
+        assert_int_equal(fwrite(v, sizeof v, 1, f), 1);
+        fclose(f);
+        cog_read_options ro;
+        cog_read_options_init(&ro);
+        ro.raw_dims[0] = 2;
+        ro.raw_dims[1] = 3;
+        ro.raw_dims[2] = 2;
+        ro.raw_type = COG_SAMPLE_I32;
+        expect_fail(path, &ro, COG_ERR_FORMAT, "expected labels above -2147483648 (that value marks the domain "
+                                               "boundary beyond a mesh facet), found it at voxel (1, 2, 1)");
+        v[1 + 2 * (2 + 3 * 1)] = INT32_MIN + 1;
+        f = fopen(path, "wb");
+        assert_int_equal(fwrite(v, sizeof v, 1, f), 1);
+        fclose(f);
+        cog_labelgrid *lo = read_ok(path, &ro);
+        assert_int_equal(lo->label_value[0], INT32_MIN + 1);
+        lo->labels[4] = INT32_MIN;
+        test_scratch_path("min.tif", path, sizeof path);
+        cog_tiff_write_options to;
+        cog_tiff_write_options_init(&to);
+        to.type = COG_SAMPLE_I32;
+        assert_int_equal(cog_write_tiff_stack(NULL, path, lo, &to), COG_OK);
+        expect_fail(path, NULL, COG_ERR_FORMAT, "found it at voxel (0, 2, 0)");
+        cog_labelgrid_free(lo);
+        char pal[4096];
+        test_scratch_path("min.palette", pal, sizeof pal);
+        test_write_text(pal, "#000000 0\n#ff0000 -2147483648 boundary\n");
+        cog_context pc;
+        cog_context_init(&pc);
+        cog_palette p = {0};
+        assert_int_equal(cog_palette_read(&pc, pal, &p), COG_ERR_FORMAT);
+        assert_int_equal(p.n, 0);
+        assert_non_null(strstr(pc.message, pal));
+        assert_non_null(strstr(pc.message, ":2: expected a label above -2147483648"));
+    }
 
     /* A truncated deflate stack: the header is fine, the pixels are not. */
     cog_labelgrid *g = make_grid("sphere", 40, 40, 20, COG_SAMPLE_U8, 1);
@@ -485,7 +607,9 @@ static void test_bad_inputs(void **state)
     test_scratch_path("bad.palette", pal, sizeof pal);
     test_write_text(pal, "#000ac8 0 background\n#3c0a96 1\n#780a64 two\n");
     o.palette_path = pal;
-    expect_fail(path, &o, COG_ERR_FORMAT, ":3: expected an integer label");
+    /* The palette is the file at fault: its line is named (the command
+     * line adds the input). */
+    expect_fail_naming(path, pal, &o, COG_ERR_FORMAT, ":3: expected an integer label");
     test_write_text(pal, "#000ac8 0 background\n#3c0a96 1\n#780a64 2\n");
     expect_fail(path, &o, COG_ERR_FORMAT, "#b40a32");
     test_write_text(pal, "#000ac8 0\n#3c0a96 1\n#780a64 2\n#b40a32 3\n");
@@ -499,6 +623,7 @@ int main(void)
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_tiff_matrix),
         cmocka_unit_test(test_tiff_spacing),
+        cmocka_unit_test(test_tiff_one_bit),
         cmocka_unit_test(test_natural_sort),
         cmocka_unit_test(test_slices),
         cmocka_unit_test(test_raw),

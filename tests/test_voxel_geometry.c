@@ -1061,7 +1061,7 @@ static void dyadic_segment(tg_rng *r, const cog_labelgrid *grid, double a[3], do
  * the end's class differs. */
 static void check_fast_against_general(const cog_labelgrid *grid, int nseg, double maxlen,
                                        double tol, uint64_t seed, int *hits, int *ties,
-                                       int *disagree)
+                                       int *disagree, int *dyadic_segments)
 {
     cog_geometry *g = voxel(grid);
     tg_rng r = {seed};
@@ -1102,6 +1102,7 @@ static void check_fast_against_general(const cog_labelgrid *grid, int nseg, doub
                 assert_true(fabs(nf.x[d] - ng.x[d]) < tol);
             continue;
         }
+        (*dyadic_segments)++;
         *disagree += !(hf == hg && (!hf || (nf.region == ng.region && fabs(nf.x[0] - ng.x[0]) < tol &&
                                              fabs(nf.x[1] - ng.x[1]) < tol &&
                                              fabs(nf.x[2] - ng.x[2]) < tol)));
@@ -1131,20 +1132,20 @@ static void check_fast_against_general(const cog_labelgrid *grid, int nseg, doub
 static void test_two_label_case_matches_general(void **state)
 {
     (void)state;
-    int hits = 0, ties = 0, disagree = 0;
+    int hits = 0, ties = 0, disagree = 0, dyadic = 0;
     /* Two labels in noise: every corner mask occurs. */
     uint64_t two[2] = {31, 2};
     cog_labelgrid *noisy2 = tg_grid(12, 11, 10, random_fn, two);
-    check_fast_against_general(noisy2, 20000, 4, 1e-12, 201, &hits, &ties, &disagree);
+    check_fast_against_general(noisy2, 20000, 4, 1e-12, 201, &hits, &ties, &disagree, &dyadic);
     cog_labelgrid_free(noisy2);
     /* Three labels: cells of two labels next to cells of three. */
     uint64_t three[2] = {32, 3};
     cog_labelgrid *noisy3 = tg_grid(11, 12, 10, random_fn, three);
-    check_fast_against_general(noisy3, 20000, 4, 1e-12, 202, &hits, &ties, &disagree);
+    check_fast_against_general(noisy3, 20000, 4, 1e-12, 202, &hits, &ties, &disagree, &dyadic);
     cog_labelgrid_free(noisy3);
     /* Smooth interfaces of two, and where the balls meet, three labels. */
     cog_labelgrid *big = tg_grid(37, 29, 33, big_balls_fn, NULL);
-    check_fast_against_general(big, 10000, 9, 1e-12, 203, &hits, &ties, &disagree);
+    check_fast_against_general(big, 10000, 9, 1e-12, 203, &hits, &ties, &disagree, &dyadic);
     cog_labelgrid_free(big);
     /* Exact ties: planes at half voxels and the checker's cell centres,
      * with the smaller label first and second; the checker's crossings
@@ -1153,21 +1154,28 @@ static void test_two_label_case_matches_general(void **state)
         plane pl = {axis, 5};
         cog_labelgrid *grid = tg_grid(10, 9, 11, plane_fn, &pl);
         check_fast_against_general(grid, 4000, 6, 1e-12, 204 + (uint64_t)axis, &hits, &ties,
-                                   &disagree);
+                                   &disagree, &dyadic);
         cog_labelgrid_free(grid);
     }
     int32_t lab[2][2] = {{3, 7}, {7, 3}};
     for (int o = 0; o < 2; o++) {
         cog_labelgrid *grid = tg_grid(9, 10, 8, checker_fn, lab[o]);
-        check_fast_against_general(grid, 6000, 4, 1e-9, 210 + (uint64_t)o, &hits, &ties, &disagree);
+        check_fast_against_general(grid, 6000, 4, 1e-9, 210 + (uint64_t)o, &hits, &ties, &disagree, &dyadic);
         cog_labelgrid_free(grid);
     }
     print_message("two-label case against the general one: %d crossings, %d exact ties at "
                   "starts, %d segments from quarter voxels where rounding decided otherwise "
-                  "for the general search\n",
-                  hits, ties, disagree);
+                  "for the general search (of %d such segments)\n",
+                  hits, ties, disagree, dyadic);
     assert_true(hits > 40000);
     assert_true(ties > 1000);
+    /* The general search is a floating-point oracle: at exact ties its
+     * rounding may decide either way (the two-label case was held to the
+     * tie rule above), but only on a small share of the segments from
+     * quarter voxels (measured: 210 of 37000). More means that one of the
+     * two searches lost its exactness away from ties. */
+    assert_int_equal(dyadic, 37000);
+    assert_true(disagree * 100 < dyadic);
 }
 
 static void test_bad_input(void **state)
