@@ -6,7 +6,9 @@
 # property, leak, an input slower than 30 s, an allocation over 256 MB)
 # is saved as build-fuzz/fuzz-findings/TARGET-* and the script exits 1
 # after running the rest. Replay one with build-fuzz/fuzz/fuzz_TARGET FILE,
-# fix it, and keep it in tests/fuzz/regressions/TARGET/.
+# fix it, and keep it in tests/fuzz/regressions/TARGET/. COG_FUZZ_SEED
+# fixes libFuzzer's random seed (CI: 1, so that a CI finding comes back
+# the same way by hand); unset or 0, every run draws its own.
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 seconds=${1:?usage: tests/fuzz/run.sh SECONDS [TARGET ...]}
@@ -37,7 +39,8 @@ for t in "${targets[@]}"; do
   asan=$ASAN_OPTIONS
   case $t in read_png|read_jpeg|read_slices) asan=$asan:fast_unwind_on_malloc=0 ;; esac
   start=$(date +%s)
-  if ASAN_OPTIONS=$asan "$build/fuzz/fuzz_$t" -max_total_time="$seconds" -timeout=30 -rss_limit_mb=2560 -malloc_limit_mb=256 \
+  if ASAN_OPTIONS=$asan "$build/fuzz/fuzz_$t" -seed="${COG_FUZZ_SEED:-0}" -max_total_time="$seconds" -timeout=30 \
+       -rss_limit_mb=2560 -malloc_limit_mb=256 \
        -max_len=65536 -print_final_stats=1 -artifact_prefix="$build/fuzz-findings/$t-" \
        "$work" "${seeds[@]}" >"$log" 2>&1; then
     runs=$(sed -n 's/^stat::number_of_executed_units: *//p' "$log" | tail -1)
