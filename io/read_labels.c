@@ -657,7 +657,9 @@ cog_status cog_read_labels_meta(cog_context *ctx, const char *input, const cog_r
     } else if (volume_format(input, &vfmt) == 1 && vfmt == COG_MEDICAL_NRRD) {
         st = read_nrrd(ctx, input, opt, &g, meta);
     } else if (volume_format(input, &vfmt) == 1) {
-        st = cog_vtk_read_volume(ctx, input, vfmt, opt, &g);
+        st = vfmt == COG_MEDICAL_NIFTI ? cog_nifti_header_check(ctx, input) : COG_OK;
+        if (st == COG_OK)
+            st = cog_vtk_read_volume(ctx, input, vfmt, opt, &g);
         if (st == COG_OK && vfmt == COG_MEDICAL_NIFTI) {
             cog_nifti_frame(input, meta);
         } else if (st == COG_OK) {
@@ -688,8 +690,8 @@ cog_status cog_read_labels_meta(cog_context *ctx, const char *input, const cog_r
     st = cog_labelgrid_check(ctx, g);
     if (st != COG_OK)
         st = prefix_message(ctx, st, input);
-    if (st == COG_OK && !opt->skip_analysis)
-        st = cog_labelgrid_analyze(ctx, g);
+    if (st == COG_OK && !opt->skip_analysis && (st = cog_labelgrid_analyze(ctx, g)) != COG_OK)
+        st = prefix_message(ctx, st, input);
     if (st != COG_OK) {
         cog_labelgrid_free(g);
         return st;

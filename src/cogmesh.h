@@ -116,7 +116,9 @@ size_t cog_labelgrid_voxels(const cog_labelgrid *g);
 cog_status cog_labelgrid_check(cog_context *ctx, const cog_labelgrid *g);
 
 /* Fills the summary: labels present with voxel counts, and the face table.
- * O(voxels). May be called again after the labels change. */
+ * O(voxels). May be called again after the labels change. A label equal to
+ * COG_LABEL_OUTSIDE (INT32_MIN, which marks the domain boundary beyond a
+ * mesh facet) is refused with COG_ERR_FORMAT and the summary left empty. */
 cog_status cog_labelgrid_analyze(cog_context *ctx, cog_labelgrid *g);
 
 /* Index of label value v in label_value[], or COG_NONE. */
@@ -500,7 +502,9 @@ typedef struct cog_mesh_stats {
     int64_t octree_cells, nodes, crossings, shifted, inserted, line_points, vertex_points;
     int64_t merged;             /* boundary points made one with a point a hair away */
     int64_t corrected;          /* points inserted by the correction */
-    int64_t correction_left;    /* violations left when the budget ran out (then COG_PARTIAL) */
+    int64_t correction_left;    /* violations left when the budget ran out, plus the inserted
+                                   points whose star (over 1024 cells) was too large to check
+                                   (then COG_PARTIAL) */
     int32_t physical_delaunay;  /* 1: triangulated again in physical coordinates, where the
                                    lattice-unit triangulation had a cell of rounding-size
                                    volume with the other sign */
