@@ -509,7 +509,9 @@ static cog_status nrrd_header(cog_context *ctx, const char *path, cog_text_heade
                 st = cog_fail(ctx, COG_ERR_FORMAT, "%s: expected space dimension 2 or 3, found \"%.20s\"", path, val);
         } else if (strcmp(key, "sizes") == 0) {
             nsizes = parse_numbers(val, sizes, 4, &clean);
-            if (vtk_dim != nsizes && clean && nsizes >= 1)
+            /* One more size than the space has: a leading non-spatial axis
+             * (the layers of a 3D Slicer segmentation), judged below. */
+            if (vtk_dim != nsizes && !(nsizes == dim && dim == vtk_dim + 1) && clean && nsizes >= 1)
                 st = cog_fail(ctx, COG_ERR_FORMAT, "%s: expected %d sizes (the %s above them), found \"sizes: %.60s\"",
                               path, vtk_dim, vtk_dim == dim ? "dimension" : "space dimension", val);
             bool ok = clean && nsizes >= 1 && nsizes <= 4;

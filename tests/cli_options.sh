@@ -42,10 +42,13 @@ err=$("$bin/cogmesh" info "$dir/in/be7.raw" "${raw[@]}" --big-endian 2>&1 >/dev/
 err=$("$bin/cogmesh" info "$dir/in/be7.raw" "${raw[@]}" --big-endian --header-bytes 9 2>&1 >/dev/null)
 [ $? != 0 ] && echo "$err" | grep -q "expected 7689 bytes .* after a 9-byte header, found 7687" && ok \
   || bad "a wrong --header-bytes: '$err'"
-# Meshed, the big-endian file behind its header gives the TIFF's mesh.
+# Meshed, the big-endian file behind its header gives the TIFF's mesh
+# (but for the comment that names the input's world frame, or its lack).
+nocomment() { sed '/^\$Comments/,/^\$EndComments/d' "$1"; }
 "$bin/cogmesh" "$dir/in/shells.tif" -o "$dir/tif.msh" -q && \
   "$bin/cogmesh" "$dir/in/be7.raw" "${raw[@]}" --big-endian --header-bytes 7 -o "$dir/raw.msh" -q \
-  && cmp -s "$dir/tif.msh" "$dir/raw.msh" && ok || bad "the raw volume's mesh differs from the TIFF's"
+  && cmp -s <(nocomment "$dir/tif.msh") <(nocomment "$dir/raw.msh") && ok \
+  || bad "the raw volume's mesh differs from the TIFF's"
 
 # --max-aspect: on thick slices (edge refinement makes long flat cells)
 # a tighter bound on the octree's cells costs nodes, never saves them.
