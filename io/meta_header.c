@@ -86,6 +86,18 @@ static int parse_numbers(const char *s, double *v, int max, bool *clean)
     return k;
 }
 
+/* A header number as an integer, or `bad` unless it is a whole number
+ * in range (a cast of anything else would be undefined). */
+static int whole_int(double x, int bad)
+{
+    return x == floor(x) && x >= -1e9 && x <= 1e9 ? (int)x : bad;
+}
+
+static long long whole_ll(double x, long long bad)
+{
+    return x == floor(x) && x >= -9e18 && x <= 9e18 ? (long long)x : bad;
+}
+
 static void set_data_path(cog_text_header *h, const char *header_path, const char *name)
 {
     if (name[0] == '/') {
@@ -242,7 +254,7 @@ cog_status cog_meta_header_read(cog_context *ctx, const char *path, cog_text_hea
                 st = cog_fail(ctx, COG_ERR_FORMAT, "%s: expected ObjectType = Image, found %.40s", path, val);
         } else if (strcasecmp(key, "NDims") == 0) {
             k = parse_numbers(val, v, 1, &clean);
-            ndims = k == 1 && clean ? (int)v[0] : -1;
+            ndims = k == 1 && clean ? whole_int(v[0], -1) : -1;
             if (ndims != 2 && ndims != 3)
                 st = cog_fail(ctx, COG_ERR_FORMAT, "%s: expected NDims = 2 or 3, found %.40s", path, val);
         } else if (strcasecmp(key, "DimSize") == 0) {
@@ -299,7 +311,7 @@ cog_status cog_meta_header_read(cog_context *ctx, const char *path, cog_text_hea
                               path, val);
         } else if (strcasecmp(key, "ElementNumberOfChannels") == 0) {
             k = parse_numbers(val, v, 1, &clean);
-            channels = k == 1 && clean ? (int)v[0] : -1;
+            channels = k == 1 && clean ? whole_int(v[0], -1) : -1;
             if (channels != 1)
                 st = cog_fail(ctx, COG_ERR_FORMAT,
                               "%s: expected one value per voxel (a label or intensity image), found "
@@ -310,7 +322,7 @@ cog_status cog_meta_header_read(cog_context *ctx, const char *path, cog_text_hea
         } else if (strcasecmp(key, "CompressedDataSize") == 0) {
             /* VTK inflates this many bytes: so does the check. */
             k = parse_numbers(val, v, 1, &clean);
-            compressed_size = k == 1 && clean && v[0] >= 0 && v[0] < 9e18 ? (long long)v[0] : -2;
+            compressed_size = k == 1 && clean && v[0] >= 0 ? whole_ll(v[0], -2) : -2;
             if (compressed_size < -1)
                 st = cog_fail(ctx, COG_ERR_FORMAT, "%s: expected CompressedDataSize = N (bytes), found %.40s", path,
                               val);
@@ -318,7 +330,7 @@ cog_status cog_meta_header_read(cog_context *ctx, const char *path, cog_text_hea
             h->compressed = meta_true(val);
         } else if (strcasecmp(key, "HeaderSize") == 0) {
             k = parse_numbers(val, v, 1, &clean);
-            header_size = k == 1 && clean ? (long long)v[0] : -2;
+            header_size = k == 1 && clean ? whole_ll(v[0], -2) : -2;
             if (header_size < -1)
                 st = cog_fail(ctx, COG_ERR_FORMAT, "%s: expected HeaderSize = N (bytes, or -1), found %.40s", path, val);
         } else if (strcasecmp(key, "ElementDataFile") == 0) {
@@ -494,13 +506,13 @@ cog_status cog_nrrd_header_read(cog_context *ctx, const char *path, cog_text_hea
                               path, val);
         } else if (strcmp(key, "dimension") == 0) {
             k = parse_numbers(val, v, 1, &clean);
-            dim = k == 1 && clean ? (int)v[0] : -1;
+            dim = k == 1 && clean ? whole_int(v[0], -1) : -1;
             vtk_dim = dim;
             if (dim < 1 || dim > 4)
                 st = cog_fail(ctx, COG_ERR_FORMAT, "%s: expected dimension 2 or 3, found %.20s", path, val);
         } else if (strcmp(key, "space dimension") == 0 || strcmp(key, "space") == 0) {
             k = strcmp(key, "space") == 0 ? 1 : parse_numbers(val, v, 1, &clean);
-            vtk_dim = strcmp(key, "space") == 0 ? 3 : k == 1 && clean ? (int)v[0] : -1;
+            vtk_dim = strcmp(key, "space") == 0 ? 3 : k == 1 && clean ? whole_int(v[0], -1) : -1;
             if (vtk_dim < 2 || vtk_dim > 3)
                 st = cog_fail(ctx, COG_ERR_FORMAT, "%s: expected space dimension 2 or 3, found \"%.20s\"", path, val);
         } else if (strcmp(key, "sizes") == 0) {
@@ -556,12 +568,12 @@ cog_status cog_nrrd_header_read(cog_context *ctx, const char *path, cog_text_hea
             detached = true;
         } else if (strcmp(key, "byte skip") == 0) {
             k = parse_numbers(val, v, 1, &clean);
-            byte_skip = k == 1 && clean ? (long long)v[0] : -2;
+            byte_skip = k == 1 && clean ? whole_ll(v[0], -2) : -2;
             if (byte_skip < -1)
                 st = cog_fail(ctx, COG_ERR_FORMAT, "%s: expected \"byte skip: N\", found \"%.20s\"", path, val);
         } else if (strcmp(key, "line skip") == 0) {
             k = parse_numbers(val, v, 1, &clean);
-            line_skip = k == 1 && clean ? (long long)v[0] : -1;
+            line_skip = k == 1 && clean ? whole_ll(v[0], -1) : -1;
             if (line_skip < 0)
                 st = cog_fail(ctx, COG_ERR_FORMAT, "%s: expected \"line skip: N\", found \"%.20s\"", path, val);
         } else if (strcmp(key, "kinds") == 0) {
