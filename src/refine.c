@@ -663,10 +663,13 @@ static double distance3(const double a[3], const double b[3])
 
 /* Is the region of corner `from` a layer thinner than len beyond the
  * crossing x of its edge? The line of the edge is followed from the corner
- * away from x, up to len from x (within the box): another boundary there
- * means the region between is thin across the cell, and cells much longer
- * than that along it let the Delaunay mesh join nodes on both sides of it
- * (holes in a plate, a blob's volume lost). */
+ * away from x, up to len from x: another boundary there means the region
+ * between is thin across the cell, and cells much longer than that along
+ * it let the Delaunay mesh join nodes on both sides of it (holes in a
+ * plate, a blob's volume lost). The box's faces bound it too: a layer
+ * between a crossing and the box face is lost when the corner on the face
+ * shifts onto the crossing (a label whose only voxels off the box's edges
+ * were a slab half a voxel inside the box vanished). */
 static bool thin_beyond(refine_state *s, const cog_node *from, const double x[3], double len)
 {
     const cog_lattice *L = &s->t->lat;
@@ -687,8 +690,8 @@ static bool thin_beyond(refine_state *s, const cog_node *from, const double x[3]
         else if (v < 0)
             reach = fmin(reach, (L->lo[d] - from->x[d]) / v);
     }
-    if (!(reach > 0))
-        return false;
+    if (reach < (len - ul) * (1 - 1e-9))
+        return true;
     double y[3];
     for (int d = 0; d < 3; d++)
         y[d] = d < L->dim ? from->x[d] + u[d] / ul * reach : from->x[d];

@@ -85,6 +85,13 @@ for pct in 50 80 90 93 95 96 97 98 99 99.5 99.8 100.5 mesh mesh mesh mesh; do
           untimed "$dir/out/k.json" | cmp -s - "$dir/full-s.untimed" && ok \
             || bad "$what: k.json is neither the old file nor the complete new one"
         fi ;;
+      k.json.part*)
+        # Replacing a file takes a link under a temporary name, then a
+        # rename: killed between the two, the old file stays and the
+        # complete new one sits under the temporary name.
+        if [ $((n % 2)) = 0 ] && [ "$(cat "$dir/out/k.json")" = "$old" ] &&
+           untimed "$dir/out/$f" | cmp -s - "$dir/full-s.untimed"; then ok
+        else bad "$what: left '$f', not the complete new stats beside the old file"; fi ;;
       *) bad "$what: left '$f'" ;;
     esac
   done

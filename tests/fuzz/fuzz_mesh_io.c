@@ -198,8 +198,9 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
         bool surface = strcmp(fmt, "stl") == 0 || strcmp(fmt, "ply") == 0 || strcmp(fmt, "obj") == 0;
         if ((surface && m->dim != 3) || (strcmp(fmt, "svg") == 0 && m->dim != 2))
             continue;
-        char name[64];
-        snprintf(name, sizeof name, "%s/mesh.%s", fuzz_dir(), fmt);
+        char name[4200];
+        if (snprintf(name, sizeof name, "%s/mesh.%s", fuzz_dir(), fmt) >= (int)sizeof name)
+            fuzz_fail("scratch path too long: %s", fuzz_dir());
         st = cog_write_mesh(&ctx, name, m, fmt);
         if (st != COG_OK)
             fuzz_fail("writing %s (%d labels from %d to %d, scale 1e%d): %s", fmt, (int)m->nlabel,
