@@ -279,7 +279,7 @@ static void figures(const char *who, const tet_mesh *m, const cog_synth_shape *s
             x[d] = tr->box_lo[d] + u * (tr->box_hi[d] - tr->box_lo[d]);
             ijk[d] = (int32_t)lround((x[d] - g->origin[d]) / g->spacing[d]);
         }
-        int32_t img = g->labels[ijk[0] + (size_t)g->nx * (ijk[1] + (size_t)g->ny * ijk[2])];
+        int32_t img = cog_labelgrid_get(g, ijk[0] + (size_t)g->nx * (ijk[1] + (size_t)g->ny * ijk[2]));
         agree += locate(m, &b, x) == img;
     }
     free(b.start);
@@ -336,7 +336,7 @@ int bench_mesh(int argc, char **argv)
         size_t n = cog_labelgrid_voxels(g);
         uint8_t *buf = malloc(n);
         for (size_t i = 0; i < n; i++)
-            buf[i] = (uint8_t)g->labels[i];
+            buf[i] = (uint8_t)cog_labelgrid_get(g, i);
         int ok = f && fwrite(buf, 1, n, f) == n;
         if (f)
             fclose(f);
@@ -419,7 +419,7 @@ static void map_labels_back(int32_t *lab, int64_t nt, const double *xyz, const i
             ijk[d] = (int32_t)lround((c - g->origin[d]) / g->spacing[d]);
             ijk[d] = ijk[d] < 0 ? 0 : ijk[d] >= n ? n - 1 : ijk[d];
         }
-        int32_t img = g->labels[ijk[0] + (size_t)g->nx * (ijk[1] + (size_t)g->ny * ijk[2])];
+        int32_t img = cog_labelgrid_get(g, ijk[0] + (size_t)g->nx * (ijk[1] + (size_t)g->ny * ijk[2]));
         if (img >= 0 && img < MAXL)
             votes[lab[t]][img]++;
     }

@@ -1510,7 +1510,8 @@ cog_status cog_synth_generate(cog_context *ctx, const cog_synth_params *p, cog_l
         return st;
     }
     cog_labelgrid *g;
-    st = cog_labelgrid_create(ctx, p->n[0], p->n[1], p->n[2], &g);
+    /* Storage of the sample type: labels beyond it widen the grid. */
+    st = cog_labelgrid_create_typed(ctx, p->n[0], p->n[1], p->n[2], p->type, &g);
     if (st != COG_OK) {
         free(s);
         return st;
@@ -1521,19 +1522,24 @@ cog_status cog_synth_generate(cog_context *ctx, const cog_synth_params *p, cog_l
     }
     g->type = p->type;
     snprintf(g->unit, sizeof g->unit, "%s", p->unit);
+    int32_t *row = cog_alloc_array(ctx, (size_t)p->n[0], sizeof *row, false, "synthetic row", &st);
     size_t idx = 0;
-    for (int32_t k = 0; k < p->n[2]; k++) {
+    for (int32_t k = 0; k < p->n[2] && row && st == COG_OK; k++) {
         double x[3];
         x[2] = p->origin[2] + k * p->spacing[2];
-        for (int32_t j = 0; j < p->n[1]; j++) {
+        for (int32_t j = 0; j < p->n[1] && st == COG_OK; j++) {
             x[1] = p->origin[1] + j * p->spacing[1];
             for (int32_t i = 0; i < p->n[0]; i++) {
                 x[0] = p->origin[0] + i * p->spacing[0];
-                g->labels[idx++] = cog_synth_shape_label(s, x);
+                row[i] = cog_synth_shape_label(s, x);
             }
+            st = cog_labelgrid_set_run(ctx, g, idx, (size_t)p->n[0], row);
+            idx += (size_t)p->n[0];
         }
     }
-    st = cog_labelgrid_analyze(ctx, g);
+    free(row);
+    if (st == COG_OK)
+        st = cog_labelgrid_analyze(ctx, g);
     if (st != COG_OK) {
         cog_labelgrid_free(g);
         free(s);

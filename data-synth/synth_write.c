@@ -203,13 +203,14 @@ static cog_status write_colour_png(cog_context *ctx, const char *path, const cha
         return st;
     for (size_t i = 0; i < n; i++) {
         const cog_synth_label_truth *l = NULL;
+        int32_t v = cog_labelgrid_get(g, i);
         for (int k = 0; k < t->nlabel; k++)
-            if (t->label[k].label == g->labels[i])
+            if (t->label[k].label == v)
                 l = &t->label[k];
         if (!l) {
             free(px);
             return cog_fail(ctx, COG_ERR_INTERNAL, "%s: label %d at pixel %zu is not in the ground truth", path,
-                            (int)g->labels[i], i);
+                            (int)v, i);
         }
         memcpy(px + 3 * i, l->rgb, 3);
     }

@@ -30,10 +30,11 @@ typedef struct cog_image_info {
 
 /* TIFF (libtiff): every page's header is checked against the first. */
 cog_status cog_tiff_info(cog_context *ctx, const char *path, cog_image_info *info);
-/* Decodes all pages of a grey TIFF into dst[w*h*pages] as int32 labels,
- * using up to `threads` decoder threads. */
+/* Decodes all pages of a grey TIFF into the voxels at, at+1, ... of g
+ * (w*h*pages of them, in storage that holds info->type), using up to
+ * `threads` decoder threads. */
 cog_status cog_tiff_read_pages(cog_context *ctx, const char *path, const cog_image_info *info,
-                               int threads, int32_t *dst);
+                               int threads, cog_labelgrid *g, size_t at);
 
 /* Other image formats (OpenImageIO), single page. */
 cog_status cog_oiio_info(cog_context *ctx, const char *path, cog_image_info *info);
@@ -47,6 +48,13 @@ cog_status cog_oiio_read_rgb(cog_context *ctx, const char *path, const cog_image
 /* Converts a float sample to a label; fails unless it is integral and in
  * int32 range. */
 cog_status cog_float_label(cog_context *ctx, const char *path, double v, size_t index, int32_t *out);
+
+/* Refuses, before any pixel is read (COG_ERR_LIMIT, one sentence naming
+ * path and the memory needed), an input of nx*ny*nz voxels of sample type
+ * t whose reading and meshing would need more than ctx->memory_budget,
+ * with extra bytes the reader holds while it fills the grid. */
+cog_status cog_check_read_memory(cog_context *ctx, const char *path, int64_t nx, int64_t ny, int64_t nz,
+                                 cog_sample_type t, size_t extra);
 
 /* Natural order of file names: digit runs compare as numbers
  * ("slice_2" < "slice_10"); ties fall back to strcmp. */

@@ -163,7 +163,7 @@ static uint8_t *encode_samples(cog_context *ctx, const char *path, const cog_lab
         for (int32_t j = 0; j < L->n[1]; j++) {
             int64_t at = L->start + k * L->step[2] + j * L->step[1];
             for (int32_t i = 0; i < L->n[0]; i++, at += L->step[0], p += bs) {
-                double v = values ? (double)values[at] : (double)g->labels[at];
+                double v = values ? (double)values[at] : (double)cog_labelgrid_get(g, (size_t)at);
                 if (!encode(p, v, o->type, o->big_endian)) {
                     *st = cog_fail(ctx, COG_ERR_ARG, "%s: value %g at voxel %lld does not fit the sample type", path, v,
                                    (long long)at);

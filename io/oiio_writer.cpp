@@ -96,12 +96,12 @@ extern "C" cog_status cog_write_image_gray(cog_context *ctx, const char *path, c
         if (type == COG_SAMPLE_U8) {
             std::vector<uint8_t> px(n);
             for (size_t i = 0; i < n; i++)
-                px[i] = (uint8_t)g->labels[i];
+                px[i] = (uint8_t)cog_labelgrid_get(g, i);
             return write_pixels(ctx, path, g->nx, g->ny, 1, OIIO::TypeDesc::UINT8, px.data());
         }
         std::vector<uint16_t> px(n);
         for (size_t i = 0; i < n; i++)
-            px[i] = (uint16_t)g->labels[i];
+            px[i] = (uint16_t)cog_labelgrid_get(g, i);
         return write_pixels(ctx, path, g->nx, g->ny, 1, OIIO::TypeDesc::UINT16, px.data());
     } catch (const std::bad_alloc &) {
         return cog_fail(ctx, COG_ERR_NOMEM, "%s: cannot allocate the pixel buffer", path);

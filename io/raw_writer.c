@@ -42,7 +42,7 @@ cog_status cog_check_labels_fit(cog_context *ctx, const char *path, const cog_la
         return cog_fail(ctx, COG_ERR_ARG, "%s: sample type %d is unknown", path, (int)type);
     size_t n = cog_labelgrid_voxels(g);
     for (size_t i = 0; i < n; i++) {
-        int64_t v = g->labels[i];
+        int64_t v = cog_labelgrid_get(g, i);
         if (v < lo || v > hi)
             return cog_fail(ctx, COG_ERR_ARG, "%s: label %lld at voxel %zu does not fit the sample type %s",
                             path, (long long)v, i, cog_sample_type_name(type));
@@ -126,9 +126,8 @@ cog_status cog_write_raw(cog_context *ctx, const char *path, const cog_labelgrid
         return st;
     }
     for (size_t r = 0; r < nrow && st == COG_OK; r++) {
-        const int32_t *src = g->labels + r * row;
         for (size_t i = 0; i < row; i++)
-            put_sample(buf + i * (size_t)bytes, src[i], bytes, big_endian);
+            put_sample(buf + i * (size_t)bytes, cog_labelgrid_get(g, r * row + i), bytes, big_endian);
         if (fwrite(buf, (size_t)bytes, row, f) != row)
             st = cog_fail(ctx, COG_ERR_IO, "%s: writing %zu bytes failed: %s", tmp, row * (size_t)bytes,
                           strerror(errno));

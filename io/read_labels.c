@@ -117,14 +117,6 @@ static cog_status image_info(cog_context *ctx, const char *path, cog_image_info 
     return is_tiff_name(path) ? cog_tiff_info(ctx, path, info) : cog_oiio_info(ctx, path, info);
 }
 
-/* Reads a 2D grey image (TIFF or other) into dst. */
-static cog_status read_grey(cog_context *ctx, const char *path, const cog_image_info *info, int threads,
-                            int32_t *dst)
-{
-    return is_tiff_name(path) ? cog_tiff_read_pages(ctx, path, info, threads, dst)
-                              : cog_oiio_read_grey(ctx, path, info, dst);
-}
-
 static bool all_grey(const uint8_t *rgb, size_t n)
 {
     for (size_t i = 0; i < n; i++)
@@ -133,8 +125,8 @@ static bool all_grey(const uint8_t *rgb, size_t n)
     return true;
 }
 
-/* Colour pixels (rgb[3*n]) to labels: palette, or grey values, or the
- * enumeration of colours present. */
+/* Colour pixels (rgb[3*n]) to labels of a grid with int32 storage:
+ * palette, or grey values, or the enumeration of colours present. */
 static cog_status colour_labels(cog_context *ctx, const char *what, const cog_read_options *opt,
                                 const uint8_t *rgb, size_t n, cog_labelgrid *g)
 {
@@ -144,7 +136,7 @@ static cog_status colour_labels(cog_context *ctx, const char *what, const cog_re
         st = cog_palette_read(ctx, opt->palette_path, &pal);
         if (st != COG_OK)
             return st;
-        st = cog_palette_map(ctx, &pal, opt->palette_nearest, rgb, n, 3, g->labels, NULL, what);
+        st = cog_palette_map(ctx, &pal, opt->palette_nearest, rgb, n, 3, (int32_t *)g->codes, NULL, what);
         int32_t lo = 0, hi = 0;
         for (int32_t i = 0; i < pal.n; i++) {
             lo = i == 0 || pal.entry[i].label < lo ? pal.entry[i].label : lo;
@@ -156,13 +148,14 @@ static cog_status colour_labels(cog_context *ctx, const char *what, const cog_re
         return st;
     }
     if (all_grey(rgb, n)) {
+        int32_t *L = g->codes;
         for (size_t i = 0; i < n; i++)
-            g->labels[i] = rgb[3 * i];
+            L[i] = rgb[3 * i];
         g->type = COG_SAMPLE_U8;
         return COG_OK;
     }
     g->type = COG_SAMPLE_U32;
-    return cog_palette_map(ctx, NULL, 0, rgb, n, 3, g->labels, NULL, what);
+    return cog_palette_map(ctx, NULL, 0, rgb, n, 3, (int32_t *)g->codes, NULL, what);
 }
 
 /* Names the input in a sentence written by a lower layer ("label grid: ..."). */
@@ -176,13 +169,43 @@ static cog_status prefix_message(cog_context *ctx, cog_status st, const char *wh
     return st;
 }
 
+cog_status cog_check_read_memory(cog_context *ctx, const char *path, int64_t nx, int64_t ny, int64_t nz,
+                                 cog_sample_type t, size_t extra)
+{
+    if (!ctx || !ctx->memory_budget)
+        return COG_OK;
+    size_t need = cog_labelgrid_estimate_bytes(nx, ny, nz, t);
+    if (need != SIZE_MAX && !cog_add_size(need, extra, &need))
+        need = SIZE_MAX;
+    if (need <= ctx->memory_budget)
+        return COG_OK;
+    char a[32], b[32];
+    cog_format_bytes(ctx->memory_budget, b);
+    if (need == SIZE_MAX)
+        return cog_fail(ctx, COG_ERR_LIMIT,
+                        "%s: %lld x %lld x %lld %s voxels need more memory than can be addressed, more than the "
+                        "memory budget of %s",
+                        path, (long long)nx, (long long)ny, (long long)nz, cog_sample_type_name(t), b);
+    cog_format_bytes(need, a);
+    return cog_fail(ctx, COG_ERR_LIMIT,
+                    "%s: %lld x %lld x %lld %s voxels need %s to read and mesh (their labels and the geometry's "
+                    "summaries), more than the memory budget of %s",
+                    path, (long long)nx, (long long)ny, (long long)nz, cog_sample_type_name(t), a, b);
+}
+
+/* A grid with storage for the values of type t, once the dimensions and
+ * the memory they need (with extra bytes the reader holds meanwhile)
+ * are known to be good. */
 static cog_status new_grid(cog_context *ctx, const char *what, int64_t nx, int64_t ny, int64_t nz,
-                           cog_labelgrid **g)
+                           cog_sample_type t, size_t extra, cog_labelgrid **g)
 {
     if (nx > INT32_MAX || ny > INT32_MAX || nz > INT32_MAX)
         return cog_fail(ctx, COG_ERR_LIMIT, "%s: %lld x %lld x %lld voxels exceed the index range", what,
                         (long long)nx, (long long)ny, (long long)nz);
-    cog_status st = cog_labelgrid_create(ctx, (int32_t)nx, (int32_t)ny, (int32_t)nz, g);
+    cog_status st = cog_check_read_memory(ctx, what, nx, ny, nz, t, extra);
+    if (st != COG_OK)
+        return st;
+    st = cog_labelgrid_create_typed(ctx, (int32_t)nx, (int32_t)ny, (int32_t)nz, t, g);
     return st == COG_OK ? st : prefix_message(ctx, st, what);
 }
 
@@ -202,26 +225,58 @@ static cog_status refuse_colour_thresholds(cog_context *ctx, const char *path, i
                     path, channels);
 }
 
-/* Grey pixels of one file into dst: labels as they are, or classed by the
- * thresholds (floats through OpenImageIO as values, integers afterwards). */
-static cog_status read_grey_pixels(cog_context *ctx, const char *path, const cog_image_info *info,
-                                   const cog_read_options *opt, bool tiff, int32_t *dst)
+/* Floats with thresholds are classed as they are read; integers are read
+ * as they are and classed afterwards (cog_threshold_grid). */
+static bool classed_on_read(const cog_read_options *opt, const cog_image_info *info)
 {
+    return opt->nthreshold > 0 && info->kind == COG_PIXEL_FLOAT;
+}
+
+/* The storage a grey input is read into: its own sample type, or one byte
+ * for the classes of thresholded floats. */
+static cog_sample_type storage_type(const cog_read_options *opt, const cog_image_info *info)
+{
+    return classed_on_read(opt, info) ? COG_SAMPLE_U8 : info->type;
+}
+
+/* Bytes a grey reader holds besides the grid: libtiff decodes integers
+ * straight into it, other images pass through an int32 buffer. */
+static size_t grey_extra(const cog_read_options *opt, const cog_image_info *info, bool tiff)
+{
+    if (tiff && !classed_on_read(opt, info))
+        return 0;
+    return (size_t)info->w * (size_t)info->h * (size_t)info->pages * sizeof(int32_t);
+}
+
+/* Grey pixels of one file into g from voxel at: labels as they are, or
+ * classed floats (see classed_on_read). */
+static cog_status read_grey_pixels(cog_context *ctx, const char *path, const cog_image_info *info,
+                                   const cog_read_options *opt, bool tiff, int threads, cog_labelgrid *g,
+                                   size_t at)
+{
+    if (tiff && !classed_on_read(opt, info))
+        return cog_tiff_read_pages(ctx, path, info, threads, g, at);
+    size_t n = (size_t)info->w * (size_t)info->h * (size_t)info->pages;
     cog_status st;
-    if (opt->nthreshold > 0 && info->kind == COG_PIXEL_FLOAT)
-        return cog_oiio_read_thresholded(ctx, path, info, opt, dst);
-    st = tiff ? cog_tiff_read_pages(ctx, path, info, opt->threads, dst) : cog_oiio_read_grey(ctx, path, info, dst);
-    if (st == COG_OK && opt->nthreshold > 0) {
-        size_t n = (size_t)info->w * (size_t)info->h * (size_t)info->pages;
-        for (size_t i = 0; i < n; i++)
-            dst[i] = cog_threshold_label(opt, (double)dst[i]);
-    }
+    int32_t *dst = cog_alloc_array(ctx, n, sizeof *dst, false, "image pixels", &st);
+    if (!dst)
+        return prefix_message(ctx, st, path);
+    st = classed_on_read(opt, info) ? cog_oiio_read_thresholded(ctx, path, info, opt, dst)
+                                    : cog_oiio_read_grey(ctx, path, info, dst);
+    if (st == COG_OK && !cog_labelgrid_store_run(g, at, n, dst))
+        st = cog_fail(ctx, COG_ERR_INTERNAL, "%s: a label outside the range of its %s samples", path,
+                      cog_sample_type_name(info->type));
+    free(dst);
     return st;
 }
 
-static cog_sample_type grey_type(const cog_read_options *opt, const cog_image_info *info)
+/* After the grey pixels: integers classed by the thresholds, and the
+ * grid's type. */
+static void finish_grey(const cog_read_options *opt, const cog_image_info *info, cog_labelgrid *g)
 {
-    return opt->nthreshold > 0 ? COG_SAMPLE_U8 : info->type;
+    if (opt->nthreshold > 0 && !classed_on_read(opt, info))
+        cog_threshold_grid(opt, g);
+    g->type = opt->nthreshold > 0 ? COG_SAMPLE_U8 : info->type;
 }
 
 static cog_status read_tiff_stack(cog_context *ctx, const char *path, const cog_read_options *opt,
@@ -243,7 +298,7 @@ static cog_status read_tiff_stack(cog_context *ctx, const char *path, const cog_
         st = cog_oiio_info(ctx, path, &info);
         if (st != COG_OK)
             return st;
-        st = new_grid(ctx, path, info.w, info.h, 1, &g);
+        st = new_grid(ctx, path, info.w, info.h, 1, COG_SAMPLE_I32, 3 * (size_t)info.w * (size_t)info.h, &g);
         if (st != COG_OK)
             return st;
         size_t n = cog_labelgrid_voxels(g);
@@ -259,11 +314,13 @@ static cog_status read_tiff_stack(cog_context *ctx, const char *path, const cog_
                         "%s: expected one sample per pixel (a grey or indexed label image), found %d", path,
                         info.channels);
     } else {
-        st = new_grid(ctx, path, info.w, info.h, info.pages, &g);
+        st = new_grid(ctx, path, info.w, info.h, info.pages, storage_type(opt, &info), grey_extra(opt, &info, true),
+                      &g);
         if (st != COG_OK)
             return st;
-        g->type = grey_type(opt, &info);
-        st = read_grey_pixels(ctx, path, &info, opt, true, g->labels);
+        st = read_grey_pixels(ctx, path, &info, opt, true, opt->threads, g, 0);
+        if (st == COG_OK)
+            finish_grey(opt, &info, g);
     }
     if (st != COG_OK) {
         cog_labelgrid_free(g);
@@ -284,11 +341,13 @@ static cog_status read_single_image(cog_context *ctx, const char *path, const co
     if (info.channels >= 3 && opt->nthreshold > 0)
         return refuse_colour_thresholds(ctx, path, info.channels);
     cog_labelgrid *g = NULL;
-    st = new_grid(ctx, path, info.w, info.h, 1, &g);
+    bool colour = info.channels >= 3;
+    st = new_grid(ctx, path, info.w, info.h, 1, colour ? COG_SAMPLE_I32 : storage_type(opt, &info),
+                  colour ? 3 * (size_t)info.w * (size_t)info.h : grey_extra(opt, &info, false), &g);
     if (st != COG_OK)
         return st;
     size_t n = cog_labelgrid_voxels(g);
-    if (info.channels >= 3) {
+    if (colour) {
         uint8_t *rgb = cog_alloc_array(ctx, n, 3, false, "colour pixels", &st);
         if (rgb) {
             st = cog_oiio_read_rgb(ctx, path, &info, rgb);
@@ -297,8 +356,9 @@ static cog_status read_single_image(cog_context *ctx, const char *path, const co
             free(rgb);
         }
     } else {
-        g->type = grey_type(opt, &info);
-        st = read_grey_pixels(ctx, path, &info, opt, false, g->labels);
+        st = read_grey_pixels(ctx, path, &info, opt, false, 1, g, 0);
+        if (st == COG_OK)
+            finish_grey(opt, &info, g);
     }
     if (st != COG_OK) {
         cog_labelgrid_free(g);
@@ -409,9 +469,12 @@ static cog_status read_slices(cog_context *ctx, const char *input, bool is_dir, 
     }
     if (st == COG_OK && first.channels >= 3 && opt->nthreshold > 0)
         st = refuse_colour_thresholds(ctx, names[0], first.channels);
-    if (st == COG_OK)
-        st = new_grid(ctx, input, first.w, first.h, (int64_t)n, &g);
     size_t plane = (size_t)first.w * (size_t)first.h;
+    bool colour = st == COG_OK && first.channels >= 3;
+    /* Slices are read one at a time: a non-TIFF slice's buffer is one plane. */
+    if (st == COG_OK)
+        st = new_grid(ctx, input, first.w, first.h, (int64_t)n, colour ? COG_SAMPLE_I32 : storage_type(opt, &first),
+                      colour ? 3 * plane * n : grey_extra(opt, &first, is_tiff_name(names[0])), &g);
     if (st == COG_OK && first.channels >= 3)
         rgb = cog_alloc_array(ctx, cog_labelgrid_voxels(g), 3, false, "colour pixels", &st);
     for (size_t k = 0; k < n && st == COG_OK; k++) {
@@ -425,19 +488,15 @@ static cog_status read_slices(cog_context *ctx, const char *input, bool is_dir, 
             st = is_tiff_name(names[k]) ? cog_oiio_info(ctx, names[k], &info) : COG_OK;
             if (st == COG_OK)
                 st = cog_oiio_read_rgb(ctx, names[k], &info, rgb + 3 * plane * k);
-        } else if (opt->nthreshold > 0) {
-            cog_read_options one = *opt;
-            one.threads = 1;
-            st = read_grey_pixels(ctx, names[k], &info, &one, is_tiff_name(names[k]), g->labels + plane * k);
         } else {
-            st = read_grey(ctx, names[k], &info, 1, g->labels + plane * k);
+            st = read_grey_pixels(ctx, names[k], &info, opt, is_tiff_name(names[k]), 1, g, plane * k);
         }
     }
     if (st == COG_OK) {
         if (rgb)
             st = colour_labels(ctx, input, opt, rgb, cog_labelgrid_voxels(g), g);
         else
-            g->type = grey_type(opt, &first);
+            finish_grey(opt, &first, g);
     }
     free(rgb);
     free_names(names, n);
@@ -482,18 +541,19 @@ static cog_status read_raw(cog_context *ctx, const char *path, const cog_read_op
                         path, total, (int)d[0], (int)d[1], (int)d[2], cog_sample_type_name(opt->raw_type),
                         opt->raw_header, (long long)sb.st_size);
     cog_labelgrid *g = NULL;
-    cog_status st = new_grid(ctx, path, d[0], d[1], d[2], &g);
+    cog_status st = new_grid(ctx, path, d[0], d[1], d[2], opt->raw_type, 0, &g);
     if (st != COG_OK)
         return st;
-    g->type = opt->raw_type;
-    FILE *f = fopen(path, "rb");
+    enum { CHUNK = 1 << 16 };
+    int32_t *vals = cog_alloc_array(ctx, CHUNK, sizeof *vals, false, "raw samples", &st);
+    FILE *f = vals ? fopen(path, "rb") : NULL;
     if (!f) {
         cog_labelgrid_free(g);
-        return cog_fail(ctx, COG_ERR_IO, "%s: cannot open the file: %s", path, strerror(errno));
+        free(vals);
+        return vals ? cog_fail(ctx, COG_ERR_IO, "%s: cannot open the file: %s", path, strerror(errno)) : st;
     }
     if (opt->raw_header && fseek(f, (long)opt->raw_header, SEEK_SET) != 0)
         st = cog_fail(ctx, COG_ERR_IO, "%s: cannot skip the %zu-byte header", path, opt->raw_header);
-    enum { CHUNK = 1 << 16 };
     uint8_t buf[CHUNK * 4];
     for (size_t at = 0; st == COG_OK && at < n;) {
         size_t m = n - at < CHUNK ? n - at : CHUNK;
@@ -524,11 +584,15 @@ static cog_status read_raw(cog_context *ctx, const char *path, const cog_read_op
             }
             if (st != COG_OK)
                 break;
-            g->labels[at + i] = v;
+            vals[i] = v;
         }
+        if (st == COG_OK && !cog_labelgrid_store_run(g, at, m, vals))
+            st = cog_fail(ctx, COG_ERR_INTERNAL, "%s: a label outside the range of its %s samples", path,
+                          cog_sample_type_name(opt->raw_type));
         at += m;
     }
     fclose(f);
+    free(vals);
     if (st != COG_OK) {
         cog_labelgrid_free(g);
         return st;

@@ -366,9 +366,22 @@ static size_t row_bytes(const cog_image_info *info, size_t w)
     return (w * (size_t)info->bits + 7) / 8;
 }
 
-/* Decodes the current page into dst[w*h]. */
+/* Converts a row and stores it at voxel at of g. */
+static cog_status store_row(cog_context *ctx, const char *path, const cog_image_info *info, const uint8_t *src,
+                            int32_t *row, size_t n, cog_labelgrid *g, size_t at, size_t first_index)
+{
+    cog_status st = convert_row(ctx, path, info, src, row, n, first_index);
+    if (st == COG_OK && !cog_labelgrid_store_run(g, at, n, row))
+        st = cog_fail(ctx, COG_ERR_INTERNAL, "%s: a label outside the range of its %s samples", path,
+                      cog_sample_type_name(info->type));
+    return st;
+}
+
+/* Decodes the current page into the w*h voxels of g from dst; row holds
+ * one converted row (w labels). */
 static cog_status decode_page(cog_context *ctx, const char *path, tiff_handle *h, const cog_image_info *info,
-                              int32_t page, uint8_t **buf, size_t *bufcap, int32_t *dst)
+                              int32_t page, uint8_t **buf, size_t *bufcap, int32_t *row, cog_labelgrid *g,
+                              size_t dst)
 {
     TIFF *tif = h->tif;
     size_t w = (size_t)info->w, hh = (size_t)info->h;
@@ -396,7 +409,7 @@ static cog_status decode_page(cog_context *ctx, const char *path, tiff_handle *h
                 size_t tr = row_bytes(info, tw);
                 for (size_t y = 0; y < ny; y++) {
                     size_t at = (y0 + y) * w + x0;
-                    st = convert_row(ctx, path, info, *buf + y * tr, dst + at, nx, page_index + at);
+                    st = store_row(ctx, path, info, *buf + y * tr, row, nx, g, dst + at, page_index + at);
                     if (st != COG_OK)
                         return st;
                 }
@@ -427,7 +440,7 @@ static cog_status decode_page(cog_context *ctx, const char *path, tiff_handle *h
                             got < 0 ? (h->error[0] ? h->error : "a decoding error") : "fewer (truncated file)");
         for (size_t y = 0; y < ny; y++) {
             size_t at = (y0 + y) * w;
-            st = convert_row(ctx, path, info, *buf + y * rb, dst + at, w, page_index + at);
+            st = store_row(ctx, path, info, *buf + y * rb, row, w, g, dst + at, page_index + at);
             if (st != COG_OK)
                 return st;
         }
@@ -441,7 +454,8 @@ static cog_status decode_page(cog_context *ctx, const char *path, tiff_handle *h
 typedef struct decode_job {
     const char *path;
     const cog_image_info *info;
-    int32_t *dst;
+    cog_labelgrid *g;
+    size_t at;
     int32_t first, stride;   /* pages first, first+stride, ... */
     cog_context ctx;
     cog_status status;
@@ -463,6 +477,13 @@ static void *decode_pages(void *arg)
     uint8_t *buf = NULL;
     size_t cap = 0;
     size_t plane = (size_t)job->info->w * (size_t)job->info->h;
+    int32_t *row = cog_alloc_array(&job->ctx, (size_t)job->info->w, sizeof *row, false, "TIFF row", &st);
+    if (!row) {
+        tiff_close(&h);
+        job->status = st;
+        job->failed_page = 0;
+        return NULL;
+    }
     for (int32_t p = 0; p < job->info->pages; p++) {
         if (p > 0 && !TIFFReadDirectory(h.tif)) {
             st = cog_fail(&job->ctx, COG_ERR_FORMAT, "%s: expected page %d to be readable, found %s", job->path,
@@ -472,20 +493,22 @@ static void *decode_pages(void *arg)
         }
         if (p % job->stride != job->first)
             continue;
-        st = decode_page(&job->ctx, job->path, &h, job->info, p, &buf, &cap, job->dst + (size_t)p * plane);
+        st = decode_page(&job->ctx, job->path, &h, job->info, p, &buf, &cap, row, job->g,
+                         job->at + (size_t)p * plane);
         if (st != COG_OK) {
             job->failed_page = p;
             break;
         }
     }
     free(buf);
+    free(row);
     tiff_close(&h);
     job->status = st;
     return NULL;
 }
 
 cog_status cog_tiff_read_pages(cog_context *ctx, const char *path, const cog_image_info *info, int threads,
-                               int32_t *dst)
+                               cog_labelgrid *g, size_t at)
 {
     if (info->channels != 1)
         return cog_fail(ctx, COG_ERR_FORMAT,
@@ -501,7 +524,7 @@ cog_status cog_tiff_read_pages(cog_context *ctx, const char *path, const cog_ima
     pthread_t tid[16];
     int started = 0;
     for (int t = 0; t < threads; t++) {
-        jobs[t] = (decode_job){.path = path, .info = info, .dst = dst, .first = t, .stride = threads};
+        jobs[t] = (decode_job){.path = path, .info = info, .g = g, .at = at, .first = t, .stride = threads};
         cog_context_init(&jobs[t].ctx);
         if (ctx)
             jobs[t].ctx.memory_limit = ctx->memory_limit;
@@ -515,7 +538,7 @@ cog_status cog_tiff_read_pages(cog_context *ctx, const char *path, const cog_ima
     if (started + 1 < threads) {
         for (int t = 1; t <= started; t++)
             pthread_join(tid[t], NULL);
-        jobs[0] = (decode_job){.path = path, .info = info, .dst = dst, .first = 0, .stride = 1};
+        jobs[0] = (decode_job){.path = path, .info = info, .g = g, .at = at, .first = 0, .stride = 1};
         cog_context_init(&jobs[0].ctx);
         decode_pages(&jobs[0]);
         started = 0;

@@ -130,10 +130,11 @@ static void imagej_description(char *d, size_t size, const cog_labelgrid *g)
     size_t n = cog_labelgrid_voxels(g);
     int32_t mn = 0, mx = 0;
     for (size_t i = 0; i < n; i++) {
-        if (i == 0 || g->labels[i] < mn)
-            mn = g->labels[i];
-        if (i == 0 || g->labels[i] > mx)
-            mx = g->labels[i];
+        int32_t v = cog_labelgrid_get(g, i);
+        if (i == 0 || v < mn)
+            mn = v;
+        if (i == 0 || v > mx)
+            mx = v;
     }
     int len = snprintf(d, size, "ImageJ=1.54f\n");
     if (g->nz > 1)
@@ -208,11 +209,12 @@ static int set_page_tags(TIFF *tif, const cog_labelgrid *g, const cog_tiff_write
     return ok;
 }
 
+/* Page k from the label values of slice[nx*ny] (scratch for them). */
 static int write_page(TIFF *tif, const cog_labelgrid *g, const cog_tiff_write_options *o,
-                      cog_sample_type type, int32_t k, uint8_t *buf)
+                      cog_sample_type type, int32_t k, uint8_t *buf, int32_t *slice)
 {
     size_t nx = (size_t)g->nx, ny = (size_t)g->ny, bytes = (size_t)sample_bytes(type);
-    const int32_t *slice = g->labels + nx * ny * (size_t)k;
+    cog_labelgrid_get_run(g, nx * ny * (size_t)k, nx * ny, slice);
     if (o->tile) {
         size_t t = (size_t)o->tile;
         for (size_t ty = 0; ty < ny; ty += t) {
@@ -267,11 +269,18 @@ cog_status cog_write_tiff_stack(cog_context *ctx, const char *path, const cog_la
     uint8_t *buf = cog_alloc_array(ctx, nbuf, bytes, false, "TIFF writer buffer", &st);
     if (!buf)
         return st;
+    int32_t *slice = cog_alloc_array(ctx, (size_t)g->nx * (size_t)g->ny, sizeof *slice, false, "TIFF writer buffer",
+                                     &st);
+    if (!slice) {
+        free(buf);
+        return st;
+    }
     char *description = NULL;
     if (o->imagej) {
         description = cog_alloc_array(ctx, 1024, 1, true, "ImageJ description", &st);
         if (!description) {
             free(buf);
+            free(slice);
             return st;
         }
         imagej_description(description, 1024, g);
@@ -282,6 +291,7 @@ cog_status cog_write_tiff_stack(cog_context *ctx, const char *path, const cog_la
     st = cog_temp_create(ctx, path, tmp, sizeof tmp, &fd);
     if (st != COG_OK) {
         free(buf);
+        free(slice);
         free(description);
         return st;
     }
@@ -299,12 +309,13 @@ cog_status cog_write_tiff_stack(cog_context *ctx, const char *path, const cog_la
         close(fd);
         remove(tmp);
         free(buf);
+        free(slice);
         free(description);
         return cog_fail(ctx, COG_ERR_IO, "%s: libtiff cannot open the temporary file %s for writing%s%s", path,
                         tmp, log.msg[0] ? ": " : "", log.msg);
     }
     for (int32_t k = 0; k < g->nz; k++) {
-        if (!set_page_tags(tif, g, o, type, k, description) || !write_page(tif, g, o, type, k, buf) ||
+        if (!set_page_tags(tif, g, o, type, k, description) || !write_page(tif, g, o, type, k, buf, slice) ||
             !TIFFWriteDirectory(tif)) {
             st = cog_fail(ctx, COG_ERR_IO, "%s: writing page %d of %d failed: %s", path, (int)k, (int)g->nz,
                           log.msg[0] ? log.msg : "libtiff gave no reason");
@@ -313,6 +324,7 @@ cog_status cog_write_tiff_stack(cog_context *ctx, const char *path, const cog_la
     }
     TIFFClose(tif);
     free(buf);
+    free(slice);
     free(description);
     if (st == COG_OK && log.msg[0])
         st = cog_fail(ctx, COG_ERR_IO, "%s: libtiff reported: %s", path, log.msg);
@@ -351,9 +363,8 @@ cog_status cog_write_slice_folder(cog_context *ctx, const char *dir, const char 
         /* A one-slice view of the grid: same spacing and unit, no summary. */
         cog_labelgrid view = *g;
         view.nz = 1;
-        view.labels = g->labels + (size_t)g->nx * (size_t)g->ny * (size_t)k;
-        view.nlabel = 0;
-        view.label_value = NULL;
+        view.codes = (char *)g->codes + (size_t)g->nx * (size_t)g->ny * (size_t)k * (size_t)g->code_bytes;
+        /* label_value stays: indexed codes are read through it. */
         view.label_voxels = NULL;
         view.nface = 0;
         view.face_label = NULL;

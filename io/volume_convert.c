@@ -96,6 +96,18 @@ static bool axis_direction(const double v[3], int *world, int *sign)
 
 static const char *const axis_names = "ijk";
 
+static cog_sample_type grid_type_of(cog_value_type t)
+{
+    switch (t) {
+    case COG_VALUE_U8: return COG_SAMPLE_U8;
+    case COG_VALUE_I8: return COG_SAMPLE_I8;
+    case COG_VALUE_U16: return COG_SAMPLE_U16;
+    case COG_VALUE_I16: return COG_SAMPLE_I16;
+    case COG_VALUE_U32: return COG_SAMPLE_U32;
+    default: return COG_SAMPLE_I32;
+    }
+}
+
 cog_status cog_volume_check(cog_context *ctx, const char *path, const cog_volume_header *h)
 {
     for (int d = 0; d < 3; d++)
@@ -110,6 +122,11 @@ cog_status cog_volume_check(cog_context *ctx, const char *path, const cog_volume
         n > (size_t)INT64_MAX / 8)
         return cog_fail(ctx, COG_ERR_LIMIT, "%s: %lld x %lld x %lld voxels overflow the index range", path,
                         (long long)h->n[0], (long long)h->n[1], (long long)h->n[2]);
+    /* The samples are held while the grid is filled. */
+    cog_status st = cog_check_read_memory(ctx, path, h->n[0], h->n[1], h->n[2], grid_type_of(h->type),
+                                          n * cog_value_size(h->type));
+    if (st != COG_OK)
+        return st;
     for (int d = 0; d < 3; d++)
         if (!isfinite(h->spacing[d]) || !(h->spacing[d] > 0))
             return cog_fail(ctx, COG_ERR_FORMAT,
@@ -174,9 +191,17 @@ int32_t cog_threshold_label(const cog_read_options *opt, double v)
 
 void cog_threshold_grid(const cog_read_options *opt, cog_labelgrid *g)
 {
+    /* In place, a run at a time: the classes (0 .. 64) fit every storage. */
+    enum { RUN = 4096 };
+    int32_t run[RUN];
     size_t n = cog_labelgrid_voxels(g);
-    for (size_t i = 0; i < n; i++)
-        g->labels[i] = cog_threshold_label(opt, (double)g->labels[i]);
+    for (size_t at = 0; at < n; at += RUN) {
+        size_t m = n - at < RUN ? n - at : RUN;
+        cog_labelgrid_get_run(g, at, m, run);
+        for (size_t i = 0; i < m; i++)
+            run[i] = cog_threshold_label(opt, (double)run[i]);
+        cog_labelgrid_store_run(g, at, m, run);
+    }
     g->type = COG_SAMPLE_U8;
 }
 
@@ -195,18 +220,6 @@ static double sample_value(const uint8_t *p, cog_value_type t)
     case COG_VALUE_F64: { double v; memcpy(&v, p, 8); return v; }
     }
     return 0;
-}
-
-static cog_sample_type grid_type_of(cog_value_type t)
-{
-    switch (t) {
-    case COG_VALUE_U8: return COG_SAMPLE_U8;
-    case COG_VALUE_I8: return COG_SAMPLE_I8;
-    case COG_VALUE_U16: return COG_SAMPLE_U16;
-    case COG_VALUE_I16: return COG_SAMPLE_I16;
-    case COG_VALUE_U32: return COG_SAMPLE_U32;
-    default: return COG_SAMPLE_I32;
-    }
 }
 
 static cog_sample_type type_for_range(int32_t lo, int32_t hi)
@@ -233,8 +246,14 @@ cog_status cog_volume_to_grid(cog_context *ctx, const char *path, const cog_volu
         axis_direction(h->axis[d], &world[d], &sign[d]);
         dims[world[d]] = h->n[d];
     }
+    const bool floating = h->type == COG_VALUE_F32 || h->type == COG_VALUE_F64;
+    const bool scaled = h->slope != 1.0 || h->inter != 0.0;
+    const bool thresholds = opt && opt->nthreshold > 0;
+    /* Storage for what the labels can be: classes, the file's integers, or
+     * int32 for rescaled or floating-point values (narrowed by analysis). */
+    cog_sample_type storage = thresholds ? COG_SAMPLE_U8 : floating || scaled ? COG_SAMPLE_I32 : grid_type_of(h->type);
     cog_labelgrid *g = NULL;
-    st = cog_labelgrid_create(ctx, (int32_t)dims[0], (int32_t)dims[1], (int32_t)dims[2], &g);
+    st = cog_labelgrid_create_typed(ctx, (int32_t)dims[0], (int32_t)dims[1], (int32_t)dims[2], storage, &g);
     if (st != COG_OK) {
         char inner[COG_MESSAGE_SIZE];
         if (ctx) {
@@ -262,9 +281,6 @@ cog_status cog_volume_to_grid(cog_context *ctx, const char *path, const cog_volu
             g->origin[world[d]] -= (double)(h->n[d] - 1) * h->spacing[d];
     memcpy(g->unit, h->unit, sizeof g->unit);
 
-    const bool floating = h->type == COG_VALUE_F32 || h->type == COG_VALUE_F64;
-    const bool scaled = h->slope != 1.0 || h->inter != 0.0;
-    const bool thresholds = opt && opt->nthreshold > 0;
     const size_t bs = cog_value_size(h->type);
     const uint8_t *src = samples;
     int32_t lo = INT32_MAX, hi = INT32_MIN;
@@ -297,7 +313,7 @@ cog_status cog_volume_to_grid(cog_context *ctx, const char *path, const cog_volu
                 } else {
                     label = (int32_t)v;
                 }
-                g->labels[at] = label;
+                cog_labelgrid_store_run(g, (size_t)at, 1, &label);
                 lo = label < lo ? label : lo;
                 hi = label > hi ? label : hi;
             }

@@ -54,6 +54,10 @@ const char *cog_status_string(cog_status s);
 typedef struct cog_context {
     char message[COG_MESSAGE_SIZE]; /* "" when nothing failed */
     size_t memory_limit;            /* bytes one object may allocate; 0 = no cap */
+    size_t memory_budget;           /* bytes a reader or cog_mesh_generate may add at its peak
+                                       (beyond what the caller holds already): a request whose
+                                       estimate exceeds it is refused before its work, with
+                                       COG_ERR_LIMIT and the memory it would need; 0 = no budget */
 } cog_context;
 
 void cog_context_init(cog_context *ctx);
@@ -61,8 +65,8 @@ void cog_context_init(cog_context *ctx);
 /* ------------------------------------------------------------------------ */
 /* Label grid: the voxel image every reader fills.                            */
 
-/* Sample type of the source image. Values are kept as they are in the file
- * and stored as int32; uint32 values above INT32_MAX are refused by readers. */
+/* Sample type of the source image. Values are kept as they are in the
+ * file; uint32 values above INT32_MAX are refused by readers. */
 typedef enum cog_sample_type {
     COG_SAMPLE_U8 = 0,
     COG_SAMPLE_I8,
@@ -77,17 +81,31 @@ const char *cog_sample_type_name(cog_sample_type t);
 /* Parses a name as printed by cog_sample_type_name; returns 0 on success. */
 int cog_sample_type_parse(const char *name, cog_sample_type *t);
 
-/* A labelled voxel grid. nz == 1 is a 2D image. The labels array holds
- * nx*ny*nz values, index i + nx*(j + ny*k). The summary fields (labels
- * present, counts, faces) are filled by cog_labelgrid_analyze and are
- * NULL/0 before. Owned by cog_labelgrid_free. */
+/* A labelled voxel grid. nz == 1 is a 2D image. Voxel (i,j,k) is number
+ * i + nx*(j + ny*k). Each voxel's label is stored as a code of code_bytes
+ * bytes (1, 2 or 4) in codes[]; read and write voxels through
+ * cog_labelgrid_get/_set/_get_run/_set_run, which translate codes and
+ * values. Before cog_labelgrid_analyze a code c stands for the value
+ * c + code_base (storage as the sample type: uint8 and int8 in one byte,
+ * int8 with base -128; 16-bit types in two; 32-bit types in four, base 0).
+ * The analysis then stores the labels in the narrowest type that holds
+ * their indices: with at most 256 labels one byte a voxel, with at most
+ * 65,536 two bytes (indexed = 1: code c stands for label_value[c]); with
+ * more, int32 values. The summary fields (labels present, counts, faces)
+ * are filled by cog_labelgrid_analyze and are NULL/0 before. Owned by
+ * cog_labelgrid_free. */
 typedef struct cog_labelgrid {
     int32_t nx, ny, nz;
     double spacing[3];          /* physical voxel size, > 0 */
     double origin[3];           /* centre of voxel (0,0,0) */
     cog_sample_type type;       /* source sample type */
     char unit[16];              /* unit of spacing/origin ("mm", "micron"), "" if unknown */
-    int32_t *labels;            /* nx*ny*nz label values */
+
+    /* Voxel storage (see above). */
+    int32_t code_bytes;         /* 1, 2 or 4 */
+    int32_t indexed;            /* 1: code c is label_value[c]; 0: c + code_base */
+    int32_t code_base;
+    void *codes;                /* nx*ny*nz codes of code_bytes bytes */
 
     /* Summary (cog_labelgrid_analyze). */
     int32_t nlabel;             /* labels present */
@@ -102,9 +120,13 @@ typedef struct cog_labelgrid {
     int32_t *face_label;        /* [2*nface] */
 } cog_labelgrid;
 
-/* Allocates a grid of nx*ny*nz labels set to 0, spacing 1, origin 0.
- * Fails with COG_ERR_ARG for a non-positive dimension and COG_ERR_LIMIT if
- * the voxel count or byte size overflows or exceeds ctx->memory_limit. */
+/* Allocates a grid of nx*ny*nz labels set to 0, spacing 1, origin 0, with
+ * storage for the values of sample type t (type = t). Fails with
+ * COG_ERR_ARG for a non-positive dimension and COG_ERR_LIMIT if the voxel
+ * count or byte size overflows or exceeds ctx->memory_limit. */
+cog_status cog_labelgrid_create_typed(cog_context *ctx, int32_t nx, int32_t ny, int32_t nz,
+                                      cog_sample_type t, cog_labelgrid **out);
+/* The same with int32 storage (any value), type COG_SAMPLE_U8. */
 cog_status cog_labelgrid_create(cog_context *ctx, int32_t nx, int32_t ny, int32_t nz,
                                 cog_labelgrid **out);
 void cog_labelgrid_free(cog_labelgrid *g);
@@ -112,11 +134,51 @@ void cog_labelgrid_free(cog_labelgrid *g);
 /* Number of voxels (fits in size_t by construction). */
 size_t cog_labelgrid_voxels(const cog_labelgrid *g);
 
+/* The code of voxel i (no bounds check). */
+static inline int32_t cog_labelgrid_code(const cog_labelgrid *g, size_t i)
+{
+    if (g->code_bytes == 1)
+        return ((const uint8_t *)g->codes)[i];
+    if (g->code_bytes == 2)
+        return ((const uint16_t *)g->codes)[i];
+    return ((const int32_t *)g->codes)[i];
+}
+
+/* The label value of voxel i (no bounds check). */
+static inline int32_t cog_labelgrid_get(const cog_labelgrid *g, size_t i)
+{
+    int32_t c = cog_labelgrid_code(g, i);
+    return g->indexed ? g->label_value[c] : c + g->code_base;
+}
+
+/* Values of voxels at .. at+n-1 into values[n]. */
+void cog_labelgrid_get_run(const cog_labelgrid *g, size_t at, size_t n, int32_t *values);
+
+/* Sets voxels at .. at+n-1 to values[n] (cog_labelgrid_set: one voxel).
+ * A value the storage cannot hold (a label new to an analysed grid, or
+ * out of the sample type's range) first widens the storage to int32
+ * values (COG_ERR_NOMEM if that fails; nothing is written then). The
+ * summary is not updated: call cog_labelgrid_analyze again. */
+cog_status cog_labelgrid_set_run(cog_context *ctx, cog_labelgrid *g, size_t at, size_t n,
+                                 const int32_t *values);
+cog_status cog_labelgrid_set(cog_context *ctx, cog_labelgrid *g, size_t i, int32_t value);
+
+/* Bytes the grid holds: its voxel storage and summary. */
+size_t cog_labelgrid_bytes(const cog_labelgrid *g);
+
+/* Peak bytes of reading an nx*ny*nz grid of sample type t and building its
+ * voxel geometry (cog_voxel_geometry_create): the storage of the type
+ * while it is read, then one byte a voxel (at most 256 labels) and the
+ * geometry's summaries. SIZE_MAX if that overflows. */
+size_t cog_labelgrid_estimate_bytes(int64_t nx, int64_t ny, int64_t nz, cog_sample_type t);
+
 /* Checks spacing (finite, > 0) and origin (finite). */
 cog_status cog_labelgrid_check(cog_context *ctx, const cog_labelgrid *g);
 
-/* Fills the summary: labels present with voxel counts, and the face table.
- * O(voxels). May be called again after the labels change. */
+/* Fills the summary: labels present with voxel counts, and the face table,
+ * and narrows the storage to the indices of the labels present (see
+ * above). O(voxels), in place. May be called again after the labels
+ * change. */
 cog_status cog_labelgrid_analyze(cog_context *ctx, cog_labelgrid *g);
 
 /* Index of label value v in label_value[], or COG_NONE. */
@@ -340,14 +402,18 @@ int cog_default_id_regions(cog_kind kind, cog_id id, int32_t regions[4]);
  *
  * The grid must be analyzed (cog_labelgrid_analyze), have nx, ny >= 2 and
  * nz == 1 or >= 2, and stay alive and unchanged while the geometry lives:
- * the geometry borrows it. Building costs O(voxels) time; memory is about
- * voxels/8 bytes (a bitmap of uniform cells) plus the per-block label lists,
- * plus one byte per voxel (a cache-friendly copy of the label indices in
- * bricks of 4^3 voxels) when there are fewer than 255 labels. labels_in_box allocates only
- * for more than 4096 labels and then returns COG_ERR_NOMEM (no message) if
- * that fails. */
+ * the geometry borrows it and reads its voxel storage directly (label
+ * indices: one byte a voxel for up to 256 labels, where the 8 corner codes
+ * of a cell are compared as one word). Building costs O(voxels) time;
+ * memory is about 0.15 byte a voxel (cog_voxel_geometry_bytes): a bitmap
+ * of uniform cells, a byte per run of 64 cells (byte codes) and the
+ * per-block label lists, in the width of the codes. labels_in_box
+ * allocates only for more than 4096 labels and then returns
+ * COG_ERR_NOMEM (no message) if that fails. */
 cog_status cog_voxel_geometry_create(cog_context *ctx, const cog_labelgrid *grid,
                                      cog_geometry **out);
+/* Bytes a voxel geometry holds beyond its grid (0 if g is not one). */
+size_t cog_voxel_geometry_bytes(const cog_geometry *g);
 /* Number of line (triple) and vertex (quadruple) ids of a voxel geometry. */
 cog_index cog_voxel_geometry_nline(const cog_geometry *g);
 cog_index cog_voxel_geometry_nvertex(const cog_geometry *g);

@@ -67,6 +67,22 @@ void *cog_alloc_array(cog_context *ctx, size_t n, size_t sz, bool zero, const ch
     return p;
 }
 
+void cog_format_bytes(size_t bytes, char out[32])
+{
+    static const char *const unit[] = {"kB", "MB", "GB", "TB", "PB", "EB"};
+    if (bytes < 1000) {
+        snprintf(out, 32, "%zu bytes", bytes);
+        return;
+    }
+    double x = (double)bytes / 1000;
+    int u = 0;
+    while (x >= 1000 && u < 5) {
+        x /= 1000;
+        u++;
+    }
+    snprintf(out, 32, x < 10 ? "%.1f %s" : "%.0f %s", x, unit[u]);
+}
+
 void cog_advise_huge(void *p, size_t bytes)
 {
 #ifdef MADV_HUGEPAGE

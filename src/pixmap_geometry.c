@@ -37,7 +37,7 @@ cog_status cog_pixmap_geometry_create(cog_context *ctx, const uint8_t *pixels, i
     st = cog_labelgrid_check(ctx, grid);
     if (!st)
         st = cog_palette_map(ctx, pal, nearest, pixels, cog_labelgrid_voxels(grid), channels,
-                             grid->labels, NULL, "pixmap geometry");
+                             (int32_t *)grid->codes, NULL, "pixmap geometry");
     if (!st)
         st = cog_labelgrid_analyze(ctx, grid);
     cog_geometry *g = NULL;

@@ -49,6 +49,15 @@ void cog_advise_huge(void *p, size_t bytes);
 cog_status cog_grow(cog_context *ctx, void **p, size_t *cap, size_t need, size_t sz,
                     const char *what);
 
+/* Writes "4.6 GB", "310 MB", "12 kB", "800 bytes" (decimal units). */
+void cog_format_bytes(size_t bytes, char out[32]);
+
+/* Sets voxels at .. at+n-1 of g to values[n] if its storage holds them
+ * all (the codes of the grid's sample type, as readers fill them) and
+ * returns true; writes nothing and returns false otherwise. Never
+ * reallocates: threads may fill disjoint runs at once. */
+bool cog_labelgrid_store_run(cog_labelgrid *g, size_t at, size_t n, const int32_t *values);
+
 /* Open-addressing set of 64-bit keys (all values allowed), for label pairs,
  * triples and the like. Zero-initialise, then insert; free with
  * cog_u64set_free. Iteration: slots [0, cap) where used[i] != 0. */

@@ -15,19 +15,26 @@
  * the cubic S_winner - S_other, found between the critical points and
  * refined by safeguarded Halley steps. Cells whose corners all carry the
  * current winner are passed without reading their corners: one bit per
- * cell (and one byte per brick of 64 cells) says so. A cell of two labels
- * (nearly all mixed cells) takes its difference cubic from a table of the
- * monomial coefficients of the +1/-1 interpolant by corner mask, exact for
- * exact inputs, so that exact ties stay ties.
+ * cell (and one byte per run of 64 cells along x) says so. A cell of two
+ * labels (nearly all mixed cells) takes its difference cubic from a table
+ * of the monomial coefficients of the +1/-1 interpolant by corner mask,
+ * exact for exact inputs, so that exact ties stay ties.
+ *
+ * The geometry reads the grid's own storage: after cog_labelgrid_analyze
+ * a voxel's code is the index of its label, one byte a voxel for up to 256
+ * labels (then a cell's 8 corner codes are compared as the bytes of one
+ * word), two bytes up to 65,536 labels, int32 values beyond. What it adds
+ * is about 0.15 byte a voxel: the bit per cell, the byte per run, the
+ * block summary.
  *
  * line and vertex: the default walks (§3.4-3.5) on top of the exact face,
  * named from this grid's tables of label triples and quadruples that occur
  * together in a cell (§3.7); test answers from the same tables.
  *
  * labels_in_box: a per-block summary (8^3 voxels, a sorted list of label
- * indices per block) built once in O(voxels); a query takes the lists of
- * blocks inside the box and scans only partial blocks that could add a
- * label, brick by brick where the brick copy exists.
+ * indices per block, in the width of the codes) built once in O(voxels); a
+ * query takes the lists of blocks inside the box and scans only partial
+ * blocks that could add a label.
  */
 #include "geometry_private.h"
 
@@ -36,6 +43,9 @@
 #include <string.h>
 
 #define BLOCK 8
+/* A run of 64 cells whose code is not known from its run byte. With 256
+ * labels it is also the code of the last label: such runs are read cell
+ * by cell, which is slower but right. */
 #define MIXED 255
 /* Largest label count with a dense table of face ids by label index. */
 #define DENSE_FACES 128
@@ -49,41 +59,37 @@ typedef struct voxel_geom {
     int64_t stride[3];     /* voxel index step along each axis; 0 if the axis has one voxel */
     double org[3], inv[3];
     int64_t corner[8];     /* index offset of each cell corner */
-    /* Brick order: bricks of 4x4x4 voxels, 64 slots each; voxel (i,j,k)
-     * has the slot sum_d (i_d >> 2) * bstride[d] + (i_d & 3) * {1,4,16}[d].
-     * A cell is named by the slot of its corner 0, so the 64 cells whose
-     * corner 0 lies in one brick share one word of umask. */
-    int64_t bstride[3];
-    size_t nbrick;
-    /* Bit s of umask[s >> 6]: the cell at slot s has one label at all
-     * corners. Lets region and the face walk pass the (many) uniform cells
-     * without reading their corners. */
+    /* The grid's codes: label indices of width bytes (1, 2), or int32
+     * label values (4). A cell is named by the index of its corner 0. */
+    int width;
+    const void *codes;
+    const uint8_t *c8;     /* the codes when width == 1, else NULL */
+    size_t nword;          /* words of umask: voxels / 64, rounded up */
+    /* Bit s of umask[s >> 6]: the cell whose corner 0 is voxel s has one
+     * label at all corners. Lets region and the face walk pass the (many)
+     * uniform cells without reading their corners. */
     uint64_t *umask;
-    /* With fewer than 255 labels: the label index of every voxel in brick
-     * order (64 bytes, one cache line per brick), so that the 8 corners of
-     * a cell mostly share one line instead of four rows of the grid; and
-     * per brick the one label index of all cells whose corner 0 lies in it
-     * (its 5x5x5 voxels), or MIXED. Label codes are then label indices
-     * (ordered as the values); without bricks they are the values. */
-    uint8_t *brick;
-    uint8_t *cell_brick;
-    int32_t *face_of;      /* [nlabel^2] face id of two label indices, with bricks and few labels */
+    /* With byte codes, per word of umask (64 cells in a row): their one
+     * label code if all are uniform, else MIXED. */
+    uint8_t *run_code;
+    int32_t *face_of;      /* [nlabel^2] face id of two label indices, with byte codes and few labels */
     /* Per corner mask m: the coefficients of the trilinear interpolant of
      * -1 at the corners in m and +1 at the others, in the monomials
      * x^(k&1) y^((k>>1)&1) z^(k>>2), k = 0..7 (integers in [-8, 8]). */
     double sign_coef[256][8];
-    /* Per axis, the brick slot component of each voxel layer, with one
-     * entry more (a copy of the last) so that a cell's upper layer can be
-     * read on an axis with one voxel. */
-    int64_t *slot_of[3];
     /* Line (triple) and vertex (quadruple) tables, label values ascending. */
     cog_index nline, nvertex;
     int32_t *line_label;   /* [3*nline] */
     int32_t *vertex_label; /* [4*nvertex] */
-    /* Block summary. */
+    /* Block summary: the label indices of block b are entries
+     * block_base[b >> 6] + block_off[b] .. (the same for b + 1) - 1 of
+     * block_lab, ascending, stored in the width of the codes (label
+     * indices, also for int32 codes). */
     int32_t nb[3];
-    size_t *block_start;   /* [nblocks+1] */
-    int32_t *block_lab;    /* label indices, ascending within a block */
+    size_t nblock;
+    uint64_t *block_base;  /* [nblock / 64 + 1] */
+    uint16_t *block_off;   /* [nblock + 1] */
+    void *block_lab;
 } voxel_geom;
 
 /* ------------------------------------------------------------------------ */
@@ -119,51 +125,38 @@ static inline int beats(double sl, int32_t l, double sw, int32_t w)
     return sl > sw || (sl == sw && l < w);
 }
 
-static inline int64_t brick_slot(const voxel_geom *v, int d, int32_t i)
+/* Code of voxel s; w (the geometry's width) is a constant where inlined. */
+static inline __attribute__((always_inline)) int32_t code_w(const voxel_geom *v, int w, int64_t s)
 {
-    static const int inner[3] = {1, 4, 16};
-    return (int64_t)(i >> 2) * v->bstride[d] + (i & 3) * inner[d];
+    if (w == 1)
+        return v->c8[s];
+    if (w == 2)
+        return ((const uint16_t *)v->codes)[s];
+    return ((const int32_t *)v->codes)[s];
 }
 
-/* A lattice cell c: the brick slot s0 of its corner 0 and the slot steps
- * dl[d] from its lower to its upper voxel layer along each axis (0 on an
- * axis with one voxel), so that corner q lies at s0 + (q & 1) dl[0] +
- * ((q >> 1) & 1) dl[1] + (q >> 2) dl[2]; and the grid index of corner 0. */
+static inline int32_t code_at(const voxel_geom *v, int64_t s)
+{
+    return v->width == 1 ? code_w(v, 1, s) : v->width == 2 ? code_w(v, 2, s) : code_w(v, 4, s);
+}
+
+/* A lattice cell c and the grid index of its corner 0. */
 typedef struct cellpos {
     int32_t c[3];
-    int64_t s0, dl[3];
-    int64_t base;
+    int64_t s0;
 } cellpos;
-
-/* Slot step from voxel layer i to i + 1 along axis d (one with cells). */
-static inline int64_t layer_step(const voxel_geom *v, int d, int32_t i)
-{
-    static const int inner[3] = {1, 4, 16};
-    int64_t across = -(int64_t)((i & 3) == 3); /* all ones where the step leaves the brick */
-    return inner[d] + (across & (v->bstride[d] - 4 * inner[d]));
-}
 
 static inline void place(const voxel_geom *v, cellpos *p)
 {
-    p->s0 = 0;
-    for (int d = 0; d < 3; d++) {
-        p->s0 += brick_slot(v, d, p->c[d]);
-        p->dl[d] = v->n[d] > 1 ? layer_step(v, d, p->c[d]) : 0;
-    }
-    p->base = (int64_t)p->c[0] + (int64_t)v->n[0] * ((int64_t)p->c[1] + (int64_t)v->n[1] * p->c[2]);
-}
-
-static inline int64_t corner_slot(const cellpos *p, int q)
-{
-    return p->s0 + ((q & 1) ? p->dl[0] : 0) + ((q & 2) ? p->dl[1] : 0) + ((q & 4) ? p->dl[2] : 0);
+    p->s0 = (int64_t)p->c[0] + (int64_t)v->n[0] * ((int64_t)p->c[1] + (int64_t)v->n[1] * p->c[2]);
 }
 
 /* 1 and the label code of the cell if all its corners carry one label. */
 static inline int uniform_code(const voxel_geom *v, const cellpos *p, int32_t *code)
 {
     int64_t s = p->s0;
-    if (v->brick) {
-        int cb = v->cell_brick[s >> 6];
+    if (v->run_code) {
+        int cb = v->run_code[s >> 6];
         if (cb != MIXED) {
             *code = cb;
             return 1;
@@ -171,27 +164,26 @@ static inline int uniform_code(const voxel_geom *v, const cellpos *p, int32_t *c
     }
     if (!((v->umask[s >> 6] >> (s & 63)) & 1))
         return 0;
-    *code = v->brick ? v->brick[s] : v->grid->labels[p->base];
+    *code = code_at(v, s);
     return 1;
 }
 
 /* Label codes at the 8 corners of the cell. */
 static inline void load_codes(const voxel_geom *v, const cellpos *p, int32_t out[8])
 {
-    if (v->brick) {
-        const uint8_t *b = v->brick;
-        for (int q = 0; q < 8; q++)
-            out[q] = b[corner_slot(p, q)];
-    } else {
-        const int32_t *L = v->grid->labels + p->base;
-        for (int q = 0; q < 8; q++)
-            out[q] = L[v->corner[q]];
-    }
+    for (int q = 0; q < 8; q++)
+        out[q] = code_at(v, p->s0 + v->corner[q]);
 }
 
 static inline int32_t code_value(const voxel_geom *v, int32_t code)
 {
-    return v->brick ? v->grid->label_value[code] : code;
+    return v->width < 4 ? v->grid->label_value[code] : code;
+}
+
+/* Index of a code among the grid's labels. */
+static inline int32_t code_index(const voxel_geom *v, int32_t code)
+{
+    return v->width < 4 ? code : cog_labelgrid_label_index(v->grid, code);
 }
 
 /* Distinct labels among the 8 corner values; returns their number. */
@@ -220,17 +212,25 @@ static inline unsigned byte_mask(uint64_t k, int32_t code)
     return (unsigned)(((z >> 7) * 0x0102040810204080ULL) >> 56);
 }
 
+/* The 8 corner codes of the cell whose corner 0 is voxel s as the bytes
+ * of one word (byte codes): two adjacent bytes from each of 4 rows. */
+static inline uint64_t corner_word(const voxel_geom *v, int64_t s)
+{
+    const uint8_t *b = v->c8 + s;
+    uint64_t w = 0;
+    for (int q = 0; q < 8; q++)
+        w |= (uint64_t)b[v->corner[q]] << (8 * q);
+    return w;
+}
+
 /* The labels of corner 0 (l[0]) and of the first corner without it (l[1])
  * with masks of the corners that carry them (m[1] = 0 if there is no
- * other); 1 if the two cover all corners. With bricks the 8 codes are
+ * other); 1 if the two cover all corners. With byte codes the 8 codes are
  * compared as the bytes of one word. */
 static inline int split_two(const voxel_geom *v, const cellpos *p, int32_t l[2], unsigned m[2])
 {
-    if (v->brick) {
-        const uint8_t *b = v->brick;
-        uint64_t k = 0;
-        for (int q = 0; q < 8; q++)
-            k |= (uint64_t)b[corner_slot(p, q)] << (8 * q);
+    if (v->c8) {
+        uint64_t k = corner_word(v, p->s0);
         l[0] = (int32_t)(k & 0xff);
         m[0] = byte_mask(k, l[0]);
         unsigned rest = ~m[0] & 0xffu;
@@ -304,7 +304,7 @@ static int32_t voxel_region(void *user, cog_node *nnew, const cog_node *nold)
     locate(v, u, p.c, f);
     place(v, &p);
     nnew->region = code_value(v, classify_at(v, &p, f));
-    nnew->hint = p.base;
+    nnew->hint = p.s0;
     return nnew->region;
 }
 
@@ -559,54 +559,31 @@ static inline void add_corner(cubic *o, int q, double f0[3][2], double f1[3][2])
     o->c[3] += q2 * p1[2];
 }
 
-/* A cell of the walk: per axis the slot components (brick order, or grid
- * index steps without bricks) of its lower and upper voxel layer, so that
- * corner q lies at k[0][q & 1] + k[1][(q >> 1) & 1] + k[2][q >> 2]; and
- * s, the slot of corner 0, for the uniform-cell bits. */
+/* A cell of the walk: per axis the index steps of its lower and upper
+ * voxel layer, so that corner q lies at k[0][q & 1] + k[1][(q >> 1) & 1] +
+ * k[2][q >> 2]; and s, the index of corner 0, for the uniform-cell bits. */
 typedef struct walkcell {
     int32_t c[3];
     int64_t k[3][2];
     int64_t s;
 } walkcell;
 
-static inline void walk_layers(const voxel_geom *v, int bricked, walkcell *wc, int d)
+static inline void walk_layers(const voxel_geom *v, walkcell *wc, int d)
 {
-    int32_t i = wc->c[d];
-    if (bricked) {
-        wc->k[d][0] = v->slot_of[d][i];
-        wc->k[d][1] = v->slot_of[d][i + 1];
-    } else {
-        wc->k[d][0] = i * v->stride[d];
-        wc->k[d][1] = wc->k[d][0] + v->stride[d];
-    }
+    wc->k[d][0] = wc->c[d] * v->stride[d];
+    wc->k[d][1] = wc->k[d][0] + v->stride[d];
 }
 
-static inline void walk_slot(const voxel_geom *v, int bricked, walkcell *wc)
+static inline void walk_slot(walkcell *wc)
 {
-    if (bricked)
-        wc->s = wc->k[0][0] + wc->k[1][0] + wc->k[2][0];
-    else
-        wc->s = v->slot_of[0][wc->c[0]] + v->slot_of[1][wc->c[1]] + v->slot_of[2][wc->c[2]];
+    wc->s = wc->k[0][0] + wc->k[1][0] + wc->k[2][0];
 }
 
-/* The 8 corner codes of a cell as the bytes of one word (with bricks). */
-static inline uint64_t corner_word(const voxel_geom *v, const walkcell *wc)
+/* The 8 corner codes of a cell (codes wider than a byte). */
+static inline void corner_values(const voxel_geom *v, int w, const walkcell *wc, int32_t out[8])
 {
-    const uint8_t *b = v->brick;
-    int64_t xy[4] = {wc->k[0][0] + wc->k[1][0], wc->k[0][1] + wc->k[1][0],
-                     wc->k[0][0] + wc->k[1][1], wc->k[0][1] + wc->k[1][1]};
-    uint64_t w = 0;
     for (int q = 0; q < 8; q++)
-        w |= (uint64_t)b[xy[q & 3] + wc->k[2][q >> 2]] << (8 * q);
-    return w;
-}
-
-/* The 8 corner codes of a cell (label values, without bricks). */
-static inline void corner_values(const voxel_geom *v, const walkcell *wc, int32_t out[8])
-{
-    const int32_t *L = v->grid->labels;
-    for (int q = 0; q < 8; q++)
-        out[q] = L[wc->k[0][q & 1] + wc->k[1][(q >> 1) & 1] + wc->k[2][q >> 2]];
+        out[q] = code_w(v, w, wc->k[0][q & 1] + wc->k[1][(q >> 1) & 1] + wc->k[2][q >> 2]);
 }
 
 /* A cell with three or more labels, or without the winner w among its
@@ -704,10 +681,12 @@ static inline double two_label_change(const voxel_geom *v, unsigned ml, int32_t 
 
 /* Result of the walk in one mixed cell: the winner w (code) keeps winning
  * up to the cell's exit (0), or loses at local parameter *s to *to (1).
- * With general set every cell takes the general case (for the tests). */
-static inline int mixed_cell(const voxel_geom *v, int bricked, int general, const walkcell *wc,
-                             const double ua[3], const double du[3], double t, double smax,
-                             int32_t w, double *s_out, int32_t *to)
+ * With general set every cell takes the general case (for the tests).
+ * w8 is the width of the codes, a constant in each copy. */
+static inline __attribute__((always_inline)) int
+mixed_cell(const voxel_geom *v, int w8, int general, const walkcell *wc,
+           const double ua[3], const double du[3], double t, double smax, int32_t w,
+           double *s_out, int32_t *to)
 {
     /* Local parameter s = t' - t keeps every factor O(1). */
     double g[3];
@@ -717,15 +696,15 @@ static inline int mixed_cell(const voxel_geom *v, int bricked, int general, cons
     int32_t l0, l1;
     unsigned m0, m1;
     uint64_t k = 0;
-    if (bricked) {
-        k = corner_word(v, wc);
+    if (w8 == 1) {
+        k = corner_word(v, wc->s);
         l0 = (int32_t)(k & 0xff);
         m0 = byte_mask(k, l0);
         unsigned rest = ~m0 & 0xffu;
         l1 = (int32_t)((k >> (8 * __builtin_ctz(rest | 0x80u))) & 0xff);
         m1 = byte_mask(k, l1);
     } else {
-        corner_values(v, wc, vals);
+        corner_values(v, w8, wc, vals);
         m0 = 0;
         l0 = vals[0];
         for (int q = 0; q < 8; q++)
@@ -746,29 +725,30 @@ static inline int mixed_cell(const voxel_geom *v, int bricked, int general, cons
         *to = l;
         return s >= 0;
     }
-    if (bricked)
+    if (w8 == 1)
         for (int q = 0; q < 8; q++)
             vals[q] = (int32_t)((k >> (8 * q)) & 0xff);
     return mixed_general(vals, g, du, smax, w, s_out, to);
 }
 
-/* The uniform-cell test for the walk: with bricks all three words are
- * read and combined without branches (the walk's cells are in lines it
- * fetched ahead), leaving one branch on uniform or mixed. */
-static inline int walk_code(const voxel_geom *v, int bricked, const walkcell *wc, int32_t *code)
+/* The uniform-cell test for the walk: with byte codes all three reads
+ * (run byte, cell bit, code) are combined without branches, leaving one
+ * branch on uniform or mixed. */
+static inline __attribute__((always_inline)) int walk_code(const voxel_geom *v, int w8,
+                                                           const walkcell *wc, int32_t *code)
 {
     int64_t s = wc->s;
-    if (!bricked) {
+    if (w8 != 1) {
         if (!((v->umask[s >> 6] >> (s & 63)) & 1))
             return 0;
-        *code = v->grid->labels[wc->k[0][0] + wc->k[1][0] + wc->k[2][0]];
+        *code = code_w(v, w8, s);
         return 1;
     }
-    int32_t cb = v->cell_brick[s >> 6];
+    int32_t cb = v->run_code[s >> 6];
     int32_t bit = (int32_t)((v->umask[s >> 6] >> (s & 63)) & 1);
-    int32_t c = v->brick[s];
+    int32_t c = v->c8[s];
     int32_t u = (c & -bit) | (MIXED & (bit - 1)); /* c if the cell is uniform, else MIXED */
-    int32_t inb = -(int32_t)(cb != MIXED); /* all ones if the brick's cells are one label */
+    int32_t inb = -(int32_t)(cb != MIXED); /* all ones if the run's cells are one label */
     *code = (cb & inb) | (u & ~inb);
     return *code != MIXED;
 }
@@ -779,9 +759,9 @@ static inline int64_t grid_index(const voxel_geom *v, const int32_t c[3])
 }
 
 /* The walk from the start's cell p (local coordinates f) to the end's;
- * bricked and general are constants in each copy. */
+ * w8 (the width of the codes) and general are constants in each copy. */
 static inline __attribute__((always_inline)) int
-face_walk(const voxel_geom *v, int bricked, int general, cog_node *nint, const cog_node *n1,
+face_walk(const voxel_geom *v, int w8, int general, cog_node *nint, const cog_node *n1,
           const cog_node *n2, const double ua[3], const double ub[3], const double du[3],
           const double f[3], const cellpos *p)
 {
@@ -812,18 +792,18 @@ face_walk(const voxel_geom *v, int bricked, int general, cog_node *nint, const c
         dt[d] = fabs(rdu);
         tb[d] = (((double)ci + (double)up) - ua[d]) * rdu + (double)((cnt[d] - 1) >> 31 & 4);
         wc.c[d] = ci;
-        walk_layers(v, bricked, &wc, d);
+        walk_layers(v, &wc, d);
     }
-    walk_slot(v, bricked, &wc);
+    walk_slot(&wc);
     /* The start's region, exactly as region classifies it, once the work
-     * above has overlapped the wait for its cell's data; with bricks its
-     * three words are read at once. */
+     * above has overlapped the wait for its cell's data; with byte codes
+     * its three reads are made at once. */
     int32_t w;
-    if (bricked) {
+    if (w8 == 1) {
         int64_t s0 = p->s0;
-        int32_t cb = v->cell_brick[s0 >> 6];
+        int32_t cb = v->run_code[s0 >> 6];
         int32_t bit = (int32_t)((v->umask[s0 >> 6] >> (s0 & 63)) & 1);
-        int32_t c0 = v->brick[s0];
+        int32_t c0 = v->c8[s0];
         int32_t u = (c0 & -bit) | (MIXED & (bit - 1));
         int32_t inb = -(int32_t)(cb != MIXED);
         w = (cb & inb) | (u & ~inb);
@@ -841,14 +821,14 @@ face_walk(const voxel_geom *v, int bricked, int general, cog_node *nint, const c
         double tnext = m < 1 ? m : 1;
         tnext = tnext < t ? t : tnext;
         int32_t code;
-        if (walk_code(v, bricked, &wc, &code)) {
+        if (walk_code(v, w8, &wc, &code)) {
             /* A uniform cell of another label: the crossing is its wall. */
             if (code != w)
                 return face_hit(v, nint, n1, n2, t, w, code, grid_index(v, wc.c));
         } else {
             double s;
             int32_t to;
-            if (mixed_cell(v, bricked, general, &wc, ua, du, t, tnext - t, w, &s, &to))
+            if (mixed_cell(v, w8, general, &wc, ua, du, t, tnext - t, w, &s, &to))
                 return face_hit(v, nint, n1, n2, t + s, w, to, grid_index(v, wc.c));
         }
         /* Counts, not parameters, end the walk: it cannot leave the grid. */
@@ -856,8 +836,8 @@ face_walk(const voxel_geom *v, int bricked, int general, cog_node *nint, const c
             break;
         t = tnext;
         wc.c[axis] += sg[axis];
-        walk_layers(v, bricked, &wc, axis);
-        walk_slot(v, bricked, &wc);
+        walk_layers(v, &wc, axis);
+        walk_slot(&wc);
         int32_t k = --cnt[axis];
         tb[axis] += dt[axis] + (double)((k - 1) >> 31 & 4);
     }
@@ -886,22 +866,24 @@ face_entry(const voxel_geom *v, int general, cog_node *nint, const cog_node *n1,
     }
     locate(v, ua, p.c, f);
     place(v, &p);
-    if (!v->brick)
-        return face_walk(v, 0, general, nint, n1, n2, ua, ub, du, f, &p);
+    if (v->width == 2)
+        return face_walk(v, 2, general, nint, n1, n2, ua, ub, du, f, &p);
+    if (v->width == 4)
+        return face_walk(v, 4, general, nint, n1, n2, ua, ub, du, f, &p);
     /* The segment is short next to the grid: start fetching the data of
      * its end cell now, so that its cache misses overlap the start's
      * rather than follow them. */
-    int64_t se = 0;
+    int32_t ce[3];
     for (int d = 0; d < 3; d++) {
-        int32_t ce = (int32_t)ub[d];
-        ce = ce > v->ncell[d] - 1 ? v->ncell[d] - 1 : ce;
-        se += v->slot_of[d][ce];
+        ce[d] = (int32_t)ub[d];
+        ce[d] = ce[d] > v->ncell[d] - 1 ? v->ncell[d] - 1 : ce[d];
     }
-    int64_t s0 = p.s0;
-    __builtin_prefetch(v->brick + (se & ~(int64_t)63));
+    int64_t se = grid_index(v, ce), s0 = p.s0;
+    __builtin_prefetch(v->c8 + se);
+    __builtin_prefetch(v->c8 + se + v->corner[6]);
     __builtin_prefetch(v->umask + (se >> 6));
-    __builtin_prefetch(v->cell_brick + (se >> 6));
-    __builtin_prefetch(v->brick + (s0 & ~(int64_t)63));
+    __builtin_prefetch(v->run_code + (se >> 6));
+    __builtin_prefetch(v->c8 + s0 + v->corner[6]);
     __builtin_prefetch(v->umask + (s0 >> 6));
     return face_walk(v, 1, general, nint, n1, n2, ua, ub, du, f, &p);
 }
@@ -1139,59 +1121,58 @@ static cog_status tuple_table(cog_context *ctx, const tuple_set *s, int k, int32
     return COG_OK;
 }
 
-static cog_status build_tuples(cog_context *ctx, voxel_geom *v)
+/* The bitmap of uniform cells and the tables of label triples and
+ * quadruples, in one pass over the cells. */
+static inline __attribute__((always_inline)) cog_status build_tuples_w(cog_context *ctx, voxel_geom *v,
+                                                                       int w, tuple_set *tri,
+                                                                       tuple_set *quad)
 {
-    tuple_set tri = {0}, quad = {0};
     cog_status st = COG_OK;
-    v->umask = cog_alloc_array(ctx, v->nbrick, sizeof *v->umask, true, "voxel geometry cell bitmap",
-                               &st);
-    if (!v->umask)
-        return st;
-    const int32_t *L = v->grid->labels;
     int32_t last[4] = {0, 0, 0, 0};
     int have_last = 0;
+    const int64_t *cn = v->corner;
     for (int32_t k = 0; k < v->ncell[2] && !st; k++) {
         for (int32_t j = 0; j < v->ncell[1] && !st; j++) {
             int64_t base = (int64_t)v->n[0] * ((int64_t)j + (int64_t)v->n[1] * k);
-            int64_t sjk = brick_slot(v, 1, j) + brick_slot(v, 2, k);
-            const int32_t *r0 = L + base, *r1 = r0 + v->corner[2], *r2 = r0 + v->corner[4],
-                          *r3 = r0 + v->corner[6];
             for (int32_t i = 0; i < v->ncell[0] && !st; i++, base++) {
                 /* A uniform stretch of 16 cells (the 4 rows of their
-                 * corners all one label) at once: 4 bits in each of 4
-                 * bricks' words, as slots of one brick row are adjacent. */
+                 * corners all one label) at once. */
                 if (v->stride[0] && (i & 15) == 0 && i + 16 < v->n[0]) {
-                    uint32_t v0 = (uint32_t)r0[i], diff = 0;
+                    uint32_t c0 = (uint32_t)code_w(v, w, base), diff = 0;
                     for (int q = 0; q <= 16; q++)
-                        diff |= ((uint32_t)r0[i + q] ^ v0) | ((uint32_t)r1[i + q] ^ v0) |
-                                ((uint32_t)r2[i + q] ^ v0) | ((uint32_t)r3[i + q] ^ v0);
+                        diff |= ((uint32_t)code_w(v, w, base + q) ^ c0) |
+                                ((uint32_t)code_w(v, w, base + cn[2] + q) ^ c0) |
+                                ((uint32_t)code_w(v, w, base + cn[4] + q) ^ c0) |
+                                ((uint32_t)code_w(v, w, base + cn[6] + q) ^ c0);
                     if (!diff) {
-                        for (int q = 0; q < 16; q += 4) {
-                            int64_t sq = sjk + brick_slot(v, 0, i + q);
-                            v->umask[sq >> 6] |= 0xfULL << (sq & 63);
-                        }
+                        int off = (int)(base & 63);
+                        v->umask[base >> 6] |= 0xffffULL << off;
+                        if (off > 48)
+                            v->umask[(base >> 6) + 1] |= 0xffffULL >> (64 - off);
                         i += 15;
                         base += 15;
                         continue;
                     }
                 }
-                int32_t first = L[base];
+                int32_t first = code_w(v, w, base);
                 int same = 1;
                 for (int q = 1; q < 8; q++)
-                    same &= L[base + v->corner[q]] == first;
+                    same &= code_w(v, w, base + cn[q]) == first;
                 if (same) {
-                    int64_t s = sjk + brick_slot(v, 0, i);
-                    v->umask[s >> 6] |= 1ULL << (s & 63);
+                    v->umask[base >> 6] |= 1ULL << (base & 63);
                     continue;
                 }
                 int32_t vals[8], lab[8];
                 int slot[8];
                 for (int q = 0; q < 8; q++)
-                    vals[q] = L[base + v->corner[q]];
+                    vals[q] = code_w(v, w, base + cn[q]);
                 int m = cell_labels(vals, lab, slot);
                 if (m < 3)
                     continue;
+                /* Codes are ordered as their values. */
                 sort_i32(lab, m);
+                for (int r = 0; r < m; r++)
+                    lab[r] = code_value(v, lab[r]);
                 /* Neighbouring cells usually repeat the same label set. */
                 if (have_last && m <= 4 && !memcmp(last, lab, (size_t)m * sizeof *lab) &&
                     (m == 4 || last[3] == INT32_MIN))
@@ -1200,10 +1181,10 @@ static cog_status build_tuples(cog_context *ctx, voxel_geom *v)
                     for (int b = a + 1; b < m && !st; b++)
                         for (int d = b + 1; d < m && !st; d++) {
                             int32_t key[4] = {lab[a], lab[b], lab[d], INT32_MIN};
-                            st = tuple_insert(ctx, &tri, key);
+                            st = tuple_insert(ctx, tri, key);
                             for (int e = d + 1; e < m && !st; e++) {
                                 int32_t k4[4] = {lab[a], lab[b], lab[d], lab[e]};
-                                st = tuple_insert(ctx, &quad, k4);
+                                st = tuple_insert(ctx, quad, k4);
                             }
                         }
                 if (m <= 4) {
@@ -1215,6 +1196,20 @@ static cog_status build_tuples(cog_context *ctx, voxel_geom *v)
             }
         }
     }
+    return st;
+}
+
+static cog_status build_tuples(cog_context *ctx, voxel_geom *v)
+{
+    tuple_set tri = {0}, quad = {0};
+    cog_status st = COG_OK;
+    v->umask = cog_alloc_array(ctx, v->nword, sizeof *v->umask, true, "voxel geometry cell bitmap", &st);
+    if (!v->umask)
+        return st;
+    cog_advise_huge(v->umask, v->nword * sizeof *v->umask);
+    st = v->width == 1   ? build_tuples_w(ctx, v, 1, &tri, &quad)
+         : v->width == 2 ? build_tuples_w(ctx, v, 2, &tri, &quad)
+                         : build_tuples_w(ctx, v, 4, &tri, &quad);
     if (!st)
         st = tuple_table(ctx, &tri, 3, &v->line_label, &v->nline);
     if (!st && v->n[2] > 1)
@@ -1229,170 +1224,167 @@ static cog_status build_tuples(cog_context *ctx, voxel_geom *v)
 /* ------------------------------------------------------------------------ */
 /* Labels in a box.                                                          */
 
-_Static_assert(BLOCK == 8, "a block is 2x2x2 bricks");
-
-/* The block summary from the brick copy (labels as indices already; a
- * block of BLOCK^3 voxels is 2x2x2 bricks): a brick of one label gives it
- * at once, others are read byte by byte. */
-/* Block counts and the block start array; the number of blocks. */
-static size_t alloc_blocks(cog_context *ctx, voxel_geom *v, cog_status *st)
+static inline size_t block_entry(const voxel_geom *v, size_t b)
 {
-    size_t nblocks = 1;
-    for (int d = 0; d < 3; d++) {
-        v->nb[d] = (v->n[d] + BLOCK - 1) / BLOCK;
-        nblocks *= (size_t)v->nb[d];
-    }
-    v->block_start = cog_alloc_array(ctx, nblocks + 1, sizeof *v->block_start, false,
-                                     "voxel geometry block summary", st);
-    return v->block_start ? nblocks : 0;
+    return (size_t)v->block_base[b >> 6] + v->block_off[b];
 }
 
-static cog_status build_blocks_from_bricks(cog_context *ctx, voxel_geom *v)
+static inline int32_t block_label(const voxel_geom *v, size_t e)
 {
-    cog_status st;
-    size_t nblocks = alloc_blocks(ctx, v, &st);
-    if (!v->block_start)
-        return st;
-    int64_t nbk[3];
-    for (int d = 0; d < 3; d++)
-        nbk[d] = ((int64_t)v->n[d] + 3) / 4;
-    size_t cap = 0, used = 0, b = 0;
-    for (int32_t bz = 0; bz < v->nb[2]; bz++)
-        for (int32_t by = 0; by < v->nb[1]; by++)
-            for (int32_t bx = 0; bx < v->nb[0]; bx++, b++) {
-                v->block_start[b] = used;
-                uint64_t seen[4] = {0, 0, 0, 0};
-                for (int q = 0; q < 8; q++) {
-                    int64_t kx = 2 * (int64_t)bx + (q & 1), ky = 2 * (int64_t)by + ((q >> 1) & 1),
-                            kz = 2 * (int64_t)bz + ((q >> 2) & 1);
-                    if (kx >= nbk[0] || ky >= nbk[1] || kz >= nbk[2])
+    if (v->width == 1)
+        return ((const uint8_t *)v->block_lab)[e];
+    if (v->width == 2)
+        return ((const uint16_t *)v->block_lab)[e];
+    return ((const int32_t *)v->block_lab)[e];
+}
+
+static int cmp_i32(const void *a, const void *b)
+{
+    int32_t x = *(const int32_t *)a, y = *(const int32_t *)b;
+    return (x > y) - (x < y);
+}
+
+/* Label indices of the voxels x0..x1 (inclusive) of one block into list
+ * (ascending, each once); returns their number. stamp[nlabel] marks the
+ * labels seen in block b (wider codes). */
+static int block_labels(const voxel_geom *v, const int32_t x0[3], const int32_t x1[3], int32_t *stamp,
+                        int32_t b, int32_t *list)
+{
+    const cog_labelgrid *g = v->grid;
+    size_t len = (size_t)(x1[0] - x0[0] + 1);
+    int m = 0;
+    if (v->width == 1) {
+        uint64_t seen[4] = {0, 0, 0, 0};
+        for (int32_t z = x0[2]; z <= x1[2]; z++)
+            for (int32_t y = x0[1]; y <= x1[1]; y++) {
+                const uint8_t *row = v->c8 + (size_t)g->nx * (y + (size_t)g->ny * z) + x0[0];
+                if (len == 8) {
+                    uint64_t word;
+                    memcpy(&word, row, 8);
+                    if (byte_mask(word, row[0]) == 0xffu) {
+                        seen[row[0] >> 6] |= 1ULL << (row[0] & 63);
                         continue;
-                    const uint8_t *br = v->brick + 64 * (size_t)(kx + nbk[0] * (ky + nbk[1] * kz));
-                    /* Slots of the brick inside the grid. */
-                    int32_t m[3] = {v->n[0] - 4 * (int32_t)kx, v->n[1] - 4 * (int32_t)ky, v->n[2] - 4 * (int32_t)kz};
-                    for (int d = 0; d < 3; d++)
-                        m[d] = m[d] > 4 ? 4 : m[d];
-                    if (m[0] == 4 && m[1] == 4 && m[2] == 4) {
-                        uint64_t w0, all = 0x0101010101010101ULL * br[0], diff = 0;
-                        for (int k8 = 0; k8 < 8; k8++) {
-                            memcpy(&w0, br + 8 * k8, 8);
-                            diff |= w0 ^ all;
-                        }
-                        if (!diff) {
-                            seen[br[0] >> 6] |= 1ULL << (br[0] & 63);
-                            continue;
-                        }
                     }
-                    for (int32_t z = 0; z < m[2]; z++)
-                        for (int32_t y = 0; y < m[1]; y++)
-                            for (int32_t x = 0; x < m[0]; x++) {
-                                uint8_t li = br[x + 4 * y + 16 * z];
-                                seen[li >> 6] |= 1ULL << (li & 63);
-                            }
                 }
-                int cnt = 0;
-                for (int w = 0; w < 4; w++)
-                    cnt += __builtin_popcountll(seen[w]);
-                st = cog_grow(ctx, (void **)&v->block_lab, &cap, used + (size_t)cnt, sizeof *v->block_lab,
-                              "voxel geometry block summary");
-                if (st)
-                    return st;
-                for (int w = 0; w < 4; w++)
-                    for (uint64_t bits = seen[w]; bits; bits &= bits - 1)
-                        v->block_lab[used++] = 64 * w + __builtin_ctzll(bits);
+                for (size_t x = 0; x < len; x++)
+                    seen[row[x] >> 6] |= 1ULL << (row[x] & 63);
             }
-    v->block_start[nblocks] = used;
-    return COG_OK;
+        for (int w = 0; w < 4; w++)
+            for (uint64_t bits = seen[w]; bits; bits &= bits - 1)
+                list[m++] = 64 * w + __builtin_ctzll(bits);
+        return m;
+    }
+    int32_t last_code = 0, last_index = -1;
+    for (int32_t z = x0[2]; z <= x1[2]; z++)
+        for (int32_t y = x0[1]; y <= x1[1]; y++) {
+            size_t row = (size_t)g->nx * (y + (size_t)g->ny * z) + x0[0];
+            for (size_t x = 0; x < len; x++) {
+                int32_t c = code_at(v, (int64_t)(row + x));
+                if (c != last_code || last_index < 0) {
+                    last_code = c;
+                    last_index = code_index(v, c);
+                }
+                if (last_index >= 0 && stamp[last_index] != b) {
+                    stamp[last_index] = b;
+                    list[m++] = last_index;
+                }
+            }
+        }
+    if (m > 1)
+        qsort(list, (size_t)m, sizeof *list, cmp_i32);
+    return m;
+}
+
+/* Voxel range of block (bx, by, bz). */
+static void block_range(const voxel_geom *v, int32_t bx, int32_t by, int32_t bz, int32_t x0[3], int32_t x1[3])
+{
+    int32_t bc[3] = {bx, by, bz};
+    for (int d = 0; d < 3; d++) {
+        x0[d] = bc[d] * BLOCK;
+        x1[d] = x0[d] + BLOCK - 1 < v->n[d] - 1 ? x0[d] + BLOCK - 1 : v->n[d] - 1;
+    }
 }
 
 static cog_status build_blocks(cog_context *ctx, voxel_geom *v)
 {
     const cog_labelgrid *g = v->grid;
     cog_status st;
-    size_t nblocks = alloc_blocks(ctx, v, &st);
-    if (!v->block_start)
+    v->nblock = 1;
+    for (int d = 0; d < 3; d++) {
+        v->nb[d] = (v->n[d] + BLOCK - 1) / BLOCK;
+        v->nblock *= (size_t)v->nb[d];
+    }
+    v->block_base = cog_alloc_array(ctx, v->nblock / 64 + 1, sizeof *v->block_base, false,
+                                    "voxel geometry block summary", &st);
+    v->block_off = v->block_base ? cog_alloc_array(ctx, v->nblock + 1, sizeof *v->block_off, false,
+                                                   "voxel geometry block summary", &st)
+                                 : NULL;
+    if (!v->block_off)
         return st;
-    int32_t *stamp = cog_alloc_array(ctx, (size_t)g->nlabel, sizeof *stamp, false,
-                                     "voxel geometry block summary", &st);
-    if (!stamp)
-        return st;
-    for (int32_t i = 0; i < g->nlabel; i++)
-        stamp[i] = -1;
-    size_t cap = 0, used = 0;
+    int32_t *stamp = NULL;
+    if (v->width > 1) {
+        stamp = cog_alloc_array(ctx, (size_t)g->nlabel, sizeof *stamp, false, "voxel geometry block summary",
+                                &st);
+        if (!stamp)
+            return st;
+        for (int32_t i = 0; i < g->nlabel; i++)
+            stamp[i] = -1;
+    }
+    size_t cap = 0, used = 0, b = 0;
     int32_t list[BLOCK * BLOCK * BLOCK];
-    int32_t last_value = 0, last_index = -1;
-    size_t b = 0;
     for (int32_t bz = 0; bz < v->nb[2]; bz++)
         for (int32_t by = 0; by < v->nb[1]; by++)
             for (int32_t bx = 0; bx < v->nb[0]; bx++, b++) {
-                v->block_start[b] = used;
-                int m = 0;
-                int32_t z1 = (bz + 1) * BLOCK < v->n[2] ? (bz + 1) * BLOCK : v->n[2];
-                int32_t y1 = (by + 1) * BLOCK < v->n[1] ? (by + 1) * BLOCK : v->n[1];
-                int32_t x1 = (bx + 1) * BLOCK < v->n[0] ? (bx + 1) * BLOCK : v->n[0];
-                for (int32_t z = bz * BLOCK; z < z1; z++)
-                    for (int32_t y = by * BLOCK; y < y1; y++) {
-                        const int32_t *row = g->labels + (size_t)g->nx * (y + (size_t)g->ny * z);
-                        for (int32_t x = bx * BLOCK; x < x1; x++) {
-                            if (row[x] != last_value || last_index < 0) {
-                                last_value = row[x];
-                                last_index = cog_labelgrid_label_index(g, last_value);
-                            }
-                            if (last_index >= 0 && stamp[last_index] != (int32_t)b) {
-                                stamp[last_index] = (int32_t)b;
-                                list[m++] = last_index;
-                            }
-                        }
-                    }
-                sort_i32(list, m);
-                st = cog_grow(ctx, (void **)&v->block_lab, &cap, used + (size_t)m,
-                              sizeof *v->block_lab, "voxel geometry block summary");
+                if ((b & 63) == 0)
+                    v->block_base[b >> 6] = used;
+                v->block_off[b] = (uint16_t)(used - v->block_base[b >> 6]);
+                int32_t x0[3], x1[3];
+                block_range(v, bx, by, bz, x0, x1);
+                int m = block_labels(v, x0, x1, stamp, (int32_t)b, list);
+                st = cog_grow(ctx, &v->block_lab, &cap, used + (size_t)m, (size_t)v->width,
+                              "voxel geometry block summary");
                 if (st) {
                     free(stamp);
                     return st;
                 }
-                memcpy(v->block_lab + used, list, (size_t)m * sizeof *list);
-                used += (size_t)m;
+                for (int q = 0; q < m; q++, used++) {
+                    if (v->width == 1)
+                        ((uint8_t *)v->block_lab)[used] = (uint8_t)list[q];
+                    else if (v->width == 2)
+                        ((uint16_t *)v->block_lab)[used] = (uint16_t)list[q];
+                    else
+                        ((int32_t *)v->block_lab)[used] = list[q];
+                }
             }
-    v->block_start[nblocks] = used;
+    if ((b & 63) == 0)
+        v->block_base[b >> 6] = used;
+    v->block_off[b] = (uint16_t)(used - v->block_base[b >> 6]);
     free(stamp);
     return COG_OK;
 }
 
-/* Labels of the voxels x0..x1 (inclusive) set in bits, from the brick
- * copy: a brick whose cells are all of one label gives it at once, others
- * are read as label indices, no lookup of values. Returns the number of
- * bits newly set. */
-static int32_t scan_bricks(const voxel_geom *v, const int32_t x0[3], const int32_t x1[3],
-                           uint64_t *bits)
+/* Labels of the voxels x0..x1 (inclusive) set in bits; returns the number
+ * of bits newly set. */
+static int32_t scan_voxels(const voxel_geom *v, const int32_t x0[3], const int32_t x1[3], uint64_t *bits)
 {
-    int32_t added = 0;
-    for (int32_t bz = x0[2] >> 2; bz <= x1[2] >> 2; bz++)
-        for (int32_t by = x0[1] >> 2; by <= x1[1] >> 2; by++)
-            for (int32_t bx = x0[0] >> 2; bx <= x1[0] >> 2; bx++) {
-                int64_t b = (int64_t)bx + (v->bstride[1] >> 6) * by + (v->bstride[2] >> 6) * bz;
-                int cb = v->cell_brick[b];
-                if (cb != MIXED) {
-                    uint64_t m = 1ULL << (cb & 63);
-                    added += !(bits[cb >> 6] & m);
-                    bits[cb >> 6] |= m;
+    const cog_labelgrid *g = v->grid;
+    int32_t added = 0, last_code = 0, last_index = -1;
+    for (int32_t z = x0[2]; z <= x1[2]; z++)
+        for (int32_t y = x0[1]; y <= x1[1]; y++) {
+            int64_t row = (int64_t)g->nx * (y + (int64_t)g->ny * z);
+            for (int32_t x = x0[0]; x <= x1[0]; x++) {
+                int32_t c = code_at(v, row + x);
+                if (c == last_code && last_index >= 0)
                     continue;
-                }
-                int32_t lo[3] = {bx * 4, by * 4, bz * 4}, hi[3];
-                for (int d = 0; d < 3; d++) {
-                    hi[d] = lo[d] + 3 < x1[d] ? lo[d] + 3 : x1[d];
-                    lo[d] = lo[d] > x0[d] ? lo[d] : x0[d];
-                }
-                const uint8_t *q = v->brick + 64 * b;
-                for (int32_t z = lo[2]; z <= hi[2]; z++)
-                    for (int32_t y = lo[1]; y <= hi[1]; y++)
-                        for (int32_t x = lo[0]; x <= hi[0]; x++) {
-                            int li = q[(x & 3) + 4 * (y & 3) + 16 * (z & 3)];
-                            uint64_t m = 1ULL << (li & 63);
-                            added += !(bits[li >> 6] & m);
-                            bits[li >> 6] |= m;
-                        }
+                last_code = c;
+                last_index = code_index(v, c);
+                if (last_index < 0)
+                    continue;
+                uint64_t m = 1ULL << (last_index & 63);
+                added += !(bits[last_index >> 6] & m);
+                bits[last_index >> 6] |= m;
             }
+        }
     return added;
 }
 
@@ -1435,12 +1427,11 @@ static cog_status voxel_labels_in_box(void *user, const double lo[3], const doub
         for (int32_t bz = ba[2]; bz <= bb[2]; bz++)
             for (int32_t by = ba[1]; by <= bb[1]; by++)
                 for (int32_t bx = ba[0]; bx <= bb[0]; bx++) {
-                    int32_t bc[3] = {bx, by, bz}, x0[3], x1[3];
+                    int32_t x0[3], x1[3];
+                    block_range(v, bx, by, bz, x0, x1);
                     int whole = 1;
                     for (int d = 0; d < 3; d++) {
-                        int32_t s = bc[d] * BLOCK, e = s + BLOCK - 1;
-                        if (e > v->n[d] - 1)
-                            e = v->n[d] - 1;
+                        int32_t s = x0[d], e = x1[d];
                         x0[d] = s > a[d] ? s : a[d];
                         x1[d] = e < b[d] ? e : b[d];
                         whole &= x0[d] == s && x1[d] == e;
@@ -1448,17 +1439,17 @@ static cog_status voxel_labels_in_box(void *user, const double lo[3], const doub
                     if (whole != (pass == 0))
                         continue;
                     size_t bi = (size_t)bx + (size_t)v->nb[0] * ((size_t)by + (size_t)v->nb[1] * bz);
-                    size_t s0 = v->block_start[bi], s1 = v->block_start[bi + 1];
+                    size_t s0 = block_entry(v, bi), s1 = block_entry(v, bi + 1);
                     int news = 0;
                     for (size_t s = s0; s < s1; s++) {
-                        int32_t li = v->block_lab[s];
+                        int32_t li = block_label(v, s);
                         news |= !((bits[li >> 6] >> (li & 63)) & 1);
                     }
                     if (!news)
                         continue;
                     if (whole) {
                         for (size_t s = s0; s < s1; s++) {
-                            int32_t li = v->block_lab[s];
+                            int32_t li = block_label(v, s);
                             uint64_t m = 1ULL << (li & 63);
                             if (!(bits[li >> 6] & m)) {
                                 bits[li >> 6] |= m;
@@ -1467,28 +1458,7 @@ static cog_status voxel_labels_in_box(void *user, const double lo[3], const doub
                         }
                         continue;
                     }
-                    if (v->brick) {
-                        found += scan_bricks(v, x0, x1, bits);
-                        continue;
-                    }
-                    int32_t last_value = 0, last_index = -1;
-                    for (int32_t z = x0[2]; z <= x1[2]; z++)
-                        for (int32_t y = x0[1]; y <= x1[1]; y++) {
-                            const int32_t *row = g->labels + (size_t)g->nx * (y + (size_t)g->ny * z);
-                            for (int32_t x = x0[0]; x <= x1[0]; x++) {
-                                if (row[x] == last_value && last_index >= 0)
-                                    continue;
-                                last_value = row[x];
-                                last_index = cog_labelgrid_label_index(g, last_value);
-                                if (last_index < 0)
-                                    continue;
-                                uint64_t m = 1ULL << (last_index & 63);
-                                if (!(bits[last_index >> 6] & m)) {
-                                    bits[last_index >> 6] |= m;
-                                    found++;
-                                }
-                            }
-                        }
+                    found += scan_voxels(v, x0, x1, bits);
                 }
     }
     int32_t k = 0;
@@ -1511,68 +1481,18 @@ static cog_status voxel_labels_in_box(void *user, const double lo[3], const doub
 /* ------------------------------------------------------------------------ */
 /* Creation.                                                                 */
 
-static cog_status build_bricks(cog_context *ctx, voxel_geom *v)
-{
-    const cog_labelgrid *g = v->grid;
-    cog_status st;
-    v->brick = cog_alloc_array(ctx, v->nbrick, 64, true, "voxel geometry bricks", &st);
-    if (!v->brick)
-        return st;
-    /* Random access over many megabytes: huge pages spare the TLB. */
-    cog_advise_huge(v->brick, v->nbrick * 64);
-    int32_t last_value = 0, last_index = -1;
-    for (int32_t k = 0; k < v->n[2]; k++)
-        for (int32_t j = 0; j < v->n[1]; j++) {
-            const int32_t *row = g->labels + (size_t)v->n[0] * (j + (size_t)v->n[1] * k);
-            int64_t bjk = brick_slot(v, 1, j) + brick_slot(v, 2, k);
-            for (int32_t i = 0; i < v->n[0];) {
-                if (row[i] != last_value || last_index < 0) {
-                    last_value = row[i];
-                    last_index = cog_labelgrid_label_index(g, last_value);
-                }
-                /* Four voxels of one label in one brick row: one store. */
-                if ((i & 3) == 0 && i + 4 <= v->n[0] && row[i + 1] == last_value &&
-                    row[i + 2] == last_value && row[i + 3] == last_value) {
-                    uint32_t word = 0x01010101u * (uint8_t)last_index;
-                    memcpy(v->brick + bjk + brick_slot(v, 0, i), &word, 4);
-                    i += 4;
-                    continue;
-                }
-                v->brick[bjk + brick_slot(v, 0, i)] = (uint8_t)last_index;
-                i++;
-            }
-        }
-    return COG_OK;
-}
-
-/* Per brick, the label of its cells if all of them are uniform (then all of
- * one label: neighbouring cells share corners), else MIXED. Needs umask. */
-static cog_status build_cell_bricks(cog_context *ctx, voxel_geom *v)
+/* Per word of the cell bitmap (64 cells in a row), the code of its cells
+ * if all are uniform: adjacent cells of a row share the corners of their
+ * common side, so they are all of one label; the bit of a row's last voxel
+ * (no cell) is clear, so a word of ones never spans two rows. */
+static cog_status build_run_codes(cog_context *ctx, voxel_geom *v)
 {
     cog_status st;
-    v->cell_brick = cog_alloc_array(ctx, v->nbrick, 1, false, "voxel geometry bricks", &st);
-    if (!v->cell_brick)
+    v->run_code = cog_alloc_array(ctx, v->nword, 1, false, "voxel geometry cell runs", &st);
+    if (!v->run_code)
         return st;
-    int64_t nb[3];
-    for (int d = 0; d < 3; d++)
-        nb[d] = (v->n[d] + 3) / 4;
-    size_t b = 0;
-    for (int64_t bz = 0; bz < nb[2]; bz++)
-        for (int64_t by = 0; by < nb[1]; by++)
-            for (int64_t bx = 0; bx < nb[0]; bx++, b++) {
-                int64_t bc[3] = {bx, by, bz}, m[3];
-                for (int d = 0; d < 3; d++) {
-                    m[d] = v->ncell[d] - 4 * bc[d];
-                    m[d] = m[d] < 0 ? 0 : (m[d] > 4 ? 4 : m[d]);
-                }
-                /* The brick's cells: slots x + 4y + 16z inside the grid. */
-                uint64_t valid = 0;
-                for (int64_t z = 0; z < m[2]; z++)
-                    for (int64_t y = 0; y < m[1]; y++)
-                        valid |= ((1ULL << m[0]) - 1) << (4 * y + 16 * z);
-                v->cell_brick[b] =
-                    valid && (v->umask[b] & valid) == valid ? v->brick[64 * b] : (uint8_t)MIXED;
-            }
+    for (size_t b = 0; b < v->nword; b++)
+        v->run_code[b] = v->umask[b] == ~0ULL ? v->c8[64 * b] : (uint8_t)MIXED;
     return COG_OK;
 }
 
@@ -1620,39 +1540,76 @@ static void voxel_free(void *user)
         return;
     free(v->line_label);
     free(v->vertex_label);
-    free(v->block_start);
+    free(v->block_base);
+    free(v->block_off);
     free(v->block_lab);
     free(v->umask);
-    free(v->brick);
-    free(v->cell_brick);
+    free(v->run_code);
     free(v->face_of);
-    free(v->slot_of[0]);
     cog_labelgrid_free(v->owned);
     free(v);
+}
+
+/* Bytes of the summaries of a grid of nvox voxels in nblock blocks whose
+ * codes are w bytes wide, with about one label a block. */
+static size_t summary_bytes(size_t nvox, size_t nblock, int w)
+{
+    size_t nword = nvox / 64 + 1;
+    return nword * (sizeof(uint64_t) + (w == 1)) + (nblock + 1) * (sizeof(uint16_t) + (size_t)w) +
+           (nblock / 64 + 1) * sizeof(uint64_t) + sizeof(voxel_geom);
+}
+
+size_t cog_labelgrid_estimate_bytes(int64_t nx, int64_t ny, int64_t nz, cog_sample_type t)
+{
+    if (nx <= 0 || ny <= 0 || nz <= 0)
+        return 0;
+    uint64_t n;
+    if (__builtin_mul_overflow((uint64_t)nx, (uint64_t)ny, &n) || __builtin_mul_overflow(n, (uint64_t)nz, &n) ||
+        n > (uint64_t)SIZE_MAX / 8)
+        return SIZE_MAX;
+    size_t w = t == COG_SAMPLE_U8 || t == COG_SAMPLE_I8 ? 1 : t == COG_SAMPLE_U16 || t == COG_SAMPLE_I16 ? 2 : 4;
+    size_t nblock = (size_t)(((uint64_t)nx + BLOCK - 1) / BLOCK * (((uint64_t)ny + BLOCK - 1) / BLOCK) *
+                             (((uint64_t)nz + BLOCK - 1) / BLOCK));
+    /* While read: the codes of the sample type; then the indices (one byte
+     * for at most 256 labels) and the geometry's summaries. */
+    size_t reading = (size_t)n * w, meshing = (size_t)n + summary_bytes((size_t)n, nblock, 1);
+    return reading > meshing ? reading : meshing;
+}
+
+size_t cog_voxel_geometry_bytes(const cog_geometry *g)
+{
+    const voxel_geom *v = g && g->free == voxel_free ? g->user : NULL;
+    if (!v)
+        return 0;
+    size_t entries = block_entry(v, v->nblock);
+    return v->nword * (sizeof *v->umask + (v->run_code ? 1 : 0)) +
+           (v->nblock + 1) * sizeof *v->block_off + (v->nblock / 64 + 1) * sizeof *v->block_base +
+           entries * (size_t)v->width + 4 * (size_t)v->nline * 3 + 4 * (size_t)v->nvertex * 4 +
+           (v->face_of ? (size_t)v->grid->nlabel * (size_t)v->grid->nlabel * sizeof *v->face_of : 0) +
+           sizeof *v;
 }
 
 cog_status cog_voxel_geometry_create(cog_context *ctx, const cog_labelgrid *grid,
                                      cog_geometry **out)
 {
     *out = NULL;
-    if (!grid || !grid->labels)
+    if (!grid || !grid->codes)
         return cog_fail(ctx, COG_ERR_ARG, "voxel geometry: a label grid is required");
     cog_status st = cog_labelgrid_check(ctx, grid);
     if (st)
         return st;
-    if (!grid->label_value || grid->nlabel <= 0)
+    if (!grid->label_value || grid->nlabel <= 0 || (grid->code_bytes < 4) != (grid->indexed != 0))
         return cog_fail(ctx, COG_ERR_ARG,
                         "voxel geometry: the label grid must be analyzed first (no labels summary found)");
     voxel_geom *v = cog_alloc_array(ctx, 1, sizeof *v, true, "voxel geometry", &st);
     if (!v)
         return st;
     v->grid = grid;
+    v->width = grid->code_bytes;
+    v->codes = grid->codes;
+    v->c8 = v->width == 1 ? grid->codes : NULL;
     int32_t n[3] = {grid->nx, grid->ny, grid->nz};
     int64_t stride = 1;
-    /* Brick counts fit: each is at most a quarter of a 32-bit dimension,
-     * and their product is below the voxel count plus padding, which the
-     * overflow check of cog_alloc_array covers. */
-    int64_t nbk[3];
     for (int d = 0; d < 3; d++) {
         v->n[d] = n[d];
         v->ncell[d] = n[d] > 1 ? n[d] - 1 : 1;
@@ -1660,42 +1617,18 @@ cog_status cog_voxel_geometry_create(cog_context *ctx, const cog_labelgrid *grid
         stride *= n[d];
         v->org[d] = grid->origin[d];
         v->inv[d] = 1.0 / grid->spacing[d];
-        nbk[d] = ((int64_t)n[d] + 3) / 4;
     }
-    v->bstride[0] = 64;
-    v->bstride[1] = 64 * nbk[0];
-    v->bstride[2] = 64 * nbk[0] * nbk[1];
-    if ((uint64_t)nbk[0] * (uint64_t)nbk[1] > SIZE_MAX / (uint64_t)nbk[2] / 64) {
-        voxel_free(v);
-        return cog_fail(ctx, COG_ERR_LIMIT, "voxel geometry: %d x %d x %d voxels exceed the address space",
-                        (int)n[0], (int)n[1], (int)n[2]);
-    }
-    v->nbrick = (size_t)nbk[0] * (size_t)nbk[1] * (size_t)nbk[2];
+    v->nword = cog_labelgrid_voxels(grid) / 64 + 1;
     for (int q = 0; q < 8; q++)
         v->corner[q] = ((q & 1) ? v->stride[0] : 0) + ((q & 2) ? v->stride[1] : 0) +
                        ((q & 4) ? v->stride[2] : 0);
     build_sign_coef(v);
-    v->slot_of[0] = cog_alloc_array(ctx, (size_t)n[0] + (size_t)n[1] + (size_t)n[2] + 3,
-                                    sizeof *v->slot_of[0], false, "voxel geometry slot tables", &st);
-    if (!v->slot_of[0]) {
-        voxel_free(v);
-        return st;
-    }
-    v->slot_of[1] = v->slot_of[0] + n[0] + 1;
-    v->slot_of[2] = v->slot_of[1] + n[1] + 1;
-    for (int d = 0; d < 3; d++) {
-        for (int32_t i = 0; i < n[d]; i++)
-            v->slot_of[d][i] = brick_slot(v, d, i);
-        v->slot_of[d][n[d]] = v->slot_of[d][n[d] - 1];
-    }
     st = build_tuples(ctx, v);
-    if (!st && grid->nlabel < MIXED)
-        st = build_bricks(ctx, v);
+    if (!st && v->width == 1)
+        st = build_run_codes(ctx, v);
     if (!st)
-        st = v->brick ? build_blocks_from_bricks(ctx, v) : build_blocks(ctx, v);
-    if (!st && v->brick)
-        st = build_cell_bricks(ctx, v);
-    if (!st && v->brick && grid->nlabel <= DENSE_FACES)
+        st = build_blocks(ctx, v);
+    if (!st && v->width == 1 && grid->nlabel <= DENSE_FACES)
         st = build_face_table(ctx, v);
     cog_geometry *g = NULL;
     if (!st)

@@ -35,7 +35,7 @@ static int brute_pair(const cog_labelgrid *g, int32_t a, int32_t b)
                 for (int c = 0; c < 8; c++) {
                     int ii = i + ((c & 1) && g->nx > 1), jj = j + ((c & 2) && g->ny > 1),
                         kk = k + ((c & 4) && g->nz > 1);
-                    int32_t v = g->labels[ii + (size_t)g->nx * (jj + (size_t)g->ny * kk)];
+                    int32_t v = cog_labelgrid_get(g, ii + (size_t)g->nx * (jj + (size_t)g->ny * kk));
                     ha |= v == a;
                     hb |= v == b;
                 }
@@ -56,7 +56,7 @@ static void check_summary(cog_labelgrid *g, const int32_t *values, int nvalues)
     for (int v = 0; v < nvalues; v++) {
         int64_t count = 0;
         for (size_t i = 0; i < n; i++)
-            count += g->labels[i] == values[v];
+            count += cog_labelgrid_get(g, i) == values[v];
         cog_index li = cog_labelgrid_label_index(g, values[v]);
         if (count == 0) {
             assert_int_equal(li, COG_NONE);
@@ -106,7 +106,7 @@ static void test_random_blocks(void **state)
         g->type = COG_SAMPLE_I32;
         size_t n = cog_labelgrid_voxels(g);
         for (size_t i = 0; i < n; i++)
-            g->labels[i] = (rnd() % 3 == 0 && i > 0) ? g->labels[i - 1] : values[rnd() % 6];
+            cog_labelgrid_set(NULL, g, i, (rnd() % 3 == 0 && i > 0) ? cog_labelgrid_get(g, i - 1) : values[rnd() % 6]);
         check_summary(g, values, 6);
         cog_labelgrid_free(g);
     }
@@ -127,7 +127,7 @@ static void test_long_runs(void **state)
         g->type = trial & 1 ? COG_SAMPLE_I32 : COG_SAMPLE_U16;
         size_t n = cog_labelgrid_voxels(g);
         for (size_t i = 0; i < n; i++)
-            g->labels[i] = 0;
+            cog_labelgrid_set(NULL, g, i, 0);
         int islands = (int)(rnd() % 4);
         for (int k = 0; k < islands; k++) {
             size_t at = rnd() % n;
@@ -139,7 +139,7 @@ static void test_long_runs(void **state)
             size_t len = rnd() % 3 ? 1 : 1 + rnd() % 20;
             int32_t v = values[1 + rnd() % 3];
             for (size_t q = at; q < at + len && q < n; q++)
-                g->labels[q] = v;
+                cog_labelgrid_set(NULL, g, q, v);
         }
         check_summary(g, values, 4);
         cog_labelgrid_free(g);
@@ -158,7 +158,7 @@ static void test_narrow_types(void **state)
         g->type = t ? COG_SAMPLE_I8 : COG_SAMPLE_U16;
         const int32_t *v = t ? i8 : u16;
         for (size_t i = 0; i < cog_labelgrid_voxels(g); i++)
-            g->labels[i] = v[rnd() % 4];
+            cog_labelgrid_set(NULL, g, i, v[rnd() % 4]);
         check_summary(g, v, 4);
         cog_labelgrid_free(g);
     }
@@ -171,16 +171,16 @@ static void test_diagonal_contact(void **state)
      * the trilinear classification gives each a corner of that cell. */
     cog_labelgrid *g = NULL;
     assert_int_equal(cog_labelgrid_create(NULL, 4, 4, 4, &g), COG_OK);
-    g->labels[1 + 4 * (1 + 4 * 1)] = 5;
-    g->labels[2 + 4 * (2 + 4 * 2)] = 9;
+    cog_labelgrid_set(NULL, g, 1 + 4 * (1 + 4 * 1), 5);
+    cog_labelgrid_set(NULL, g, 2 + 4 * (2 + 4 * 2), 9);
     assert_int_equal(cog_labelgrid_analyze(NULL, g), COG_OK);
     assert_int_equal(g->nlabel, 3);
     assert_int_equal(g->nface, 3);
     assert_int_not_equal(cog_labelgrid_face_id(g, 5, 9), COG_NONE);
     assert_int_equal(cog_labelgrid_face_id(g, 5, 5), COG_NONE);
     /* Moved one voxel further apart, they no longer meet. */
-    g->labels[2 + 4 * (2 + 4 * 2)] = 0;
-    g->labels[3 + 4 * (3 + 4 * 3)] = 9;
+    cog_labelgrid_set(NULL, g, 2 + 4 * (2 + 4 * 2), 0);
+    cog_labelgrid_set(NULL, g, 3 + 4 * (3 + 4 * 3), 9);
     assert_int_equal(cog_labelgrid_analyze(NULL, g), COG_OK);
     assert_int_equal(cog_labelgrid_face_id(g, 5, 9), COG_NONE);
     assert_int_equal(g->nface, 2);

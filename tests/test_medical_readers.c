@@ -81,8 +81,8 @@ static void assert_same_grid(const char *path, const cog_labelgrid *a, const cog
                  (int)b->ny, (int)b->nz);
     size_t n = cog_labelgrid_voxels(a);
     for (size_t i = 0; i < n; i++)
-        if (a->labels[i] != b->labels[i])
-            fail_msg("%s: voxel %zu: %d read back as %d", path, i, (int)a->labels[i], (int)b->labels[i]);
+        if (cog_labelgrid_get(a, i) != cog_labelgrid_get(b, i))
+            fail_msg("%s: voxel %zu: %d read back as %d", path, i, (int)cog_labelgrid_get(a, i), (int)cog_labelgrid_get(b, i));
     for (int d = 0; d < 3; d++) {
         if (fabs(a->spacing[d] - b->spacing[d]) > 1e-6 * a->spacing[d])
             fail_msg("%s: spacing[%d] %g read back as %g", path, d, a->spacing[d], b->spacing[d]);
@@ -224,7 +224,7 @@ static void test_orientation(void **state)
     for (int32_t k = 0; k < g->nz; k++)
         for (int32_t j = 0; j < g->ny; j++)
             for (int32_t i = 0; i < g->nx; i++)
-                g->labels[i + g->nx * (j + g->ny * k)] = (i + 3 * j + 7 * k + i * j * k) % 13;
+                cog_labelgrid_set(NULL, g, i + g->nx * (j + g->ny * k), (i + 3 * j + 7 * k + i * j * k) % 13);
     assert_int_equal(cog_labelgrid_analyze(NULL, g), COG_OK);
     int cases = 0;
     for (size_t a = 0; a < sizeof axes / sizeof axes[0]; a++) {
@@ -249,7 +249,7 @@ static void test_orientation(void **state)
     /* The file really is stored flipped: voxel 0 of the file is the grid's last along x. */
     cog_labelgrid *h = make_grid("touching", 21, 16, 11, COG_SAMPLE_U8, 1);
     for (size_t i = 0; i < cog_labelgrid_voxels(h); i++)
-        h->labels[i] = (int32_t)(i % 21);
+        cog_labelgrid_set(NULL, h, i, (int32_t)(i % 21));
     cog_volume_write_options o;
     cog_volume_write_options_init(&o);
     memcpy(o.axis, axes[0], sizeof o.axis);
@@ -324,8 +324,8 @@ static void check_classes(const char *path, const cog_labelgrid *r, const float 
 {
     size_t n = cog_labelgrid_voxels(r);
     for (size_t i = 0; i < n; i++)
-        if (r->labels[i] != classify(t, nt, v[i]))
-            fail_msg("%s: voxel %zu of value %.9g has label %d, expected %d", path, i, (double)v[i], (int)r->labels[i],
+        if (cog_labelgrid_get(r, i) != classify(t, nt, v[i]))
+            fail_msg("%s: voxel %zu of value %.9g has label %d, expected %d", path, i, (double)v[i], (int)cog_labelgrid_get(r, i),
                      (int)classify(t, nt, v[i]));
     assert_int_equal(r->type, COG_SAMPLE_U8);
 }
@@ -430,7 +430,7 @@ static void test_thresholds_integer(void **state)
     size_t n = cog_labelgrid_voxels(g);
     for (size_t i = 0; i < n; i++) {
         v[i] = nearbyintf(v[i]);
-        g->labels[i] = (int32_t)v[i];
+        cog_labelgrid_set(NULL, g, i, (int32_t)v[i]);
     }
     g->type = COG_SAMPLE_I16;
     /* Thresholds at values that occur: the centre's (bone) and the corner's (air) plus one. */
@@ -474,7 +474,7 @@ static void test_thresholds_integer(void **state)
     /* A folder of 16-bit PNG slices (unsigned: air shifted to 0). */
     for (size_t i = 0; i < n; i++) {
         v[i] += 1000;
-        g->labels[i] += 1000;
+        cog_labelgrid_set(NULL, g, i, cog_labelgrid_get(g, i) + 1000);
     }
     test_scratch_path("hu_png", path, sizeof path);
     assert_int_equal(cog_write_slice_folder(NULL, path, "png", g, COG_SAMPLE_U16, 0), COG_OK);
@@ -534,7 +534,7 @@ static void test_threshold_options(void **state)
     ro.threshold[0] = 1;
     cog_labelgrid *r = read_ok(path, &ro);
     for (size_t i = 0; i < cog_labelgrid_voxels(g); i++)
-        assert_int_equal(r->labels[i], g->labels[i] >= 1);
+        assert_int_equal(cog_labelgrid_get(r, i), cog_labelgrid_get(g, i) >= 1);
     assert_int_equal(r->nlabel, 2);
     cog_labelgrid_free(r);
     ro.nthreshold = 2;
@@ -542,7 +542,7 @@ static void test_threshold_options(void **state)
     ro.threshold[1] = 3;
     r = read_ok(path, &ro);
     for (size_t i = 0; i < cog_labelgrid_voxels(g); i++)
-        assert_int_equal(r->labels[i], (g->labels[i] >= 1) + (g->labels[i] >= 3));
+        assert_int_equal(cog_labelgrid_get(r, i), (cog_labelgrid_get(g, i) >= 1) + (cog_labelgrid_get(g, i) >= 3));
     assert_int_equal(r->nlabel, 3);
     cog_labelgrid_free(r);
     /* Colour images have no intensity to threshold. */
@@ -727,7 +727,7 @@ static void test_bad_inputs(void **state)
     /* A float NIfTI with fractional values and no threshold. */
     float *fv = malloc(sizeof(float) * cog_labelgrid_voxels(g));
     for (size_t i = 0; i < cog_labelgrid_voxels(g); i++)
-        fv[i] = (float)g->labels[i] * 0.5f;
+        fv[i] = (float)cog_labelgrid_get(g, i) * 0.5f;
     cog_volume_write_options fo;
     cog_volume_write_options_init(&fo);
     fo.type = COG_VOLUME_F32;
@@ -902,7 +902,7 @@ static void test_cli(void **state)
         } else if (strstr(cases[c][0], "float")) {
             float *v = malloc(sizeof(float) * cog_labelgrid_voxels(g));
             for (size_t i = 0; i < cog_labelgrid_voxels(g); i++)
-                v[i] = 0.25f + (float)g->labels[i];
+                v[i] = 0.25f + (float)cog_labelgrid_get(g, i);
             cog_volume_write_options fo;
             cog_volume_write_options_init(&fo);
             fo.type = COG_VOLUME_F32;

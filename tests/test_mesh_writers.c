@@ -398,7 +398,7 @@ static void mesh_it(mesh_case *mc, const char *shape, int n, int nz, int32_t shi
     if (shift) {
         size_t nv = cog_labelgrid_voxels(mc->grid);
         for (size_t i = 0; i < nv; i++)
-            mc->grid->labels[i] += shift;
+            cog_labelgrid_set(NULL, mc->grid, i, cog_labelgrid_get(mc->grid, i) + shift);
         if (cog_labelgrid_analyze(&ctx, mc->grid) != COG_OK)
             fail_msg("%s: %s", shape, ctx.message);
     }

@@ -50,8 +50,8 @@ static void assert_same_labels(const cog_labelgrid *a, const cog_labelgrid *b)
     assert_int_equal(a->nz, b->nz);
     size_t n = cog_labelgrid_voxels(a);
     for (size_t i = 0; i < n; i++)
-        if (a->labels[i] != b->labels[i])
-            fail_msg("voxel %zu: %d read back as %d", i, (int)a->labels[i], (int)b->labels[i]);
+        if (cog_labelgrid_get(a, i) != cog_labelgrid_get(b, i))
+            fail_msg("voxel %zu: %d read back as %d", i, (int)cog_labelgrid_get(a, i), (int)cog_labelgrid_get(b, i));
     assert_int_equal(a->nlabel, b->nlabel);
     assert_int_equal(a->nface, b->nface);
 }
@@ -273,11 +273,11 @@ static void test_images_2d(void **state)
     for (int i = 0; i <= COG_SYNTH_MAX_LABEL; i++)
         map[i] = -1;
     for (size_t i = 0; i < cog_labelgrid_voxels(g); i++) {
-        int32_t a = g->labels[i];
+        int32_t a = cog_labelgrid_get(g, i);
         assert_true(a >= 0 && a <= COG_SYNTH_MAX_LABEL);
         if (map[a] < 0)
-            map[a] = r->labels[i];
-        assert_int_equal(map[a], r->labels[i]);
+            map[a] = cog_labelgrid_get(r, i);
+        assert_int_equal(map[a], cog_labelgrid_get(r, i));
     }
     cog_labelgrid_free(r);
 
@@ -301,7 +301,7 @@ static void test_images_2d(void **state)
     r = read_ok(jpg, &o);
     size_t same = 0;
     for (size_t i = 0; i < n; i++)
-        same += r->labels[i] == g->labels[i];
+        same += cog_labelgrid_get(r, i) == cog_labelgrid_get(g, i);
     /* Only pixels next to a layer boundary may flip. */
     assert_true((double)same >= 0.95 * (double)n);
     assert_int_equal(r->nlabel, g->nlabel);
@@ -473,9 +473,9 @@ static void test_bad_inputs(void **state)
     g = make_grid("shells", 30, 30, 1, COG_SAMPLE_U8, 1);
     uint8_t *rgb = malloc(3 * 900);
     for (int i = 0; i < 900; i++) {
-        rgb[3 * i] = (uint8_t)(60 * g->labels[i]);
+        rgb[3 * i] = (uint8_t)(60 * cog_labelgrid_get(g, i));
         rgb[3 * i + 1] = 10;
-        rgb[3 * i + 2] = (uint8_t)(200 - 50 * g->labels[i]);
+        rgb[3 * i + 2] = (uint8_t)(200 - 50 * cog_labelgrid_get(g, i));
     }
     test_scratch_path("colour.png", path, sizeof path);
     assert_int_equal(cog_write_image_rgb(NULL, path, 30, 30, 3, rgb), COG_OK);

@@ -20,6 +20,7 @@
 #include "image_write.h"
 #include "io_private.h"
 #include "synth.h"
+#include "testlib_geometry.h"
 #include "testlib_scratch.h"
 
 #include <dirent.h>
@@ -64,7 +65,7 @@ static double clipped_volume(const cog_labelgrid *g, int32_t v)
     for (int k = 0; k < g->nz; k++)
         for (int j = 0; j < g->ny; j++)
             for (int i = 0; i < g->nx; i++) {
-                if (g->labels[vidx(g, i, j, k)] != v)
+                if (cog_labelgrid_get(g, vidx(g, i, j, k)) != v)
                     continue;
                 double w = (i == 0 || i == g->nx - 1 ? 0.5 : 1.0) * (j == 0 || j == g->ny - 1 ? 0.5 : 1.0);
                 if (g->nz > 1)
@@ -180,7 +181,7 @@ static int count_components(const cog_labelgrid *g, int32_t v)
     assert_non_null(stack);
     int comps = 0;
     for (size_t start = 0; start < n; start++) {
-        if (seen[start] || g->labels[start] != v)
+        if (seen[start] || cog_labelgrid_get(g, start) != v)
             continue;
         comps++;
         size_t top = 0;
@@ -196,7 +197,7 @@ static int count_components(const cog_labelgrid *g, int32_t v)
                 if (a < 0 || b < 0 || e < 0 || a >= g->nx || b >= g->ny || e >= g->nz)
                     continue;
                 size_t q = vidx(g, a, b, e);
-                if (!seen[q] && g->labels[q] == v) {
+                if (!seen[q] && cog_labelgrid_get(g, q) == v) {
                     seen[q] = 1;
                     stack[top++] = q;
                 }
@@ -241,12 +242,15 @@ static void test_components(void **state)
     assert_int_equal(t.label[1].components, 50);
     size_t n = cog_labelgrid_voxels(a), diff = 0;
     for (size_t i = 0; i < n; i++)
-        diff += a->labels[i] != b->labels[i];
+        diff += cog_labelgrid_get(a, i) != cog_labelgrid_get(b, i);
     assert_true(diff > 100);
     cog_labelgrid_free(b);
     p.seed = 1;
     b = generate(&p, &t);
-    assert_memory_equal(a->labels, b->labels, n * sizeof(int32_t));
+    int32_t *va = tg_values(a, 0, n), *vb = tg_values(b, 0, n);
+    assert_memory_equal(va, vb, n * sizeof(int32_t));
+    free(va);
+    free(vb);
     cog_labelgrid_free(a);
     cog_labelgrid_free(b);
 }
@@ -263,7 +267,7 @@ static long euler_voxels(const cog_labelgrid *g, int32_t v)
     for (int k = 0; k < g->nz; k++)
         for (int j = 0; j < g->ny; j++)
             for (int i = 0; i < g->nx; i++)
-                if (g->labels[vidx(g, i, j, k)] == v)
+                if (cog_labelgrid_get(g, vidx(g, i, j, k)) == v)
                     for (int c = 0; c < 3; c++)
                         for (int b = 0; b < 3; b++)
                             for (int a = 0; a < 3; a++)
@@ -341,7 +345,7 @@ static void test_label_at(void **state)
             int i = (q * 7919) % g->nx, j = (q * 104729) % g->ny, k = (q * 1299709) % g->nz;
             double x[3] = {p.origin[0] + i * p.spacing[0], p.origin[1] + j * p.spacing[1],
                            p.origin[2] + k * p.spacing[2]};
-            assert_int_equal(cog_synth_label_at(&p, x), g->labels[vidx(g, i, j, k)]);
+            assert_int_equal(cog_synth_label_at(&p, x), cog_labelgrid_get(g, vidx(g, i, j, k)));
         }
         cog_labelgrid_free(g);
     }
@@ -988,7 +992,7 @@ static void test_abdomen_grids(void **state)
         rng ^= rng << 17;
         int i = (int)(rng % 440), j = (int)((rng >> 20) % 350), k = (int)((rng >> 40) % 165);
         double x[3] = {i * p.spacing[0], j * p.spacing[1], k * p.spacing[2]};
-        assert_int_equal(cog_synth_shape_label(sh, x), g->labels[vidx(g, i, j, k)]);
+        assert_int_equal(cog_synth_shape_label(sh, x), cog_labelgrid_get(g, vidx(g, i, j, k)));
     }
     free(sh);
     cog_labelgrid_free(g);
@@ -1046,7 +1050,10 @@ static void test_abdomen_topology(void **state)
     }
     /* Deterministic: the same grid again, bit for bit. */
     cog_labelgrid *b = generate(&p, &t);
-    assert_memory_equal(g->labels, b->labels, cog_labelgrid_voxels(g) * sizeof(int32_t));
+    int32_t *va = tg_values(g, 0, cog_labelgrid_voxels(g)), *vb = tg_values(b, 0, cog_labelgrid_voxels(b));
+    assert_memory_equal(va, vb, cog_labelgrid_voxels(g) * sizeof(int32_t));
+    free(va);
+    free(vb);
     cog_labelgrid_free(b);
     cog_labelgrid_free(g);
 }
@@ -1292,7 +1299,7 @@ static void check_tiff(const char *path, const cog_labelgrid *g, cog_sample_type
             assert_float_equal(xres, scale / g->spacing[0], 1e-6 * scale / g->spacing[0]);
         }
         size_t bytes = (size_t)bits / 8;
-        const int32_t *slice = g->labels + (size_t)g->nx * g->ny * k;
+        int32_t *slice = tg_values(g, (size_t)g->nx * g->ny * k, (size_t)g->nx * g->ny);
         if (o->tile) {
             uint32_t tw = 0, th = 0;
             TIFFGetField(tif, TIFFTAG_TILEWIDTH, &tw);
@@ -1325,6 +1332,7 @@ static void check_tiff(const char *path, const cog_labelgrid *g, cog_sample_type
             }
             free(buf);
         }
+        free(slice);
     }
     TIFFClose(tif);
 }
@@ -1444,7 +1452,7 @@ static void test_raw_writer(void **state)
                 int32_t v = bytes[t] == 1 ? (types[t] == COG_SAMPLE_I8 ? (int8_t)u : (int32_t)u)
                             : bytes[t] == 2 ? (types[t] == COG_SAMPLE_I16 ? (int16_t)u : (int32_t)u)
                                             : (int32_t)u;
-                assert_int_equal(v, g->labels[i]);
+                assert_int_equal(v, cog_labelgrid_get(g, i));
             }
             fclose(f);
             cog_labelgrid_free(g);
@@ -1491,7 +1499,9 @@ static void test_png_and_slices(void **state)
         assert_int_equal(info.h, 31);
         assert_int_equal(info.channels, 1);
         assert_int_equal(info.bits, grey[c].type == COG_SAMPLE_U16 ? 16 : 8);
-        assert_memory_equal(px, g->labels, 45 * 31 * sizeof(int32_t));
+        int32_t *vals = tg_values(g, 0, 45 * 31);
+        assert_memory_equal(px, vals, 45 * 31 * sizeof(int32_t));
+        free(vals);
         free(px);
         cog_labelgrid_free(g);
     }
@@ -1522,7 +1532,7 @@ static void test_png_and_slices(void **state)
     assert_non_null(rgb);
     assert_int_equal(cog_oiio_read_rgb(NULL, path, &info, rgb), COG_OK);
     for (size_t i = 0; i < (size_t)160 * 90; i++) {
-        int l = g->labels[i];
+        int l = cog_labelgrid_get(g, i);
         assert_true(l >= 1 && l <= t.nlabel);
         assert_memory_equal(rgb + 3 * i, t.label[l - 1].rgb, 3);
     }
@@ -1559,13 +1569,14 @@ static void test_png_and_slices(void **state)
         for (int k = 0; k < 12; k++) {
             char name[4300];
             snprintf(name, sizeof name, pad ? "%s/slice_%04d.%s" : "%s/slice_%d.%s", dir, k, ext);
+            int32_t *slice = tg_values(g, (size_t)21 * 19 * k, 21 * 19);
             cog_labelgrid view = *g;
             view.nz = 1;
-            view.labels = g->labels + (size_t)21 * 19 * k;
+            view.codes = (char *)g->codes + (size_t)21 * 19 * k * (size_t)g->code_bytes;
             if (c == 1) {
                 int32_t *px;
                 read_grey_oiio(name, &info, &px);
-                assert_memory_equal(px, view.labels, 21 * 19 * sizeof(int32_t));
+                assert_memory_equal(px, slice, 21 * 19 * sizeof(int32_t));
                 free(px);
             } else {
                 cog_tiff_write_options o;
@@ -1575,6 +1586,7 @@ static void test_png_and_slices(void **state)
                 o.resolution = 1;
                 check_tiff(name, &view, c == 2 ? COG_SAMPLE_U8 : COG_SAMPLE_U16, &o);
             }
+            free(slice);
         }
         cog_labelgrid_free(g);
     }

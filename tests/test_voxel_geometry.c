@@ -110,7 +110,7 @@ static double weight_of(const cog_labelgrid *g, const double uin[3], int32_t l)
             idx[d] = c[d] + bit > n[d] - 1 ? n[d] - 1 : c[d] + bit;
             w *= bit ? f[d] : 1 - f[d];
         }
-        if (g->labels[idx[0] + (size_t)g->nx * (idx[1] + (size_t)g->ny * idx[2])] == l)
+        if (cog_labelgrid_get(g, idx[0] + (size_t)g->nx * (idx[1] + (size_t)g->ny * idx[2])) == l)
             s += w;
     }
     return s;
@@ -151,10 +151,10 @@ static void test_region_matches_reference(void **state)
         int32_t i = (int32_t)(tg_next(&r) % 24), j = (int32_t)(tg_next(&r) % 26),
                 k = (int32_t)(tg_next(&r) % 25);
         double x[3] = {-3 + i * 0.5, 8 + j * 2.0, 1 + k * 4.0};
-        assert_int_equal(region_at(g, x), grid->labels[i + 24 * (j + 26 * (size_t)k)]);
+        assert_int_equal(region_at(g, x), cog_labelgrid_get(grid, i + 24 * (j + 26 * (size_t)k)));
     }
     double far[3] = {-100, 8, 1};
-    assert_int_equal(region_at(g, far), grid->labels[0]);
+    assert_int_equal(region_at(g, far), cog_labelgrid_get(grid, 0));
     cog_geometry_free(g);
     cog_labelgrid_free(grid);
 }
@@ -389,7 +389,7 @@ static void test_tables_and_test(void **state)
             for (int i = 0; i < 8; i++) {
                 int has[5] = {0};
                 for (int q = 0; q < 8; q++)
-                    has[grid->labels[(i + (q & 1)) + 9 * ((j + ((q >> 1) & 1)) + 8 * (size_t)(k + (q >> 2)))]] = 1;
+                    has[cog_labelgrid_get(grid, (i + (q & 1)) + 9 * ((j + ((q >> 1) & 1)) + 8 * (size_t)(k + (q >> 2))))] = 1;
                 for (int a = 0; a < 5; a++)
                     for (int b = a + 1; b < 5; b++)
                         for (int c = b + 1; c < 5; c++) {

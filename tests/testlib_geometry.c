@@ -12,6 +12,7 @@
 #include <stdio.h>
 
 #include <math.h>
+#include <stdlib.h>
 #include <stddef.h>
 
 uint64_t tg_next(tg_rng *r)
@@ -40,12 +41,20 @@ cog_labelgrid *tg_grid(int32_t nx, int32_t ny, int32_t nz, tg_label_fn fn, void 
     for (int32_t k = 0; k < nz; k++)
         for (int32_t j = 0; j < ny; j++)
             for (int32_t i = 0; i < nx; i++)
-                g->labels[i + (size_t)nx * (j + (size_t)ny * k)] = fn(user, i, j, k);
+                cog_labelgrid_set(NULL, g, i + (size_t)nx * (j + (size_t)ny * k), fn(user, i, j, k));
     if (cog_labelgrid_analyze(NULL, g) != COG_OK) {
         cog_labelgrid_free(g);
         return NULL;
     }
     return g;
+}
+
+int32_t *tg_values(const cog_labelgrid *g, size_t at, size_t n)
+{
+    int32_t *v = malloc((n ? n : 1) * sizeof *v);
+    if (v)
+        cog_labelgrid_get_run(g, at, n, v);
+    return v;
 }
 
 int32_t tg_classify(const cog_labelgrid *g, const double uin[3])
@@ -79,7 +88,7 @@ int32_t tg_classify(const cog_labelgrid *g, const double uin[3])
                 idx[d] = n[d] - 1;
             wt *= bit ? f[d] : 1 - f[d];
         }
-        int32_t v = g->labels[idx[0] + (size_t)g->nx * (idx[1] + (size_t)g->ny * idx[2])];
+        int32_t v = cog_labelgrid_get(g, idx[0] + (size_t)g->nx * (idx[1] + (size_t)g->ny * idx[2]));
         int r = 0;
         while (r < m && lab[r] != v)
             r++;
@@ -108,7 +117,7 @@ void tg_box_labels(const cog_labelgrid *g, const double lo[3], const double hi[3
     for (int32_t k = a[2]; k <= b[2]; k++)
         for (int32_t j = a[1]; j <= b[1]; j++)
             for (int32_t i = a[0]; i <= b[0]; i++)
-                has[cog_labelgrid_label_index(g, g->labels[i + (size_t)n[0] * (j + (size_t)n[1] * k)])] = 1;
+                has[cog_labelgrid_label_index(g, cog_labelgrid_get(g, i + (size_t)n[0] * (j + (size_t)n[1] * k)))] = 1;
 }
 
 void tg_synth(const char *name, int nx, int ny, int nz, const double spacing[3], cog_synth_params *p,

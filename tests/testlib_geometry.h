@@ -27,6 +27,9 @@ double tg_range(tg_rng *r, double a, double b);
 typedef int32_t (*tg_label_fn)(void *user, int32_t i, int32_t j, int32_t k);
 cog_labelgrid *tg_grid(int32_t nx, int32_t ny, int32_t nz, tg_label_fn fn, void *user);
 
+/* The label values of voxels at .. at+n-1 of g in a new array (free()). */
+int32_t *tg_values(const cog_labelgrid *g, size_t at, size_t n);
+
 /* Reference classification of voxel coordinates u (clamped) by summing the
  * trilinear weights per label over the 8 corners in the plainest way. */
 int32_t tg_classify(const cog_labelgrid *g, const double u[3]);
