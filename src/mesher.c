@@ -1525,6 +1525,19 @@ cog_status cog_mesh_generate(cog_context *ctx, const cog_geometry *g, const cog_
         goto done;
     stage(opt, "extract", 1);
     ms->seconds_extract = now() - t1;
+    ms->nodes = t.nnode;
+    ms->region_calls = t.region_calls;
+    ms->face_calls = t.face_calls;
+    /* Only the mesh goes on: the triangulation, the octree's nodes and the
+     * slot labels are released before the optimiser's arrays exist, so
+     * that the peak holds one copy of the cells. */
+    free(labels);
+    labels = NULL;
+    cog_octree_free(&t);
+    cog_dt3_destroy(dt.d3);
+    cog_dt2_destroy(dt.d2);
+    dt.d3 = NULL;
+    dt.d2 = NULL;
     if (opt->optimize && !opt->delaunay) {
         /* The finite-element contract: the mesh is worked on as a mesh, the
          * Delaunay structure is done with. */
@@ -1533,7 +1546,6 @@ cog_status cog_mesh_generate(cog_context *ctx, const cog_geometry *g, const cog_
             goto done;
     }
     t1 = now();
-    ms->nodes = t.nnode;
     if (opt->quality) {
         stage(opt, "quality", 0);
         if ((st = cog_mesh_quality_report(ctx, g, m)) != COG_OK)
@@ -1541,8 +1553,6 @@ cog_status cog_mesh_generate(cog_context *ctx, const cog_geometry *g, const cog_
         stage(opt, "quality", 1);
     }
     ms->seconds_quality = now() - t1;
-    ms->region_calls = t.region_calls;
-    ms->face_calls = t.face_calls;
     ms->seconds_total = now() - t0;
     if (ms->correction_left > 0)
         st = cog_fail(ctx, COG_PARTIAL,
