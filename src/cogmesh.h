@@ -601,6 +601,9 @@ typedef struct cog_mesh_stats {
      * encroached facets left when its budget ran out (then COG_PARTIAL). */
     int64_t conform_inserted, conform_left;
     double seconds_conform;
+    /* The estimate the memory budget was checked against (cog_mesh_estimate;
+     * 0 when ctx->memory_budget was not set). */
+    double estimated_nodes, estimated_bytes;
 } cog_mesh_stats;
 
 /* The result: struct of arrays, owned by cog_mesh_free. Cells are
@@ -628,9 +631,24 @@ typedef struct cog_mesh {
     cog_mesh_stats stats;
 } cog_mesh;
 
+/* What a mesh of g with options o would cost, estimated before any work:
+ * nodes, cells and the peak bytes cog_mesh_generate would allocate, and
+ * the interface area (2D: length) they come from. From the sizes and
+ * about 10^5 region calls along test lines (stereology), the same for the
+ * same input; typically within a factor 2 of the outcome, less for
+ * structures thinner than the voxel spacing. */
+typedef struct cog_mesh_cost {
+    double nodes, cells, bytes;
+    double interface;
+} cog_mesh_cost;
+cog_status cog_mesh_estimate(cog_context *ctx, const cog_geometry *g, const cog_mesh_options *o,
+                             cog_mesh_cost *cost);
+
 /* Meshes geometry g. Returns COG_OK, COG_PARTIAL (a valid mesh, but the
  * correction budget ran out: stats.correction_left says how many boundary
  * crossings remain; ctx->message says so too), or an error with *out NULL.
+ * With ctx->memory_budget set, a request whose cog_mesh_estimate exceeds
+ * it is refused first (COG_ERR_LIMIT; the message gives the estimate).
  * Deterministic: the same geometry and options give the same mesh. */
 cog_status cog_mesh_generate(cog_context *ctx, const cog_geometry *g, const cog_mesh_options *o,
                              cog_mesh **out);

@@ -1405,10 +1405,15 @@ cog_status cog_mesh_generate(cog_context *ctx, const cog_geometry *g, const cog_
                         "interfaces at the interface size), found %g",
                         distance);
     double t0 = now(), t1;
-    cog_status st;
+    cog_mesh_cost cost;
+    cog_status st = cog_mesh_check_budget(ctx, g, opt, &cost);
+    if (st != COG_OK)
+        return st;
     cog_mesh *m = cog_alloc_array(ctx, 1, sizeof *m, true, "mesh", &st);
     if (!m)
         return st;
+    m->stats.estimated_nodes = cost.nodes;
+    m->stats.estimated_bytes = cost.bytes;
     m->dim = g->dim;
     cog_mesh_stats *ms = &m->stats;
     cog_octree t;

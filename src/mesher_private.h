@@ -188,6 +188,12 @@ cog_status cog_octree_add_point(cog_context *ctx, cog_octree *t, const double x[
 /* Refinement (§7.1): criteria, regularization, topology guard. */
 cog_status cog_refine(cog_context *ctx, cog_octree *t, const cog_refine_params *p);
 
+/* COG_ERR_LIMIT with one sentence if cog_mesh_estimate exceeds
+ * ctx->memory_budget, else COG_OK; *cost is the estimate (zeros when no
+ * budget is set: then nothing is estimated). estimate.c. */
+cog_status cog_mesh_check_budget(cog_context *ctx, const cog_geometry *g, const cog_mesh_options *o,
+                                 cog_mesh_cost *cost);
+
 /* Leaves overlapping the half-open lattice box [lo, hi), appended to *out. */
 cog_status cog_octree_leaves_in_box(cog_context *ctx, const cog_octree *t, const int32_t lo[3],
                                     const int32_t hi[3], cog_index **out, size_t *n, size_t *cap);

@@ -1573,7 +1573,8 @@ size_t cog_labelgrid_estimate_bytes(int64_t nx, int64_t ny, int64_t nz, cog_samp
     /* While read: the codes of the sample type; then the indices (one byte
      * for at most 256 labels) and the geometry's summaries. */
     size_t reading = (size_t)n * w, meshing = (size_t)n + summary_bytes((size_t)n, nblock, 1);
-    return reading > meshing ? reading : meshing;
+    /* And the label summary and tables, a few kilobytes for a few labels. */
+    return (reading > meshing ? reading : meshing) + ((size_t)1 << 16);
 }
 
 size_t cog_voxel_geometry_bytes(const cog_geometry *g)

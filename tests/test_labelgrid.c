@@ -214,6 +214,165 @@ static void test_limits(void **state)
     cog_labelgrid_free(g);
 }
 
+/* A grid of nl distinct labels (values label * step + base, ascending with
+ * the label) in random order, every label present; its values kept in
+ * want[n] (caller frees). */
+static cog_labelgrid *grid_of_labels(int32_t nl, int32_t step, int32_t base, cog_sample_type type, int32_t **want)
+{
+    int32_t side = 2;
+    while ((int64_t)side * side * side < nl)
+        side++;
+    cog_labelgrid *g = NULL;
+    assert_int_equal(cog_labelgrid_create_typed(NULL, side, side, side, type, &g), COG_OK);
+    size_t n = cog_labelgrid_voxels(g);
+    int32_t *v = malloc(n * sizeof *v);
+    assert_non_null(v);
+    for (size_t i = 0; i < n; i++)
+        v[i] = (int32_t)(i < (size_t)nl ? i : rnd() % (uint32_t)nl) * step + base;
+    /* Shuffled, so that the first voxels do not hold the labels in order. */
+    for (size_t i = n - 1; i > 0; i--) {
+        size_t j = rnd() % (i + 1);
+        int32_t t = v[i];
+        v[i] = v[j];
+        v[j] = t;
+    }
+    assert_int_equal(cog_labelgrid_set_run(NULL, g, 0, n, v), COG_OK);
+    *want = v;
+    return g;
+}
+
+/* The analysis narrows the storage to the indices of the labels present:
+ * one byte up to 256 labels, two up to 65,536, int32 values beyond; the
+ * values read back unchanged and the summary counts them. */
+static void test_storage_by_label_count(void **state)
+{
+    (void)state;
+    static const struct {
+        int32_t nl, step, base;
+        cog_sample_type type;
+        int bytes_before, bytes_after;
+    } cases[] = {
+        {1, 1, 7, COG_SAMPLE_U8, 1, 1},           {2, 200, 3, COG_SAMPLE_U16, 2, 1},
+        {255, 1, 0, COG_SAMPLE_U8, 1, 1},         {256, 1, 0, COG_SAMPLE_U8, 1, 1},
+        {256, 1, -128, COG_SAMPLE_I8, 1, 1},      {256, 200, -30000, COG_SAMPLE_I16, 2, 1},
+        {256, 99991, -2000000000, COG_SAMPLE_I32, 4, 1}, {257, 1, 0, COG_SAMPLE_U16, 2, 2},
+        {257, 3, -100, COG_SAMPLE_I32, 4, 2},     {65536, 1, 0, COG_SAMPLE_U16, 2, 2},
+        {65536, 7, -5, COG_SAMPLE_I32, 4, 2},     {65537, 1, 0, COG_SAMPLE_U32, 4, 4},
+        {65537, -3, 1000000, COG_SAMPLE_I32, 4, 4},
+    };
+    for (size_t c = 0; c < sizeof cases / sizeof cases[0]; c++) {
+        int32_t *want;
+        int32_t step = cases[c].step, base = cases[c].base;
+        if (step < 0) {
+            /* Descending values: the first label is the largest. */
+            base += step * (cases[c].nl - 1);
+            step = -step;
+        }
+        cog_labelgrid *g = grid_of_labels(cases[c].nl, step, base, cases[c].type, &want);
+        assert_int_equal(g->code_bytes, cases[c].bytes_before);
+        assert_int_equal(g->indexed, 0);
+        size_t n = cog_labelgrid_voxels(g);
+        assert_int_equal(cog_labelgrid_analyze(NULL, g), COG_OK);
+        assert_int_equal(g->nlabel, cases[c].nl);
+        if (g->code_bytes != cases[c].bytes_after)
+            fail_msg("%d labels of %s: %d-byte codes, expected %d", (int)cases[c].nl,
+                     cog_sample_type_name(cases[c].type), (int)g->code_bytes, cases[c].bytes_after);
+        assert_int_equal(g->indexed, cases[c].bytes_after < 4);
+        assert_true(cog_labelgrid_bytes(g) >= n * (size_t)g->code_bytes);
+        assert_true(cog_labelgrid_bytes(g) < n * (size_t)g->code_bytes + 16 * (size_t)g->nlabel + 4096 +
+                                                 8 * (size_t)g->nface);
+        int32_t *got = malloc(n * sizeof *got);
+        assert_non_null(got);
+        cog_labelgrid_get_run(g, 0, n, got);
+        assert_memory_equal(got, want, n * sizeof *got);
+        int64_t total = 0;
+        for (int32_t l = 0; l < g->nlabel; l++) {
+            assert_int_equal(g->label_value[l], base + l * step);
+            total += g->label_voxels[l];
+        }
+        assert_int_equal(total, (int64_t)n);
+        /* Analysed again: the same summary and storage. */
+        assert_int_equal(cog_labelgrid_analyze(NULL, g), COG_OK);
+        assert_int_equal(g->code_bytes, cases[c].bytes_after);
+        cog_labelgrid_get_run(g, 0, n, got);
+        assert_memory_equal(got, want, n * sizeof *got);
+        free(got);
+        free(want);
+        cog_labelgrid_free(g);
+    }
+}
+
+/* Storage before the analysis follows the sample type, fresh voxels read
+ * 0; a value a narrow grid cannot hold widens it to int32 values, keeping
+ * every other voxel; a label new to an analysed grid too. */
+static void test_set_and_widen(void **state)
+{
+    (void)state;
+    static const cog_sample_type types[] = {COG_SAMPLE_U8, COG_SAMPLE_I8, COG_SAMPLE_U16, COG_SAMPLE_I16,
+                                            COG_SAMPLE_U32, COG_SAMPLE_I32};
+    static const int bytes[] = {1, 1, 2, 2, 4, 4};
+    for (int t = 0; t < 6; t++) {
+        cog_labelgrid *g = NULL;
+        assert_int_equal(cog_labelgrid_create_typed(NULL, 5, 4, 3, types[t], &g), COG_OK);
+        assert_int_equal(g->code_bytes, bytes[t]);
+        assert_int_equal(g->type, types[t]);
+        for (size_t i = 0; i < 60; i++)
+            assert_int_equal(cog_labelgrid_get(g, i), 0);
+        assert_int_equal(cog_labelgrid_set(NULL, g, 7, 100), COG_OK);
+        assert_int_equal(g->code_bytes, bytes[t]);
+        assert_int_equal(cog_labelgrid_set(NULL, g, 8, -70000), COG_OK);
+        assert_int_equal(g->code_bytes, 4);
+        assert_int_equal(cog_labelgrid_get(g, 7), 100);
+        assert_int_equal(cog_labelgrid_get(g, 8), -70000);
+        assert_int_equal(cog_labelgrid_get(g, 9), 0);
+        assert_int_equal(cog_labelgrid_analyze(NULL, g), COG_OK);
+        assert_int_equal(g->code_bytes, 1);
+        assert_int_equal(g->nlabel, 3);
+        /* A present label: stays a byte; a new one: widens. */
+        assert_int_equal(cog_labelgrid_set(NULL, g, 9, 100), COG_OK);
+        assert_int_equal(g->code_bytes, 1);
+        assert_int_equal(cog_labelgrid_set(NULL, g, 10, 5), COG_OK);
+        assert_int_equal(g->code_bytes, 4);
+        assert_int_equal(cog_labelgrid_get(g, 8), -70000);
+        assert_int_equal(cog_labelgrid_get(g, 9), 100);
+        assert_int_equal(cog_labelgrid_get(g, 10), 5);
+        assert_int_equal(cog_labelgrid_analyze(NULL, g), COG_OK);
+        assert_int_equal(g->nlabel, 4);
+        assert_int_equal(g->label_voxels[cog_labelgrid_label_index(g, 100)], 2);
+        cog_labelgrid_free(g);
+    }
+}
+
+/* The memory a reader and the geometry need: a uint8 volume about 1.15
+ * bytes a voxel (its indices and the geometry's summaries), a 16-bit one
+ * two bytes while it is read; overflow is SIZE_MAX. */
+static void test_estimate_bytes(void **state)
+{
+    (void)state;
+    double n = 2000.0 * 2000 * 1000;
+    size_t u8 = cog_labelgrid_estimate_bytes(2000, 2000, 1000, COG_SAMPLE_U8);
+    assert_true((double)u8 > 1.1 * n && (double)u8 < 1.2 * n);
+    size_t u16 = cog_labelgrid_estimate_bytes(2000, 2000, 1000, COG_SAMPLE_U16);
+    assert_true((double)u16 >= 2 * n && (double)u16 < 2.01 * n);
+    assert_true(cog_labelgrid_estimate_bytes(2000, 2000, 1000, COG_SAMPLE_I32) >= (size_t)(4 * n));
+    assert_int_equal(cog_labelgrid_estimate_bytes(INT32_MAX, INT32_MAX, INT32_MAX, COG_SAMPLE_U8), SIZE_MAX);
+    /* A real grid and geometry hold no more than the estimate. */
+    cog_labelgrid *g = NULL;
+    assert_int_equal(cog_labelgrid_create_typed(NULL, 70, 60, 50, COG_SAMPLE_U8, &g), COG_OK);
+    for (size_t i = 0; i < cog_labelgrid_voxels(g); i++)
+        assert_int_equal(cog_labelgrid_set(NULL, g, i, (i / 70 / 60) % 9 < 4 ? 0 : 3), COG_OK);
+    assert_int_equal(cog_labelgrid_analyze(NULL, g), COG_OK);
+    cog_geometry *geo = NULL;
+    assert_int_equal(cog_voxel_geometry_create(NULL, g, &geo), COG_OK);
+    size_t held = cog_labelgrid_bytes(g) + cog_voxel_geometry_bytes(geo);
+    size_t est = cog_labelgrid_estimate_bytes(70, 60, 50, COG_SAMPLE_U8);
+    if (held > est)
+        fail_msg("grid and geometry hold %zu bytes, estimated %zu", held, est);
+    assert_true(held > cog_labelgrid_voxels(g));
+    cog_geometry_free(geo);
+    cog_labelgrid_free(g);
+}
+
 static void test_type_names(void **state)
 {
     (void)state;
@@ -234,6 +393,9 @@ int main(void)
         cmocka_unit_test(test_narrow_types),
         cmocka_unit_test(test_diagonal_contact),
         cmocka_unit_test(test_limits),
+        cmocka_unit_test(test_storage_by_label_count),
+        cmocka_unit_test(test_set_and_widen),
+        cmocka_unit_test(test_estimate_bytes),
         cmocka_unit_test(test_type_names),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);

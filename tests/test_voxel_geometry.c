@@ -5,8 +5,9 @@
  * face against closed-form roots and dense bisection, the §3.6 rule on many
  * random segments, the line and vertex tables, test, the triple line of two
  * touching balls, labels_in_box against brute force, the summaries on
- * widths around the stretch and brick sizes, and the walk's
- * two-label case against its general per-cell search, exact ties included.
+ * widths around the stretch and run sizes, every storage width of the
+ * codes (one byte up to 256 labels, two up to 65,536, int32 values) with
+ * the same answers, and the walk's two-label case against its general per-cell search, exact ties included.
  */
 #include <setjmp.h>
 #include <stdarg.h>
@@ -355,11 +356,11 @@ static void test_rule_36_random_segments(void **state)
     cog_labelgrid *grid = tg_grid(24, 26, 25, balls_fn, &b);
     check_rule_36(grid, 50000, 6, 4);
     cog_labelgrid_free(grid);
-    /* 255 labels or more: the geometry reads the grid itself, not its
-     * compact brick copy. */
+    /* More than 256 labels: two-byte codes, read without the byte paths. */
     uint64_t wide[2] = {6, 400};
     cog_labelgrid *many = tg_grid(16, 17, 15, random_fn, wide);
-    assert_true(many->nlabel >= 255);
+    assert_true(many->nlabel > 256);
+    assert_int_equal(many->code_bytes, 2);
     check_rule_36(many, 30000, 3, 5);
     tg_rng r = {8};
     int mismatch = 0;
@@ -680,15 +681,16 @@ static void check_sparse_grid(const cog_labelgrid *g, tg_rng *r)
 }
 
 /* The summaries built once in O(voxels) with shortcuts for uniform
- * stretches (the bitmap of uniform cells, the brick copy, the block lists),
- * on grids whose widths sit around the stretch and brick sizes: mostly one
+ * stretches (the bitmap of uniform cells, the byte per run of 64 cells,
+ * the block lists), on grids whose widths sit around the stretch and run
+ * sizes: mostly one
  * label with small blobs and lone voxels, some at the ends of rows.
  * Classification at random points and at cell corners and centres equals
  * the reference; labels in boxes equal brute force. */
 static void test_widths_around_strides(void **state)
 {
     (void)state;
-    static const int32_t widths[] = {15, 16, 17, 31, 32, 33, 47};
+    static const int32_t widths[] = {15, 16, 17, 31, 32, 33, 47, 64, 65, 66};
     tg_rng r = {0x5eed};
     for (size_t w = 0; w < sizeof widths / sizeof widths[0]; w++) {
         for (int rep = 0; rep < 3; rep++) {
@@ -787,18 +789,27 @@ static int32_t plane_fn(void *user, int32_t i, int32_t j, int32_t k)
     return u[p->axis] >= p->at ? 2 : 1;
 }
 
-/* A plane label change at every offset within the 4x4x4 bricks the walk
- * reads, along each axis: the cells just before it straddle two bricks of
- * which the first is uniform in its own voxels, so neither a brick's label
- * nor a per-brick summary may stand for them. The boundary is u = at - 0.5,
- * label 1 winning the tie there. */
-static void test_brick_phases(void **state)
+/* A plane label change along each axis, along x at every offset around
+ * the ends of the runs of 64 cells whose code one byte gives (a run just
+ * before the change is uniform in its own voxels but its last cell is not:
+ * neither the run's byte nor a block's list may stand for it), along y
+ * and z around the 8-voxel blocks of the box summary. The boundary is
+ * u = at - 0.5, label 1 winning the tie there. */
+static void test_run_phases(void **state)
 {
     (void)state;
-    int32_t n[3] = {17, 15, 13};
+    static const int32_t ats[3][8] = {{62, 63, 64, 65, 66, 127, 128, 129}, {4, 5, 6, 7, 8, 9, 4, 5},
+                                      {4, 5, 6, 7, 8, 9, 4, 5}};
     tg_rng r = {77};
     for (int axis = 0; axis < 3; axis++) {
-        for (int32_t at = 4; at <= 8; at++) {
+        int32_t n[3] = {17, 15, 13};
+        if (axis == 0) {
+            n[0] = 150;
+            n[1] = 6;
+            n[2] = 5;
+        }
+        for (int q = 0; q < 8; q++) {
+            int32_t at = ats[axis][q];
             plane pl = {axis, at};
             cog_labelgrid *grid = tg_grid(n[0], n[1], n[2], plane_fn, &pl);
             cog_geometry *g = voxel(grid);
@@ -815,7 +826,7 @@ static void test_brick_phases(void **state)
                 assert_int_equal(region_at(g, x), tg_classify(grid, x));
             }
             for (int it = 0; it < 300; it++) {
-                /* From well inside label 1 (across uniform bricks) to label
+                /* From well inside label 1 (across uniform runs) to label
                  * 2, and back. */
                 double a[3], e[3];
                 for (int d = 0; d < 3; d++) {
@@ -850,9 +861,9 @@ static void test_brick_phases(void **state)
     }
 }
 
-/* Large uniform regions (so that the walk passes whole bricks of uniform
+/* Large uniform regions (so that the walk passes whole runs of uniform
  * cells) with curved interfaces, in a grid whose sizes are not multiples of
- * the brick size. */
+ * the block size. */
 static int32_t big_balls_fn(void *user, int32_t i, int32_t j, int32_t k)
 {
     (void)user;
@@ -929,8 +940,9 @@ static double oracle_root(const cog_labelgrid *grid, const double a[3], const do
 
 /* The exact face on random segments (from lattice points and cell walls
  * too) against the oracle, which reads the grid in the plainest way and so
- * shares none of the walk's shortcuts: uniform-cell bits, per-brick labels,
- * the compact brick copy, the two-label case, the face table by index. */
+ * shares none of the walk's shortcuts: uniform-cell bits, per-run labels,
+ * the corner codes as one word, the two-label case, the face table by
+ * index. */
 static void check_against_oracle(const cog_labelgrid *grid, int nseg, double maxlen,
                                  uint64_t seed)
 {
@@ -1170,6 +1182,132 @@ static void test_two_label_case_matches_general(void **state)
     assert_true(ties > 1000);
 }
 
+/* ------------------------------------------------------------------------ */
+/* Storage widths: the same labels through every width of the codes.        */
+
+/* Exactly nl labels (values spread over a wide range, negatives too), in
+ * blobs of a few voxels with single voxels among them. */
+static int32_t nlabel_fn(void *user, int32_t i, int32_t j, int32_t k)
+{
+    const int32_t *nl = user;
+    int32_t id = i + 23 * (j + 19 * k);
+    /* The first nl voxels carry every label once, the rest repeat them. */
+    int32_t c = id < nl[0] ? id : (int32_t)((uint32_t)((i / 2) * 7919 + (j / 2) * 104729 + k * 1299709) % (uint32_t)nl[0]);
+    return c * 4099 - 500000;
+}
+
+/* A copy of g whose storage is int32 label values (as for more than
+ * 65,536 labels): a label new to the grid widens it, and putting the old
+ * value back leaves the labels, and so the summary, as they were. */
+static cog_labelgrid *widened(const cog_labelgrid *g, tg_label_fn fn, void *user)
+{
+    cog_labelgrid *w = tg_grid(g->nx, g->ny, g->nz, fn, user);
+    assert_non_null(w);
+    int32_t v0 = cog_labelgrid_get(w, 0);
+    assert_int_equal(cog_labelgrid_set(NULL, w, 0, INT32_MAX), COG_OK);
+    assert_int_equal(cog_labelgrid_set(NULL, w, 0, v0), COG_OK);
+    assert_int_equal(w->code_bytes, 4);
+    assert_int_equal(w->indexed, 0);
+    return w;
+}
+
+/* Region at random points and at cell corners, face on random segments
+ * (point, face, region beyond) and labels in random boxes: the same
+ * answers from both grids, and region as the reference. */
+static void check_same_answers(const cog_labelgrid *a, const cog_labelgrid *b, uint64_t seed)
+{
+    cog_geometry *ga = voxel(a), *gb = voxel(b);
+    tg_rng r = {seed};
+    int32_t n[3] = {a->nx, a->ny, a->nz};
+    for (int it = 0; it < 20000; it++) {
+        double x[3];
+        for (int d = 0; d < 3; d++)
+            x[d] = it % 4 ? tg_range(&r, 0, n[d] - 1) : (double)(tg_next(&r) % (uint64_t)n[d]);
+        int32_t ra = region_at(ga, x);
+        assert_int_equal(ra, region_at(gb, x));
+        assert_int_equal(ra, tg_classify(a, x));
+    }
+    for (int it = 0; it < 5000; it++) {
+        double p[3], e[3];
+        random_segment(&r, a, tg_range(&r, 0.2, 6), p, e);
+        cog_node n1, n2, ia, ib;
+        cog_node_init(&n1, p[0], p[1], p[2]);
+        cog_node_init(&n2, e[0], e[1], e[2]);
+        cog_node_init(&ia, 0, 0, 0);
+        cog_node_init(&ib, 0, 0, 0);
+        int ha = cog_geometry_face(ga, &ia, &n1, &n2), hb = cog_geometry_face(gb, &ib, &n1, &n2);
+        assert_int_equal(ha, hb);
+        if (!ha)
+            continue;
+        assert_memory_equal(ia.x, ib.x, sizeof ia.x);
+        assert_int_equal(ia.face, ib.face);
+        assert_int_equal(ia.region, ib.region);
+    }
+    int32_t *oa = malloc((size_t)a->nlabel * sizeof *oa), *ob = malloc((size_t)a->nlabel * sizeof *ob);
+    int *has = malloc((size_t)a->nlabel * sizeof *has);
+    assert_non_null(oa);
+    assert_non_null(ob);
+    assert_non_null(has);
+    for (int it = 0; it < 2000; it++) {
+        double lo[3], hi[3];
+        for (int d = 0; d < 3; d++) {
+            lo[d] = tg_range(&r, -1, n[d]);
+            hi[d] = lo[d] + tg_range(&r, 0, 9);
+        }
+        int32_t ca = -1, cb = -1;
+        assert_int_equal(cog_geometry_labels_in_box(ga, lo, hi, oa, a->nlabel, &ca), COG_OK);
+        assert_int_equal(cog_geometry_labels_in_box(gb, lo, hi, ob, a->nlabel, &cb), COG_OK);
+        assert_int_equal(ca, cb);
+        assert_memory_equal(oa, ob, (size_t)ca * sizeof *oa);
+        memset(has, 0, (size_t)a->nlabel * sizeof *has);
+        tg_box_labels(a, lo, hi, has);
+        int expected = 0;
+        for (int32_t l = 0; l < a->nlabel; l++)
+            expected += has[l];
+        assert_int_equal(ca, expected);
+    }
+    free(oa);
+    free(ob);
+    free(has);
+    cog_geometry_free(ga);
+    cog_geometry_free(gb);
+}
+
+/* 255, 256 and 257 labels (256 is the last one-byte count, and its last
+ * label's code also marks runs of cells not known to be uniform), and a
+ * plain phantom: byte or two-byte codes against int32 values, identical;
+ * the geometry's own summaries in the width of the codes. */
+static void test_storage_widths(void **state)
+{
+    (void)state;
+    static const int32_t counts[] = {255, 256, 257};
+    for (int c = 0; c < 3; c++) {
+        int32_t nl[1] = {counts[c]};
+        cog_labelgrid *g = tg_grid(23, 19, 11, nlabel_fn, nl);
+        assert_non_null(g);
+        assert_int_equal(g->nlabel, counts[c]);
+        assert_int_equal(g->code_bytes, counts[c] <= 256 ? 1 : 2);
+        assert_int_equal(g->indexed, 1);
+        cog_labelgrid *w = widened(g, nlabel_fn, nl);
+        check_same_answers(g, w, 100 + (uint64_t)c);
+        /* What the geometry adds grows with the width of its codes. */
+        cog_geometry *gg = voxel(g), *gw = voxel(w);
+        assert_true(cog_voxel_geometry_bytes(gg) > 0);
+        assert_true(cog_voxel_geometry_bytes(gg) < cog_voxel_geometry_bytes(gw));
+        cog_geometry_free(gg);
+        cog_geometry_free(gw);
+        cog_labelgrid_free(w);
+        cog_labelgrid_free(g);
+    }
+    balls b = many_balls();
+    cog_labelgrid *g = tg_grid(24, 26, 25, balls_fn, &b);
+    assert_int_equal(g->code_bytes, 1);
+    cog_labelgrid *w = widened(g, balls_fn, &b);
+    check_same_answers(g, w, 7);
+    cog_labelgrid_free(w);
+    cog_labelgrid_free(g);
+}
+
 static void test_bad_input(void **state)
 {
     (void)state;
@@ -1197,9 +1335,10 @@ int main(void)
         cmocka_unit_test(test_labels_in_box),
         cmocka_unit_test(test_widths_around_strides),
         cmocka_unit_test(test_2d_grid),
-        cmocka_unit_test(test_brick_phases),
+        cmocka_unit_test(test_run_phases),
         cmocka_unit_test(test_face_against_oracle),
         cmocka_unit_test(test_two_label_case_matches_general),
+        cmocka_unit_test(test_storage_widths),
         cmocka_unit_test(test_bad_input),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);

@@ -53,6 +53,87 @@ double cli_now(void)
     return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
 }
 
+/* "24G", "500M", "1.5T", "800K" (powers of 1024; a trailing B or iB is
+ * allowed) or a plain number of megabytes, as Slurm's --mem takes it. */
+static bool parse_memory(const char *opt, const char *s, size_t *out)
+{
+    char *end;
+    errno = 0;
+    double x = strtod(s, &end);
+    double unit = 1048576.0;
+    if (end != s && *end) {
+        char u = (char)(*end >= 'a' && *end <= 'z' ? *end - 32 : *end);
+        unit = u == 'K' ? 1024.0 : u == 'M' ? 1048576.0 : u == 'G' ? 1073741824.0 : u == 'T' ? 1099511627776.0 : 0;
+        if (unit > 0) {
+            end++;
+            if (*end == 'i' && end[1] == 'B')
+                end += 2;
+            else if (*end == 'B' || *end == 'b')
+                end++;
+        }
+    }
+    double bytes = x * unit;
+    if (end == s || *end || errno == ERANGE || !(unit > 0) || !isfinite(x) || !(x > 0) ||
+        !(bytes < 1.8e19) || bytes < 1) {
+        cli_error("%s: expected a memory size such as 24G, 500M or 2048 (megabytes), found \"%s\"", opt, s);
+        return false;
+    }
+    *out = (size_t)bytes;
+    return true;
+}
+
+/* A number from the first line of a file, or 0 ("max", absent). */
+static unsigned long long read_number(const char *path)
+{
+    FILE *f = fopen(path, "r");
+    if (!f)
+        return 0;
+    unsigned long long v = 0;
+    if (fscanf(f, "%llu", &v) != 1)
+        v = 0;
+    fclose(f);
+    return v;
+}
+
+static size_t available_memory(void)
+{
+    unsigned long long avail = 0;
+    FILE *f = fopen("/proc/meminfo", "r");
+    if (f) {
+        char line[256];
+        while (fgets(line, sizeof line, f))
+            if (sscanf(line, "MemAvailable: %llu kB", &avail) == 1) {
+                avail *= 1024;
+                break;
+            }
+        fclose(f);
+    }
+    /* A batch system's cgroup (v2, then v1) may allow less than the machine has. */
+    static const char *const limit[2] = {"/sys/fs/cgroup/memory.max", "/sys/fs/cgroup/memory/memory.limit_in_bytes"};
+    static const char *const usage[2] = {"/sys/fs/cgroup/memory.current",
+                                         "/sys/fs/cgroup/memory/memory.usage_in_bytes"};
+    for (int v = 0; v < 2; v++) {
+        unsigned long long lim = read_number(limit[v]), used = read_number(usage[v]);
+        if (lim > 0 && lim < (1ULL << 60)) {
+            unsigned long long left = lim > used ? lim - used : 0;
+            if (!avail || left < avail)
+                avail = left;
+            break;
+        }
+    }
+    return avail > SIZE_MAX ? SIZE_MAX : (size_t)avail;
+}
+
+size_t cli_memory_budget(const cli_input_options *o, int jobs)
+{
+    size_t avail = available_memory(), budget = o->max_memory;
+    if (avail && (!budget || avail < budget))
+        budget = avail;
+    if (jobs > 1)
+        budget /= (size_t)jobs;
+    return budget;
+}
+
 void cli_input_options_init(cli_input_options *o)
 {
     memset(o, 0, sizeof *o);
@@ -205,6 +286,9 @@ int cli_parse_input_option(cli_input_options *o, int argc, char **argv, int *i)
         r->threads = t[0];
     } else if (strcmp(a, "--threshold") == 0 || strcmp(a, "--thresholds") == 0) {
         if (!(v = value_of(argc, argv, i)) || !parse_thresholds(a, v, a[11] == 's', r))
+            return -1;
+    } else if (strcmp(a, "--max-memory") == 0) {
+        if (!(v = value_of(argc, argv, i)) || !parse_memory(a, v, &o->max_memory))
             return -1;
     } else if (strcmp(a, "--memory-limit") == 0) {
         double mb[1];

@@ -20,7 +20,8 @@ enum {
 /* Options every command that reads an input accepts. */
 typedef struct cli_input_options {
     cog_read_options read;
-    size_t memory_limit;
+    size_t memory_limit;        /* bytes one object may allocate (--memory-limit MB); 0 = no cap */
+    size_t max_memory;          /* --max-memory in bytes; 0 = not given */
 } cli_input_options;
 
 void cli_input_options_init(cli_input_options *o);
@@ -28,6 +29,12 @@ void cli_input_options_init(cli_input_options *o);
 /* If argv[*i] is an input option, consumes it (and its value) and returns
  * 1; returns 0 if it is not one; -1 after printing a usage error. */
 int cli_parse_input_option(cli_input_options *o, int argc, char **argv, int *i);
+
+/* Bytes one conversion may use at its peak when `jobs` run at once: the
+ * smaller of --max-memory and the memory available (the system's
+ * MemAvailable, the cgroup's limit less its usage), shared among the
+ * jobs; 0 if neither is known. */
+size_t cli_memory_budget(const cli_input_options *o, int jobs);
 
 /* Prints "cogmesh: <sentence>" on stderr. */
 void cli_error(const char *fmt, ...) __attribute__((format(printf, 1, 2)));

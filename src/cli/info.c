@@ -13,7 +13,7 @@ static void usage(FILE *f)
 {
     fputs("usage: cogmesh info INPUT [--json] [--spacing SX,SY,SZ] [--origin X,Y,Z]\n"
           "                     [--palette FILE] [--palette-nearest] [--threshold T | --thresholds T1,T2,...]\n"
-          "                     [--dims NX,NY,NZ --type T [--big-endian] [--header-bytes N]]\n",
+          "                     [--dims NX,NY,NZ --type T [--big-endian] [--header-bytes N]] [--max-memory SIZE]\n",
           f);
 }
 
@@ -95,6 +95,7 @@ int cli_info(int argc, char **argv)
     cog_context ctx;
     cog_context_init(&ctx);
     ctx.memory_limit = in.memory_limit;
+    ctx.memory_budget = cli_memory_budget(&in, 1);
     cog_labelgrid *g = NULL;
     cog_status st = cog_read_labels(&ctx, input, &in.read, &g);
     if (st != COG_OK) {

@@ -58,6 +58,9 @@ void cli_mesh_usage(FILE *f)
           "  --delaunay             finite volumes: exact Delaunay, every interface and boundary\n"
           "                         facet with an empty diametral sphere (no other optimisation)\n"
           "  --correction-budget N  boundary points the correction may add (default: the node count)\n"
+          "  --max-memory SIZE      peak memory a conversion may use (e.g. 24G, 500M; a plain number\n"
+          "                         is megabytes; default and at most: the memory available); an\n"
+          "                         input or settings that would need more are refused at once\n"
           "  --format F             output format, else from the extension of OUT (vtu)\n"
           "  --stats FILE.json      write counts, per-stage seconds, volumes and quality\n"
           "                         (batch: --stats DIR/ writes DIR/NAME.json per input)\n"
@@ -540,6 +543,7 @@ static cog_status write_stats(cog_context *ctx, const char *path, const char *in
             (long long)s->inserted, (long long)s->line_points, (long long)s->vertex_points, (long long)s->corrected,
             (long long)s->correction_left, (long long)s->retagged, (long long)s->region_calls,
             (long long)s->face_calls, (long long)s->merged, (int)s->physical_delaunay);
+    fprintf(f, "  \"estimate\": {\"nodes\": %.0f, \"bytes\": %.0f},\n", s->estimated_nodes, s->estimated_bytes);
     fprintf(f, "  \"conform\": {\"inserted\": %lld, \"left\": %lld, \"seconds\": %.6f},\n",
             (long long)s->conform_inserted, (long long)s->conform_left, s->seconds_conform);
     fprintf(f, "  \"quality\": {\"non_delaunay_facets\": %lld, \"min_angle\": %.6f, \"max_angle\": %.6f, "
@@ -642,6 +646,11 @@ static void convert_one(const mesh_args *a, const char *input, const char *outpu
     cog_context ctx;
     cog_context_init(&ctx);
     ctx.memory_limit = a->in.memory_limit;
+    /* What this conversion may use at its peak: the reader refuses an
+     * input that cannot fit before reading it, the mesher settings that
+     * cannot fit before refining. */
+    size_t budget = cli_memory_budget(&a->in, a->jobs > 1 ? a->jobs : 1);
+    ctx.memory_budget = budget;
     if (same_file(input, output) || (stats && same_file(input, stats))) {
         bool out = same_file(input, output);
         r->state = 1;
@@ -676,6 +685,10 @@ static void convert_one(const mesh_args *a, const char *input, const char *outpu
                       (int)g->nx, (int)g->ny);
     if (st == COG_OK)
         st = cog_voxel_geometry_create(&ctx, g, &geo);
+    if (st == COG_OK && budget) {
+        size_t held = cog_labelgrid_bytes(g) + cog_voxel_geometry_bytes(geo);
+        ctx.memory_budget = budget > held ? budget - held : 1;
+    }
     if (st == COG_OK) {
         for (int d = 0; d < 3; d++)
             mo.boundary_axis[d] = g->spacing[d];
