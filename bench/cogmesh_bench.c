@@ -13,6 +13,7 @@ int bench_delaunay2(int argc, char **argv);
 int bench_delaunay_gen(int argc, char **argv);
 int bench_mesh(int argc, char **argv);
 int bench_meshstats(int argc, char **argv);
+int bench_voxels(int argc, char **argv);
 
 typedef struct subcommand {
     const char *name;
@@ -28,6 +29,7 @@ static const subcommand commands[] = {
     {"delaunay-gen", bench_delaunay_gen, "delaunay-gen KIND N FILE: write a point file"},
     {"mesh", bench_mesh, "mesh --shape S --n N [--size H] [--boundary-size H]: mesh a synthetic volume"},
     {"meshstats", bench_meshstats, "meshstats --shape S --n N FILE: the same figures for a peer's mesh"},
+    {"voxels", bench_voxels, "voxels FILE: the bytes a label image and its voxel geometry hold, and the peak"},
 };
 
 int main(int argc, char **argv)

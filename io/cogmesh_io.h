@@ -23,7 +23,11 @@
  * every grey reader: the label of value v is the number of thresholds <= v
  * (0 .. nthreshold); floating-point images are accepted only with them, or
  * when every value is integral.
- * Every header is checked before pixels are read. The result is analysed
+ * Every header is checked before pixels are read, also against
+ * ctx->memory_budget when it is set: an input whose voxels (in the storage
+ * of their sample type) and voxel geometry would need more is refused
+ * with COG_ERR_LIMIT and a sentence giving the memory needed, before any
+ * allocation for it. The result is analysed
  * (cog_labelgrid_analyze) and its spacing/origin checked. On failure *out is
  * NULL and ctx->message names the file, what was expected and what was found.
  */

@@ -64,6 +64,8 @@ static cog_status tiff_open(cog_context *ctx, const char *path, tiff_handle *h)
     TIFFOpenOptionsSetErrorHandlerExtR(o, on_error, h);
     TIFFOpenOptionsSetWarningHandlerExtR(o, on_warning, h);
     size_t cap = ctx && ctx->memory_limit ? ctx->memory_limit : (size_t)1 << 32;
+    if (ctx && ctx->memory_budget && ctx->memory_budget < cap)
+        cap = ctx->memory_budget;
     TIFFOpenOptionsSetMaxSingleMemAlloc(o, (tmsize_t)(cap > (size_t)INT64_MAX ? INT64_MAX : (int64_t)cap));
     /* 'm': no memory mapping, so a file truncated underneath cannot fault. */
     h->tif = TIFFOpenExt(path, "rm", o);
@@ -526,8 +528,10 @@ cog_status cog_tiff_read_pages(cog_context *ctx, const char *path, const cog_ima
     for (int t = 0; t < threads; t++) {
         jobs[t] = (decode_job){.path = path, .info = info, .g = g, .at = at, .first = t, .stride = threads};
         cog_context_init(&jobs[t].ctx);
-        if (ctx)
+        if (ctx) {
             jobs[t].ctx.memory_limit = ctx->memory_limit;
+            jobs[t].ctx.memory_budget = ctx->memory_budget;
+        }
     }
     /* Job 0 runs on this thread; if a thread cannot start, fall back to one. */
     for (int t = 1; t < threads; t++) {

@@ -44,6 +44,25 @@ cog_status cog_fail(cog_context *ctx, cog_status s, const char *fmt, ...)
     return s;
 }
 
+/* One allocation may exceed neither the per-object cap nor the whole
+ * budget of the call (no estimate can make it fit then): a size read from
+ * a hostile header fails here, before any allocation is tried. */
+static cog_status check_cap(cog_context *ctx, size_t bytes, const char *what)
+{
+    if (!ctx)
+        return COG_OK;
+    if (ctx->memory_limit && bytes > ctx->memory_limit)
+        return cog_fail(ctx, COG_ERR_LIMIT, "%s: needs %zu bytes, more than the memory cap of %zu bytes", what,
+                        bytes, ctx->memory_limit);
+    if (ctx->memory_budget && bytes > ctx->memory_budget) {
+        char a[32], b[32];
+        cog_format_bytes(bytes, a);
+        cog_format_bytes(ctx->memory_budget, b);
+        return cog_fail(ctx, COG_ERR_LIMIT, "%s: needs %s, more than the memory budget of %s", what, a, b);
+    }
+    return COG_OK;
+}
+
 void *cog_alloc_array(cog_context *ctx, size_t n, size_t sz, bool zero, const char *what,
                       cog_status *st)
 {
@@ -53,11 +72,8 @@ void *cog_alloc_array(cog_context *ctx, size_t n, size_t sz, bool zero, const ch
                        what, n, sz);
         return NULL;
     }
-    if (ctx && ctx->memory_limit && bytes > ctx->memory_limit) {
-        *st = cog_fail(ctx, COG_ERR_LIMIT, "%s: needs %zu bytes, more than the memory cap of %zu bytes",
-                       what, bytes, ctx->memory_limit);
+    if ((*st = check_cap(ctx, bytes, what)) != COG_OK)
         return NULL;
-    }
     void *p = zero ? calloc(n ? n : 1, sz ? sz : 1) : malloc(bytes ? bytes : 1);
     if (!p) {
         *st = cog_fail(ctx, COG_ERR_NOMEM, "%s: cannot allocate %zu bytes", what, bytes);
@@ -113,9 +129,9 @@ cog_status cog_grow(cog_context *ctx, void **p, size_t *cap, size_t need, size_t
     if (!cog_mul_size(ncap, sz, &bytes))
         return cog_fail(ctx, COG_ERR_LIMIT, "%s: %zu elements of %zu bytes overflow the address space",
                         what, ncap, sz);
-    if (ctx && ctx->memory_limit && bytes > ctx->memory_limit)
-        return cog_fail(ctx, COG_ERR_LIMIT, "%s: needs %zu bytes, more than the memory cap of %zu bytes",
-                        what, bytes, ctx->memory_limit);
+    cog_status st = check_cap(ctx, bytes, what);
+    if (st != COG_OK)
+        return st;
     void *q = realloc(*p, bytes);
     if (!q)
         return cog_fail(ctx, COG_ERR_NOMEM, "%s: cannot allocate %zu bytes", what, bytes);

@@ -3,10 +3,10 @@
 # fits; an input whose voxels cannot fit refused before reading, and
 # settings whose mesh cannot fit refused before refining, each with one
 # sentence naming the input and the memory needed, exit 1, nothing
-# written; headers declaring huge dimensions (a TIFF page, a compressed
-# MetaImage and NRRD volume, whose sizes no file size bounds) refused from
-# the header alone, also where a real allocation could not even be tried
-# (a 4 GB address-space limit); bad --max-memory values exit 2.
+# written; headers declaring huge dimensions (a TIFF page, a TIFF tile, a
+# compressed MetaImage and NRRD volume, whose sizes no file size bounds)
+# refused from the header alone, also where a real allocation could not
+# even be tried (a 4 GB address-space limit); bad --max-memory values exit 2.
 set -u
 bin=${COG_BIN:?COG_BIN must point at the build folder}
 dir=${COG_SCRATCH:-$(mktemp -d)}
@@ -89,6 +89,21 @@ for tag, typ, count, value in tags:
 out += struct.pack("<I", 0)
 open(sys.argv[1], "wb").write(out)
 PY
+# A 32 x 32 page in one tile declared 65536 x 65536 (a 4 GB tile buffer).
+python3 - "$dir/in/bigtile.tif" <<'PY'
+import struct, sys, zlib
+data = zlib.compress(b"\0" * 64)
+tags = [(256, 4, 1, 32), (257, 4, 1, 32), (258, 3, 1, 8), (259, 3, 1, 8), (262, 3, 1, 1),
+        (277, 3, 1, 1), (322, 4, 1, 65536), (323, 4, 1, 65536), (324, 4, 1, 8), (325, 4, 1, len(data))]
+out = bytearray(b"II*\0" + struct.pack("<I", 8 + len(data)) + data)
+out += struct.pack("<H", len(tags))
+for tag, typ, count, value in tags:
+    out += struct.pack("<HHIHH", tag, typ, count, value, 0) if typ == 3 else struct.pack("<HHII", tag, typ, count, value)
+out += struct.pack("<I", 0)
+open(sys.argv[1], "wb").write(out)
+PY
+refused 1 "^cogmesh: $dir/in/bigtile.tif: .*tile.* 4\.3 GB, more than the memory budget of 1\.1 GB" "$dir/bigtile.msh" \
+  bash -c 'ulimit -v 4000000; exec "$@"' sh "$bin/cogmesh" "$dir/in/bigtile.tif" -o "$dir/bigtile.msh" --max-memory 1G
 # A gzip-compressed MetaImage and NRRD volume of 40000^3 (64 TB): their
 # file sizes say nothing about the samples.
 printf 'tiny' | gzip > "$dir/in/payload.gz"

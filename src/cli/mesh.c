@@ -33,6 +33,7 @@ typedef struct mesh_args {
     int skip_existing;
     int shard_k, shard_n;       /* 1-based shard K of N; 0 = all */
     int distance_given;         /* --distance was on the command line */
+    size_t budget;              /* bytes one conversion may use (cli_memory_budget), 0 = unknown */
     int32_t background[MAX_LIST];
     int32_t size_label[MAX_LIST];
     double size_value[MAX_LIST];
@@ -649,7 +650,7 @@ static void convert_one(const mesh_args *a, const char *input, const char *outpu
     /* What this conversion may use at its peak: the reader refuses an
      * input that cannot fit before reading it, the mesher settings that
      * cannot fit before refining. */
-    size_t budget = cli_memory_budget(&a->in, a->jobs > 1 ? a->jobs : 1);
+    size_t budget = a->budget;
     ctx.memory_budget = budget;
     if (same_file(input, output) || (stats && same_file(input, stats))) {
         bool out = same_file(input, output);
@@ -1017,6 +1018,8 @@ int cli_mesh(int argc, char **argv)
         return r;
     }
     bool batch_mode = a.ninput > 1 || a.list || is_dir_path(a.output);
+    /* Measured once, before any job allocates: the jobs of a batch share it. */
+    a.budget = cli_memory_budget(&a.in, batch_mode && a.jobs > 1 ? a.jobs : 1);
     if (batch_mode) {
         r = run_batch(&a);
         free_args(&a);
