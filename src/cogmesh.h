@@ -635,8 +635,10 @@ typedef struct cog_mesh {
  * nodes, cells and the peak bytes cog_mesh_generate would allocate, and
  * the interface area (2D: length) they come from. From the sizes and
  * about 10^5 region calls along test lines (stereology), the same for the
- * same input; typically within a factor 2 of the outcome, less for
- * structures thinner than the voxel spacing. */
+ * same input. The nodes are those the pipeline triangulates (background
+ * included); the outcome is typically within a factor 1.5 of the estimate,
+ * from a tenth (flat layers) to four times (small blobs, structures thinner
+ * than the voxel spacing). Not a 2D or 3D geometry: COG_ERR_ARG. */
 typedef struct cog_mesh_cost {
     double nodes, cells, bytes;
     double interface;

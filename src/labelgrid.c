@@ -78,11 +78,11 @@ static cog_status create_grid(cog_context *ctx, int32_t nx, int32_t ny, int32_t 
     g->ny = ny;
     g->nz = nz;
     g->code_bytes = bytes;
-    /* Codes start at 0: the value of a fresh voxel is 0 whatever the base. */
     g->code_base = base;
     for (int d = 0; d < 3; d++)
         g->spacing[d] = 1.0;
     g->type = COG_SAMPLE_U8;
+    /* Fresh voxels hold the value 0: with a base, the code -base. */
     if (bytes == 1 && base != 0) {
         memset(g->codes, -base, n);
     } else if (bytes == 2 && base != 0) {

@@ -19,6 +19,12 @@ bad() { echo "FAIL: $*"; fails=$((fails + 1)); }
 "$bin/cogmesh-synth" sphere --size 40 -o "$dir/in/small.tif" >/dev/null || bad "synth small sphere"
 "$bin/cogmesh-synth" sphere --size 200,200,100 -o "$dir/in/wide.tif" >/dev/null || bad "synth wide sphere"
 
+# An address-space limit under which any real attempt to allocate a huge
+# header's voxels fails; AddressSanitizer reserves terabytes for its shadow
+# memory, so its builds run without it.
+limit="ulimit -v 4000000;"
+ldd "$bin/cogmesh" 2>/dev/null | grep -q libasan && limit=""
+
 # refused CODE PATTERN OUTPUT ARGS...: exit CODE, one line on stderr
 # matching PATTERN (grep -E), nothing on stdout, OUTPUT and its stats not
 # written.
@@ -103,7 +109,7 @@ out += struct.pack("<I", 0)
 open(sys.argv[1], "wb").write(out)
 PY
 refused 1 "^cogmesh: $dir/in/bigtile.tif: .*tile.* 4\.3 GB, more than the memory budget of 1\.1 GB" "$dir/bigtile.msh" \
-  bash -c 'ulimit -v 4000000; exec "$@"' sh "$bin/cogmesh" "$dir/in/bigtile.tif" -o "$dir/bigtile.msh" --max-memory 1G
+  bash -c "$limit"' exec "$@"' sh "$bin/cogmesh" "$dir/in/bigtile.tif" -o "$dir/bigtile.msh" --max-memory 1G
 # A gzip-compressed MetaImage and NRRD volume of 40000^3 (64 TB): their
 # file sizes say nothing about the samples.
 printf 'tiny' | gzip > "$dir/in/payload.gz"
@@ -122,7 +128,7 @@ for f in huge.tif huge.mha huge.nrrd; do
   # Under a 4 GB address-space limit an attempt to allocate would fail
   # with another message: the same sentence shows that none was made.
   refused 1 "^cogmesh: $dir/in/$f: $pat .*more than the memory budget of 2\.1 GB" "$dir/$f.msh" \
-    bash -c 'ulimit -v 4000000; exec "$@"' sh "$bin/cogmesh" "$dir/in/$f" -o "$dir/$f.msh" --max-memory 2G
+    bash -c "$limit"' exec "$@"' sh "$bin/cogmesh" "$dir/in/$f" -o "$dir/$f.msh" --max-memory 2G
 done
 
 # Bad values: exit 2, one sentence naming the option.
