@@ -1415,10 +1415,15 @@ cog_status cog_mesh_generate(cog_context *ctx, const cog_geometry *g, const cog_
                         "interfaces at the interface size), found %g",
                         distance);
     double t0 = now(), t1;
-    cog_status st;
+    cog_mesh_cost cost;
+    cog_status st = cog_mesh_check_budget(ctx, g, opt, &cost);
+    if (st != COG_OK)
+        return st;
     cog_mesh *m = cog_alloc_array(ctx, 1, sizeof *m, true, "mesh", &st);
     if (!m)
         return st;
+    m->stats.estimated_nodes = cost.nodes;
+    m->stats.estimated_bytes = cost.bytes;
     m->dim = g->dim;
     cog_mesh_stats *ms = &m->stats;
     cog_octree t;
@@ -1535,6 +1540,19 @@ cog_status cog_mesh_generate(cog_context *ctx, const cog_geometry *g, const cog_
         goto done;
     stage(opt, "extract", 1);
     ms->seconds_extract = now() - t1;
+    ms->nodes = t.nnode;
+    ms->region_calls = t.region_calls;
+    ms->face_calls = t.face_calls;
+    /* Only the mesh goes on: the triangulation, the octree's nodes and the
+     * slot labels are released before the optimiser's arrays exist, so
+     * that the peak holds one copy of the cells. */
+    free(labels);
+    labels = NULL;
+    cog_octree_free(&t);
+    cog_dt3_destroy(dt.d3);
+    cog_dt2_destroy(dt.d2);
+    dt.d3 = NULL;
+    dt.d2 = NULL;
     if (opt->optimize && !opt->delaunay) {
         /* The finite-element contract: the mesh is worked on as a mesh, the
          * Delaunay structure is done with. */
@@ -1543,7 +1561,6 @@ cog_status cog_mesh_generate(cog_context *ctx, const cog_geometry *g, const cog_
             goto done;
     }
     t1 = now();
-    ms->nodes = t.nnode;
     if (opt->quality) {
         stage(opt, "quality", 0);
         if ((st = cog_mesh_quality_report(ctx, g, m)) != COG_OK)
@@ -1551,8 +1568,6 @@ cog_status cog_mesh_generate(cog_context *ctx, const cog_geometry *g, const cog_
         stage(opt, "quality", 1);
     }
     ms->seconds_quality = now() - t1;
-    ms->region_calls = t.region_calls;
-    ms->face_calls = t.face_calls;
     ms->seconds_total = now() - t0;
     if (ms->correction_left > 0)
         st = cog_fail(ctx, COG_PARTIAL,

@@ -675,9 +675,9 @@ static void test_seg_nrrd(void **state)
             assert_true(g->spacing[d] == h->spacing[d]);
         }
         for (size_t v = 0; v < nv; v++) {
-            int32_t want = h->labels[v] == 7 ? 2 : h->labels[v] == 2 ? 3 : h->labels[v];
-            if (g->labels[v] != want)
-                fail_msg("voxel %zu: %d, expected %d", v, (int)g->labels[v], (int)want);
+            int32_t want = cog_labelgrid_get(h, v) == 7 ? 2 : cog_labelgrid_get(h, v) == 2 ? 3 : cog_labelgrid_get(h, v);
+            if (cog_labelgrid_get(g, v) != want)
+                fail_msg("voxel %zu: %d, expected %d", v, (int)cog_labelgrid_get(g, v), (int)want);
         }
         cog_image_meta_free(&m1);
         cog_labelgrid_free(h);

@@ -14,7 +14,7 @@ static void usage(FILE *f)
 {
     fputs("usage: cogmesh info INPUT [--json] [--spacing SX,SY,SZ] [--origin X,Y,Z]\n"
           "                     [--palette FILE] [--palette-nearest] [--threshold T | --thresholds T1,T2,...]\n"
-          "                     [--dims NX,NY,NZ --type T [--big-endian] [--header-bytes N]]\n"
+          "                     [--dims NX,NY,NZ --type T [--big-endian] [--header-bytes N]] [--max-memory SIZE]\n"
           "                     [--label-names FILE] [--names L=NAME,...] [--world ras|lps] [--flatten-layers]\n",
           f);
 }
@@ -133,6 +133,7 @@ int cli_info(int argc, char **argv)
     cog_context ctx;
     cog_context_init(&ctx);
     ctx.memory_limit = in.memory_limit;
+    ctx.memory_budget = cli_memory_budget(&in, 1);
     cog_labelgrid *g = NULL;
     cli_labels l;
     cog_status st = cli_labels_read(&ctx, input, &in, &g, &l);

@@ -33,6 +33,7 @@ typedef struct mesh_args {
     int skip_existing;
     int shard_k, shard_n;       /* 1-based shard K of N; 0 = all */
     int distance_given;         /* --distance was on the command line */
+    size_t budget;              /* bytes one conversion may use (cli_memory_budget), 0 = unknown */
     int32_t background[MAX_LIST];
     int32_t size_label[MAX_LIST];
     double size_value[MAX_LIST];
@@ -58,6 +59,9 @@ void cli_mesh_usage(FILE *f)
           "  --delaunay             finite volumes: exact Delaunay, every interface and boundary\n"
           "                         facet with an empty diametral sphere (no other optimisation)\n"
           "  --correction-budget N  boundary points the correction may add (default: the node count)\n"
+          "  --max-memory SIZE      peak memory a conversion may use (e.g. 24G, 500M; a plain number\n"
+          "                         is megabytes; default and at most: the memory available); an\n"
+          "                         input or settings that would need more are refused at once\n"
           "  --format F             output format, else from the extension of OUT (vtu)\n"
           "  --stats FILE.json      write counts, per-stage seconds, volumes and quality\n"
           "                         (batch: --stats DIR/ writes DIR/NAME.json per input)\n"
@@ -560,6 +564,7 @@ static cog_status write_stats(cog_context *ctx, const char *path, const char *in
             (long long)s->inserted, (long long)s->line_points, (long long)s->vertex_points, (long long)s->corrected,
             (long long)s->correction_left, (long long)s->retagged, (long long)s->region_calls,
             (long long)s->face_calls, (long long)s->merged, (int)s->physical_delaunay);
+    fprintf(f, "  \"estimate\": {\"nodes\": %.0f, \"bytes\": %.0f},\n", s->estimated_nodes, s->estimated_bytes);
     fprintf(f, "  \"conform\": {\"inserted\": %lld, \"left\": %lld, \"seconds\": %.6f},\n",
             (long long)s->conform_inserted, (long long)s->conform_left, s->seconds_conform);
     fprintf(f, "  \"quality\": {\"non_delaunay_facets\": %lld, \"min_angle\": %.6f, \"max_angle\": %.6f, "
@@ -665,6 +670,11 @@ static void convert_one(const mesh_args *a, const char *input, const char *outpu
     cog_context ctx;
     cog_context_init(&ctx);
     ctx.memory_limit = a->in.memory_limit;
+    /* What this conversion may use at its peak: the reader refuses an
+     * input that cannot fit before reading it, the mesher settings that
+     * cannot fit before refining. */
+    size_t budget = a->budget;
+    ctx.memory_budget = budget;
     if (same_file(input, output) || (stats && same_file(input, stats))) {
         bool out = same_file(input, output);
         r->state = 1;
@@ -704,6 +714,10 @@ static void convert_one(const mesh_args *a, const char *input, const char *outpu
                       (int)g->nx, (int)g->ny);
     if (st == COG_OK)
         st = cog_voxel_geometry_create(&ctx, g, &geo);
+    if (st == COG_OK && budget) {
+        size_t held = cog_labelgrid_bytes(g) + cog_voxel_geometry_bytes(geo);
+        ctx.memory_budget = budget > held ? budget - held : 1;
+    }
     if (st == COG_OK) {
         for (int d = 0; d < 3; d++)
             mo.boundary_axis[d] = g->spacing[d];
@@ -1038,6 +1052,8 @@ int cli_mesh(int argc, char **argv)
         return r;
     }
     bool batch_mode = a.ninput > 1 || a.list || is_dir_path(a.output);
+    /* Measured once, before any job allocates: the jobs of a batch share it. */
+    a.budget = cli_memory_budget(&a.in, batch_mode && a.jobs > 1 ? a.jobs : 1);
     if (batch_mode) {
         r = run_batch(&a);
         free_args(&a);

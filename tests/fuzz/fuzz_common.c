@@ -121,7 +121,7 @@ cog_status fuzz_check_read(const char *names, cog_status st, const cog_context *
     }
     if (!g)
         fuzz_fail("%s: a successful read returned no grid", names);
-    if (g->nx <= 0 || g->ny <= 0 || g->nz <= 0 || !g->labels)
+    if (g->nx <= 0 || g->ny <= 0 || g->nz <= 0 || !g->codes)
         fuzz_fail("%s: a %d x %d x %d grid", names, (int)g->nx, (int)g->ny, (int)g->nz);
     for (int d = 0; d < 3; d++)
         if (!isfinite(g->spacing[d]) || !(g->spacing[d] > 0) || !isfinite(g->origin[d]))
@@ -141,11 +141,11 @@ cog_status fuzz_check_read(const char *names, cog_status st, const cog_context *
     if ((size_t)total != n)
         fuzz_fail("%s: label counts add up to %lld of %zu voxels", names, (long long)total, n);
     for (size_t i = 0; i < n; i++) {
-        if (g->labels[i] == COG_LABEL_OUTSIDE)
+        if (cog_labelgrid_get(g, i) == COG_LABEL_OUTSIDE)
             fuzz_fail("%s: label %d (the domain boundary's) accepted at voxel %zu", names,
                       (int)COG_LABEL_OUTSIDE, i);
-        if (cog_labelgrid_label_index(g, g->labels[i]) == COG_NONE)
-            fuzz_fail("%s: voxel %zu's label %d is not in the summary", names, i, (int)g->labels[i]);
+        if (cog_labelgrid_label_index(g, cog_labelgrid_get(g, i)) == COG_NONE)
+            fuzz_fail("%s: voxel %zu's label %d is not in the summary", names, i, (int)cog_labelgrid_get(g, i));
     }
     for (int32_t f = 0; f < g->nface; f++)
         if (g->face_label[2 * f] >= g->face_label[2 * f + 1] ||
@@ -173,8 +173,8 @@ void fuzz_same_grid(const char *what, const cog_labelgrid *a, const cog_labelgri
                   (int)b->ny, (int)b->nz);
     size_t n = cog_labelgrid_voxels(a);
     for (size_t i = 0; i < n; i++)
-        if (a->labels[i] != b->labels[i])
-            fuzz_fail("%s: voxel %zu is %d against %d", what, i, (int)a->labels[i], (int)b->labels[i]);
+        if (cog_labelgrid_get(a, i) != cog_labelgrid_get(b, i))
+            fuzz_fail("%s: voxel %zu is %d against %d", what, i, (int)cog_labelgrid_get(a, i), (int)cog_labelgrid_get(b, i));
     for (int d = 0; d < 3; d++)
         if (a->spacing[d] != b->spacing[d] || a->origin[d] != b->origin[d])
             fuzz_fail("%s: spacing or origin differ along axis %d", what, d);
@@ -238,7 +238,7 @@ cog_labelgrid *fuzz_grid(fuzz_bytes *b, cog_status *st, cog_context *ctx)
         uint8_t c = fuzz_u8(b);
         size_t run = 1 + (c >> 5) * (c >> 5);
         for (size_t k = 0; k < run && i < nv; k++)
-            g->labels[i++] = value[(c & 31) % nlab];
+            cog_labelgrid_set(NULL, g, i++, value[(c & 31) % nlab]);
     }
     *st = cog_labelgrid_analyze(ctx, g);
     if (*st != COG_OK) {

@@ -27,7 +27,7 @@ static bool corners_only(const cog_labelgrid *g, int32_t v)
 {
     size_t nx = (size_t)g->nx, ny = (size_t)g->ny, nz = (size_t)g->nz;
     for (size_t at = 0, n = nx * ny * nz; at < n; at++) {
-        if (g->labels[at] != v)
+        if (cog_labelgrid_get(g, at) != v)
             continue;
         size_t i = at % nx, j = at / nx % ny, k = at / (nx * ny);
         /* 3D: on an edge or a corner of the box; 2D: at a corner. */
@@ -93,7 +93,7 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
     if (st != COG_OK && st != COG_PARTIAL) {
         for (int32_t i = 0; i < g->nlabel; i++) {
             size_t at = 0;
-            while (g->labels[at] != g->label_value[i])
+            while (cog_labelgrid_get(g, at) != g->label_value[i])
                 at++;
             fprintf(stderr, "fuzz: label %d: %lld voxels, the first at (%zu, %zu, %zu)\n", (int)g->label_value[i],
                     (long long)g->label_voxels[i], at % (size_t)g->nx, at / (size_t)g->nx % (size_t)g->ny,
@@ -125,7 +125,7 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
             found = found || (m->label_value[j] == v && m->label_cells[j] > 0);
         if (!found) {
             size_t at = 0;
-            while (g->labels[at] != v)
+            while (cog_labelgrid_get(g, at) != v)
                 at++;
             fuzz_fail("label %d (%lld voxels, the first at (%zu, %zu, %zu)) of a %d x %d x %d grid (spacing %g %g "
                       "%g, mode %d) is not in the mesh",

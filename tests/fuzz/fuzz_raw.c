@@ -53,8 +53,8 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
             int32_t v = o.raw_type == COG_SAMPLE_I8    ? (int8_t)u
                       : o.raw_type == COG_SAMPLE_I16   ? (int16_t)u
                                                        : (int32_t)u;
-            if (g->labels[i] != v)
-                fuzz_fail("raw sample %zu read as %d, the file holds %d", i, (int)g->labels[i], (int)v);
+            if (cog_labelgrid_get(g, i) != v)
+                fuzz_fail("raw sample %zu read as %d, the file holds %d", i, (int)cog_labelgrid_get(g, i), (int)v);
         }
     }
     cog_labelgrid_free(g);

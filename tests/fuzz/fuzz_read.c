@@ -42,8 +42,8 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
         g = fuzz_read(fuzz_write("input" FUZZ_EXT, data, size), &o, &st);
         if (g)
             for (size_t i = 0, n = cog_labelgrid_voxels(g); i < n; i++)
-                if (g->labels[i] < 0 || g->labels[i] > 2)
-                    fuzz_fail("thresholded voxel %zu has label %d", i, (int)g->labels[i]);
+                if (cog_labelgrid_get(g, i) < 0 || cog_labelgrid_get(g, i) > 2)
+                    fuzz_fail("thresholded voxel %zu has label %d", i, (int)cog_labelgrid_get(g, i));
         cog_labelgrid_free(g);
     }
     return 0;

@@ -74,7 +74,7 @@ static cog_labelgrid *grid(int nx, int ny, int nz, cog_sample_type t, int32_t ba
     for (int k = 0; k < nz; k++)
         for (int j = 0; j < ny; j++)
             for (int i = 0; i < nx; i++)
-                g->labels[i + nx * (j + ny * k)] = i + j > nx / 2 ? base + 1 : i == 0 && j == 0 ? base + 2 : base;
+                cog_labelgrid_set(NULL, g, i + nx * (j + ny * k), i + j > nx / 2 ? base + 1 : i == 0 && j == 0 ? base + 2 : base);
     g->type = t;
     g->spacing[0] = 0.5;
     g->spacing[1] = 0.5;
@@ -226,8 +226,8 @@ static void image_seeds(const char *tmpdir)
     keep_as(tmp, "read_png", "grey16.png");
     uint8_t rgb[5 * 4 * 3];
     for (int i = 0; i < 20; i++) {
-        rgb[3 * i] = (uint8_t)(g->labels[i] * 60);
-        rgb[3 * i + 1] = (uint8_t)(200 - g->labels[i] * 40);
+        rgb[3 * i] = (uint8_t)(cog_labelgrid_get(g, i) * 60);
+        rgb[3 * i + 1] = (uint8_t)(200 - cog_labelgrid_get(g, i) * 40);
         rgb[3 * i + 2] = (uint8_t)(i % 2 * 255);
     }
     if (cog_write_image_rgb(&ctx, tmp, 5, 4, 3, rgb) != COG_OK)
