@@ -242,10 +242,11 @@ static cog_status read_spacing(cog_context *ctx, const char *path, TIFF *tif, co
             info->spacing[2] = sz;
             info->have_spacing[2] = 1;
         }
-    } else if (unit == RESUNIT_CENTIMETER) {
+    } else if (has_res && unit == RESUNIT_CENTIMETER) {
         scale = 10.0;
         snprintf(info->unit, sizeof info->unit, "mm");
-    } else if (unit == RESUNIT_INCH) {
+    } else if (has_res && unit == RESUNIT_INCH) {
+        /* Without X/YResolution, ResolutionUnit defaults to inch: no unit then. */
         scale = 25.4;
         snprintf(info->unit, sizeof info->unit, "mm");
     }

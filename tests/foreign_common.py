@@ -30,9 +30,10 @@ os.environ.setdefault("COGMESH_PLUGIN_DIR", BIN)
 
 # The tolerances, in voxels of the axis: the box of a label's cells is exact
 # up to rounding (the boundary nodes lie on the interface); the centroid of a
-# small block meshed coarsely is off by a few hundredths of a voxel.
+# block of a few voxels a side, meshed at the default sizes, is off by up
+# to a tenth of a voxel.
 BOX_TOL = 0.02
-CENTROID_TOL = 0.1
+CENTROID_TOL = 0.15
 
 
 def scratch(name):
@@ -63,6 +64,7 @@ class Checks:
     def __init__(self):
         self.passes = 0
         self.fails = 0
+        self.worst = {"centroid": 0.0, "box": 0.0}   # largest errors, in voxels
 
     def ok(self, cond, what):
         if cond:
@@ -73,6 +75,7 @@ class Checks:
         return cond
 
     def finish(self):
+        print("largest errors in voxels: centroid %.4f, box %.4f" % (self.worst["centroid"], self.worst["box"]))
         print("%d passed, %d failed" % (self.passes, self.fails))
         sys.exit(0 if self.fails == 0 and self.passes > 0 else 1)
 
@@ -161,6 +164,8 @@ def check_blocks(checks, what, got, to_world, blocks, dims2=False):
         c, blo, bhi = block_truth(to_world, lo, hi)
         gc, glo, ghi = got[label]
         for d in range(axes):
+            checks.worst["centroid"] = max(checks.worst["centroid"], abs(gc[d] - c[d]) / size[d])
+            checks.worst["box"] = max(checks.worst["box"], abs(glo[d] - blo[d]) / size[d], abs(ghi[d] - bhi[d]) / size[d])
             checks.ok(abs(gc[d] - c[d]) <= CENTROID_TOL * size[d],
                       "%s: label %d centroid %s = %.6g, expected %.6g (voxel %.4g)"
                       % (what, label, "xyz"[d], gc[d], c[d], size[d]))

@@ -66,6 +66,11 @@ def qform(h):
     return m
 
 
+def counts_of(d):
+    v, c = np.unique(d, return_counts=True)
+    return {int(a): int(n) for a, n in zip(v, c)}
+
+
 def truth(path):
     """nibabel's own reading of the written file: (index -> world, unit,
     frame)."""
@@ -111,8 +116,10 @@ def forms(sform=None, scode=0, qform=None, qcode=0, units="mm", zooms=None, endi
     return setup
 
 
-dims = (14, 11, 9)
-blocks = {1: ((2, 3, 1), (3, 5, 4)), 2: ((8, 6, 4), (10, 7, 6)), 3: ((5, 1, 6), (6, 2, 7))}
+# Blocks of 4 to 6 voxels a side, each of another shape, one voxel or more
+# from each other and from the faces of the box.
+dims = (18, 15, 13)
+blocks = {1: ((2, 3, 2), (5, 7, 6)), 2: ((10, 8, 5), (15, 12, 9)), 3: ((7, 1, 8), (10, 4, 11))}
 
 # Right-anterior-superior, as an aligned scan: sform only.
 ras = affine([[0.7, 0, 0], [0, 1.1, 0], [0, 0, 2.5]], [-30, 12.5, 7])
@@ -182,7 +189,7 @@ back = nib.load(img_path)
 checks.ok(back.dataobj.slope == 3.0 and np.array_equal(np.asarray(back.dataobj), volume(dims, b, np.uint8)),
           "scaled_u8.nii: nibabel does not read raw 1..3 scaled by 3 back (slope %s)" % back.dataobj.slope)
 fc.check_info(checks, "scaled_u8.nii", fc.info(img_path), back.header.get_sform(), list(dims), unit="mm",
-              frame="RAS", counts={0: int(np.prod(dims)) - 24 - 18 - 8, 3: 24, 6: 18, 9: 8})
+              frame="RAS", counts=counts_of(volume(dims, b, np.uint8)))
 fc.check_blocks(checks, "scaled_u8.nii", fc.mesh_labels(img_path, os.path.join(out, "scaled_u8.vtu")),
                 back.header.get_sform(), b)
 
