@@ -1,6 +1,10 @@
 // oiio_reader.cpp: the extern "C" shim that reads single-page 2D images
 // (PNG, JPEG, BMP, GIF, PNM, ... and colour TIFF) through OpenImageIO.
 // Every exception stops here and becomes a cog_status with a message.
+// A PNG's metric pHYs, which OpenImageIO turns into pixels per inch, is
+// read from the file. A grey PNG below 8 bits is widened as PNG defines it
+// (bit replication: a 1-bit 1 is 255), as ImageMagick relies on when it
+// stores a 0/255 mask in one bit.
 #include "io_private.h"
 
 #include <OpenImageIO/imageio.h>
@@ -46,6 +50,49 @@ cog_status open_input(cog_context *ctx, const char *path, std::unique_ptr<OIIO::
         return fail(ctx, COG_ERR_FORMAT, std::string(path) + ": expected an image file, found one that cannot be read (" + why + ")");
     }
     return COG_OK;
+}
+
+// What OpenImageIO's spec of a PNG does not keep: whether its pHYs
+// resolution is metric (OpenImageIO 2.4 reports every pHYs in pixels per
+// inch). Read from the chunks before the first IDAT.
+struct png_facts {
+    double ppm[2] = {0, 0};         // pixels per metre along x and y, 0 if not metric
+};
+
+uint32_t be32(const unsigned char *p)
+{
+    return (uint32_t)p[0] << 24 | (uint32_t)p[1] << 16 | (uint32_t)p[2] << 8 | (uint32_t)p[3];
+}
+
+png_facts png_facts_of(const char *path)
+{
+    png_facts f;
+    std::FILE *in = std::fopen(path, "rb");
+    if (!in)
+        return f;
+    unsigned char h[33];
+    if (std::fread(h, 1, sizeof h, in) == sizeof h && std::memcmp(h, "\x89PNG\r\n\x1a\n", 8) == 0 &&
+        std::memcmp(h + 12, "IHDR", 4) == 0) {
+        // Chunks after IHDR (8 + 25 bytes): length, type, data, CRC.
+        for (int chunk = 0; chunk < 256; chunk++) {
+            unsigned char c[8];
+            if (std::fread(c, 1, 8, in) != 8 || std::memcmp(c + 4, "IDAT", 4) == 0 || std::memcmp(c + 4, "IEND", 4) == 0)
+                break;
+            uint32_t len = be32(c);
+            if (std::memcmp(c + 4, "pHYs", 4) == 0 && len == 9) {
+                unsigned char d[9];
+                if (std::fread(d, 1, 9, in) == 9 && d[8] == 1) {
+                    f.ppm[0] = be32(d);
+                    f.ppm[1] = be32(d + 4);
+                }
+                break;
+            }
+            if (len > 0x7fffffffu || std::fseek(in, (long)len + 4, SEEK_CUR) != 0)
+                break;
+        }
+    }
+    std::fclose(in);
+    return f;
 }
 
 } // namespace
@@ -95,6 +142,12 @@ extern "C" cog_status cog_oiio_info(cog_context *ctx, const char *path, cog_imag
         std::string unit = spec.get_string_attribute("ResolutionUnit");
         float xr = spec.get_float_attribute("XResolution", 0.0f);
         float yr = spec.get_float_attribute("YResolution", 0.0f);
+        if (std::strcmp(in->format_name(), "png") == 0) {
+            png_facts pf = png_facts_of(path);
+            unit = pf.ppm[0] > 0 && pf.ppm[1] > 0 ? "cm" : "";
+            xr = (float)(pf.ppm[0] / 100.0);
+            yr = (float)(pf.ppm[1] / 100.0);
+        }
         if (unit == "cm" && xr > 0 && yr > 0 && std::isfinite(xr) && std::isfinite(yr)) {
             info->spacing[0] = 10.0 / xr;
             info->spacing[1] = 10.0 / yr;

@@ -376,6 +376,108 @@ static void free_names(char **names, size_t n)
     free(names);
 }
 
+static const char *base_name(const char *path)
+{
+    const char *slash = strrchr(path, '/');
+    return slash ? slash + 1 : path;
+}
+
+/* The number of digit runs in a name, or -1 past max; run r starts at
+ * at[r] and has len[r] digits. */
+static int digit_runs(const char *name, int max, size_t *at, size_t *len)
+{
+    int n = 0;
+    for (size_t i = 0; name[i];) {
+        if (!isdigit((unsigned char)name[i])) {
+            i++;
+            continue;
+        }
+        size_t j = i;
+        while (isdigit((unsigned char)name[j]))
+            j++;
+        if (n == max)
+            return -1;
+        at[n] = i;
+        len[n++] = j - i;
+        i = j;
+    }
+    return n;
+}
+
+/* Value of the digits s[0..len) (at most 18 of them: no overflow). */
+static unsigned long long digits_value(const char *s, size_t len)
+{
+    unsigned long long v = 0;
+    for (size_t i = 0; i < len; i++)
+        v = v * 10 + (unsigned long long)(s[i] - '0');
+    return v;
+}
+
+/* A numbered series (names alike but for one number, sorted) must not skip
+ * a number: a missing slice would put every later one a slice too low, and
+ * nothing else would show it. The numbers may grow by any constant step
+ * (exports of every n-th slice); two names of one number (slice_2, slice_02)
+ * are refused too. Names that differ in more than their number are not a
+ * series and are taken in their natural order as they are. */
+static cog_status check_numbering(cog_context *ctx, const char *input, char **names, size_t n)
+{
+    enum { RUNS = 16 };
+    if (n < 2)
+        return COG_OK;
+    size_t at0[RUNS], len0[RUNS], at[RUNS], len[RUNS];
+    const char *first = base_name(names[0]);
+    int runs = digit_runs(first, RUNS, at0, len0);
+    if (runs <= 0)
+        return COG_OK;
+    /* The one run that varies; the text between runs must be the same. */
+    int varying = -1;
+    for (size_t k = 1; k < n; k++) {
+        const char *b = base_name(names[k]);
+        if (digit_runs(b, RUNS, at, len) != runs)
+            return COG_OK;
+        size_t p = 0, q = 0;
+        for (int r = 0; r <= runs; r++) {
+            size_t pe = r < runs ? at0[r] : strlen(first), qe = r < runs ? at[r] : strlen(b);
+            if (pe - p != qe - q || memcmp(first + p, b + q, pe - p) != 0)
+                return COG_OK;
+            if (r == runs)
+                break;
+            if (len0[r] != len[r] || memcmp(first + at0[r], b + at[r], len[r]) != 0) {
+                if (varying >= 0 && varying != r)
+                    return COG_OK;
+                varying = r;
+            }
+            p = at0[r] + len0[r];
+            q = at[r] + len[r];
+        }
+    }
+    if (varying < 0)
+        return COG_OK;
+    unsigned long long prev = 0, step = 0;
+    for (size_t k = 0; k < n; k++) {
+        const char *b = base_name(names[k]);
+        digit_runs(b, RUNS, at, len);
+        size_t skip = 0;
+        while (skip + 1 < len[varying] && b[at[varying] + skip] == '0')
+            skip++;
+        if (len[varying] - skip > 18)
+            return COG_OK;
+        unsigned long long v = digits_value(b + at[varying] + skip, len[varying] - skip);
+        if (k > 0 && v == prev)
+            return cog_fail(ctx, COG_ERR_FORMAT, "%s: expected one slice per number, found %s and %s both numbered %llu",
+                            input, base_name(names[k - 1]), b, v);
+        if (k == 1)
+            step = v - prev;
+        else if (k > 1 && v - prev != step)
+            return cog_fail(ctx, COG_ERR_FORMAT,
+                            "%s: expected slice numbers in steps of %llu (%s, %s, ...), found %s after %s (a missing "
+                            "slice would shift every later one; rename the slices or fill the gap)",
+                            input, step, base_name(names[0]), base_name(names[1]), b, base_name(names[k - 1]));
+        prev = v;
+    }
+    return COG_OK;
+}
+
 /* Lists the image files of a folder, or the matches of a pattern. */
 static cog_status list_slices(cog_context *ctx, const char *input, bool is_dir, char ***names_out,
                               size_t *n_out)
@@ -428,6 +530,11 @@ static cog_status list_slices(cog_context *ctx, const char *input, bool is_dir, 
         return st;
     }
     qsort(names, n, sizeof *names, cmp_natural_ptr);
+    st = check_numbering(ctx, input, names, n);
+    if (st != COG_OK) {
+        free_names(names, n);
+        return st;
+    }
     *names_out = names;
     *n_out = n;
     return COG_OK;
