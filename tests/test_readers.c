@@ -583,7 +583,7 @@ static void test_bad_inputs(void **state)
     assert_int_equal(cog_write_slice_folder(NULL, dir, "png", g, COG_SAMPLE_U8, 1), COG_OK);
     cog_labelgrid_free(g);
     g = make_grid("sphere", 13, 12, 1, COG_SAMPLE_U8, 1);
-    test_scratch_path("mixed/slice_0009.png", path, sizeof path);
+    test_scratch_path("mixed/slice_0008.png", path, sizeof path);   /* the next number: no gap */
     assert_int_equal(cog_write_image_gray(NULL, path, g, COG_SAMPLE_U8), COG_OK);
     cog_labelgrid_free(g);
     expect_fail(dir, NULL, COG_ERR_FORMAT, "slice is 13 x 12, expected 12 x 12");
