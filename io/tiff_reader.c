@@ -211,8 +211,10 @@ static void normalise_unit(const char *u, char out[16])
     out[n] = 0;
 }
 
-static cog_status read_spacing(cog_context *ctx, const char *path, TIFF *tif, cog_image_info *info)
+/* Reads the spacing; *images is the ImageJ description's images= (0 without). */
+static cog_status read_spacing(cog_context *ctx, const char *path, TIFF *tif, cog_image_info *info, long *images)
 {
+    *images = 0;
     float xr = 0, yr = 0;
     uint16_t unit = RESUNIT_NONE;
     bool has_res = TIFFGetField(tif, TIFFTAG_XRESOLUTION, &xr) && TIFFGetField(tif, TIFFTAG_YRESOLUTION, &yr);
@@ -226,6 +228,8 @@ static cog_status read_spacing(cog_context *ctx, const char *path, TIFF *tif, co
         char v[64];
         if (imagej_value(desc, "unit", v, sizeof v))
             normalise_unit(v, info->unit);
+        if (imagej_value(desc, "images", v, sizeof v))
+            *images = atol(v);
         if (imagej_value(desc, "channels", v, sizeof v) && atoi(v) > 1)
             return cog_fail(ctx, COG_ERR_FORMAT,
                             "%s: expected a single-channel label stack, found an ImageJ hyperstack with %s channels",
@@ -270,10 +274,11 @@ cog_status cog_tiff_info(cog_context *ctx, const char *path, cog_image_info *inf
     if (st != COG_OK)
         return st;
     page_header first, p;
+    long images = 0;
     read_page_header(h.tif, &first);
     st = check_page(ctx, path, 0, &first, NULL);
     if (st == COG_OK)
-        st = read_spacing(ctx, path, h.tif, info);
+        st = read_spacing(ctx, path, h.tif, info, &images);
     int32_t pages = 1;
     while (st == COG_OK) {
         int r = TIFFReadDirectory(h.tif);
@@ -292,6 +297,13 @@ cog_status cog_tiff_info(cog_context *ctx, const char *path, cog_image_info *inf
         pages++;
     }
     tiff_close(&h);
+    /* ImageJ stores a stack over 4 GB as one page followed by the other
+     * images' samples, which only its description counts. */
+    if (st == COG_OK && images > pages)
+        st = cog_fail(ctx, COG_ERR_FORMAT,
+                      "%s: expected the %ld pages its ImageJ description counts (images=%ld), found %d (ImageJ's "
+                      "layout of a stack over 4 GB, its images after one page; save it as BigTIFF or as a slice "
+                      "folder)", path, images, images, (int)pages);
     if (st != COG_OK)
         return st;
     info->w = (int32_t)first.w;

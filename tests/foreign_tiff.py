@@ -11,10 +11,12 @@ Cases: tiled with partial tiles (16-bit, and 1-bit), BigTIFF (deflate,
 signed labels, tiled), planar configuration 2 (refused with a sentence),
 1-bit from both writers, ImageJ 16-bit with spacing in microns and in mm,
 Fiji hyperstacks (slices= read as the stack, channels= and frames= refused
-with a sentence), ImageMagick multi-page 16-bit tiles with a resolution in
+with a sentence), ImageJ's one-page layout of a stack over 4 GB (refused:
+its images= counts more pages than the file has), ImageMagick multi-page 16-bit tiles with a resolution in
 pixels per centimetre and per inch, and without any (no unit then).
 """
 import os
+import struct
 import subprocess
 import sys
 
@@ -150,6 +152,26 @@ fc.expect_refusal(checks, "hyper_frames.tif", [os.path.join(out, "hyper_frames.t
                                                os.path.join(out, "hyper_frames.vtu")],
                   "hyper_frames.tif: expected a single time point, found an ImageJ hyperstack with 3 frames")
 checks.ok(not os.path.exists(os.path.join(out, "hyper_frames.vtu")), "a refused hyperstack left a mesh behind")
+
+# ImageJ's layout of a stack over 4 GB: one page, the other images' samples
+# after it, counted only by images=. Made from a tifffile ImageJ stack (its
+# samples are contiguous) by ending the page chain after the first page;
+# tifffile itself still reads the whole stack from it.
+d = stack(shape, blocks, np.uint16)
+big = os.path.join(out, "imagej_one_ifd.tif")
+tifffile.imwrite(big, d, imagej=True, metadata={"axes": "ZYX"})
+with tifffile.TiffFile(big) as t:
+    first_ifd = t.pages[0].offset
+with open(big, "r+b") as f:
+    f.seek(first_ifd)
+    entries = struct.unpack("<H", f.read(2))[0]
+    f.seek(first_ifd + 2 + 12 * entries)
+    f.write(b"\0\0\0\0")
+with tifffile.TiffFile(big) as t:
+    checks.ok(len(t.pages) == 1 and t.asarray().shape == d.shape,
+              "imagej_one_ifd.tif: tifffile does not read the stack from one page (%d pages)" % len(t.pages))
+fc.expect_refusal(checks, "imagej_one_ifd.tif", ["info", big],
+                  "imagej_one_ifd.tif: expected the 8 pages its ImageJ description counts (images=8), found 1")
 
 
 # ImageMagick: pages from PGM slices (binary, 16-bit big-endian samples).
