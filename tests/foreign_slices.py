@@ -64,6 +64,13 @@ def folder(name, data, pattern, maxval, *opts):
     return d
 
 
+def png_depth(path):
+    """(bit depth, colour type) from a PNG's IHDR."""
+    with open(path, "rb") as f:
+        h = f.read(26)
+    return (h[24], h[25]) if h[12:16] == b"IHDR" else None
+
+
 def check(name, path, data, blocks, to_world, unit, labels=None):
     nz, ny, nx = data.shape
     fc.check_info(checks, name, fc.info(path), to_world, [nx, ny, nz], unit=unit, frame="none",
@@ -85,15 +92,13 @@ d = stack(blocks, np.uint16, {1: 1000, 2: 65535, 3: 300})
 b = {1000: blocks[1], 65535: blocks[2], 300: blocks[3]}
 # (ImageMagick would store an empty slice in one bit without the defines.)
 png16 = folder("png16", d, "img_%04d.png", 65535, "-define", "png:bit-depth=16", "-define", "png:color-type=0")
-r = subprocess.run(["file", os.path.join(png16, "img_0001.png")], stdout=subprocess.PIPE, text=True).stdout
-checks.ok("16-bit grayscale" in r, "png16: ImageMagick did not write 16-bit grey PNGs: %s" % r.strip())
+checks.ok(png_depth(os.path.join(png16, "img_0001.png")) == (16, 0), "png16: ImageMagick did not write 16-bit grey PNGs")
 check("png16", png16, d, b, np.eye(4), "")
 
 # 1-bit PNGs: white is 255, as PNG's bit replication defines it.
 d = stack({1: blocks[1]}, np.uint8, {1: 255})
 png1 = folder("png1", d, "mask%02d.png", 255, "-monochrome")
-r = subprocess.run(["file", os.path.join(png1, "mask01.png")], stdout=subprocess.PIPE, text=True).stdout
-checks.ok("1-bit grayscale" in r, "png1: ImageMagick did not write 1-bit PNGs: %s" % r.strip())
+checks.ok(png_depth(os.path.join(png1, "mask01.png")) == (1, 0), "png1: ImageMagick did not write 1-bit grey PNGs")
 check("png1", png1, d, {255: blocks[1]}, np.eye(4), "")
 
 # tifffile ImageJ slices numbered in steps of 5, 0.4 um pixels, 2.5 um apart.
