@@ -598,6 +598,7 @@ typedef struct cog_mesh_stats {
                                    diametral sphere (2D: circle) */
     /* Optimisation (optimize): what it did and what it could not mend. */
     int64_t flips, smoothed, slid, opt_inserted;
+    int64_t opt_collapsed;      /* vertices removed by edge contraction */
     int64_t opt_left;           /* cells still under 15 degrees (or over 165) after it */
     double min_angle_raw, max_angle_raw; /* before the optimisation */
     double seconds_optimize;
@@ -632,6 +633,8 @@ typedef struct cog_mesh {
     int32_t *label_value;       /* [nlabel] */
     double *label_volume;       /* [nlabel] volume (2D: area) of its cells */
     int64_t *label_cells;       /* [nlabel] */
+    cog_index *vertex_raw;      /* an optimised mesh's [nvertex]: the vertex of the mesh before the
+                                   optimisation each one is (COG_NONE: one it inserted); else NULL */
     cog_mesh_stats stats;
 } cog_mesh;
 

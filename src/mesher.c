@@ -44,6 +44,7 @@ void cog_mesh_free(cog_mesh *m)
     free(m->label_value);
     free(m->label_volume);
     free(m->label_cells);
+    free(m->vertex_raw);
     free(m);
 }
 

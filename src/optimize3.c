@@ -71,6 +71,8 @@ _Static_assert(PASSES < 255, "efail stores pass + 1 in a byte");
 /* Vertex insertion from this pass on, once flips and smoothing have done
  * what they can. */
 #define INSERT_FROM 4
+/* Edge contraction from this pass on. */
+#define COLLAPSE_FROM 2
 
 
 /* Vertex kinds: inside one label; on one interface; on the box only (a
@@ -85,6 +87,7 @@ typedef struct opt3 {
     cog_mesh *m;
     double *x;              /* m->xyz */
     cog_index nv;
+    cog_index nv0;          /* vertices of the mesh handed in */
     /* Cells, with free slots (dead) reused. */
     cog_index nc;
     size_t cap;
@@ -113,7 +116,7 @@ typedef struct opt3 {
     cog_index *vs_off, *vs; /* vertex -> cells (CSR), rebuilt before each smoothing pass */
     size_t vs_cap;
     size_t vcap;            /* room in the per-vertex arrays */
-    int64_t flips, smoothed, slid, inserted;
+    int64_t flips, smoothed, slid, inserted, collapsed;
 } opt3;
 
 static double now(void)
@@ -161,6 +164,17 @@ static double tet_quality(const double *a, const double *b, const double *c, con
     q = min2(q, cog_dot3(bd, bd) / (A[0] * A[2]));
     q = min2(q, cog_dot3(cd, cd) / (A[0] * A[1]));
     return v6 * sqrt(q);
+}
+
+/* Signed volume, positive for a positively oriented cell. */
+static double tet_volume(const double *a, const double *b, const double *c, const double *d)
+{
+    double ab[3], ac[3], ad[3], t[3];
+    cog_sub3(b, a, ab);
+    cog_sub3(c, a, ac);
+    cog_sub3(d, a, ad);
+    cog_cross3(ac, ad, t);
+    return cog_dot3(ab, t) / 6;
 }
 
 static inline const double *P(const opt3 *o, cog_index v)
@@ -1116,12 +1130,7 @@ static bool project_to_interface(const opt3 *o, cog_index v, const double nrm[3]
 static double cell_volume(const opt3 *o, cog_index c)
 {
     const cog_index *v = o->cv + 4 * (size_t)c;
-    double ab[3], ac[3], ad[3], t[3];
-    cog_sub3(P(o, v[1]), P(o, v[0]), ab);
-    cog_sub3(P(o, v[2]), P(o, v[0]), ac);
-    cog_sub3(P(o, v[3]), P(o, v[0]), ad);
-    cog_cross3(ac, ad, t);
-    return cog_dot3(ab, t) / 6;
+    return tet_volume(P(o, v[0]), P(o, v[1]), P(o, v[2]), P(o, v[3]));
 }
 
 static int32_t label_index(const cog_mesh *m, int32_t label)
@@ -1444,6 +1453,397 @@ static cog_status smooth_pass(opt3 *o, int64_t *changed)
 }
 
 /* ------------------------------------------------------------------------ */
+/* Edge contraction.                                                        */
+
+/* Points of the pipeline a hair apart (a correction point next to a triple
+ * point, two crossings of one interface close together) make cells with
+ * one short edge that no flip or move mends: every cell around the edge
+ * keeps it. Contracting the edge removes it: vertex u goes, and each of its
+ * cells without w takes w in its place (Klingner & Shewchuk list the
+ * contraction among their operations). Allowed where the boundary stays
+ * what it was: u inside one label goes to any neighbour; u on one
+ * interface only along an edge of that interface; u on a triple line only
+ * along the line (an edge of all three of its interfaces); vertices on the
+ * box, at quadruple points or where an interface meets the box stay. The
+ * cells around the edge vanish: their two faces without u or w become one,
+ * which must not join two interfaces (the cell's label would vanish
+ * there). Taken only if the new cells are positive (exact orientation), the
+ * vertex links agree (the link condition, for the cells and for each
+ * interface), the labels' volume budgets hold, and the worst cell of u's
+ * star gets better. */
+
+#define MAX_STAR 256
+
+typedef struct collapse_work {
+    int32_t *mark;   /* [nv] token: a vertex of w's cells without u */
+    int32_t *amark;  /* [nv] token: a vertex of the cells around edge uw */
+    int32_t token;
+    uint8_t *locked; /* [nv] a vertex whose star changed in this pass */
+    uint8_t *fdead;  /* [nfacet] facets that vanished in this pass */
+    int64_t gone;
+} collapse_work;
+
+/* Is the boundary kept if u goes to w? Checks the vertex kinds and that
+ * edge uw lies on u's interfaces (on none of the box's facets). */
+static bool collapse_kinds(const opt3 *o, cog_index u, cog_index w)
+{
+    const cog_mesh *m = o->m;
+    int kind = o->vkind[u];
+    if (kind == V_FREE)
+        return true;
+    if ((kind != V_SURFACE && kind != V_LINE) || o->vfix[u])
+        return false;
+    int32_t want[3][2] = {{o->vla[u], o->vlb[u]}, {0, 0}, {0, 0}};
+    int nwant = 1;
+    if (kind == V_LINE) {
+        int32_t a = o->vla[u], b = o->vlb[u], c = o->vlc[u];
+        int32_t p[3][2] = {{a, b}, {a, c}, {b, c}};
+        memcpy(want, p, sizeof p);
+        nwant = 3;
+    }
+    bool seen[3] = {false, false, false};
+    for (cog_index s = o->vf_off[u]; s < o->vf_off[u + 1]; s++) {
+        cog_index f = o->vf[s];
+        const cog_index *t = m->facets + 3 * (size_t)f;
+        if (t[0] != w && t[1] != w && t[2] != w)
+            continue;
+        int32_t la = m->facet_labels[2 * (size_t)f], lb = m->facet_labels[2 * (size_t)f + 1];
+        if (lb == COG_LABEL_OUTSIDE)
+            return false;
+        int32_t x = la < lb ? la : lb, y = la < lb ? lb : la;
+        for (int i = 0; i < nwant; i++)
+            seen[i] |= want[i][0] == x && want[i][1] == y;
+    }
+    for (int i = 0; i < nwant; i++)
+        if (!seen[i])
+            return false;
+    return true;
+}
+
+static bool facet_has(const cog_index *t, cog_index v)
+{
+    return t[0] == v || t[1] == v || t[2] == v;
+}
+
+/* Every interface stays a manifold: where a facet of u (without w) and a
+ * facet of w (without u) of one face share a vertex x, the facet (u, w, x)
+ * of that face must exist. */
+static bool collapse_facets_ok(const opt3 *o, cog_index u, cog_index w)
+{
+    const cog_mesh *m = o->m;
+    for (cog_index s = o->vf_off[u]; s < o->vf_off[u + 1]; s++) {
+        const cog_index *t = m->facets + 3 * (size_t)o->vf[s];
+        if (facet_has(t, w))
+            continue;
+        int32_t face = m->facet_face[o->vf[s]];
+        for (int i = 0; i < 3; i++) {
+            cog_index x = t[i];
+            if (x == u)
+                continue;
+            bool near_w = false, joined = false;
+            for (cog_index r = o->vf_off[w]; r < o->vf_off[w + 1]; r++) {
+                cog_index g = o->vf[r];
+                const cog_index *q = m->facets + 3 * (size_t)g;
+                if (m->facet_face[g] != face || !facet_has(q, x))
+                    continue;
+                if (facet_has(q, u))
+                    joined = true;
+                else
+                    near_w = true;
+            }
+            if (near_w && !joined)
+                return false;
+        }
+    }
+    return true;
+}
+
+/* Could u go to w? If so, *q is the worst quality of u's cells after it
+ * (it must beat floor, their worst before). */
+static bool collapse_eval(opt3 *o, collapse_work *cw, cog_index u, cog_index w, double floor, double *q)
+{
+    const cog_mesh *m = o->m;
+    cog_index s0 = o->vs_off[u], s1 = o->vs_off[u + 1];
+    if (s1 - s0 > MAX_STAR || cw->locked[u] || cw->locked[w] || !collapse_kinds(o, u, w))
+        return false;
+    /* The new cells: positive and better than the floor. */
+    double worst = INFINITY;
+    int nd = 0;
+    for (cog_index s = s0; s < s1; s++) {
+        cog_index c = o->vs[s];
+        const cog_index *v = o->cv + 4 * (size_t)c;
+        if (has_vertex(v, w)) {
+            nd++;
+            continue;
+        }
+        cog_index nv4[4];
+        for (int i = 0; i < 4; i++)
+            nv4[i] = v[i] == u ? w : v[i];
+        double qc = tet_quality(P(o, nv4[0]), P(o, nv4[1]), P(o, nv4[2]), P(o, nv4[3]));
+        if (!(qc > floor + FLIP_GAIN) || !positive(o, nv4))
+            return false;
+        worst = min2(worst, qc);
+    }
+    if (nd == 0)
+        return false;
+    /* The cells around the edge: their faces without u and without w
+     * become one face, which may be an interface on one side only. */
+    cw->token++;
+    for (cog_index s = s0; s < s1; s++) {
+        cog_index c = o->vs[s];
+        const cog_index *v = o->cv + 4 * (size_t)c;
+        if (!has_vertex(v, w))
+            continue;
+        int iu = 0, iw = 0;
+        for (int i = 0; i < 4; i++) {
+            if (v[i] == u)
+                iu = i;
+            else if (v[i] == w)
+                iw = i;
+            else
+                cw->amark[v[i]] = cw->token;
+        }
+        cog_index X = o->cn[4 * (size_t)c + iw], Y = o->cn[4 * (size_t)c + iu];
+        int32_t L = o->lab[c];
+        bool iu_face = X == COG_NONE || o->lab[X] != L, iw_face = Y == COG_NONE || o->lab[Y] != L;
+        if (iu_face && iw_face)
+            return false;
+        if (iu_face) {
+            /* Face (u, a, b) must be a facet, to become (w, a, b). */
+            cog_index ab[2];
+            int k = 0;
+            for (int i = 0; i < 4; i++)
+                if (i != iu && i != iw)
+                    ab[k++] = v[i];
+            if (facet_of(o, u, ab[0], ab[1]) == COG_NONE)
+                return false;
+        }
+    }
+    /* The link condition: a vertex next to u and to w (outside u's star)
+     * lies on a cell around the edge; an edge next to both spans one. */
+    for (cog_index s = o->vs_off[w]; s < o->vs_off[w + 1]; s++) {
+        const cog_index *v = o->cv + 4 * (size_t)o->vs[s];
+        if (has_vertex(v, u))
+            continue;
+        for (int i = 0; i < 4; i++)
+            cw->mark[v[i]] = cw->token;
+    }
+    for (cog_index s = s0; s < s1; s++) {
+        const cog_index *v = o->cv + 4 * (size_t)o->vs[s];
+        if (has_vertex(v, w))
+            continue;
+        for (int i = 0; i < 4; i++)
+            if (v[i] != u && cw->mark[v[i]] == cw->token && cw->amark[v[i]] != cw->token)
+                return false;
+        for (int i = 0; i < 4; i++)
+            for (int k = i + 1; k < 4; k++) {
+                cog_index x = v[i], y = v[k];
+                if (x == u || y == u || cw->amark[x] != cw->token || cw->amark[y] != cw->token)
+                    continue;
+                /* Triangle (u, x, y) exists; (w, x, y) outside u's star
+                 * would be a second copy unless (u, w, x, y) is a cell. */
+                bool twin = false;
+                for (cog_index r = o->vs_off[w]; r < o->vs_off[w + 1] && !twin; r++) {
+                    const cog_index *t = o->cv + 4 * (size_t)o->vs[r];
+                    twin = !has_vertex(t, u) && has_vertex(t, x) && has_vertex(t, y);
+                }
+                bool around = false;
+                for (cog_index r = s0; r < s1 && twin && !around; r++) {
+                    const cog_index *t = o->cv + 4 * (size_t)o->vs[r];
+                    around = has_vertex(t, w) && has_vertex(t, x) && has_vertex(t, y);
+                }
+                if (twin && !around)
+                    return false;
+            }
+    }
+    if (!collapse_facets_ok(o, u, w))
+        return false;
+    /* The labels' volume budgets. */
+    int32_t lab[8];
+    double dv[8];
+    int nl = 0;
+    for (cog_index s = s0; s < s1; s++) {
+        cog_index c = o->vs[s];
+        const cog_index *v = o->cv + 4 * (size_t)c;
+        double before = cell_volume(o, c), after = 0;
+        if (!has_vertex(v, w)) {
+            const double *p[4];
+            for (int i = 0; i < 4; i++)
+                p[i] = P(o, v[i] == u ? w : v[i]);
+            after = tet_volume(p[0], p[1], p[2], p[3]);
+        }
+        int i = 0;
+        while (i < nl && lab[i] != o->lab[c])
+            i++;
+        if (i == nl) {
+            if (nl == 8)
+                return false;
+            lab[nl] = o->lab[c];
+            dv[nl++] = 0;
+        }
+        dv[i] += after - before;
+    }
+    for (int i = 0; i < nl; i++) {
+        int32_t idx = label_index(m, lab[i]);
+        if (idx < 0)
+            continue;
+        double drift = o->drift[idx] + dv[i];
+        if (fabs(drift) > VOLUME_DRIFT * m->label_volume[idx] && fabs(drift) >= fabs(o->drift[idx]))
+            return false;
+    }
+    *q = worst;
+    return true;
+}
+
+/* Contracts u into w (collapse_eval said yes). */
+static void collapse_apply(opt3 *o, collapse_work *cw, cog_index u, cog_index w)
+{
+    cog_mesh *m = o->m;
+    cog_index s0 = o->vs_off[u], s1 = o->vs_off[u + 1];
+    /* Volumes first, while the cells are as they were. */
+    for (cog_index s = s0; s < s1; s++) {
+        cog_index c = o->vs[s];
+        int32_t idx = label_index(m, o->lab[c]);
+        if (idx >= 0)
+            o->drift[idx] -= cell_volume(o, c);
+    }
+    for (cog_index s = s0; s < s1; s++) {
+        cog_index c = o->vs[s];
+        cog_index *v = o->cv + 4 * (size_t)c;
+        for (int i = 0; i < 4; i++)
+            cw->locked[v[i]] = 1;
+        if (!has_vertex(v, w))
+            continue;
+        int iu = 0, iw = 0;
+        for (int i = 0; i < 4; i++) {
+            if (v[i] == u)
+                iu = i;
+            else if (v[i] == w)
+                iw = i;
+        }
+        cog_index X = o->cn[4 * (size_t)c + iw], Y = o->cn[4 * (size_t)c + iu];
+        for (int j = 0; j < 4 && X != COG_NONE; j++)
+            if (o->cn[4 * (size_t)X + j] == c)
+                o->cn[4 * (size_t)X + j] = Y;
+        for (int j = 0; j < 4 && Y != COG_NONE; j++)
+            if (o->cn[4 * (size_t)Y + j] == c)
+                o->cn[4 * (size_t)Y + j] = X;
+        o->dead[c] = 1;
+        o->freelist[o->nfree++] = c;
+    }
+    for (cog_index s = o->vs_off[w]; s < o->vs_off[w + 1]; s++) {
+        const cog_index *v = o->cv + 4 * (size_t)o->vs[s];
+        for (int i = 0; i < 4; i++)
+            cw->locked[v[i]] = 1;
+    }
+    for (cog_index s = s0; s < s1; s++) {
+        cog_index c = o->vs[s];
+        if (o->dead[c])
+            continue;
+        cog_index *v = o->cv + 4 * (size_t)c;
+        for (int i = 0; i < 4; i++)
+            if (v[i] == u)
+                v[i] = w;
+        o->cq[c] = cell_quality(o, c);
+        o->tried[c] = -1;
+        o->itried[c] = -1;
+        memset(o->efail + 6 * (size_t)c, 0, 6);
+        int32_t idx = label_index(m, o->lab[c]);
+        if (idx >= 0)
+            o->drift[idx] += cell_volume(o, c);
+        for (int i = 0; i < 4; i++)
+            o->vmoved[v[i]] = o->pass;
+    }
+    /* Facets: those of the edge vanish, the others of u take w. */
+    for (cog_index s = o->vf_off[u]; s < o->vf_off[u + 1]; s++) {
+        cog_index f = o->vf[s];
+        cog_index *t = m->facets + 3 * (size_t)f;
+        if (facet_has(t, w)) {
+            cw->fdead[f] = 1;
+            continue;
+        }
+        for (int i = 0; i < 3; i++)
+            if (t[i] == u)
+                t[i] = w;
+    }
+    o->vkind[u] = V_FIXED;
+    cw->gone++;
+}
+
+/* Drops the facets that vanished; the vertex-facet lists anew. */
+static cog_status compact_facets(opt3 *o, const uint8_t *fdead)
+{
+    cog_mesh *m = o->m;
+    cog_index k = 0;
+    for (cog_index f = 0; f < m->nfacet; f++) {
+        if (fdead[f])
+            continue;
+        if (k != f) {
+            memcpy(m->facets + 3 * (size_t)k, m->facets + 3 * (size_t)f, 3 * sizeof *m->facets);
+            m->facet_face[k] = m->facet_face[f];
+            m->facet_labels[2 * (size_t)k] = m->facet_labels[2 * (size_t)f];
+            m->facet_labels[2 * (size_t)k + 1] = m->facet_labels[2 * (size_t)f + 1];
+        }
+        k++;
+    }
+    m->nfacet = k;
+    return build_vertex_facets(o);
+}
+
+static cog_status collapse_pass(opt3 *o, int64_t *changed)
+{
+    static const int E[6][2] = {{0, 1}, {0, 2}, {0, 3}, {1, 2}, {1, 3}, {2, 3}};
+    *changed = 0;
+    cog_status st = build_stars(o, NULL);
+    if (st != COG_OK)
+        return st;
+    collapse_work cw = {0};
+    cw.mark = calloc((size_t)o->nv, sizeof *cw.mark);
+    cw.amark = calloc((size_t)o->nv, sizeof *cw.amark);
+    cw.locked = calloc((size_t)o->nv, 1);
+    cw.fdead = calloc((size_t)o->m->nfacet + 1, 1);
+    if (!cw.mark || !cw.amark || !cw.locked || !cw.fdead) {
+        st = cog_fail(o->ctx, COG_ERR_NOMEM, "optimiser: out of memory for the edge contraction");
+        goto done;
+    }
+    cog_index end = o->nc;
+    for (cog_index c = 0; c < end; c++) {
+        if (o->dead[c] || cached(o, c) >= Q_SMOOTH)
+            continue;
+        const cog_index *v = o->cv + 4 * (size_t)c;
+        cog_index bu = COG_NONE, bw = COG_NONE;
+        double best = -INFINITY;
+        for (int e = 0; e < 6; e++)
+            for (int dir = 0; dir < 2; dir++) {
+                cog_index u = v[E[e][dir]], w = v[E[e][1 - dir]];
+                /* The worst of u's cells before: the new ones must beat it. */
+                double floor = INFINITY;
+                for (cog_index s = o->vs_off[u]; s < o->vs_off[u + 1]; s++)
+                    floor = min2(floor, cached(o, o->vs[s]));
+                double q;
+                if (collapse_eval(o, &cw, u, w, fmax(floor, best), &q) && q > best) {
+                    best = q;
+                    bu = u;
+                    bw = w;
+                }
+            }
+        if (bu != COG_NONE) {
+            collapse_apply(o, &cw, bu, bw);
+            (*changed)++;
+        }
+    }
+    if (cw.gone > 0)
+        st = compact_facets(o, cw.fdead);
+    o->collapsed += cw.gone;
+done:
+    free(cw.mark);
+    free(cw.amark);
+    free(cw.locked);
+    free(cw.fdead);
+    return st;
+}
+
+/* ------------------------------------------------------------------------ */
 /* Vertex insertion.                                                        */
 
 /* Room for one more vertex in every per-vertex array. */
@@ -1745,13 +2145,45 @@ static cog_status write_back(opt3 *o)
         free(cells);
         return st;
     }
+    /* Vertices: those of live cells, in order (a contraction leaves one
+     * in none). */
+    cog_index *map = cog_alloc_array(o->ctx, (size_t)o->nv + 1, sizeof *map, false, "mesh vertices", &st);
+    cog_index *raw = map ? cog_alloc_array(o->ctx, (size_t)o->nv + 1, sizeof *raw, false, "mesh vertices", &st) : NULL;
+    if (!raw) {
+        free(map);
+        free(cells);
+        free(lab);
+        return st;
+    }
+    for (cog_index v = 0; v < o->nv; v++)
+        map[v] = COG_NONE;
+    for (cog_index c = 0; c < o->nc; c++)
+        if (!o->dead[c])
+            for (int i = 0; i < 4; i++)
+                map[o->cv[4 * (size_t)c + i]] = 0;
+    cog_index nv = 0;
+    for (cog_index v = 0; v < o->nv; v++) {
+        if (map[v] == COG_NONE)
+            continue;
+        memmove(m->xyz + 3 * (size_t)nv, m->xyz + 3 * (size_t)v, 3 * sizeof *m->xyz);
+        raw[nv] = v < o->nv0 ? v : COG_NONE;
+        map[v] = nv++;
+    }
+    o->nv = nv;
+    m->nvertex = nv;
+    for (cog_index f = 0; f < 3 * m->nfacet; f++)
+        m->facets[f] = map[m->facets[f]];
+    free(m->vertex_raw);
+    m->vertex_raw = raw;
     cog_index k = 0;
     for (cog_index c = 0; c < o->nc; c++) {
         if (o->dead[c])
             continue;
-        memcpy(cells + 4 * (size_t)k, o->cv + 4 * (size_t)c, 4 * sizeof *cells);
+        for (int i = 0; i < 4; i++)
+            cells[4 * (size_t)k + i] = map[o->cv[4 * (size_t)c + i]];
         lab[k++] = o->lab[c];
     }
+    free(map);
     free(m->cells);
     free(m->cell_label);
     m->cells = cells;
@@ -1761,11 +2193,11 @@ static cog_status write_back(opt3 *o)
         m->label_volume[l] = 0;
         m->label_cells[l] = 0;
     }
-    for (cog_index c = 0; c < o->nc; c++) {
-        if (o->dead[c])
-            continue;
-        int32_t i = label_index(m, o->lab[c]);
-        m->label_volume[i] += cell_volume(o, c);
+    for (cog_index c = 0; c < n; c++) {
+        int32_t i = label_index(m, lab[c]);
+        const cog_index *v = cells + 4 * (size_t)c;
+        m->label_volume[i] += tet_volume(m->xyz + 3 * (size_t)v[0], m->xyz + 3 * (size_t)v[1],
+                                         m->xyz + 3 * (size_t)v[2], m->xyz + 3 * (size_t)v[3]);
         m->label_cells[i]++;
     }
     return COG_OK;
@@ -1784,6 +2216,7 @@ cog_status cog_optimize3(cog_context *ctx, const cog_geometry *g, const cog_mesh
     o.m = m;
     o.x = m->xyz;
     o.nv = m->nvertex;
+    o.nv0 = m->nvertex;
     o.vcap = (size_t)m->nvertex;
     o.nc = m->ncell;
     o.cap = (size_t)m->ncell + (size_t)m->ncell / 8 + 16;
@@ -1826,6 +2259,12 @@ cog_status cog_optimize3(cog_context *ctx, const cog_geometry *g, const cog_mesh
         if ((st = surface_flip_pass(&o, &nsf)) != COG_OK || (st = flip_pass(&o, &nf)) != COG_OK)
             goto done;
         nf += nsf;
+        if (pass >= COLLAPSE_FROM) {
+            int64_t nc = 0;
+            if ((st = collapse_pass(&o, &nc)) != COG_OK)
+                goto done;
+            nf += nc;
+        }
         if (pass >= INSERT_FROM) {
             int64_t ni = 0;
             if ((st = insert_pass(&o, &ni)) != COG_OK)
@@ -1841,6 +2280,7 @@ cog_status cog_optimize3(cog_context *ctx, const cog_geometry *g, const cog_mesh
     m->stats.smoothed = o.smoothed;
     m->stats.slid = o.slid;
     m->stats.opt_inserted = o.inserted;
+    m->stats.opt_collapsed = o.collapsed;
     m->nvertex = o.nv;
     m->stats.opt_left = count_bad(&o);
     st = write_back(&o);

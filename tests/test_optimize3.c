@@ -224,21 +224,82 @@ static bool on_classification_boundary(const cog_geometry *g, const double *x, d
  * meshed labels that are not facets of the raw one. */
 static int64_t last_iface_flips;
 
+/* The optimised mesh b in the vertex numbers of the raw one a (through
+ * b->vertex_raw): a's vertices first, those an edge contraction removed
+ * in no cell at their raw place, then those inserted. Owns xyz, cells and
+ * facets only. */
+static cog_mesh *in_raw_order(const cog_mesh *a, const cog_mesh *b)
+{
+    assert_non_null(b->vertex_raw);
+    cog_mesh *r = malloc(sizeof *r);
+    assert_non_null(r);
+    *r = *b;
+    r->vertex_raw = NULL;
+    cog_index *map = malloc((size_t)b->nvertex * sizeof *map), next = a->nvertex;
+    assert_non_null(map);
+    for (cog_index v = 0; v < b->nvertex; v++) {
+        cog_index w = b->vertex_raw[v];
+        assert_true(w == COG_NONE || (w >= 0 && w < a->nvertex && (v == 0 || b->vertex_raw[v - 1] == COG_NONE ||
+                                                                   b->vertex_raw[v - 1] < w)));
+        map[v] = w == COG_NONE ? next++ : w;
+    }
+    r->nvertex = next;
+    r->xyz = malloc(3 * (size_t)next * sizeof *r->xyz);
+    r->cells = malloc(4 * (size_t)b->ncell * sizeof *r->cells);
+    r->facets = malloc(3 * (size_t)b->nfacet * sizeof *r->facets);
+    assert_true(r->xyz && r->cells && r->facets);
+    memcpy(r->xyz, a->xyz, 3 * (size_t)a->nvertex * sizeof *r->xyz);
+    for (cog_index v = 0; v < b->nvertex; v++)
+        memcpy(r->xyz + 3 * (size_t)map[v], b->xyz + 3 * (size_t)v, 3 * sizeof *r->xyz);
+    for (cog_index i = 0; i < 4 * b->ncell; i++)
+        r->cells[i] = map[b->cells[i]];
+    for (cog_index i = 0; i < 3 * b->nfacet; i++)
+        r->facets[i] = map[b->facets[i]];
+    free(map);
+    return r;
+}
+
+static void free_raw_order(cog_mesh *r)
+{
+    free(r->xyz);
+    free(r->cells);
+    free(r->facets);
+    free(r);
+}
+
 static void check_pair(const char *name, const pair_run *r, double max_share20)
 {
-    const cog_mesh *a = r->raw, *b = r->opt;
+    const cog_mesh *a = r->raw;
+    cog_mesh *b = in_raw_order(a, r->opt);
     assert_int_equal(mesh_count_inverted(b), 0);
     const char *problem = mesh_check_conforming(b);
     if (problem)
         fail_msg("%s: optimised mesh not conforming: %s", name, problem);
+    /* Vertices in no cell: raw ones contracted away (the output has none:
+     * every vertex of r->opt is in a cell; a contraction may also take a
+     * vertex the optimiser inserted). */
+    uint8_t *used = calloc((size_t)b->nvertex, 1);
+    assert_non_null(used);
+    for (cog_index i = 0; i < 4 * b->ncell; i++)
+        used[b->cells[i]] = 1;
+    int64_t unused = 0;
+    for (cog_index v = 0; v < b->nvertex; v++) {
+        unused += !used[v];
+        if (!used[v] && v >= a->nvertex)
+            fail_msg("%s: inserted vertex %lld in no cell", name, (long long)v);
+    }
+    assert_true(unused <= b->stats.opt_collapsed);
+    assert_int_equal(r->opt->nvertex, a->nvertex + b->stats.opt_inserted - b->stats.opt_collapsed);
 
     /* The same vertices first, then those inserted (inside one label: on
      * no boundary facet, all their cells of one label); as many boundary
      * triangles (a surface flip trades two for two), each old vertex on the
      * same label pairs' facets as before, and the box facets untouched. */
     assert_true(b->nvertex >= a->nvertex);
-    assert_int_equal(b->nvertex - a->nvertex, b->stats.opt_inserted);
-    assert_int_equal(a->nfacet, b->nfacet);
+    assert_int_equal(b->nvertex - a->nvertex, b->stats.opt_inserted - (b->stats.opt_collapsed - unused));
+    /* A contraction along an interface takes the two facets of its edge
+     * there (a triple line's: two on each of its three interfaces). */
+    assert_true(b->nfacet <= a->nfacet && a->nfacet - b->nfacet <= 6 * b->stats.opt_collapsed);
     {
         int32_t *vl = malloc((size_t)b->nvertex * sizeof *vl);
         assert_non_null(vl);
@@ -268,22 +329,25 @@ static void check_pair(const char *name, const pair_run *r, double max_share20)
             !bsearch(fb + 5 * f, fa, (size_t)a->nfacet, 5 * sizeof *fa, cmp_facet))
             last_iface_flips++;
     int64_t ha = 0, hb = 0;
-    for (cog_index f = 0; f < a->nfacet; f++) {
+    for (cog_index f = 0; f < a->nfacet; f++)
         if (fa[5 * f + 4] == COG_LABEL_OUTSIDE)
             memcpy(fa + 5 * ha++, fa + 5 * f, 5 * sizeof *fa);
+    for (cog_index f = 0; f < b->nfacet; f++)
         if (fb[5 * f + 4] == COG_LABEL_OUTSIDE)
             memcpy(fb + 5 * hb++, fb + 5 * f, 5 * sizeof *fb);
-    }
     assert_int_equal(ha, hb);
     assert_memory_equal(fa, fb, 5 * (size_t)ha * sizeof *fa);
     free(fa);
     free(fb);
     int64_t *ka = vertex_pairs(a), *kb = vertex_pairs(b);
-    assert_memory_equal(ka, kb, (size_t)a->nvertex * sizeof *ka);
+    for (cog_index v = 0; v < a->nvertex; v++)
+        if (used[v] && ka[v] != kb[v])
+            fail_msg("%s: vertex %lld on other interfaces than before", name, (long long)v);
     for (cog_index v = a->nvertex; v < b->nvertex; v++)
         assert_int_equal(kb[v], 0);
     free(ka);
     free(kb);
+    free(used);
 
     /* Which vertices may move: per vertex, the label pairs of its facets
      * and the box planes it lies on. */
@@ -369,12 +433,12 @@ static void check_pair(const char *name, const pair_run *r, double max_share20)
     angle_stats sa = angles_of(a), sb = angles_of(b);
     print_message("%s: %lld -> %lld tets, dihedral %.2f-%.2f -> %.2f-%.2f deg, under 10: %lld -> %lld, "
                   "under 20: %lld -> %lld (%.2f %%), over 160: %lld -> %lld; %lld vertices moved (%lld on "
-                  "interfaces, %lld on triple lines), %lld flips, %lld new facets between meshed labels\n",
+                  "interfaces, %lld on triple lines), %lld flips, %lld contracted, %lld new facets between meshed labels\n",
                   name, (long long)a->ncell, (long long)b->ncell, sa.amin, sa.amax, sb.amin, sb.amax,
                   (long long)sa.under10, (long long)sb.under10, (long long)sa.under20, (long long)sb.under20,
                   100.0 * (double)sb.under20 / (double)b->ncell, (long long)sa.over160, (long long)sb.over160,
                   (long long)moved, (long long)moved_iface, (long long)moved_line, (long long)b->stats.flips,
-                  (long long)last_iface_flips);
+                  (long long)b->stats.opt_collapsed, (long long)last_iface_flips);
     assert_true(sb.worst_sine >= sa.worst_sine - 1e-12);
     assert_true(sb.under10 * 20 <= sa.under10 + 20);
     if (max_share20 > 0) {
@@ -393,6 +457,7 @@ static void check_pair(const char *name, const pair_run *r, double max_share20)
     /* The report's raw and final angles are the ones the test computes. */
     assert_true(fabs(b->stats.min_angle_raw - sa.amin) < 1e-6 && fabs(b->stats.max_angle_raw - sa.amax) < 1e-6);
     assert_true(fabs(b->stats.min_angle - sb.amin) < 1e-6 && fabs(b->stats.max_angle - sb.amax) < 1e-6);
+    free_raw_order(b);
 }
 
 static void run(const char *name, int n, const double sp[3], double max_share20)

@@ -468,10 +468,11 @@ static void print_report(const char *input, const char *output, const cog_labelg
     if (!o->optimize && !o->delaunay)
         printf("  optimisation: off (the raw pipeline mesh)\n");
     else
-        printf("  optimisation (%s): %lld flips, %lld smoothed, %lld slid, %lld inserted, %lld cells left out of "
-               "15-165 deg; %s angles before %.2f to %.2f degrees; %.3f s\n",
+        printf("  optimisation (%s): %lld flips, %lld smoothed, %lld slid, %lld inserted, %lld contracted, %lld "
+               "cells left out of 15-165 deg; %s angles before %.2f to %.2f degrees; %.3f s\n",
                o->delaunay ? "finite volumes" : "finite elements", (long long)s->flips, (long long)s->smoothed,
-               (long long)s->slid, (long long)s->opt_inserted, (long long)s->opt_left, angles, s->min_angle_raw,
+               (long long)s->slid, (long long)s->opt_inserted, (long long)s->opt_collapsed, (long long)s->opt_left,
+               angles, s->min_angle_raw,
                s->max_angle_raw, s->seconds_optimize);
     /* Smallest angle per cell, as a histogram. */
     int64_t most = 1;
@@ -585,9 +586,9 @@ static cog_status write_stats(cog_context *ctx, const char *path, const char *in
     /* The optimiser's counters; the angles before it only where it ran. */
     bool ran = o->optimize || o->delaunay;
     fprintf(f, "  \"optimize\": {\"mode\": \"%s\", \"flips\": %lld, \"smoothed\": %lld, \"slid\": %lld, "
-               "\"opt_inserted\": %lld, \"opt_left\": %lld, \"min_angle_raw\": ",
+               "\"opt_inserted\": %lld, \"opt_collapsed\": %lld, \"opt_left\": %lld, \"min_angle_raw\": ",
             o->delaunay ? "delaunay" : o->optimize ? "fem" : "off", (long long)s->flips, (long long)s->smoothed,
-            (long long)s->slid, (long long)s->opt_inserted, (long long)s->opt_left);
+            (long long)s->slid, (long long)s->opt_inserted, (long long)s->opt_collapsed, (long long)s->opt_left);
     json_number(f, false, ran ? s->min_angle_raw : NAN);
     fprintf(f, ", \"max_angle_raw\": ");
     json_number(f, false, ran ? s->max_angle_raw : NAN);
