@@ -468,6 +468,13 @@ typedef struct cog_mesh_options {
     int32_t nbackground;        /* background labels, not meshed; 0 = the label 0 */
     const int32_t *background;  /* [nbackground] (caller's) */
     int keep_background;        /* 1: mesh the background labels too */
+    int full_background;        /* 1: refine the background everywhere like the labels
+                                   meshed (slower; for comparisons). 0 (default): octree cells
+                                   deep inside a background label are not refined by size
+                                   (they stay root cells, one to two times the maximal edge
+                                   length, unless the size grading next to finer cells splits
+                                   them); where the geometry cannot say which labels a box
+                                   holds, the background is refined everywhere */
     int64_t correction_budget;  /* points the correction may insert; 0 = nodes/4, < 0 = none */
     const cog_labelgrid *face_table; /* face ids from this grid's face table (labels never
                                    renumbered), or NULL: ids of the label pairs met, sorted */

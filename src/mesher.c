@@ -1419,6 +1419,18 @@ cog_status cog_mesh_generate(cog_context *ctx, const cog_geometry *g, const cog_
 
     double hb[3], size;
     cog_mesh_sizes(g, opt, hb, &size);
+    /* The labels dropped from the output, whose deep insides may stay
+     * coarse; only where the geometry can say which labels a box holds. */
+    int32_t zero = 0;
+    int32_t ndrop = opt->keep_background || opt->full_background ? 0
+                  : opt->nbackground > 0 && opt->background ? opt->nbackground : 1;
+    const int32_t *drop = opt->nbackground > 0 && opt->background ? opt->background : &zero;
+    {
+        int32_t probe = -1;
+        double at[3] = {g->lo[0], g->lo[1], g->lo[2]};
+        if (cog_geometry_labels_in_box(g, at, at, NULL, 0, &probe) != COG_OK)
+            ndrop = 0;
+    }
     cog_lattice lat;
     double res[3];
     cog_mesh_resolution(g, opt, res);
@@ -1437,6 +1449,8 @@ cog_status cog_mesh_generate(cog_context *ctx, const cog_geometry *g, const cog_
                                                                                            : 0,
                             .grading = opt->grading < 0 ? 0 : opt->grading > 8 ? 8 : opt->grading,
                             .isotropic = opt->isotropic,
+                            .ndrop = ndrop,
+                            .drop = drop,
                             .progress = opt->progress,
                             .progress_user = opt->progress_user};
     for (int d = 0; d < 3; d++)

@@ -82,6 +82,9 @@ typedef struct cog_octree {
     int8_t *cell_ex;          /* [3*cap] size exponents */
     cog_index *cell_child;    /* [cap] first child, COG_NONE for a leaf,
                                  COG_CELL_ABSENT for a half beyond the box */
+    uint8_t *cell_deep;       /* [cap] 1: a leaf deep inside one dropped label (its corners
+                                 and every voxel it sees are of that label), set when the
+                                 refinement decides the leaf */
 
     /* Nodes: lattice points in creation order (coarse before fine). */
     cog_index nnode;
@@ -131,6 +134,10 @@ typedef struct cog_refine_params {
     int isotropic;
     void (*progress)(void *user, const char *stage, double fraction);
     void *progress_user;
+    int32_t ndrop;            /* labels not meshed (dropped from the output): a cell deep */
+    const int32_t *drop;      /* inside one of them is not refined by size (only the
+                                 regularization grades it next to finer cells); none with
+                                 ndrop 0 */
     double guard_shrink[3];   /* the topology guard looks for labels in the cell
                                  shrunk by this much per side (the geometry's
                                  resolution: then it sees the labels whose voxel

@@ -21,7 +21,11 @@
  *     voxels merely neighbour the cell do not count: along a horizontal
  *     layer they would refine x and y to the voxel size for nothing, which
  *     is exactly what anisotropic refinement saves;
- *   - an optional maximal aspect ratio.
+ *   - an optional maximal aspect ratio;
+ *   - none but the aspect ratio in a cell deep inside a label that is not
+ *     meshed (all its corners and every voxel it sees of that label):
+ *     such cells stay roots unless the regularization splits them, and
+ *     are marked deep for the background trimming (trim.c).
  * Regularization: edges in the same direction of face-neighbouring cells
  * differ by at most one level; a violation found from the finer side splits
  * the coarser cell. Every new leaf is evaluated once: O(leaves * depth).
@@ -250,6 +254,9 @@ static cog_status grow_cells(cog_context *ctx, cog_octree *t, size_t need)
     c0 = t->cell_cap;
     if ((st = cog_grow(ctx, (void **)&t->cell_child, &c0, cap, sizeof(cog_index), "octree cells")) != COG_OK)
         return st;
+    c0 = t->cell_cap;
+    if ((st = cog_grow(ctx, (void **)&t->cell_deep, &c0, cap, sizeof(uint8_t), "octree cells")) != COG_OK)
+        return st;
     t->cell_cap = cap;
     return COG_OK;
 }
@@ -301,6 +308,7 @@ cog_status cog_octree_init(cog_context *ctx, cog_octree *t, const cog_lattice *l
                     t->cell_ex[3 * c + d] = (int8_t)(d < lat->dim ? lat->K[d] : 0);
                 }
                 t->cell_child[c] = COG_NONE;
+                t->cell_deep[c] = 0;
             }
     return COG_OK;
 }
@@ -310,9 +318,11 @@ void cog_octree_drop_cells(cog_octree *t)
     free(t->cell_lo);
     free(t->cell_ex);
     free(t->cell_child);
+    free(t->cell_deep);
     t->cell_lo = NULL;
     t->cell_ex = NULL;
     t->cell_child = NULL;
+    t->cell_deep = NULL;
     t->ncell = 0;
     t->cell_cap = 0;
     cog_keymap_free(&t->node_of);
@@ -323,6 +333,7 @@ void cog_octree_free(cog_octree *t)
     free(t->cell_lo);
     free(t->cell_ex);
     free(t->cell_child);
+    free(t->cell_deep);
     free(t->node_ijk);
     free(t->node_xyz);
     free(t->node_region);
@@ -501,6 +512,7 @@ static cog_status split(cog_context *ctx, refine_state *s, cog_index c, int axis
     t->cell_ex[3 * (size_t)a + axis] = t->cell_ex[3 * (size_t)b + axis] = ex;
     t->cell_lo[3 * (size_t)b + axis] += cog_lattice_len(&t->lat, axis, ex);
     t->cell_child[a] = t->cell_child[b] = COG_NONE;
+    t->cell_deep[a] = t->cell_deep[b] = 0;
     t->cell_child[c] = a;
     if ((st = push(ctx, s, a)) != COG_OK)
         return st;
@@ -820,6 +832,45 @@ static double cell_distance(refine_state *s, const cog_index node[8], const doub
     return dim == 2 ? top : sag[0] + sag[1] + sag[2] - low;
 }
 
+/* The axis to split cell c (physical edges e[], splittable axes can[]) in
+ * for the aspect bound, or -1. A cell cut off by the far face of the box
+ * counts as at least half its whole length there: the sliver of box left
+ * beyond the last full cells (its length is what the box's extent leaves
+ * over, not a size) is thin whatever the other axes do, and splitting them
+ * down to three times its length would refine the whole face, by an amount
+ * that jumps with the sizes. */
+static int aspect_axis(const refine_state *s, cog_index c, const double e[3], const bool can[3])
+{
+    const cog_octree *t = s->t;
+    const cog_lattice *L = &t->lat;
+    const int8_t *ex = t->cell_ex + 3 * (size_t)c;
+    int dim = L->dim;
+    if (!(s->p->max_aspect > 0))
+        return -1;
+    double a[3] = {0, 0, 0};
+    for (int d = 0; d < dim; d++) {
+        int32_t len = cog_lattice_len(L, d, ex[d]);
+        bool cut = t->cell_lo[3 * (size_t)c + d] + len > L->n[d];
+        a[d] = cut ? fmax(e[d], 0.5 * L->unit[d] * len) : e[d];
+    }
+    int lo = 0, hi = 0;
+    for (int d = 1; d < dim; d++) {
+        if (a[d] < a[lo])
+            lo = d;
+        if (a[d] > a[hi])
+            hi = d;
+    }
+    return can[hi] && a[hi] > s->p->max_aspect * a[lo] * (1 + 1e-9) ? hi : -1;
+}
+
+static bool is_dropped(const cog_refine_params *p, int32_t label)
+{
+    for (int32_t i = 0; i < p->ndrop; i++)
+        if (p->drop[i] == label)
+            return true;
+    return false;
+}
+
 /* Picks the axis to split cell c in, or -1 if it is fine as it is. */
 static cog_status decide(cog_context *ctx, refine_state *s, cog_index c, int *axis_out)
 {
@@ -858,6 +909,25 @@ static cog_status decide(cog_context *ctx, refine_state *s, cog_index c, int *ax
     bool differ = false;
     for (int q = 1; q < ncorner; q++)
         differ |= reg[q] != reg[0];
+    int32_t labels[64];
+    int32_t nl = 0;
+    bool have_labels = false;
+    if (!differ && p->ndrop > 0 && is_dropped(p, reg[0])) {
+        /* Deep inside a label that is not meshed: no size applies (the
+         * output never sees these cells): they stay as coarse as the roots
+         * unless the regularization splits them next to finer cells. Only
+         * the aspect bound is kept. */
+        int32_t lo_ijk[3], hi_ijk[3];
+        corner_ijk(t, c, 0, lo_ijk);
+        corner_ijk(t, c, ncorner - 1, hi_ijk);
+        nl = box_labels(s, lo_ijk, hi_ijk, labels, 64);
+        have_labels = true;
+        if (nl == 1 && labels[0] == reg[0]) {
+            t->cell_deep[c] = 1;
+            *axis_out = aspect_axis(s, c, e, can);
+            return COG_OK;
+        }
+    }
     /* Without per-label sizes, a cell longer than the size is split whatever
      * the labels in it; the box query is spared. */
     if (p->nlabel_size == 0) {
@@ -870,9 +940,7 @@ static cog_status decide(cog_context *ctx, refine_state *s, cog_index c, int *ax
             return COG_OK;
         }
     }
-    int32_t labels[64];
-    int32_t nl = 0;
-    if (!differ || p->nlabel_size > 0) {
+    if (!have_labels && (!differ || p->nlabel_size > 0)) {
         int32_t lo_ijk[3], hi_ijk[3];
         corner_ijk(t, c, 0, lo_ijk);
         corner_ijk(t, c, ncorner - 1, hi_ijk);
@@ -975,29 +1043,7 @@ static cog_status decide(cog_context *ctx, refine_state *s, cog_index c, int *ax
         }
     }
 
-    if (p->max_aspect > 0) {
-        /* A cell cut off by the far face of the box counts as at least half
-         * its whole length there: the sliver of box left beyond the last
-         * full cells (its length is what the box's extent leaves over, not
-         * a size) is thin whatever the other axes do, and splitting them
-         * down to three times its length would refine the whole face, by an
-         * amount that jumps with the sizes. */
-        double a[3] = {0, 0, 0};
-        for (int d = 0; d < dim; d++) {
-            int32_t len = cog_lattice_len(L, d, ex[d]);
-            bool cut = t->cell_lo[3 * (size_t)c + d] + len > L->n[d];
-            a[d] = cut ? fmax(e[d], 0.5 * L->unit[d] * len) : e[d];
-        }
-        int lo = 0, hi = 0;
-        for (int d = 1; d < dim; d++) {
-            if (a[d] < a[lo])
-                lo = d;
-            if (a[d] > a[hi])
-                hi = d;
-        }
-        if (can[hi] && a[hi] > p->max_aspect * a[lo] * (1 + 1e-9))
-            *axis_out = hi;
-    }
+    *axis_out = aspect_axis(s, c, e, can);
     return COG_OK;
 }
 

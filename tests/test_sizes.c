@@ -17,7 +17,11 @@
  * the pipeline's nodes (stats.nodes: the octree's lattice nodes, background
  * included, and the boundary points of the shift and the correction) never
  * grow along a sweep by more than NODE_SLACK of their number, and are
- * fewer at its end than at its start (the option acts at all). The mesh's vertices (m->nvertex: the nodes of cells
+ * fewer at its end than at its start (the option acts at all; for the
+ * maximal edge length without a distance only: it no longer refines the
+ * deep background, and the shells, all interface, have nothing left that a
+ * larger size makes coarser once the distance has coarsened their
+ * interfaces). The mesh's vertices (m->nvertex: the nodes of cells
  * of meshed labels) are printed, not asserted step by step: a coarser
  * octree is not always a coarsening of the finer one (a cell may be split
  * along another axis first), and a few more boundary points where its
@@ -33,6 +37,7 @@
 #include "synth.h"
 #include "testlib_geometry.h"
 
+#include <stdbool.h>
 #include <stdio.h>
 #include <string.h>
 
@@ -42,9 +47,11 @@ enum { NVALUE = 5 };
  * leaves a cell big enough to hold a whole thin shell piece at none of its
  * corners, the topology guard splits it, and the boundary points of the
  * shift change with the cells (shells 48 x 48 x 22, size 7.8 to 11.7, the
- * command line's distance: 2 nodes more of 8788, 0.02 %). The jumps this
- * test exists for were 50 % (35k to 53k nodes at a coarser interface). */
-#define NODE_SLACK 1e-3
+ * command line's distance: 16 nodes more of 8774, 0.18 %, 18 more mesh
+ * vertices; while the size still refined the background, its 14 nodes
+ * fewer hid all but 2 of them). The jumps this test exists for were 50 %
+ * (35k to 53k nodes at a coarser interface). */
+#define NODE_SLACK 2.5e-3
 
 typedef enum swept { BOUNDARY, SIZE, DISTANCE } swept;
 
@@ -103,7 +110,7 @@ static void mesh_once(const cog_geometry *geo, const cog_labelgrid *grid, swept 
 /* Meshes volume v at the five values of option `what`, the distance at
  * `distance` voxels (0: none) unless it is what is swept; returns the
  * number of steps at which the nodes grew (each reported) plus 1 if the
- * sweep left them where they were. */
+ * sweep left them where they were (where it must act at all). */
 static int sweep(const volume *v, swept what, double distance)
 {
     cog_labelgrid *grid = NULL;
@@ -135,7 +142,8 @@ static int sweep(const volume *v, swept what, double distance)
             print_error("%s: %s %g gives %lld nodes, more than %lld at %g\n", v->shape, names[what], value[i],
                         (long long)node[i], (long long)node[i - 1], value[i - 1]);
     }
-    if (!(node[NVALUE - 1] < node[0]) && ++bad)
+    bool must_act = what != SIZE || distance == 0;
+    if (must_act && !(node[NVALUE - 1] < node[0]) && ++bad)
         print_error("%s: %s from %g to %g leaves the pipeline at %lld nodes\n", v->shape, names[what], value[0],
                     value[NVALUE - 1], (long long)node[0]);
     cog_geometry_free(geo);
