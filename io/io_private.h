@@ -30,10 +30,11 @@ typedef struct cog_image_info {
 
 /* TIFF (libtiff): every page's header is checked against the first. */
 cog_status cog_tiff_info(cog_context *ctx, const char *path, cog_image_info *info);
-/* Decodes all pages of a grey TIFF into dst[w*h*pages] as int32 labels,
- * using up to `threads` decoder threads. */
+/* Decodes all pages of a grey TIFF into the voxels at, at+1, ... of g
+ * (w*h*pages of them, in storage that holds info->type), using up to
+ * `threads` decoder threads. */
 cog_status cog_tiff_read_pages(cog_context *ctx, const char *path, const cog_image_info *info,
-                               int threads, int32_t *dst);
+                               int threads, cog_labelgrid *g, size_t at);
 
 /* Other image formats (OpenImageIO), single page. */
 cog_status cog_oiio_info(cog_context *ctx, const char *path, cog_image_info *info);
@@ -47,6 +48,13 @@ cog_status cog_oiio_read_rgb(cog_context *ctx, const char *path, const cog_image
 /* Converts a float sample to a label; fails unless it is integral and in
  * int32 range. */
 cog_status cog_float_label(cog_context *ctx, const char *path, double v, size_t index, int32_t *out);
+
+/* Refuses, before any pixel is read (COG_ERR_LIMIT, one sentence naming
+ * path and the memory needed), an input of nx*ny*nz voxels of sample type
+ * t whose reading and meshing would need more than ctx->memory_budget,
+ * with extra bytes the reader holds while it fills the grid. */
+cog_status cog_check_read_memory(cog_context *ctx, const char *path, int64_t nx, int64_t ny, int64_t nz,
+                                 cog_sample_type t, size_t extra);
 
 /* Natural order of file names: digit runs compare as numbers
  * ("slice_2" < "slice_10"); ties fall back to strcmp. */
@@ -102,6 +110,20 @@ cog_status cog_volume_check(cog_context *ctx, const char *path, const cog_volume
 /* Bytes of the sample data (cog_volume_check makes it fit size_t). */
 size_t cog_volume_bytes(const cog_volume_header *h);
 
+/* How the samples are stored in the file. */
+typedef enum cog_volume_encoding {
+    COG_ENCODING_RAW = 0,   /* as they are */
+    COG_ENCODING_DEFLATE,   /* zlib or gzip */
+    COG_ENCODING_TEXT       /* numbers in ASCII */
+} cog_volume_encoding;
+
+/* Checks, before anything is allocated for them, that `avail` bytes of a
+ * file can hold the samples h describes: at least their size when raw, a
+ * 1032th of it when deflated (zlib's largest ratio), two bytes a sample as
+ * text. COG_ERR_FORMAT with a sentence naming path otherwise. */
+cog_status cog_volume_fits(cog_context *ctx, const char *path, const cog_volume_header *h, long long avail,
+                           cog_volume_encoding enc);
+
 /* Turns the samples (host byte order, file axis order) into a new label
  * grid on the axis-aligned world grid: file axes are permuted and flipped
  * so that grid axis d runs along +world axis d, the origin is the world
@@ -141,6 +163,49 @@ typedef struct cog_text_header {
 } cog_text_header;
 cog_status cog_meta_header_read(cog_context *ctx, const char *path, cog_text_header *h);
 cog_status cog_nrrd_header_read(cog_context *ctx, const char *path, cog_text_header *h);
+/* The same, but a leading non-spatial axis (the layers of a 3D Slicer
+ * segmentation, kinds "list") may hold up to 65536 values per voxel; their
+ * number goes to *layers (1 without such an axis), and the data size check
+ * counts them. */
+cog_status cog_nrrd_header_read_layers(cog_context *ctx, const char *path, cog_text_header *h, int64_t *layers);
+
+/* What a NRRD header says beyond the volume (seg_nrrd.c): the space (its
+ * world frame) and the segments of a 3D Slicer segmentation
+ * (SegmentN_ID, _Name, _LabelValue, _Layer key/value pairs; N from 0 up
+ * while SegmentN_ID is there; LabelValue 1 and Layer N where they are
+ * missing, as Slicer reads its older files). */
+typedef struct cog_nrrd_segment {
+    int32_t layer, value;
+    char name[COG_LABEL_NAME_MAX + 1];   /* "" if the header has no SegmentN_Name */
+} cog_nrrd_segment;
+typedef struct cog_nrrd_meta {
+    char space[64];                      /* "" without a space field */
+    int32_t nsegment;
+    cog_nrrd_segment *segment;           /* [nsegment], malloc'ed */
+} cog_nrrd_meta;
+cog_status cog_nrrd_meta_read(cog_context *ctx, const char *path, cog_nrrd_meta *m);
+void cog_nrrd_meta_free(cog_nrrd_meta *m);
+/* A multi-layer 3D Slicer segmentation (layers > 1, already checked by
+ * cog_nrrd_header_read_layers into th) read without VTK and combined into
+ * one label image: each voxel gets the label of the segment whose layer
+ * holds its label value there. Labels are the segments' label values when
+ * those are distinct, else the segments' numbers 1, 2, ... in file order
+ * (said in note[note_size]). A voxel in two segments fails unless
+ * opt->flatten_layers (then the later segment wins). */
+cog_status cog_seg_layers_read(cog_context *ctx, const char *path, const cog_text_header *th, int64_t layers,
+                               const cog_nrrd_meta *meta, const cog_read_options *opt, cog_labelgrid **out,
+                               char *note, size_t note_size);
+
+/* The world frame of a volume file from its header (world_frame.c), into
+ * meta->frame and meta->frame_source (see cog_image_meta). */
+void cog_nifti_frame(const char *path, cog_image_meta *meta);
+void cog_nrrd_frame(const char *space, cog_image_meta *meta);
+
+/* Checks a NIfTI-1 header (nifti_header.c) before VTK reads the file:
+ * size 348 in either byte order, magic "n+1", dim[0] 1..7 and positive
+ * dimensions, bitpix matching a known datatype, finite pixdim, vox_offset
+ * a whole number of at least 352. */
+cog_status cog_nifti_header_check(cog_context *ctx, const char *path);
 
 /* CGAL's INR format (inr_reader.c), plain or gzip-compressed. */
 cog_status cog_inr_read(cog_context *ctx, const char *path, const cog_read_options *opt,

@@ -19,6 +19,7 @@
 #include <string.h>
 #include <strings.h>
 #include <sys/stat.h>
+#include <zlib.h>
 
 enum { MAX_HEADER = 1 << 16, MAX_LINE = 8192 };
 
@@ -85,6 +86,18 @@ static int parse_numbers(const char *s, double *v, int max, bool *clean)
     return k;
 }
 
+/* A header number as an integer, or `bad` unless it is a whole number
+ * in range (a cast of anything else would be undefined). */
+static int whole_int(double x, int bad)
+{
+    return x == floor(x) && x >= -1e9 && x <= 1e9 ? (int)x : bad;
+}
+
+static long long whole_ll(double x, long long bad)
+{
+    return x == floor(x) && x >= -9e18 && x <= 9e18 ? (long long)x : bad;
+}
+
 static void set_data_path(cog_text_header *h, const char *header_path, const char *name)
 {
     if (name[0] == '/') {
@@ -96,16 +109,81 @@ static void set_data_path(cog_text_header *h, const char *header_path, const cha
     snprintf(h->data_path, sizeof h->data_path, "%.*s%s", dir, header_path, name);
 }
 
-/* A detached or attached uncompressed data file must hold every sample. */
-static cog_status check_data_size(cog_context *ctx, const char *path, const cog_text_header *h)
+/* Compressed samples are inflated here once, into nothing, before VTK
+ * sees them: a corrupt stream (VTK 9.1's MetaImage reader loops forever
+ * on some) or one that holds too few samples is refused with a sentence.
+ * windowBits 15 + 32 takes zlib and gzip streams alike; `limit` bytes of
+ * compressed data at most (-1: to the end of the file). */
+static cog_status check_deflate(cog_context *ctx, const char *path, const cog_text_header *h, long long limit,
+                                int64_t layers)
+{
+    FILE *f = fopen(h->data_path, "rb");
+    if (!f)
+        return cog_fail(ctx, COG_ERR_IO, "%s: cannot open its data file %s: %s", path, h->data_path, strerror(errno));
+    long long off = h->data_offset < 0 ? 0 : h->data_offset;
+    if (fseek(f, (long)off, SEEK_SET) != 0) {
+        fclose(f);
+        return cog_fail(ctx, COG_ERR_FORMAT, "%s: expected compressed samples at byte %lld, found the end of the file",
+                        path, off);
+    }
+    z_stream z;
+    memset(&z, 0, sizeof z);
+    if (inflateInit2(&z, 15 + 32) != Z_OK) {
+        fclose(f);
+        return cog_fail(ctx, COG_ERR_NOMEM, "%s: cannot start zlib", path);
+    }
+    enum { CHUNK = 1 << 16 };
+    unsigned char in[CHUNK], out[CHUNK];
+    size_t want = cog_volume_bytes(&h->vol) * (size_t)layers, got = 0;
+    long long left = limit < 0 ? -1 : limit;
+    int r = Z_OK;
+    while (r != Z_STREAM_END && got < want) {
+        if (z.avail_in == 0) {
+            size_t n = left >= 0 && left < CHUNK ? (size_t)left : CHUNK;
+            n = n ? fread(in, 1, n, f) : 0;
+            if (n == 0)
+                break;
+            if (left >= 0)
+                left -= (long long)n;
+            z.next_in = in;
+            z.avail_in = (unsigned)n;
+        }
+        z.next_out = out;
+        z.avail_out = CHUNK;
+        r = inflate(&z, Z_NO_FLUSH);
+        got += CHUNK - z.avail_out;
+        if (r != Z_OK && r != Z_STREAM_END)
+            break;
+    }
+    const char *why = z.msg ? z.msg : "data error";
+    cog_status st = COG_OK;
+    if (r != Z_OK && r != Z_STREAM_END && got < want)
+        st = cog_fail(ctx, COG_ERR_FORMAT, "%s: expected zlib-compressed samples, found corrupt data (%s)", path, why);
+    else if (got < want)
+        st = cog_fail(ctx, COG_ERR_FORMAT,
+                      "%s: expected %zu bytes of samples, found compressed data that holds %zu (truncated file)", path,
+                      want, got);
+    inflateEnd(&z);
+    fclose(f);
+    return st;
+}
+
+/* A detached or attached data file must hold every sample (of every one
+ * of `layers` values per voxel). */
+static cog_status check_data_size(cog_context *ctx, const char *path, const cog_text_header *h,
+                                  long long compressed_size, int64_t layers)
 {
     struct stat sb;
     if (stat(h->data_path, &sb) != 0)
         return cog_fail(ctx, COG_ERR_IO, "%s: cannot open its data file %s: %s", path, h->data_path, strerror(errno));
-    if (h->compressed || h->ascii)
-        return COG_OK;
-    size_t bytes = cog_volume_bytes(&h->vol);
     long long off = h->data_offset < 0 ? 0 : h->data_offset;
+    if (h->compressed) {
+        cog_status st = cog_volume_fits(ctx, path, &h->vol, (long long)sb.st_size - off, COG_ENCODING_DEFLATE);
+        return st == COG_OK ? check_deflate(ctx, path, h, compressed_size, layers) : st;
+    }
+    if (h->ascii)
+        return cog_volume_fits(ctx, path, &h->vol, (long long)sb.st_size - off, COG_ENCODING_TEXT);
+    size_t bytes = cog_volume_bytes(&h->vol) * (size_t)layers;
     if ((uint64_t)sb.st_size < (uint64_t)off + bytes)
         return cog_fail(ctx, COG_ERR_FORMAT, "%s: expected %zu bytes of samples%s, found %lld (truncated file)", path,
                         bytes, h->data_offset > 0 ? " after the header" : "", (long long)sb.st_size - off);
@@ -147,7 +225,7 @@ cog_status cog_meta_header_read(cog_context *ctx, const char *path, cog_text_hea
     int ndims = 0, channels = 1, nsize = 0;
     double size[4] = {1, 1, 1, 1}, spacing[3] = {0}, element_size[3] = {0};
     bool have_spacing = false, have_size = false, have_type = false, have_file = false;
-    long long header_size = 0;
+    long long header_size = 0, compressed_size = -1;
     int lines = 0;
     while (st == COG_OK && r.offset < MAX_HEADER && next_line(&r)) {
         lines++;
@@ -178,7 +256,7 @@ cog_status cog_meta_header_read(cog_context *ctx, const char *path, cog_text_hea
                 st = cog_fail(ctx, COG_ERR_FORMAT, "%s: expected ObjectType = Image, found %.40s", path, val);
         } else if (strcasecmp(key, "NDims") == 0) {
             k = parse_numbers(val, v, 1, &clean);
-            ndims = k == 1 && clean ? (int)v[0] : -1;
+            ndims = k == 1 && clean ? whole_int(v[0], -1) : -1;
             if (ndims != 2 && ndims != 3)
                 st = cog_fail(ctx, COG_ERR_FORMAT, "%s: expected NDims = 2 or 3, found %.40s", path, val);
         } else if (strcasecmp(key, "DimSize") == 0) {
@@ -235,7 +313,7 @@ cog_status cog_meta_header_read(cog_context *ctx, const char *path, cog_text_hea
                               path, val);
         } else if (strcasecmp(key, "ElementNumberOfChannels") == 0) {
             k = parse_numbers(val, v, 1, &clean);
-            channels = k == 1 && clean ? (int)v[0] : -1;
+            channels = k == 1 && clean ? whole_int(v[0], -1) : -1;
             if (channels != 1)
                 st = cog_fail(ctx, COG_ERR_FORMAT,
                               "%s: expected one value per voxel (a label or intensity image), found "
@@ -243,11 +321,18 @@ cog_status cog_meta_header_read(cog_context *ctx, const char *path, cog_text_hea
                               path, val);
         } else if (strcasecmp(key, "BinaryDataByteOrderMSB") == 0 || strcasecmp(key, "ElementByteOrderMSB") == 0) {
             h->vol.big_endian = meta_true(val);
+        } else if (strcasecmp(key, "CompressedDataSize") == 0) {
+            /* VTK inflates this many bytes: so does the check. */
+            k = parse_numbers(val, v, 1, &clean);
+            compressed_size = k == 1 && clean && v[0] >= 0 ? whole_ll(v[0], -2) : -2;
+            if (compressed_size < -1)
+                st = cog_fail(ctx, COG_ERR_FORMAT, "%s: expected CompressedDataSize = N (bytes), found %.40s", path,
+                              val);
         } else if (strcasecmp(key, "CompressedData") == 0) {
             h->compressed = meta_true(val);
         } else if (strcasecmp(key, "HeaderSize") == 0) {
             k = parse_numbers(val, v, 1, &clean);
-            header_size = k == 1 && clean ? (long long)v[0] : -2;
+            header_size = k == 1 && clean ? whole_ll(v[0], -2) : -2;
             if (header_size < -1)
                 st = cog_fail(ctx, COG_ERR_FORMAT, "%s: expected HeaderSize = N (bytes, or -1), found %.40s", path, val);
         } else if (strcasecmp(key, "ElementDataFile") == 0) {
@@ -298,7 +383,7 @@ cog_status cog_meta_header_read(cog_context *ctx, const char *path, cog_text_hea
         if (stat(h->data_path, &sb) == 0 && (uint64_t)sb.st_size >= cog_volume_bytes(&h->vol))
             h->data_offset = (long long)sb.st_size - (long long)cog_volume_bytes(&h->vol);
     }
-    return check_data_size(ctx, path, h);
+    return check_data_size(ctx, path, h, compressed_size, 1);
 }
 
 /* ---- NRRD ----------------------------------------------------------------- */
@@ -365,7 +450,9 @@ static int parse_vectors(const char *s, double v[4][3], bool none[4])
     }
 }
 
-cog_status cog_nrrd_header_read(cog_context *ctx, const char *path, cog_text_header *h)
+/* layers NULL: a leading non-spatial axis must hold one value; else its
+ * size (1 without one) goes to *layers (a 3D Slicer segmentation's). */
+static cog_status nrrd_header(cog_context *ctx, const char *path, cog_text_header *h, int64_t *layers)
 {
     memset(h, 0, sizeof *h);
     cog_volume_header_init(&h->vol);
@@ -374,12 +461,18 @@ cog_status cog_nrrd_header_read(cog_context *ctx, const char *path, cog_text_hea
     cog_status st = open_text(ctx, path, "NRRD", &r);
     if (st != COG_OK)
         return st;
-    if (!next_line(&r) || strncmp(r.line, "NRRD000", 7) != 0 || !isdigit((unsigned char)r.line[7])) {
+    /* A NUL or other control byte in the header ends VTK's copy of it
+     * early, and its reader then loops forever: the first line too. */
+    if (!next_line(&r) || r.binary || strncmp(r.line, "NRRD000", 7) != 0 || !isdigit((unsigned char)r.line[7])) {
         fclose(r.f);
         return cog_fail(ctx, COG_ERR_FORMAT, "%s: expected a NRRD file starting with \"NRRD000N\", found other data",
                         path);
     }
     int dim = 0, nsizes = 0, nspacing = 0, ndir = -1;
+    /* VTK 9.1's reader sizes its axis list by the last "dimension",
+     * "space dimension" or "space" (3) before "sizes" and reads missing
+     * sizes as 0 (it then faults): that count must be the sizes'. */
+    int vtk_dim = 0;
     double sizes[4] = {1, 1, 1, 1}, spacing[4] = {0}, dir[4][3] = {{0}};
     bool dir_none[4] = {false};
     bool have_type = false, have_encoding = false, detached = false, ended = false, first_kind_spatial = true;
@@ -417,11 +510,22 @@ cog_status cog_nrrd_header_read(cog_context *ctx, const char *path, cog_text_hea
                               path, val);
         } else if (strcmp(key, "dimension") == 0) {
             k = parse_numbers(val, v, 1, &clean);
-            dim = k == 1 && clean ? (int)v[0] : -1;
+            dim = k == 1 && clean ? whole_int(v[0], -1) : -1;
+            vtk_dim = dim;
             if (dim < 1 || dim > 4)
                 st = cog_fail(ctx, COG_ERR_FORMAT, "%s: expected dimension 2 or 3, found %.20s", path, val);
+        } else if (strcmp(key, "space dimension") == 0 || strcmp(key, "space") == 0) {
+            k = strcmp(key, "space") == 0 ? 1 : parse_numbers(val, v, 1, &clean);
+            vtk_dim = strcmp(key, "space") == 0 ? 3 : k == 1 && clean ? whole_int(v[0], -1) : -1;
+            if (vtk_dim < 2 || vtk_dim > 3)
+                st = cog_fail(ctx, COG_ERR_FORMAT, "%s: expected space dimension 2 or 3, found \"%.20s\"", path, val);
         } else if (strcmp(key, "sizes") == 0) {
             nsizes = parse_numbers(val, sizes, 4, &clean);
+            /* One more size than the space has: a leading non-spatial axis
+             * (the layers of a 3D Slicer segmentation), judged below. */
+            if (vtk_dim != nsizes && !(nsizes == dim && dim == vtk_dim + 1) && clean && nsizes >= 1)
+                st = cog_fail(ctx, COG_ERR_FORMAT, "%s: expected %d sizes (the %s above them), found \"sizes: %.60s\"",
+                              path, vtk_dim, vtk_dim == dim ? "dimension" : "space dimension", val);
             bool ok = clean && nsizes >= 1 && nsizes <= 4;
             for (int d = 0; d < nsizes && d < 4; d++)
                 ok = ok && sizes[d] == floor(sizes[d]) && fabs(sizes[d]) <= 9.2e18;
@@ -470,12 +574,12 @@ cog_status cog_nrrd_header_read(cog_context *ctx, const char *path, cog_text_hea
             detached = true;
         } else if (strcmp(key, "byte skip") == 0) {
             k = parse_numbers(val, v, 1, &clean);
-            byte_skip = k == 1 && clean ? (long long)v[0] : -2;
+            byte_skip = k == 1 && clean ? whole_ll(v[0], -2) : -2;
             if (byte_skip < -1)
                 st = cog_fail(ctx, COG_ERR_FORMAT, "%s: expected \"byte skip: N\", found \"%.20s\"", path, val);
         } else if (strcmp(key, "line skip") == 0) {
             k = parse_numbers(val, v, 1, &clean);
-            line_skip = k == 1 && clean ? (long long)v[0] : -1;
+            line_skip = k == 1 && clean ? whole_ll(v[0], -1) : -1;
             if (line_skip < 0)
                 st = cog_fail(ctx, COG_ERR_FORMAT, "%s: expected \"line skip: N\", found \"%.20s\"", path, val);
         } else if (strcmp(key, "kinds") == 0) {
@@ -510,7 +614,7 @@ cog_status cog_nrrd_header_read(cog_context *ctx, const char *path, cog_text_hea
     /* A leading non-spatial axis (vector, RGB) must hold a single value. */
     int first = 0;
     if (dim == 4 || !first_kind_spatial || (ndir > 0 && ndir == dim && dir_none[0])) {
-        if (sizes[0] != 1)
+        if (sizes[0] != 1 && !(layers && sizes[0] >= 1 && sizes[0] <= 65536))
             return cog_fail(ctx, COG_ERR_FORMAT,
                             "%s: expected one value per voxel (a label or intensity image), found %.0f per voxel", path,
                             sizes[0]);
@@ -518,6 +622,8 @@ cog_status cog_nrrd_header_read(cog_context *ctx, const char *path, cog_text_hea
     }
     if (dim - first > 3 || dim - first < 1)
         return cog_fail(ctx, COG_ERR_FORMAT, "%s: expected 2 or 3 spatial axes, found %d", path, dim - first);
+    if (layers)
+        *layers = first ? (int64_t)sizes[0] : 1;
     for (int d = first; d < dim; d++) {
         int a = d - first;
         h->vol.n[a] = (int64_t)sizes[d];
@@ -534,6 +640,14 @@ cog_status cog_nrrd_header_read(cog_context *ctx, const char *path, cog_text_hea
             h->vol.spacing[a] = spacing[d];
         }
     }
+    /* VTK 9.1 takes a first axis of up to 9 samples for the components of
+     * a vector; in 3D the samples still come back as they are (vtk_reader),
+     * in 2D its reader faults on what is left. */
+    if (dim - first == 2 && h->vol.n[0] <= 9)
+        return cog_fail(ctx, COG_ERR_FORMAT,
+                        "%s: expected a 2D NRRD image more than 9 samples wide, found %lld (VTK's reader takes such "
+                        "an axis for the components of a vector); save it as 3D with one slice, or as NIfTI",
+                        path, (long long)h->vol.n[0]);
     st = cog_volume_check(ctx, path, &h->vol);
     if (st != COG_OK)
         return st;
@@ -541,10 +655,21 @@ cog_status cog_nrrd_header_read(cog_context *ctx, const char *path, cog_text_hea
         return cog_fail(ctx, COG_ERR_FORMAT, "%s: expected no line skip, found %lld", path, line_skip);
     if (byte_skip == -1) {
         struct stat sb;
-        if (!h->compressed && stat(h->data_path, &sb) == 0 && (uint64_t)sb.st_size >= cog_volume_bytes(&h->vol))
-            h->data_offset = (long long)sb.st_size - (long long)cog_volume_bytes(&h->vol);
+        size_t bytes = cog_volume_bytes(&h->vol) * (size_t)(layers ? *layers : 1);
+        if (!h->compressed && stat(h->data_path, &sb) == 0 && (uint64_t)sb.st_size >= bytes)
+            h->data_offset = (long long)sb.st_size - (long long)bytes;
     } else {
         h->data_offset = (detached ? 0 : header_end) + byte_skip;
     }
-    return check_data_size(ctx, path, h);
+    return check_data_size(ctx, path, h, -1, layers ? *layers : 1);
+}
+
+cog_status cog_nrrd_header_read(cog_context *ctx, const char *path, cog_text_header *h)
+{
+    return nrrd_header(ctx, path, h, NULL);
+}
+
+cog_status cog_nrrd_header_read_layers(cog_context *ctx, const char *path, cog_text_header *h, int64_t *layers)
+{
+    return nrrd_header(ctx, path, h, layers);
 }

@@ -398,7 +398,7 @@ static void mesh_it(mesh_case *mc, const char *shape, int n, int nz, int32_t shi
     if (shift) {
         size_t nv = cog_labelgrid_voxels(mc->grid);
         for (size_t i = 0; i < nv; i++)
-            mc->grid->labels[i] += shift;
+            cog_labelgrid_set(NULL, mc->grid, i, cog_labelgrid_get(mc->grid, i) + shift);
         if (cog_labelgrid_analyze(&ctx, mc->grid) != COG_OK)
             fail_msg("%s: %s", shape, ctx.message);
     }
@@ -954,7 +954,7 @@ static void test_profile_2d_formats(void **state)
     cog_palette_entry entry[2] = {{{0x12, 0x34, 0x56}, mc.mesh->label_value[0], ""},
                                   {{0xfe, 0xdc, 0xba}, mc.mesh->label_value[1], ""}};
     cog_palette pal = {2, entry};
-    cog_mesh_write_options o = {&pal, 1};
+    cog_mesh_write_options o = {.palette = &pal, .svg_cell_edges = 1};
     cog_context ctx;
     cog_context_init(&ctx);
     test_scratch_path("profile_palette.svg", svg[1].path, sizeof svg[1].path);
