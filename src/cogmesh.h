@@ -536,6 +536,13 @@ typedef struct cog_mesh_options {
     int32_t nbackground;        /* background labels, not meshed; 0 = the label 0 */
     const int32_t *background;  /* [nbackground] (caller's) */
     int keep_background;        /* 1: mesh the background labels too */
+    int full_background;        /* 1: refine the background everywhere like the labels
+                                   meshed (slower; for comparisons). 0 (default): octree cells
+                                   deep inside a background label are not refined by size
+                                   (they stay root cells, one to two times the maximal edge
+                                   length, unless the size grading next to finer cells splits
+                                   them); where the geometry cannot say which labels a box
+                                   holds, the background is refined everywhere */
     int64_t correction_budget;  /* points the correction may insert; 0 = nodes/4, < 0 = none */
     const cog_labelgrid *face_table; /* face ids from this grid's face table (labels never
                                    renumbered), or NULL: ids of the label pairs met, sorted */
@@ -598,6 +605,7 @@ typedef struct cog_mesh_stats {
                                    diametral sphere (2D: circle) */
     /* Optimisation (optimize): what it did and what it could not mend. */
     int64_t flips, smoothed, slid, opt_inserted;
+    int64_t opt_collapsed;      /* vertices removed by edge contraction */
     int64_t opt_left;           /* cells still under 15 degrees (or over 165) after it */
     double min_angle_raw, max_angle_raw; /* before the optimisation */
     double seconds_optimize;
@@ -632,6 +640,8 @@ typedef struct cog_mesh {
     int32_t *label_value;       /* [nlabel] */
     double *label_volume;       /* [nlabel] volume (2D: area) of its cells */
     int64_t *label_cells;       /* [nlabel] */
+    cog_index *vertex_raw;      /* an optimised mesh's [nvertex]: the vertex of the mesh before the
+                                   optimisation each one is (COG_NONE: one it inserted); else NULL */
     cog_mesh_stats stats;
 } cog_mesh;
 
