@@ -1436,9 +1436,12 @@ cog_status cog_mesh_generate(cog_context *ctx, const cog_geometry *g, const cog_
     double hb[3], size;
     cog_mesh_sizes(g, opt, hb, &size);
     /* The labels dropped from the output, whose deep insides may stay
-     * coarse; only where the geometry can say which labels a box holds. */
+     * coarse; only where the geometry can say which labels a box holds.
+     * Not for --delaunay: coarse background nodes next to an interface
+     * encroach on its facets (64^3 CT phantom: 55 facets left encroached
+     * instead of 1, the conforming 3.5 times slower). */
     int32_t zero = 0;
-    int32_t ndrop = opt->keep_background || opt->full_background ? 0
+    int32_t ndrop = opt->keep_background || opt->full_background || opt->delaunay ? 0
                   : opt->nbackground > 0 && opt->background ? opt->nbackground : 1;
     const int32_t *drop = opt->nbackground > 0 && opt->background ? opt->background : &zero;
     {
