@@ -522,8 +522,10 @@ static cog_status nrrd_header(cog_context *ctx, const char *path, cog_text_heade
         } else if (strcmp(key, "sizes") == 0) {
             nsizes = parse_numbers(val, sizes, 4, &clean);
             /* One more size than the space has: a leading non-spatial axis
-             * (the layers of a 3D Slicer segmentation), judged below. */
-            if (vtk_dim != nsizes && !(nsizes == dim && dim == vtk_dim + 1) && clean && nsizes >= 1)
+             * (the layers of a 3D Slicer segmentation), judged below. Only
+             * in 3D space: VTK's reader faults on a 2D space with three
+             * sizes. */
+            if (vtk_dim != nsizes && !(nsizes == 4 && dim == 4 && vtk_dim == 3) && clean && nsizes >= 1)
                 st = cog_fail(ctx, COG_ERR_FORMAT, "%s: expected %d sizes (the %s above them), found \"sizes: %.60s\"",
                               path, vtk_dim, vtk_dim == dim ? "dimension" : "space dimension", val);
             bool ok = clean && nsizes >= 1 && nsizes <= 4;
