@@ -62,6 +62,9 @@ typedef struct cog_read_options {
     int flatten_layers;         /* 1: a multi-layer Slicer .seg.nrrd whose segments overlap is
                                    flattened (a later segment covers earlier ones, as 3D
                                    Slicer's export to a labelmap does); 0: refused */
+    double **values;            /* set by cog_read_values only (NULL otherwise): the readers store
+                                   the samples as values into a malloc'ed *values of nx*ny*nz
+                                   doubles (grid order) and leave the grid's labels 0 */
 } cog_read_options;
 
 void cog_read_options_init(cog_read_options *o);
@@ -160,6 +163,31 @@ int cog_frame_signs(const char *frame, int sign[3]);
  * positively oriented and facets keep their side. COG_ERR_ARG if either
  * frame is not anatomical. */
 cog_status cog_mesh_convert_frame(cog_context *ctx, cog_mesh *m, const char *from, const char *to);
+
+/* ---- scalar images (read_labels.c) --------------------------------------- */
+
+/* Reads input as values, not labels: a scalar image (CT intensities,
+ * porosity, density) for cog_mesh_sample, in any grey format
+ * cog_read_labels reads (TIFF stacks, slices, NIfTI, MetaImage, NRRD,
+ * INR, raw with opt->raw_dims, 2D images), integer or floating-point
+ * samples, kept as doubles (NIfTI's scl_slope/scl_inter applied). The
+ * grid is placed as cog_read_labels places labels (axes mapped onto the
+ * axis-aligned world grid, spacing and origin from the header, or from
+ * opt's overrides); meta gets the file's world frame (zero-initialised by
+ * the call; free with cog_image_meta_free, also after a failure). opt's
+ * thresholds and palette are ignored. A colour image, a multi-layer
+ * segmentation or a sample that is NaN or infinite fails with one
+ * sentence naming the file. *out is zero-initialised by the call; free
+ * with cog_scalar_grid_free. */
+cog_status cog_read_values(cog_context *ctx, const char *input, const cog_read_options *opt, cog_scalar_grid *out,
+                           cog_image_meta *meta);
+
+/* Moves s from the anatomical frame `from` into `to` (as
+ * cog_mesh_convert_frame moves a mesh): along an axis the frames disagree
+ * on, coordinates change sign, so the values are reversed along that grid
+ * axis and the origin becomes -(origin + (n-1)*spacing). COG_ERR_ARG if
+ * either frame is not anatomical. */
+cog_status cog_scalar_grid_convert_frame(cog_context *ctx, cog_scalar_grid *s, const char *from, const char *to);
 
 /* Reads a palette file: one entry a line, "#rrggbb LABEL [name]". Blank
  * lines and comment lines (a '#' not followed by a hex digit, e.g. "# ...")

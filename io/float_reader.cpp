@@ -1,8 +1,9 @@
 // float_reader.cpp: the extern "C" shim that reads floating-point grey
 // images (32/64-bit float TIFF stacks, one page per OpenImageIO subimage,
 // and float 2D images such as EXR or float TIFF slices) as values and turns
-// them into labels through intensity thresholds. Integer images never come
-// here: OpenImageIO would normalise them on conversion, so they are read as
+// them into labels through intensity thresholds, or hands them over as
+// values (cog_read_values: scalar images sampled onto meshes). Integer
+// images never come here: OpenImageIO would normalise them on conversion, so they are read as
 // labels and classed afterwards (cog_threshold_grid).
 #include "io_private.h"
 
@@ -62,6 +63,38 @@ extern "C" cog_status cog_oiio_read_thresholded(cog_context *ctx, const char *pa
                                 std::to_string(plane * (size_t)s + i));
                 out[i] = cog_threshold_label(opt, buf[i]);
             }
+        }
+        return COG_OK;
+    } catch (const std::bad_alloc &) {
+        return fail(ctx, COG_ERR_NOMEM, std::string(path) + ": out of memory while reading pixels");
+    } catch (const std::exception &e) {
+        return fail(ctx, COG_ERR_FORMAT, std::string(path) + ": cannot be read: " + e.what());
+    } catch (...) {
+        return fail(ctx, COG_ERR_INTERNAL, std::string(path) + ": unexpected failure while reading");
+    }
+}
+
+extern "C" cog_status cog_oiio_read_values(cog_context *ctx, const char *path, const cog_image_info *info, double *dst)
+{
+    try {
+        auto in = OIIO::ImageInput::open(path);
+        if (!in) {
+            std::string why = OIIO::geterror();
+            return fail(ctx, COG_ERR_FORMAT, std::string(path) + ": expected an image file, found one that cannot be read (" +
+                        (why.empty() ? "no reader recognises it" : why) + ")");
+        }
+        size_t plane = (size_t)info->w * (size_t)info->h;
+        for (int32_t s = 0; s < info->pages; s++) {
+            if (!in->seek_subimage(s, 0))
+                return fail(ctx, COG_ERR_FORMAT, std::string(path) + ": expected page " + std::to_string(s + 1) +
+                            " to be readable, found the file ending early");
+            const OIIO::ImageSpec &spec = in->spec();
+            if (spec.width != info->w || spec.height != info->h || spec.nchannels < 1)
+                return fail(ctx, COG_ERR_FORMAT, std::string(path) + ": changed while being read");
+            // Float to double is not normalised: values arrive as stored.
+            if (!in->read_image(s, 0, 0, 1, OIIO::TypeDesc::DOUBLE, dst + plane * (size_t)s))
+                return fail(ctx, COG_ERR_FORMAT, std::string(path) + ": page " + std::to_string(s + 1) +
+                            ": expected readable pixels, found: " + in->geterror());
         }
         return COG_OK;
     } catch (const std::bad_alloc &) {

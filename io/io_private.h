@@ -228,6 +228,10 @@ void cog_threshold_grid(const cog_read_options *opt, cog_labelgrid *g);
 cog_status cog_oiio_read_thresholded(cog_context *ctx, const char *path, const cog_image_info *info,
                                      const cog_read_options *opt, int32_t *dst);
 
+/* Grey float images through OpenImageIO as values (cog_read_values): the
+ * `pages` subimages into dst[w*h*pages] as they are stored. */
+cog_status cog_oiio_read_values(cog_context *ctx, const char *path, const cog_image_info *info, double *dst);
+
 #ifdef __cplusplus
 }
 #endif

@@ -29,6 +29,20 @@ extern "C" {
 
 struct cog_label_names; /* cogmesh_io.h */
 
+/* A function on the mesh (geometry-based, COG §2.5: a scalar image
+ * sampled by cog_mesh_sample), written by the formats that carry data:
+ * vtu and vtk as Float64 point and cell arrays named `name` (the cell
+ * array holds NaN for the boundary facets, which follow the volume
+ * cells), msh 4.1 and 2.2 as $NodeData and $ElementData (volume cells
+ * only) with `name` as the string tag. Medit, Abaqus, STL, PLY, OBJ and
+ * SVG are geometry only and write no fields. name must be non-empty, of
+ * letters, digits, '_', '-' and '.' (the CLI sanitises it). */
+typedef struct cog_mesh_field {
+    const char *name;
+    const double *point;        /* [nvertex], or NULL: none */
+    const double *cell;         /* [ncell], or NULL: none */
+} cog_mesh_field;
+
 /* Options of cog_write_mesh_opt; zero-initialised = defaults. */
 typedef struct cog_mesh_write_options {
     const cog_palette *palette; /* svg: colours of labels found in it (NULL = built-in) */
@@ -48,6 +62,8 @@ typedef struct cog_mesh_write_options {
      * comment, vtu/vtk field data "world_frame"); NULL = not recorded. */
     const char *frame;
     const char *frame_source;   /* what said so, or why there is none (NULL allowed) */
+    int32_t nfield;             /* functions on the mesh (see cog_mesh_field) */
+    const cog_mesh_field *field; /* [nfield] */
 } cog_mesh_write_options;
 
 /* Writes m to path in `format`: "vtu", "vtk" (legacy), "msh" (= "msh4",

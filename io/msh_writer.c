@@ -293,6 +293,32 @@ static void write_v22(cog_out *o, const cog_mesh *m, const groups *g, const cog_
     cog_out_str(o, "$EndElements\n");
 }
 
+/* The fields of opt (sampled scalar images): $NodeData per point array,
+ * $ElementData per cell array over the volume cells (tags 1..ncell), the
+ * same layout in 2.2 and 4.1: one string tag (the name), one real tag
+ * (time 0), three integer tags (time step 0, 1 component, the count). */
+static void write_data(cog_out *o, const cog_mesh *m, const cog_mesh_write_options *opt)
+{
+    for (int32_t k = 0; opt && k < opt->nfield; k++) {
+        const cog_mesh_field *f = &opt->field[k];
+        for (int kind = 0; kind < 2; kind++) {
+            const double *v = kind == 0 ? f->point : f->cell;
+            int64_t n = kind == 0 ? m->nvertex : m->ncell;
+            if (!v)
+                continue;
+            const char *sec = kind == 0 ? "NodeData" : "ElementData";
+            cog_out_printf(o, "$%s\n1\n\"%s\"\n1\n0\n3\n0\n1\n%lld\n", sec, f->name, (long long)n);
+            for (int64_t i = 0; i < n; i++) {
+                cog_out_int(o, i + 1);
+                cog_out_char(o, ' ');
+                cog_out_double(o, v[i]);
+                cog_out_char(o, '\n');
+            }
+            cog_out_printf(o, "$End%s\n", sec);
+        }
+    }
+}
+
 cog_status cog_msh_body(cog_out *o, const cog_mesh *m, int version, const cog_mesh_write_options *opt)
 {
     if ((int64_t)m->ncell + m->nfacet >= INT32_MAX)
@@ -309,6 +335,7 @@ cog_status cog_msh_body(cog_out *o, const cog_mesh *m, int version, const cog_me
             write_v22(o, m, &g, &names, opt);
         else
             write_v41(o, m, &g, &names, opt);
+        write_data(o, m, opt);
     }
     groups_free(&g);
     cog_group_names_free(&names);

@@ -11,6 +11,7 @@ static const cog_oiio_calls calls = {
     .read_grey = cog_oiio_read_grey,
     .read_rgb = cog_oiio_read_rgb,
     .read_thresholded = cog_oiio_read_thresholded,
+    .read_values = cog_oiio_read_values,
     .write_image_rgb = cog_write_image_rgb,
     .write_image_gray = cog_write_image_gray,
 };

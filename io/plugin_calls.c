@@ -72,6 +72,12 @@ cog_status cog_oiio_read_thresholded(cog_context *ctx, const char *path, const c
     return c ? c->read_thresholded(ctx, path, info, opt, dst) : COG_ERR_IO;
 }
 
+cog_status cog_oiio_read_values(cog_context *ctx, const char *path, const cog_image_info *info, double *dst)
+{
+    const cog_oiio_calls *c = oiio(ctx, "reading", path);
+    return c ? c->read_values(ctx, path, info, dst) : COG_ERR_IO;
+}
+
 cog_status cog_write_image_rgb(cog_context *ctx, const char *path, int32_t w, int32_t h, int channels,
                                const uint8_t *pixels)
 {

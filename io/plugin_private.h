@@ -79,6 +79,7 @@ typedef struct cog_oiio_calls {
     cog_status (*read_rgb)(cog_context *ctx, const char *path, const cog_image_info *info, uint8_t *dst);
     cog_status (*read_thresholded)(cog_context *ctx, const char *path, const cog_image_info *info,
                                    const cog_read_options *opt, int32_t *dst);
+    cog_status (*read_values)(cog_context *ctx, const char *path, const cog_image_info *info, double *dst);
     cog_status (*write_image_rgb)(cog_context *ctx, const char *path, int32_t w, int32_t h, int channels,
                                   const uint8_t *pixels);
     cog_status (*write_image_gray)(cog_context *ctx, const char *path, const cog_labelgrid *g,

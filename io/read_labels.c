@@ -13,6 +13,7 @@
 #include <dirent.h>
 #include <errno.h>
 #include <glob.h>
+#include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -219,6 +220,10 @@ static void apply_file_spacing(cog_labelgrid *g, const cog_image_info *info)
 
 static cog_status refuse_colour_thresholds(cog_context *ctx, const char *path, int channels)
 {
+    if (channels < 0)
+        return cog_fail(ctx, COG_ERR_FORMAT,
+                        "%s: expected a grey scalar image (one value per voxel), found %d-channel colour", path,
+                        -channels);
     return cog_fail(ctx, COG_ERR_ARG,
                     "%s: expected a grey image to threshold, found %d-channel colour (thresholds apply to "
                     "intensities; colour images map to labels through --palette)",
@@ -232,17 +237,27 @@ static bool classed_on_read(const cog_read_options *opt, const cog_image_info *i
     return opt->nthreshold > 0 && info->kind == COG_PIXEL_FLOAT;
 }
 
+/* Floats read as values (cog_read_values) go to *opt->values, not to
+ * the grid. */
+static bool values_on_read(const cog_read_options *opt, const cog_image_info *info)
+{
+    return opt->values && info->kind == COG_PIXEL_FLOAT;
+}
+
 /* The storage a grey input is read into: its own sample type, or one byte
- * for the classes of thresholded floats. */
+ * for the classes of thresholded floats (and the unused labels of floats
+ * read as values). */
 static cog_sample_type storage_type(const cog_read_options *opt, const cog_image_info *info)
 {
-    return classed_on_read(opt, info) ? COG_SAMPLE_U8 : info->type;
+    return classed_on_read(opt, info) || values_on_read(opt, info) ? COG_SAMPLE_U8 : info->type;
 }
 
 /* Bytes a grey reader holds besides the grid: libtiff decodes integers
  * straight into it, other images pass through an int32 buffer. */
 static size_t grey_extra(const cog_read_options *opt, const cog_image_info *info, bool tiff)
 {
+    if (values_on_read(opt, info))
+        return (size_t)info->w * (size_t)info->h * (size_t)info->pages * sizeof(double);
     if (tiff && !classed_on_read(opt, info))
         return 0;
     return (size_t)info->w * (size_t)info->h * (size_t)info->pages * sizeof(int32_t);
@@ -254,10 +269,18 @@ static cog_status read_grey_pixels(cog_context *ctx, const char *path, const cog
                                    const cog_read_options *opt, bool tiff, int threads, cog_labelgrid *g,
                                    size_t at)
 {
+    cog_status st;
+    if (values_on_read(opt, info)) {
+        if (!*opt->values) {
+            *opt->values = cog_alloc_array(ctx, cog_labelgrid_voxels(g), sizeof(double), false, "scalar image", &st);
+            if (!*opt->values)
+                return prefix_message(ctx, st, path);
+        }
+        return cog_oiio_read_values(ctx, path, info, *opt->values + at);
+    }
     if (tiff && !classed_on_read(opt, info))
         return cog_tiff_read_pages(ctx, path, info, threads, g, at);
     size_t n = (size_t)info->w * (size_t)info->h * (size_t)info->pages;
-    cog_status st;
     int32_t *dst = cog_alloc_array(ctx, n, sizeof *dst, false, "image pixels", &st);
     if (!dst)
         return prefix_message(ctx, st, path);
@@ -287,8 +310,8 @@ static cog_status read_tiff_stack(cog_context *ctx, const char *path, const cog_
     if (st != COG_OK)
         return st;
     cog_labelgrid *g = NULL;
-    if (info.channels >= 3 && opt->nthreshold > 0)
-        return refuse_colour_thresholds(ctx, path, info.channels);
+    if (info.channels >= 3 && (opt->nthreshold > 0 || opt->values))
+        return refuse_colour_thresholds(ctx, path, opt->values ? -info.channels : info.channels);
     if (info.channels >= 3) {
         if (info.pages != 1)
             return cog_fail(ctx, COG_ERR_FORMAT,
@@ -338,8 +361,8 @@ static cog_status read_single_image(cog_context *ctx, const char *path, const co
     cog_status st = cog_oiio_info(ctx, path, &info);
     if (st != COG_OK)
         return st;
-    if (info.channels >= 3 && opt->nthreshold > 0)
-        return refuse_colour_thresholds(ctx, path, info.channels);
+    if (info.channels >= 3 && (opt->nthreshold > 0 || opt->values))
+        return refuse_colour_thresholds(ctx, path, opt->values ? -info.channels : info.channels);
     cog_labelgrid *g = NULL;
     bool colour = info.channels >= 3;
     st = new_grid(ctx, path, info.w, info.h, 1, colour ? COG_SAMPLE_I32 : storage_type(opt, &info),
@@ -574,8 +597,8 @@ static cog_status read_slices(cog_context *ctx, const char *input, bool is_dir, 
                           info.channels, cog_sample_type_name(info.type), first.channels,
                           cog_sample_type_name(first.type), names[0]);
     }
-    if (st == COG_OK && first.channels >= 3 && opt->nthreshold > 0)
-        st = refuse_colour_thresholds(ctx, names[0], first.channels);
+    if (st == COG_OK && first.channels >= 3 && (opt->nthreshold > 0 || opt->values))
+        st = refuse_colour_thresholds(ctx, names[0], opt->values ? -first.channels : first.channels);
     size_t plane = (size_t)first.w * (size_t)first.h;
     bool colour = st == COG_OK && first.channels >= 3;
     /* Slices are read one at a time: a non-TIFF slice's buffer is one plane. */
@@ -764,6 +787,10 @@ static cog_status read_nrrd(cog_context *ctx, const char *input, const cog_read_
     cog_text_header th;
     if (sm.nsegment > 0)
         st = cog_nrrd_header_read_layers(ctx, input, &th, &layers);
+    if (st == COG_OK && layers > 1 && opt->values)
+        st = cog_fail(ctx, COG_ERR_FORMAT,
+                      "%s: expected a scalar image (one value per voxel), found a 3D Slicer segmentation of %lld "
+                      "layers", input, (long long)layers);
     if (st == COG_OK && layers > 1)
         st = cog_seg_layers_read(ctx, input, &th, layers, &sm, opt, g, meta->note, sizeof meta->note);
     else if (st == COG_OK)
@@ -868,5 +895,60 @@ cog_status cog_read_labels_meta(cog_context *ctx, const char *input, const cog_r
         return st;
     }
     *out = g;
+    return COG_OK;
+}
+
+/* ---- scalar images -------------------------------------------------------- */
+
+cog_status cog_read_values(cog_context *ctx, const char *input, const cog_read_options *opt, cog_scalar_grid *out,
+                           cog_image_meta *meta)
+{
+    memset(out, 0, sizeof *out);
+    cog_read_options o;
+    if (opt)
+        o = *opt;
+    else
+        cog_read_options_init(&o);
+    o.nthreshold = 0;
+    o.palette_path = NULL;
+    o.skip_analysis = 1;
+    double *values = NULL;
+    o.values = &values;
+    cog_labelgrid *g = NULL;
+    cog_status st = cog_read_labels_meta(ctx, input, &o, &g, meta);
+    if (st != COG_OK) {
+        free(values);
+        return st;
+    }
+    size_t n = cog_labelgrid_voxels(g);
+    if (!values) {
+        /* Integer samples were read as labels (exactly): they become values here. */
+        values = cog_alloc_array(ctx, n, sizeof *values, false, "scalar image", &st);
+        enum { RUN = 4096 };
+        int32_t run[RUN];
+        for (size_t at = 0; values && at < n; at += RUN) {
+            size_t m = n - at < RUN ? n - at : RUN;
+            cog_labelgrid_get_run(g, at, m, run);
+            for (size_t i = 0; i < m; i++)
+                values[at + i] = run[i];
+        }
+        if (!values)
+            st = prefix_message(ctx, st, input);
+    }
+    for (size_t i = 0; st == COG_OK && i < n; i++)
+        if (!isfinite(values[i]))
+            st = cog_fail(ctx, COG_ERR_FORMAT, "%s: expected finite values, found %g at sample %zu", input, values[i], i);
+    if (st != COG_OK) {
+        free(values);
+        cog_labelgrid_free(g);
+        return st;
+    }
+    out->nx = g->nx;
+    out->ny = g->ny;
+    out->nz = g->nz;
+    memcpy(out->spacing, g->spacing, sizeof out->spacing);
+    memcpy(out->origin, g->origin, sizeof out->origin);
+    out->value = values;
+    cog_labelgrid_free(g);
     return COG_OK;
 }

@@ -279,9 +279,25 @@ cog_status cog_volume_to_grid(cog_context *ctx, const char *path, const cog_volu
     /* Storage for what the labels can be: classes, the file's integers, or
      * int32 for rescaled or floating-point values (narrowed by analysis). */
     cog_sample_type storage = thresholds ? COG_SAMPLE_U8 : floating || scaled ? COG_SAMPLE_I32 : grid_type_of(h->type);
+    /* Values (cog_read_values) go to *opt->values; the labels stay 0. */
+    double *values = NULL;
+    if (opt && opt->values) {
+        storage = COG_SAMPLE_U8;
+        values = cog_alloc_array(ctx, (size_t)dims[0] * (size_t)dims[1] * (size_t)dims[2], sizeof *values, false,
+                                 "scalar image", &st);
+        if (!values) {
+            char inner[COG_MESSAGE_SIZE];
+            if (ctx) {
+                memcpy(inner, ctx->message, sizeof inner);
+                cog_fail(ctx, st, "%s: %s", path, inner);
+            }
+            return st;
+        }
+    }
     cog_labelgrid *g = NULL;
     st = cog_labelgrid_create_typed(ctx, (int32_t)dims[0], (int32_t)dims[1], (int32_t)dims[2], storage, &g);
     if (st != COG_OK) {
+        free(values);
         char inner[COG_MESSAGE_SIZE];
         if (ctx) {
             memcpy(inner, ctx->message, sizeof inner);
@@ -320,7 +336,15 @@ cog_status cog_volume_to_grid(cog_context *ctx, const char *path, const cog_volu
                 if (scaled)
                     v = h->slope * v + h->inter;
                 int32_t label;
-                if (thresholds) {
+                if (values) {
+                    if (!isfinite(v)) {
+                        st = cog_fail(ctx, COG_ERR_FORMAT, "%s: expected finite values, found %g at sample %zu", path,
+                                      v, index);
+                        break;
+                    }
+                    values[at] = v;
+                    continue;
+                } else if (thresholds) {
                     if (isnan(v)) {
                         st = cog_fail(ctx, COG_ERR_FORMAT, "%s: expected numbers to threshold, found NaN at sample %zu",
                                       path, index);
@@ -347,10 +371,14 @@ cog_status cog_volume_to_grid(cog_context *ctx, const char *path, const cog_volu
         }
     }
     if (st != COG_OK) {
+        free(values);
         cog_labelgrid_free(g);
         return st;
     }
-    if (thresholds)
+    if (values) {
+        *opt->values = values;
+        g->type = COG_SAMPLE_U8;
+    } else if (thresholds)
         g->type = COG_SAMPLE_U8;
     else if (floating || scaled)
         g->type = type_for_range(lo, hi);

@@ -15,7 +15,9 @@
 // Field data "face_labels" (nface x 2) is the face table of the ids; with
 // label names "label_names" (UTF-8 text "LABEL<TAB>NAME" lines, one per
 // named label that a group is made of) and with a frame "world_frame"
-// ("RAS", "LPS", ..., "none"), both UInt8 arrays of text.
+// ("RAS", "LPS", ..., "none"), both UInt8 arrays of text. Fields of the
+// options (sampled scalar images) are Float64 point arrays and cell arrays
+// of their name; the cell array holds NaN on the boundary facets.
 #include "cogmesh_io.h"
 #include "mesh_write_private.h"
 
@@ -27,12 +29,14 @@
 #include <vtkIdTypeArray.h>
 #include <vtkIntArray.h>
 #include <vtkNew.h>
+#include <vtkPointData.h>
 #include <vtkPoints.h>
 #include <vtkUnsignedCharArray.h>
 #include <vtkUnstructuredGrid.h>
 #include <vtkUnstructuredGridWriter.h>
 
 #include <algorithm>
+#include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
@@ -152,6 +156,29 @@ vtkSmartPointer<vtkUnstructuredGrid> cog_vtk_mesh_grid(const cog_mesh *m, const 
     grid->GetCellData()->AddArray(beyond);
     grid->GetCellData()->AddArray(face);
     grid->GetCellData()->AddArray(dimension);
+    for (int32_t k = 0; o && k < o->nfield; k++) {
+        const cog_mesh_field &fl = o->field[k];
+        if (fl.point) {
+            vtkNew<vtkDoubleArray> a;
+            a->SetName(fl.name);
+            a->SetNumberOfValues(m->nvertex);
+            if (m->nvertex > 0)
+                std::memcpy(a->GetPointer(0), fl.point, sizeof(double) * (size_t)m->nvertex);
+            grid->GetPointData()->AddArray(a);
+        }
+        if (fl.cell) {
+            vtkNew<vtkDoubleArray> a;
+            a->SetName(fl.name);
+            a->SetNumberOfValues(ncell);
+            double *v = a->GetPointer(0);
+            for (cog_index c = 0; c < m->ncell; c++)
+                v[c] = fl.cell[c];
+            // A boundary facet is no volume cell: it has no value of its own.
+            for (cog_index f = 0; f < m->nfacet; f++)
+                v[(vtkIdType)m->ncell + f] = std::nan("");
+            grid->GetCellData()->AddArray(a);
+        }
+    }
     auto table = int_array("face_labels", m->nface, 2);
     for (int32_t f = 0; f < m->nface; f++) {
         table->SetComponent(f, 0, m->face_label[2 * f]);

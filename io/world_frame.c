@@ -139,3 +139,37 @@ cog_status cog_mesh_convert_frame(cog_context *ctx, cog_mesh *m, const char *fro
     }
     return COG_OK;
 }
+
+cog_status cog_scalar_grid_convert_frame(cog_context *ctx, cog_scalar_grid *s, const char *from, const char *to)
+{
+    int a[3], b[3];
+    if (!cog_frame_signs(from, a) || !cog_frame_signs(to, b))
+        return cog_fail(ctx, COG_ERR_ARG, "cannot move an image from the frame \"%s\" into \"%s\": expected "
+                        "anatomical frames (RAS, LPS, LAS, ...)", from ? from : "", to ? to : "");
+    const size_t n[3] = {(size_t)s->nx, (size_t)s->ny, (size_t)s->nz};
+    const size_t stride[3] = {1, n[0], n[0] * n[1]};
+    for (int d = 0; d < 3; d++) {
+        if (a[d] == b[d])
+            continue;
+        /* The sample at the far end along d comes first: reverse each line along d. */
+        size_t lines = n[0] * n[1] * n[2] / n[d];
+        for (size_t l = 0; l < lines; l++) {
+            size_t rest = l, start = 0;
+            for (int e = 0; e < 3; e++) {
+                if (e == d)
+                    continue;
+                start += (rest % n[e]) * stride[e];
+                rest /= n[e];
+            }
+            for (size_t i = 0, j = n[d] - 1; i < j; i++, j--) {
+                double t = s->value[start + i * stride[d]];
+                s->value[start + i * stride[d]] = s->value[start + j * stride[d]];
+                s->value[start + j * stride[d]] = t;
+            }
+        }
+        s->origin[d] = -(s->origin[d] + (double)(n[d] - 1) * s->spacing[d]);
+        if (s->origin[d] == 0)
+            s->origin[d] = 0;
+    }
+    return COG_OK;
+}

@@ -670,6 +670,61 @@ cog_status cog_mesh_generate(cog_context *ctx, const cog_geometry *g, const cog_
                              cog_mesh **out);
 void cog_mesh_free(cog_mesh *m);
 
+/* ------------------------------------------------------------------------ */
+/* Geometry-based functions (Schmelzer, COG §2.5): a scalar image sampled    */
+/* onto a mesh (sample.c).                                                   */
+
+/* A scalar image (CT intensities, porosity, density) on an axis-aligned
+ * grid in the coordinates of the mesh: value (i,j,k) at value[(k*ny + j)*nx
+ * + i], placed at origin + (i*sx, j*sy, k*sz) as the voxels of a label
+ * grid. nz = 1 for a 2D image. Owned by cog_scalar_grid_free (value is
+ * malloc'ed; the struct itself is the caller's). */
+typedef struct cog_scalar_grid {
+    int32_t nx, ny, nz;
+    double spacing[3];
+    double origin[3];
+    double *value;              /* [nx*ny*nz], finite */
+} cog_scalar_grid;
+
+void cog_scalar_grid_free(cog_scalar_grid *s);
+
+/* The trilinear (nz = 1: bilinear) interpolation of s at x; x is clamped
+ * to the box of the grid's sample positions first, so outside the grid
+ * the value of the nearest border point is taken. */
+double cog_scalar_grid_at(const cog_scalar_grid *s, const double x[3]);
+
+/* What cog_mesh_sample did, cell by cell. */
+typedef struct cog_sample_stats {
+    int64_t cells_mean;         /* cells with voxel centres of their own label inside: their mean */
+    int64_t cells_corner;       /* the rest: the same-label corners around the centroid */
+    int64_t cells_near;         /* the rest: the nearest voxels of their label (within 2 voxels) */
+    int64_t cells_free;         /* none of their label within 2 voxels: unrestricted value at the centroid */
+    int64_t vertices_outside;   /* vertices more than half a sample spacing outside s (clamped) */
+} cog_sample_stats;
+
+/* Samples s onto mesh m made from the label grid `labels` (m in the
+ * grid's coordinates, i.e. before any change of world frame):
+ *  - point[nvertex] (NULL: not computed): cog_scalar_grid_at each vertex;
+ *  - cell[ncell] (NULL: not computed): per region, so that values are
+ *    discontinuous across interfaces (COG §2.5). For a cell of label L,
+ *    the mean of s over the voxel centres of `labels` that have label L
+ *    and lie in the closed cell (exact orientation tests). A cell that
+ *    holds no such centre (small cells at interfaces) takes, at its
+ *    centroid, the trilinear weights of the 4 (2D) or 8 voxel centres
+ *    around it restricted to those of label L, renormalised; if none of
+ *    them has label L, the mean over the voxels of label L in the
+ *    smallest cube of (2r+1)^3 voxels (2D: squares), r = 0, 1, 2, around
+ *    the voxel nearest the centroid that holds any; only if none lies
+ *    that near, the unrestricted value at the centroid. A cell never
+ *    takes a value from a voxel of another label while one of its own is
+ *    within 2 voxels.
+ * s at a voxel centre is the voxel's own value when s lies on the label
+ * grid (same dimensions, spacing and origin), else cog_scalar_grid_at.
+ * stats may be NULL. Deterministic; COG_ERR_ARG if m is neither 2D nor 3D
+ * or s has no values. */
+cog_status cog_mesh_sample(cog_context *ctx, const cog_mesh *m, const cog_labelgrid *labels,
+                           const cog_scalar_grid *s, double *point, double *cell, cog_sample_stats *stats);
+
 #ifdef __cplusplus
 }
 #endif

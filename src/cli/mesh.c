@@ -21,6 +21,8 @@
 #include <unistd.h>
 
 #define MAX_LIST 256
+#define MAX_SAMPLE 16
+#define SAMPLE_NAME_MAX 64
 
 typedef struct mesh_args {
     cli_input_options in;
@@ -37,6 +39,10 @@ typedef struct mesh_args {
     int32_t background[MAX_LIST];
     int32_t size_label[MAX_LIST];
     double size_value[MAX_LIST];
+    int nsample;                /* --sample FILE[:NAME] */
+    const char *sample_path[MAX_SAMPLE];
+    char sample_path_buf[MAX_SAMPLE][4096];
+    char sample_name[MAX_SAMPLE][SAMPLE_NAME_MAX];
 } mesh_args;
 
 void cli_mesh_usage(FILE *f)
@@ -62,6 +68,12 @@ void cli_mesh_usage(FILE *f)
           "  --max-memory SIZE      peak memory a conversion may use (e.g. 24G, 500M; a plain number\n"
           "                         is megabytes; default and at most: the memory available); an\n"
           "                         input or settings that would need more are refused at once\n"
+          "  --sample FILE[:NAME]   a scalar image (CT intensities, porosity; any grey input format)\n"
+          "                         sampled onto the mesh: point data (trilinear at each vertex) and\n"
+          "                         cell data per region (only voxels of the cell's own label count),\n"
+          "                         named NAME (default: the file's stem); may be repeated; placed by\n"
+          "                         world coordinates, or voxel by voxel when either has no frame;\n"
+          "                         written to vtu, vtk and msh (other formats are refused)\n"
           "  --format F             output format, else from the extension of OUT (vtu)\n"
           "  --stats FILE.json      write counts, per-stage seconds, volumes and quality\n"
           "                         (batch: --stats DIR/ writes DIR/NAME.json per input)\n"
@@ -84,6 +96,55 @@ void cli_mesh_usage(FILE *f)
           "                 --threshold T --thresholds T1,T2,... --dims NX,NY,NZ --type T\n"
           "                 --big-endian --header-bytes N\n",
           f);
+}
+
+static void input_stem(const char *input, char *out, size_t n);
+
+/* --sample FILE[:NAME]: NAME after the last ':' unless the whole argument
+ * names an existing file; names keep letters, digits, '_', '-', '.', other
+ * characters become '_'. */
+static bool add_sample(mesh_args *a, const char *v)
+{
+    if (a->nsample >= MAX_SAMPLE) {
+        cli_error("--sample: expected at most %d of them, found more", MAX_SAMPLE);
+        return false;
+    }
+    int k = a->nsample;
+    struct stat sb;
+    const char *colon = strrchr(v, ':');
+    char name[SAMPLE_NAME_MAX * 4] = "";
+    if (colon && stat(v, &sb) != 0 && colon[1] && !strchr(colon + 1, '/')) {
+        size_t n = (size_t)(colon - v);
+        if (n == 0 || n >= sizeof a->sample_path_buf[k]) {
+            cli_error("--sample: expected FILE:NAME, found \"%s\"", v);
+            return false;
+        }
+        memcpy(a->sample_path_buf[k], v, n);
+        a->sample_path_buf[k][n] = 0;
+        snprintf(name, sizeof name, "%s", colon + 1);
+    } else {
+        snprintf(a->sample_path_buf[k], sizeof a->sample_path_buf[k], "%s", v);
+        input_stem(v, name, sizeof name);
+    }
+    if (strlen(name) >= SAMPLE_NAME_MAX) {
+        cli_error("--sample: expected a name of at most %d characters, found \"%s\"", SAMPLE_NAME_MAX - 1, name);
+        return false;
+    }
+    for (char *c = name; *c; c++)
+        if (!((*c >= 'a' && *c <= 'z') || (*c >= 'A' && *c <= 'Z') || (*c >= '0' && *c <= '9') || *c == '_' ||
+              *c == '-' || *c == '.'))
+            *c = '_';
+    if (!name[0])
+        snprintf(name, sizeof name, "sample");
+    for (int i = 0; i < k; i++)
+        if (strcmp(a->sample_name[i], name) == 0) {
+            cli_error("--sample: expected distinct names, found \"%s\" twice (give FILE:NAME)", name);
+            return false;
+        }
+    snprintf(a->sample_name[k], sizeof a->sample_name[k], "%s", name);
+    a->sample_path[k] = a->sample_path_buf[k];
+    a->nsample++;
+    return true;
 }
 
 static bool add_input(mesh_args *a, const char *s)
@@ -329,6 +390,9 @@ static int parse(int argc, char **argv, mesh_args *a)
             if (!(v = value_of(argc, argv, &i)))
                 return COG_EXIT_USAGE;
             a->stats = v;
+        } else if (strcmp(o, "--sample") == 0) {
+            if (!(v = value_of(argc, argv, &i)) || !add_sample(a, v))
+                return COG_EXIT_USAGE;
         } else if (strcmp(o, "--format") == 0) {
             if (!(v = value_of(argc, argv, &i)))
                 return COG_EXIT_USAGE;
@@ -417,6 +481,16 @@ static int parse(int argc, char **argv, mesh_args *a)
                   "(or --format F), found another extension",
                   a->output);
         return COG_EXIT_USAGE;
+    }
+    if (a->nsample > 0) {
+        /* Refused before anything is read: a geometry-only output would silently drop the data asked for. */
+        const char *f = a->format ? a->format : dir_output ? "vtu" : cog_mesh_format_of_path(a->output);
+        bool data = strcasecmp(f, "vtu") == 0 || strcasecmp(f, "vtk") == 0 || strncasecmp(f, "msh", 3) == 0;
+        if (!data) {
+            cli_error("--sample: expected an output that carries data (vtu, vtk, msh), found %s, which holds "
+                      "geometry only", f);
+            return COG_EXIT_USAGE;
+        }
     }
     return COG_EXIT_OK;
 }
@@ -652,13 +726,74 @@ static cog_status check_dimension(cog_context *ctx, const char *output, const ch
 }
 
 static cog_status write_output(cog_context *ctx, const char *path, const cog_mesh *m, const char *format,
-                               const cog_palette *pal, const cli_labels *l)
+                               const cog_palette *pal, const cli_labels *l, const cog_mesh_field *fields,
+                               int nfield)
 {
     cog_mesh_write_options wo = {.palette = pal,
                                  .names = l->names.n ? &l->names : NULL,
                                  .frame = l->frame,
-                                 .frame_source = l->frame_source};
+                                 .frame_source = l->frame_source,
+                                 .nfield = nfield,
+                                 .field = fields};
     return cog_write_mesh_opt(ctx, path, m, format, &wo);
+}
+
+static bool ends_with_raw(const char *path)
+{
+    size_t n = strlen(path);
+    return n >= 4 && strcasecmp(path + n - 4, ".raw") == 0;
+}
+
+/* Reads --sample k and puts it into the coordinates of the label grid g:
+ * by world coordinates when both carry a frame (converted between
+ * anatomical frames), voxel by voxel (dimensions must match) when either
+ * has none or --spacing/--origin moved the labels. */
+static cog_status read_sample(cog_context *ctx, const mesh_args *a, int k, const char *input, const cog_labelgrid *g,
+                              const cli_labels *l, cog_scalar_grid *s)
+{
+    const char *path = a->sample_path[k];
+    cog_read_options ro;
+    cog_read_options_init(&ro);
+    ro.threads = a->in.read.threads;
+    if (ends_with_raw(path)) {
+        /* A raw image has no header: it takes the labels' raw layout. */
+        memcpy(ro.raw_dims, a->in.read.raw_dims, sizeof ro.raw_dims);
+        ro.raw_type = a->in.read.raw_type;
+        ro.raw_big_endian = a->in.read.raw_big_endian;
+        ro.raw_header = a->in.read.raw_header;
+    }
+    cog_image_meta sm;
+    cog_status st = cog_read_values(ctx, path, &ro, s, &sm);
+    const char *lf = l->meta.frame, *sf = sm.frame;
+    bool moved = a->in.read.have_spacing || a->in.read.have_origin;
+    if (st == COG_OK && (g->nz == 1) != (s->nz == 1))
+        st = cog_fail(ctx, COG_ERR_FORMAT, "%s: expected a %s scalar image like the labels of %s, found %d x %d x %d "
+                      "voxels", path, g->nz == 1 ? "2D" : "3D", input, (int)s->nx, (int)s->ny, (int)s->nz);
+    else if (st == COG_OK && (!lf[0] || !sf[0] || moved)) {
+        if (s->nx != g->nx || s->ny != g->ny || s->nz != g->nz)
+            st = cog_fail(ctx, COG_ERR_FORMAT,
+                          "%s: expected %d x %d x %d voxels like the labels of %s (an image is placed voxel by "
+                          "voxel when %s), found %d x %d x %d", path, (int)g->nx, (int)g->ny, (int)g->nz, input,
+                          moved ? "--spacing or --origin moves the labels"
+                          : !sf[0] ? sm.frame_source : l->meta.frame_source,
+                          (int)s->nx, (int)s->ny, (int)s->nz);
+        else {
+            memcpy(s->spacing, g->spacing, sizeof s->spacing);
+            memcpy(s->origin, g->origin, sizeof s->origin);
+        }
+    } else if (st == COG_OK && strcmp(lf, sf) != 0) {
+        int sign[3];
+        if (cog_frame_signs(lf, sign) && cog_frame_signs(sf, sign))
+            st = cog_scalar_grid_convert_frame(ctx, s, sf, lf);
+        else
+            st = cog_fail(ctx, COG_ERR_FORMAT, "%s: expected a scalar image in the world frame of %s, %s (%s), found "
+                          "%s (%s), which cannot be converted", path, input, lf, l->meta.frame_source, sf,
+                          sm.frame_source);
+    }
+    cog_image_meta_free(&sm);
+    if (st != COG_OK)
+        cog_scalar_grid_free(s);
+    return st;
 }
 
 /* Reads, meshes, writes input to output (and stats). With report, the
@@ -707,6 +842,10 @@ static void convert_one(const mesh_args *a, const char *input, const char *outpu
         cli_labels_notes(input, &lab);
     if (st == COG_OK)
         st = check_dimension(&ctx, output, format, g->nz == 1 ? 2 : 3);
+    cog_scalar_grid samples[MAX_SAMPLE];
+    memset(samples, 0, sizeof samples);
+    for (int k = 0; k < a->nsample && st == COG_OK; k++)
+        st = read_sample(&ctx, a, k, input, g, &lab, &samples[k]);
     cog_palette pal = {0};
     if (st == COG_OK && a->in.read.palette_path && strcasecmp(format, "svg") == 0)
         st = cog_palette_read(&ctx, a->in.read.palette_path, &pal);
@@ -731,11 +870,27 @@ static void convert_one(const mesh_args *a, const char *input, const char *outpu
         if (st == COG_PARTIAL && !a->quiet)
             cli_error("%s: %s", input, ctx.message);
     }
+    /* Sampled in the coordinates of the label grid, before any change of frame. */
+    cog_mesh_field fields[MAX_SAMPLE];
+    cog_sample_stats sstats[MAX_SAMPLE];
+    double *fbuf[MAX_SAMPLE];
+    memset(fbuf, 0, sizeof fbuf);
+    for (int k = 0; k < a->nsample && (st == COG_OK || st == COG_PARTIAL); k++) {
+        cog_status was = st;
+        fbuf[k] = cog_alloc_array(&ctx, (size_t)m->nvertex + (size_t)m->ncell, sizeof(double), false, "sampled values",
+                                  &st);
+        if (!fbuf[k])
+            break;
+        fields[k] = (cog_mesh_field){a->sample_name[k], fbuf[k], fbuf[k] + m->nvertex};
+        st = cog_mesh_sample(&ctx, m, g, &samples[k], fbuf[k], fbuf[k] + m->nvertex, &sstats[k]);
+        if (st == COG_OK)
+            st = was;
+    }
     if (st == COG_OK || st == COG_PARTIAL)
         st = cli_labels_convert(&ctx, &lab, m);
     if (st == COG_OK || st == COG_PARTIAL) {
         double t1 = cli_now();
-        st = write_output(&ctx, output, m, format, pal.n ? &pal : NULL, &lab);
+        st = write_output(&ctx, output, m, format, pal.n ? &pal : NULL, &lab, fields, a->nsample);
         double write_s = cli_now() - t1;
         if (st == COG_OK && stats &&
             (st = write_stats(&ctx, stats, input, output, g, m, &mo, read_s, write_s, &lab)) != COG_OK)
@@ -750,8 +905,23 @@ static void convert_one(const mesh_args *a, const char *input, const char *outpu
     } else {
         r->nodes = m->nvertex;
         r->cells = m->ncell;
-        if (report && !a->quiet)
+        if (report && !a->quiet) {
             print_report(input, output, g, m, &mo, &lab);
+            for (int k = 0; k < a->nsample; k++) {
+                const cog_sample_stats *ss = &sstats[k];
+                printf("  sample %s (%s): point data at %lld vertices", a->sample_name[k], a->sample_path[k],
+                       (long long)m->nvertex);
+                if (ss->vertices_outside > 0)
+                    printf(" (%lld outside the image: border values)", (long long)ss->vertices_outside);
+                printf("; cell data per region: %lld cells from their own voxels, %lld from same-label corners, "
+                       "%lld from nearby same-label voxels, %lld unrestricted\n", (long long)ss->cells_mean,
+                       (long long)ss->cells_corner, (long long)ss->cells_near, (long long)ss->cells_free);
+            }
+        }
+    }
+    for (int k = 0; k < MAX_SAMPLE; k++) {
+        free(fbuf[k]);
+        cog_scalar_grid_free(&samples[k]);
     }
     r->seconds = cli_now() - t0;
     cli_labels_free(&lab);
