@@ -33,8 +33,8 @@ struct cog_label_names; /* cogmesh_io.h */
  * sampled by cog_mesh_sample), written by the formats that carry data:
  * vtu and vtk as Float64 point and cell arrays named `name` (the cell
  * array holds NaN for the boundary facets, which follow the volume
- * cells), msh 4.1 and 2.2 as $NodeData and $ElementData (volume cells
- * only) with `name` as the string tag. Medit, Abaqus, STL, PLY, OBJ and
+ * cells), msh 4.1 and 2.2 as $NodeData and $ElementData (every element;
+ * nan on the facets) with `name` as the string tag. Medit, Abaqus, STL, PLY, OBJ and
  * SVG are geometry only and write no fields. name must be non-empty, of
  * letters, digits, '_', '-' and '.' (the CLI sanitises it). */
 typedef struct cog_mesh_field {

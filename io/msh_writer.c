@@ -294,16 +294,18 @@ static void write_v22(cog_out *o, const cog_mesh *m, const groups *g, const cog_
 }
 
 /* The fields of opt (sampled scalar images): $NodeData per point array,
- * $ElementData per cell array over the volume cells (tags 1..ncell), the
- * same layout in 2.2 and 4.1: one string tag (the name), one real tag
- * (time 0), three integer tags (time step 0, 1 component, the count). */
+ * $ElementData per cell array over every element (readers such as meshio
+ * want data on all of them): the volume cells' values, then nan for the
+ * boundary facets, which are no volume cells. The same layout in 2.2 and
+ * 4.1: one string tag (the name), one real tag (time 0), three integer
+ * tags (time step 0, 1 component, the count). */
 static void write_data(cog_out *o, const cog_mesh *m, const cog_mesh_write_options *opt)
 {
     for (int32_t k = 0; opt && k < opt->nfield; k++) {
         const cog_mesh_field *f = &opt->field[k];
         for (int kind = 0; kind < 2; kind++) {
             const double *v = kind == 0 ? f->point : f->cell;
-            int64_t n = kind == 0 ? m->nvertex : m->ncell;
+            int64_t n = kind == 0 ? m->nvertex : (int64_t)m->ncell + m->nfacet;
             if (!v)
                 continue;
             const char *sec = kind == 0 ? "NodeData" : "ElementData";
@@ -311,7 +313,10 @@ static void write_data(cog_out *o, const cog_mesh *m, const cog_mesh_write_optio
             for (int64_t i = 0; i < n; i++) {
                 cog_out_int(o, i + 1);
                 cog_out_char(o, ' ');
-                cog_out_double(o, v[i]);
+                if (kind == 1 && i >= m->ncell)
+                    cog_out_str(o, "nan");
+                else
+                    cog_out_double(o, v[i]);
                 cog_out_char(o, '\n');
             }
             cog_out_printf(o, "$End%s\n", sec);
