@@ -61,6 +61,14 @@ static char *skip_space(char *s)
 }
 
 /* Up to max numbers separated by spaces, commas or parentheses. */
+/* A field of plain numbers (dimension, sizes): no parentheses or commas,
+ * which parse_numbers skips but VTK's reader does not (it then reads a
+ * dimension of 0 and faults). */
+static bool plain_numbers(const char *s)
+{
+    return !strpbrk(s, "(),");
+}
+
 static int parse_numbers(const char *s, double *v, int max, bool *clean)
 {
     int k = 0;
@@ -510,17 +518,18 @@ static cog_status nrrd_header(cog_context *ctx, const char *path, cog_text_heade
                               path, val);
         } else if (strcmp(key, "dimension") == 0) {
             k = parse_numbers(val, v, 1, &clean);
-            dim = k == 1 && clean ? whole_int(v[0], -1) : -1;
+            dim = k == 1 && clean && plain_numbers(val) ? whole_int(v[0], -1) : -1;
             vtk_dim = dim;
             if (dim < 1 || dim > 4)
                 st = cog_fail(ctx, COG_ERR_FORMAT, "%s: expected dimension 2 or 3, found %.20s", path, val);
         } else if (strcmp(key, "space dimension") == 0 || strcmp(key, "space") == 0) {
             k = strcmp(key, "space") == 0 ? 1 : parse_numbers(val, v, 1, &clean);
-            vtk_dim = strcmp(key, "space") == 0 ? 3 : k == 1 && clean ? whole_int(v[0], -1) : -1;
+            vtk_dim = strcmp(key, "space") == 0 ? 3 : k == 1 && clean && plain_numbers(val) ? whole_int(v[0], -1) : -1;
             if (vtk_dim < 2 || vtk_dim > 3)
                 st = cog_fail(ctx, COG_ERR_FORMAT, "%s: expected space dimension 2 or 3, found \"%.20s\"", path, val);
         } else if (strcmp(key, "sizes") == 0) {
             nsizes = parse_numbers(val, sizes, 4, &clean);
+            clean = clean && plain_numbers(val);
             /* One more size than the space has: a leading non-spatial axis
              * (the layers of a 3D Slicer segmentation), judged below. Only
              * in 3D space: VTK's reader faults on a 2D space with three
