@@ -5,6 +5,7 @@
 // values (cog_read_values: scalar images sampled onto meshes). Integer
 // images never come here: OpenImageIO would normalise them on conversion, so they are read as
 // labels and classed afterwards (cog_threshold_grid).
+#include "shim_message.h"
 #include "io_private.h"
 
 #include <OpenImageIO/imageio.h>
@@ -18,24 +19,14 @@
 
 namespace {
 
-cog_status fail(cog_context *ctx, cog_status s, const std::string &msg)
-{
-    // One line: the libraries' own messages may hold line breaks.
-    std::string line = msg;
-    for (char &c : line)
-        if (c == '\n' || c == '\r')
-            c = ' ';
-    while (!line.empty() && line.back() == ' ')
-        line.pop_back();
-    if (ctx)
-        std::snprintf(ctx->message, sizeof ctx->message, "%s", line.c_str());
-    return s;
-}
+using cog_shim::fail;
 
-} // namespace
-
-extern "C" cog_status cog_oiio_read_thresholded(cog_context *ctx, const char *path, const cog_image_info *info,
-                                                const cog_read_options *opt, int32_t *dst)
+// Reads every page of path as doubles: page s into page_buffer(s), then
+// on_page(s, that buffer) may judge or convert it (a status other than
+// COG_OK stops the read).
+template <class Buffer, class Page>
+cog_status read_double_pages(cog_context *ctx, const char *path, const cog_image_info *info, Buffer page_buffer,
+                             Page on_page)
 {
     try {
         auto in = OIIO::ImageInput::open(path);
@@ -44,46 +35,6 @@ extern "C" cog_status cog_oiio_read_thresholded(cog_context *ctx, const char *pa
             return fail(ctx, COG_ERR_FORMAT, std::string(path) + ": expected an image file, found one that cannot be read (" +
                         (why.empty() ? "no reader recognises it" : why) + ")");
         }
-        size_t plane = (size_t)info->w * (size_t)info->h;
-        std::vector<double> buf(plane);
-        for (int32_t s = 0; s < info->pages; s++) {
-            if (!in->seek_subimage(s, 0))
-                return fail(ctx, COG_ERR_FORMAT, std::string(path) + ": expected page " + std::to_string(s + 1) +
-                            " to be readable, found the file ending early");
-            const OIIO::ImageSpec &spec = in->spec();
-            if (spec.width != info->w || spec.height != info->h || spec.nchannels < 1)
-                return fail(ctx, COG_ERR_FORMAT, std::string(path) + ": changed while being read");
-            if (!in->read_image(s, 0, 0, 1, OIIO::TypeDesc::DOUBLE, buf.data()))
-                return fail(ctx, COG_ERR_FORMAT, std::string(path) + ": page " + std::to_string(s + 1) +
-                            ": expected readable pixels, found: " + in->geterror());
-            int32_t *out = dst + plane * (size_t)s;
-            for (size_t i = 0; i < plane; i++) {
-                if (std::isnan(buf[i]))
-                    return fail(ctx, COG_ERR_FORMAT, std::string(path) + ": expected numbers to threshold, found NaN at sample " +
-                                std::to_string(plane * (size_t)s + i));
-                out[i] = cog_threshold_label(opt, buf[i]);
-            }
-        }
-        return COG_OK;
-    } catch (const std::bad_alloc &) {
-        return fail(ctx, COG_ERR_NOMEM, std::string(path) + ": out of memory while reading pixels");
-    } catch (const std::exception &e) {
-        return fail(ctx, COG_ERR_FORMAT, std::string(path) + ": cannot be read: " + e.what());
-    } catch (...) {
-        return fail(ctx, COG_ERR_INTERNAL, std::string(path) + ": unexpected failure while reading");
-    }
-}
-
-extern "C" cog_status cog_oiio_read_values(cog_context *ctx, const char *path, const cog_image_info *info, double *dst)
-{
-    try {
-        auto in = OIIO::ImageInput::open(path);
-        if (!in) {
-            std::string why = OIIO::geterror();
-            return fail(ctx, COG_ERR_FORMAT, std::string(path) + ": expected an image file, found one that cannot be read (" +
-                        (why.empty() ? "no reader recognises it" : why) + ")");
-        }
-        size_t plane = (size_t)info->w * (size_t)info->h;
         for (int32_t s = 0; s < info->pages; s++) {
             if (!in->seek_subimage(s, 0))
                 return fail(ctx, COG_ERR_FORMAT, std::string(path) + ": expected page " + std::to_string(s + 1) +
@@ -92,9 +43,13 @@ extern "C" cog_status cog_oiio_read_values(cog_context *ctx, const char *path, c
             if (spec.width != info->w || spec.height != info->h || spec.nchannels < 1)
                 return fail(ctx, COG_ERR_FORMAT, std::string(path) + ": changed while being read");
             // Float to double is not normalised: values arrive as stored.
-            if (!in->read_image(s, 0, 0, 1, OIIO::TypeDesc::DOUBLE, dst + plane * (size_t)s))
+            double *buf = page_buffer(s);
+            if (!in->read_image(s, 0, 0, 1, OIIO::TypeDesc::DOUBLE, buf))
                 return fail(ctx, COG_ERR_FORMAT, std::string(path) + ": page " + std::to_string(s + 1) +
                             ": expected readable pixels, found: " + in->geterror());
+            cog_status st = on_page(s, buf);
+            if (st != COG_OK)
+                return st;
         }
         return COG_OK;
     } catch (const std::bad_alloc &) {
@@ -104,4 +59,37 @@ extern "C" cog_status cog_oiio_read_values(cog_context *ctx, const char *path, c
     } catch (...) {
         return fail(ctx, COG_ERR_INTERNAL, std::string(path) + ": unexpected failure while reading");
     }
+}
+
+} // namespace
+
+extern "C" cog_status cog_oiio_read_thresholded(cog_context *ctx, const char *path, const cog_image_info *info,
+                                                const cog_read_options *opt, int32_t *dst)
+{
+    size_t plane = (size_t)info->w * (size_t)info->h;
+    std::vector<double> buf;
+    try {
+        buf.resize(plane);
+    } catch (const std::bad_alloc &) {
+        return fail(ctx, COG_ERR_NOMEM, std::string(path) + ": out of memory while reading pixels");
+    }
+    return read_double_pages(ctx, path, info, [&](int32_t) { return buf.data(); },
+                             [&](int32_t s, const double *page) {
+                                 int32_t *out = dst + plane * (size_t)s;
+                                 for (size_t i = 0; i < plane; i++) {
+                                     if (std::isnan(page[i]))
+                                         return fail(ctx, COG_ERR_FORMAT,
+                                                     std::string(path) + ": expected numbers to threshold, found NaN at sample " +
+                                                         std::to_string(plane * (size_t)s + i));
+                                     out[i] = cog_threshold_label(opt, page[i]);
+                                 }
+                                 return COG_OK;
+                             });
+}
+
+extern "C" cog_status cog_oiio_read_values(cog_context *ctx, const char *path, const cog_image_info *info, double *dst)
+{
+    size_t plane = (size_t)info->w * (size_t)info->h;
+    return read_double_pages(ctx, path, info, [&](int32_t s) { return dst + plane * (size_t)s; },
+                             [](int32_t, const double *) { return COG_OK; });
 }

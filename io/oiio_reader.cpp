@@ -5,6 +5,7 @@
 // read from the file. A grey PNG below 8 bits is widened as PNG defines it
 // (bit replication: a 1-bit 1 is 255), as ImageMagick relies on when it
 // stores a 0/255 mask in one bit.
+#include "shim_message.h"
 #include "io_private.h"
 
 #include <OpenImageIO/imageio.h>
@@ -19,19 +20,7 @@
 
 namespace {
 
-cog_status fail(cog_context *ctx, cog_status s, const std::string &msg)
-{
-    // One line: the libraries' own messages may hold line breaks.
-    std::string line = msg;
-    for (char &c : line)
-        if (c == '\n' || c == '\r')
-            c = ' ';
-    while (!line.empty() && line.back() == ' ')
-        line.pop_back();
-    if (ctx)
-        std::snprintf(ctx->message, sizeof ctx->message, "%s", line.c_str());
-    return s;
-}
+using cog_shim::fail;
 
 cog_status open_input(cog_context *ctx, const char *path, std::unique_ptr<OIIO::ImageInput> &in)
 {

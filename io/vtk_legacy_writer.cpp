@@ -18,6 +18,7 @@
 // ("RAS", "LPS", ..., "none"), both UInt8 arrays of text. Fields of the
 // options (sampled scalar images) are Float64 point arrays and cell arrays
 // of their name; the cell array holds NaN on the boundary facets.
+#include "shim_message.h"
 #include "cogmesh_io.h"
 #include "mesh_write_private.h"
 
@@ -46,19 +47,7 @@
 
 namespace {
 
-cog_status fail(cog_context *ctx, cog_status s, const std::string &msg)
-{
-    // One line: the libraries' own messages may hold line breaks.
-    std::string line = msg;
-    for (char &c : line)
-        if (c == '\n' || c == '\r')
-            c = ' ';
-    while (!line.empty() && line.back() == ' ')
-        line.pop_back();
-    if (ctx)
-        std::snprintf(ctx->message, sizeof ctx->message, "%s", line.c_str());
-    return s;
-}
+using cog_shim::fail;
 
 vtkSmartPointer<vtkIntArray> int_array(const char *name, vtkIdType n, int components = 1)
 {

@@ -27,6 +27,7 @@
 // a sentence: it cannot be meshed on an axis-aligned grid without
 // resampling. NIfTI's scl_slope/scl_inter are applied when slope != 0:
 // scaled values must be integral to be labels, or are thresholded.
+#include "shim_message.h"
 #include "io_private.h"
 
 #include <vtkCommand.h>
@@ -52,19 +53,7 @@
 
 namespace {
 
-cog_status fail(cog_context *ctx, cog_status s, const std::string &msg)
-{
-    // One line: the libraries' own messages may hold line breaks.
-    std::string line = msg;
-    for (char &c : line)
-        if (c == '\n' || c == '\r')
-            c = ' ';
-    while (!line.empty() && line.back() == ' ')
-        line.pop_back();
-    if (ctx)
-        std::snprintf(ctx->message, sizeof ctx->message, "%s", line.c_str());
-    return s;
-}
+using cog_shim::fail;
 
 // Keeps the first error (or, without one, the first warning) a VTK object
 // reports, reduced to its message line.

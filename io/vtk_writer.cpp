@@ -8,6 +8,7 @@
 // "face_labels", and with options "label_names" and "world_frame" (see
 // vtk_legacy_writer.cpp). VTK writes to memory; the bytes go to a temporary file
 // through the checked output and it is renamed when complete.
+#include "shim_message.h"
 #include "cogmesh_io.h"
 #include "mesh_write_private.h"
 
@@ -21,19 +22,7 @@
 
 namespace {
 
-cog_status fail(cog_context *ctx, cog_status s, const std::string &msg)
-{
-    // One line: the libraries' own messages may hold line breaks.
-    std::string line = msg;
-    for (char &c : line)
-        if (c == '\n' || c == '\r')
-            c = ' ';
-    while (!line.empty() && line.back() == ' ')
-        line.pop_back();
-    if (ctx)
-        std::snprintf(ctx->message, sizeof ctx->message, "%s", line.c_str());
-    return s;
-}
+using cog_shim::fail;
 
 } // namespace
 

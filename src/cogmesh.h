@@ -640,7 +640,7 @@ typedef struct cog_mesh {
     int32_t *label_value;       /* [nlabel] */
     double *label_volume;       /* [nlabel] volume (2D: area) of its cells */
     int64_t *label_cells;       /* [nlabel] */
-    cog_index *vertex_raw;      /* an optimised mesh's [nvertex]: the vertex of the mesh before the
+    cog_index *vertex_raw;      /* a 3D optimised mesh's [nvertex]: the vertex of the mesh before the
                                    optimisation each one is (COG_NONE: one it inserted); else NULL */
     cog_mesh_stats stats;
 } cog_mesh;

@@ -1558,6 +1558,23 @@ static bool collapse_facets_ok(const opt3 *o, cog_index u, cog_index w)
     return true;
 }
 
+/* Cell c holds edge uw: the places of u and w in it, and its neighbours
+ * across the face without w (X, holding u) and the face without u (Y). */
+static void edge_sides(const opt3 *o, cog_index c, cog_index u, cog_index w, int *iu, int *iw, cog_index *X,
+                       cog_index *Y)
+{
+    const cog_index *v = o->cv + 4 * (size_t)c;
+    *iu = *iw = 0;
+    for (int i = 0; i < 4; i++) {
+        if (v[i] == u)
+            *iu = i;
+        else if (v[i] == w)
+            *iw = i;
+    }
+    *X = o->cn[4 * (size_t)c + *iw];
+    *Y = o->cn[4 * (size_t)c + *iu];
+}
+
 /* Could u go to w? If so, *q is the worst quality of u's cells after it
  * (it must beat floor, their worst before). */
 static bool collapse_eval(opt3 *o, collapse_work *cw, cog_index u, cog_index w, double floor, double *q)
@@ -1594,16 +1611,12 @@ static bool collapse_eval(opt3 *o, collapse_work *cw, cog_index u, cog_index w, 
         const cog_index *v = o->cv + 4 * (size_t)c;
         if (!has_vertex(v, w))
             continue;
-        int iu = 0, iw = 0;
-        for (int i = 0; i < 4; i++) {
-            if (v[i] == u)
-                iu = i;
-            else if (v[i] == w)
-                iw = i;
-            else
+        int iu, iw;
+        cog_index X, Y;
+        edge_sides(o, c, u, w, &iu, &iw, &X, &Y);
+        for (int i = 0; i < 4; i++)
+            if (i != iu && i != iw)
                 cw->amark[v[i]] = cw->token;
-        }
-        cog_index X = o->cn[4 * (size_t)c + iw], Y = o->cn[4 * (size_t)c + iu];
         int32_t L = o->lab[c];
         bool iu_face = X == COG_NONE || o->lab[X] != L, iw_face = Y == COG_NONE || o->lab[Y] != L;
         if (iu_face && iw_face)
@@ -1714,14 +1727,9 @@ static void collapse_apply(opt3 *o, collapse_work *cw, cog_index u, cog_index w)
             cw->locked[v[i]] = 1;
         if (!has_vertex(v, w))
             continue;
-        int iu = 0, iw = 0;
-        for (int i = 0; i < 4; i++) {
-            if (v[i] == u)
-                iu = i;
-            else if (v[i] == w)
-                iw = i;
-        }
-        cog_index X = o->cn[4 * (size_t)c + iw], Y = o->cn[4 * (size_t)c + iu];
+        int iu, iw;
+        cog_index X, Y;
+        edge_sides(o, c, u, w, &iu, &iw, &X, &Y);
         for (int j = 0; j < 4 && X != COG_NONE; j++)
             if (o->cn[4 * (size_t)X + j] == c)
                 o->cn[4 * (size_t)X + j] = Y;

@@ -237,10 +237,11 @@ static cog_mesh *in_raw_order(const cog_mesh *a, const cog_mesh *b)
     r->vertex_raw = NULL;
     cog_index *map = malloc((size_t)b->nvertex * sizeof *map), next = a->nvertex;
     assert_non_null(map);
+    /* Raw vertices first, in ascending order, then the inserted ones. */
     for (cog_index v = 0; v < b->nvertex; v++) {
         cog_index w = b->vertex_raw[v];
-        assert_true(w == COG_NONE || (w >= 0 && w < a->nvertex && (v == 0 || b->vertex_raw[v - 1] == COG_NONE ||
-                                                                   b->vertex_raw[v - 1] < w)));
+        if (w != COG_NONE)
+            assert_true(w < a->nvertex && (v == 0 || (b->vertex_raw[v - 1] != COG_NONE && w > b->vertex_raw[v - 1])));
         map[v] = w == COG_NONE ? next++ : w;
     }
     r->nvertex = next;
