@@ -368,9 +368,68 @@ static bool triple_line(opt3 *o, cog_index v)
     return true;
 }
 
+/* The kind of vertex v from its boundary facets (vf lists current). */
+static void classify_vertex(opt3 *o, cog_index v)
+{
+    const cog_mesh *m = o->m;
+    const double *lo = o->g->lo, *hi = o->g->hi;
+    cog_index f0 = o->vf_off[v], f1 = o->vf_off[v + 1];
+    o->vkind[v] = V_FREE;
+    o->vfix[v] = 0;
+    if (f0 == f1)
+        return; /* V_FREE: inside one label */
+    const double *p = o->x + 3 * v;
+    int on_box = 0;
+    uint8_t fix = 0;
+    for (int d = 0; d < 3; d++)
+        if (p[d] == lo[d] || p[d] == hi[d]) {
+            on_box++;
+            fix |= (uint8_t)(1u << d);
+        }
+    bool hull = false, iface = false, one_pair = true, one_label = true;
+    int32_t a0 = 0, b0 = 0, in0 = m->facet_labels[2 * (size_t)o->vf[f0]];
+    for (cog_index s = f0; s < f1; s++) {
+        cog_index f = o->vf[s];
+        int32_t la = m->facet_labels[2 * (size_t)f], lb = m->facet_labels[2 * (size_t)f + 1];
+        one_label &= la == in0;
+        if (lb == COG_LABEL_OUTSIDE) {
+            hull = true;
+            continue;
+        }
+        int32_t a = la < lb ? la : lb, b = la < lb ? lb : la;
+        if (!iface) {
+            a0 = a;
+            b0 = b;
+            iface = true;
+        } else if (a != a0 || b != b0) {
+            one_pair = false;
+        }
+    }
+    /* Where an interface meets one box face, the hull facets must be
+     * those of the interface's two labels. */
+    bool hull_of_pair = true;
+    for (cog_index s = f0; s < f1 && iface && one_pair; s++) {
+        cog_index f = o->vf[s];
+        int32_t la = m->facet_labels[2 * (size_t)f];
+        if (m->facet_labels[2 * (size_t)f + 1] == COG_LABEL_OUTSIDE)
+            hull_of_pair &= la == a0 || la == b0;
+    }
+    o->vfix[v] = fix;
+    if (hull && !iface && one_label && (on_box == 1 || on_box == 2)) {
+        o->vkind[v] = V_BOX;
+    } else if (iface && one_pair && ((!hull && on_box == 0) || (hull && on_box == 1 && hull_of_pair))) {
+        o->vkind[v] = V_SURFACE;
+        o->vla[v] = a0;
+        o->vlb[v] = b0;
+    } else if (!hull && on_box == 0 && triple_line(o, v)) {
+        o->vkind[v] = V_LINE;
+    } else {
+        o->vkind[v] = V_FIXED;
+    }
+}
+
 static cog_status classify_vertices(opt3 *o)
 {
-    cog_mesh *m = o->m;
     cog_status st = COG_OK;
     size_t nv = (size_t)o->nv;
     o->vkind = cog_alloc_array(o->ctx, nv, 1, true, "optimiser vertices", &st);
@@ -381,60 +440,8 @@ static cog_status classify_vertices(opt3 *o)
     if (!o->vlc || (st = build_vertex_facets(o)) != COG_OK)
         return st;
 
-    const double *lo = o->g->lo, *hi = o->g->hi;
-    for (size_t v = 0; v < nv; v++) {
-        cog_index f0 = o->vf_off[v], f1 = o->vf_off[v + 1];
-        if (f0 == f1)
-            continue; /* V_FREE: inside one label */
-        const double *p = o->x + 3 * v;
-        int on_box = 0;
-        uint8_t fix = 0;
-        for (int d = 0; d < 3; d++)
-            if (p[d] == lo[d] || p[d] == hi[d]) {
-                on_box++;
-                fix |= (uint8_t)(1u << d);
-            }
-        bool hull = false, iface = false, one_pair = true, one_label = true;
-        int32_t a0 = 0, b0 = 0, in0 = m->facet_labels[2 * (size_t)o->vf[f0]];
-        for (cog_index s = f0; s < f1; s++) {
-            cog_index f = o->vf[s];
-            int32_t la = m->facet_labels[2 * (size_t)f], lb = m->facet_labels[2 * (size_t)f + 1];
-            one_label &= la == in0;
-            if (lb == COG_LABEL_OUTSIDE) {
-                hull = true;
-                continue;
-            }
-            int32_t a = la < lb ? la : lb, b = la < lb ? lb : la;
-            if (!iface) {
-                a0 = a;
-                b0 = b;
-                iface = true;
-            } else if (a != a0 || b != b0) {
-                one_pair = false;
-            }
-        }
-        /* Where an interface meets one box face, the hull facets must be
-         * those of the interface's two labels. */
-        bool hull_of_pair = true;
-        for (cog_index s = f0; s < f1 && iface && one_pair; s++) {
-            cog_index f = o->vf[s];
-            int32_t la = m->facet_labels[2 * (size_t)f];
-            if (m->facet_labels[2 * (size_t)f + 1] == COG_LABEL_OUTSIDE)
-                hull_of_pair &= la == a0 || la == b0;
-        }
-        o->vfix[v] = fix;
-        if (hull && !iface && one_label && (on_box == 1 || on_box == 2)) {
-            o->vkind[v] = V_BOX;
-        } else if (iface && one_pair && ((!hull && on_box == 0) || (hull && on_box == 1 && hull_of_pair))) {
-            o->vkind[v] = V_SURFACE;
-            o->vla[v] = a0;
-            o->vlb[v] = b0;
-        } else if (!hull && on_box == 0 && triple_line(o, v)) {
-            o->vkind[v] = V_LINE;
-        } else {
-            o->vkind[v] = V_FIXED;
-        }
-    }
+    for (size_t v = 0; v < nv; v++)
+        classify_vertex(o, (cog_index)v);
     return COG_OK;
 }
 
@@ -1473,6 +1480,14 @@ static cog_status smooth_pass(opt3 *o, int64_t *changed)
  * star gets better. */
 
 #define MAX_STAR 256
+/* A hair edge: shorter than this times its cell's longest edge. Where two
+ * interfaces run together (a layer thinner than a voxel pinched out at the
+ * rim of a hole in it, the abdomen's capsule) the pipeline leaves points
+ * of both a hair apart, and the cells between them have angles of 1 or 2
+ * degrees that the kinds' rules above keep: such an edge may be contracted
+ * whatever its ends lie on (not off the box), moving the boundary by less
+ * than this fraction of the local size. */
+#define HAIR 0.05
 
 typedef struct collapse_work {
     int32_t *mark;   /* [nv] token: a vertex of w's cells without u */
@@ -1480,15 +1495,27 @@ typedef struct collapse_work {
     int32_t token;
     uint8_t *locked; /* [nv] a vertex whose star changed in this pass */
     uint8_t *fdead;  /* [nfacet] facets that vanished in this pass */
+    uint8_t *reclass; /* [nv] a vertex whose boundary changed kind: classified anew */
     int64_t gone;
 } collapse_work;
 
 /* Is the boundary kept if u goes to w? Checks the vertex kinds and that
- * edge uw lies on u's interfaces (on none of the box's facets). */
-static bool collapse_kinds(const opt3 *o, cog_index u, cog_index w)
+ * edge uw lies on u's interfaces (on none of the box's facets). A hair
+ * edge (see HAIR) may go across interfaces: u only must not be on the
+ * box. */
+static bool collapse_kinds(const opt3 *o, cog_index u, cog_index w, bool hair)
 {
     const cog_mesh *m = o->m;
     int kind = o->vkind[u];
+    if (hair) {
+        /* A hair edge goes whatever u lies on, but not off the box. */
+        if (o->vfix[u])
+            return false;
+        for (cog_index s = o->vf_off[u]; s < o->vf_off[u + 1]; s++)
+            if (m->facet_labels[2 * (size_t)o->vf[s] + 1] == COG_LABEL_OUTSIDE)
+                return false;
+        return true;
+    }
     if (kind == V_FREE)
         return true;
     if ((kind != V_SURFACE && kind != V_LINE) || o->vfix[u])
@@ -1577,11 +1604,11 @@ static void edge_sides(const opt3 *o, cog_index c, cog_index u, cog_index w, int
 
 /* Could u go to w? If so, *q is the worst quality of u's cells after it
  * (it must beat floor, their worst before). */
-static bool collapse_eval(opt3 *o, collapse_work *cw, cog_index u, cog_index w, double floor, double *q)
+static bool collapse_eval(opt3 *o, collapse_work *cw, cog_index u, cog_index w, double floor, bool hair, double *q)
 {
     const cog_mesh *m = o->m;
     cog_index s0 = o->vs_off[u], s1 = o->vs_off[u + 1];
-    if (s1 - s0 > MAX_STAR || cw->locked[u] || cw->locked[w] || !collapse_kinds(o, u, w))
+    if (s1 - s0 > MAX_STAR || cw->locked[u] || cw->locked[w] || !collapse_kinds(o, u, w, hair))
         return false;
     /* The new cells: positive and better than the floor. */
     double worst = INFINITY;
@@ -1810,7 +1837,8 @@ static cog_status collapse_pass(opt3 *o, int64_t *changed)
     cw.amark = calloc((size_t)o->nv, sizeof *cw.amark);
     cw.locked = calloc((size_t)o->nv, 1);
     cw.fdead = calloc((size_t)o->m->nfacet + 1, 1);
-    if (!cw.mark || !cw.amark || !cw.locked || !cw.fdead) {
+    cw.reclass = calloc((size_t)o->nv, 1);
+    if (!cw.mark || !cw.amark || !cw.locked || !cw.fdead || !cw.reclass) {
         st = cog_fail(o->ctx, COG_ERR_NOMEM, "optimiser: out of memory for the edge contraction");
         goto done;
     }
@@ -1820,7 +1848,13 @@ static cog_status collapse_pass(opt3 *o, int64_t *changed)
             continue;
         const cog_index *v = o->cv + 4 * (size_t)c;
         cog_index bu = COG_NONE, bw = COG_NONE;
-        double best = -INFINITY;
+        double best = -INFINITY, lmax2 = 0;
+        bool across = false;
+        for (int e = 0; e < 6; e++) {
+            double d[3];
+            cog_sub3(P(o, v[E[e][0]]), P(o, v[E[e][1]]), d);
+            lmax2 = fmax(lmax2, cog_dot3(d, d));
+        }
         for (int e = 0; e < 6; e++)
             for (int dir = 0; dir < 2; dir++) {
                 cog_index u = v[E[e][dir]], w = v[E[e][1 - dir]];
@@ -1828,26 +1862,36 @@ static cog_status collapse_pass(opt3 *o, int64_t *changed)
                 double floor = INFINITY;
                 for (cog_index s = o->vs_off[u]; s < o->vs_off[u + 1]; s++)
                     floor = min2(floor, cached(o, o->vs[s]));
-                double q;
-                if (collapse_eval(o, &cw, u, w, fmax(floor, best), &q) && q > best) {
+                double q, d[3];
+                cog_sub3(P(o, u), P(o, w), d);
+                bool hair = cog_dot3(d, d) < HAIR * HAIR * lmax2;
+                if (collapse_eval(o, &cw, u, w, fmax(floor, best), hair, &q) && q > best) {
                     best = q;
                     bu = u;
                     bw = w;
+                    across = hair && !collapse_kinds(o, u, w, false);
                 }
             }
         if (bu != COG_NONE) {
             collapse_apply(o, &cw, bu, bw);
+            /* Across its kinds' rules, w now has u's boundary too. */
+            if (across)
+                cw.reclass[bw] = 1;
             (*changed)++;
         }
     }
     if (cw.gone > 0)
         st = compact_facets(o, cw.fdead);
+    for (cog_index v = 0; v < o->nv && st == COG_OK; v++)
+        if (cw.reclass[v] && o->vkind[v] != V_FIXED)
+            classify_vertex(o, v);
     o->collapsed += cw.gone;
 done:
     free(cw.mark);
     free(cw.amark);
     free(cw.locked);
     free(cw.fdead);
+    free(cw.reclass);
     return st;
 }
 
