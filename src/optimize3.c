@@ -703,6 +703,18 @@ static cog_status remove_edge(opt3 *o, cog_index c, cog_index a, cog_index b, bo
     for (int i = 0; i < n; i++)
         qold = min2(qold, cached(o, cells[i]));
     qold += FLIP_GAIN * fabs(qold);
+    /* The triangle of the ring's edge r0 r1 is (r0, r1, rk) for some k:
+     * without one whose two cells beat qold the programme below fails too
+     * (the same cells, computed alike), at a fraction of its cost. */
+    bool any = false;
+    for (int k = 2; k < n && !any; k++)
+        any = tet_quality(P(o, a), P(o, r[0]), P(o, r[1]), P(o, r[k])) > qold &&
+              tet_quality(P(o, b), P(o, r[0]), P(o, r[k]), P(o, r[1])) > qold;
+    if (!any) {
+        for (int i = 0; i < n; i++)
+            o->efail[6 * (size_t)cells[i] + edge_index(o, cells[i], a, b)] = (uint8_t)(o->pass + 1);
+        return COG_OK;
+    }
     double Q[MAX_RING][MAX_RING];
     int K[MAX_RING][MAX_RING];
     for (int i = 0; i + 1 < n; i++)
