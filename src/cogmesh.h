@@ -606,6 +606,8 @@ typedef struct cog_mesh_stats {
     /* Optimisation (optimize): what it did and what it could not mend. */
     int64_t flips, smoothed, slid, opt_inserted;
     int64_t opt_collapsed;      /* vertices removed by edge contraction */
+    int64_t opt_hair;           /* of those, hair edges contracted across the boundary's rules
+                                   (where two interfaces run together: a pinched layer) */
     int64_t opt_left;           /* cells still under 15 degrees (or over 165) after it */
     double min_angle_raw, max_angle_raw; /* before the optimisation */
     double seconds_optimize;

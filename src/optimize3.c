@@ -116,7 +116,7 @@ typedef struct opt3 {
     cog_index *vs_off, *vs; /* vertex -> cells (CSR), rebuilt before each smoothing pass */
     size_t vs_cap;
     size_t vcap;            /* room in the per-vertex arrays */
-    int64_t flips, smoothed, slid, inserted, collapsed;
+    int64_t flips, smoothed, slid, inserted, collapsed, hair;
 } opt3;
 
 static double now(void)
@@ -1614,6 +1614,43 @@ static void edge_sides(const opt3 *o, cog_index c, cog_index u, cog_index w, int
     *Y = o->cn[4 * (size_t)c + *iu];
 }
 
+/* The face id of label pair (a, b), or -1 if the two never meet. */
+static int32_t pair_face(const cog_mesh *m, int32_t a, int32_t b)
+{
+    int32_t x = a < b ? a : b, y = a < b ? b : a;
+    for (int32_t f = 0; f < m->nface; f++)
+        if (m->face_label[2 * (size_t)f] == x && m->face_label[2 * (size_t)f + 1] == y)
+            return f;
+    return -1;
+}
+
+/* The label beyond facet f seen from label L. */
+static int32_t facet_other(const cog_mesh *m, cog_index f, int32_t L)
+{
+    int32_t a = m->facet_labels[2 * (size_t)f], b = m->facet_labels[2 * (size_t)f + 1];
+    return a == L ? b : a;
+}
+
+/* A cell around a hair edge uw of label L whose faces without u and
+ * without w both lie on interfaces (a layer pinched to a hair, where two
+ * interfaces run together): after the contraction the labels beyond the
+ * two faces, lx beyond (u, a, b) and ly beyond (w, a, b), meet at (w, a,
+ * b). Possible where they are one label (both facets go) or a pair that
+ * meets elsewhere (its face id), and at least one of them is meshed. */
+static bool pinch_ok(const opt3 *o, cog_index c, cog_index u, cog_index w, const cog_index ab[2], cog_index X,
+                     cog_index Y)
+{
+    const cog_mesh *m = o->m;
+    int32_t L = o->lab[c];
+    cog_index f1 = facet_of(o, u, ab[0], ab[1]), f2 = facet_of(o, w, ab[0], ab[1]);
+    if (f1 == COG_NONE || f2 == COG_NONE || (X == COG_NONE && Y == COG_NONE))
+        return false;
+    int32_t lx = facet_other(m, f1, L), ly = facet_other(m, f2, L);
+    if (lx == COG_LABEL_OUTSIDE || ly == COG_LABEL_OUTSIDE)
+        return false;
+    return lx == ly || pair_face(m, lx, ly) >= 0;
+}
+
 /* Could u go to w? If so, *q is the worst quality of u's cells after it
  * (it must beat floor, their worst before). */
 static bool collapse_eval(opt3 *o, collapse_work *cw, cog_index u, cog_index w, double floor, bool hair, double *q)
@@ -1643,7 +1680,9 @@ static bool collapse_eval(opt3 *o, collapse_work *cw, cog_index u, cog_index w, 
     if (nd == 0)
         return false;
     /* The cells around the edge: their faces without u and without w
-     * become one face, which may be an interface on one side only. */
+     * become one face, which may be an interface on one side only (or,
+     * for a hair edge, on both: pinch_ok). */
+    bool reshaped = false;
     cw->token++;
     for (cog_index s = s0; s < s1; s++) {
         cog_index c = o->vs[s];
@@ -1658,9 +1697,16 @@ static bool collapse_eval(opt3 *o, collapse_work *cw, cog_index u, cog_index w, 
                 cw->amark[v[i]] = cw->token;
         int32_t L = o->lab[c];
         bool iu_face = X == COG_NONE || o->lab[X] != L, iw_face = Y == COG_NONE || o->lab[Y] != L;
-        if (iu_face && iw_face)
-            return false;
-        if (iu_face) {
+        if (iu_face && iw_face) {
+            cog_index ab[2];
+            int k = 0;
+            for (int i = 0; i < 4; i++)
+                if (i != iu && i != iw)
+                    ab[k++] = v[i];
+            if (!hair || !pinch_ok(o, c, u, w, ab, X, Y))
+                return false;
+            reshaped = true;
+        } else if (iu_face) {
             /* Face (u, a, b) must be a facet, to become (w, a, b). */
             cog_index ab[2];
             int k = 0;
@@ -1743,12 +1789,25 @@ static bool collapse_eval(opt3 *o, collapse_work *cw, cog_index u, cog_index w, 
         if (fabs(drift) > VOLUME_DRIFT * m->label_volume[idx] && fabs(drift) >= fabs(o->drift[idx]))
             return false;
     }
+    /* Where a pinch changes the boundary's shape, w may become a vertex
+     * that stays (a junction of lines): w's other cells must beat the
+     * floor too, or the worst of them would be left for good. */
+    if (reshaped)
+        for (cog_index s = o->vs_off[w]; s < o->vs_off[w + 1]; s++) {
+            cog_index c = o->vs[s];
+            if (!has_vertex(o->cv + 4 * (size_t)c, u)) {
+                if (!(cached(o, c) > floor))
+                    return false;
+                worst = min2(worst, cached(o, c));
+            }
+        }
     *q = worst;
     return true;
 }
 
-/* Contracts u into w (collapse_eval said yes). */
-static void collapse_apply(opt3 *o, collapse_work *cw, cog_index u, cog_index w)
+/* Contracts u into w (collapse_eval said yes); true if a cell around the
+ * edge was pinched (pinch_ok). */
+static bool collapse_apply(opt3 *o, collapse_work *cw, cog_index u, cog_index w)
 {
     cog_mesh *m = o->m;
     cog_index s0 = o->vs_off[u], s1 = o->vs_off[u + 1];
@@ -1758,6 +1817,44 @@ static void collapse_apply(opt3 *o, collapse_work *cw, cog_index u, cog_index w)
         int32_t idx = label_index(m, o->lab[c]);
         if (idx >= 0)
             o->drift[idx] -= cell_volume(o, c);
+    }
+    /* Pinched cells (pinch_ok): their facet (u, a, b) goes; (w, a, b)
+     * goes too or becomes the facet between the labels beyond. */
+    cog_index pf[MAX_STAR], pcell[MAX_STAR][2];
+    int32_t pl[MAX_STAR][2];
+    int np = 0;
+    bool pinched = false;
+    for (cog_index s = s0; s < s1; s++) {
+        cog_index c = o->vs[s];
+        const cog_index *v = o->cv + 4 * (size_t)c;
+        if (!has_vertex(v, w))
+            continue;
+        int iu, iw;
+        cog_index X, Y;
+        edge_sides(o, c, u, w, &iu, &iw, &X, &Y);
+        int32_t L = o->lab[c];
+        if (!((X == COG_NONE || o->lab[X] != L) && (Y == COG_NONE || o->lab[Y] != L)))
+            continue;
+        cog_index ab[2];
+        int k = 0;
+        for (int i = 0; i < 4; i++)
+            if (i != iu && i != iw)
+                ab[k++] = v[i];
+        cog_index f1 = facet_of(o, u, ab[0], ab[1]), f2 = facet_of(o, w, ab[0], ab[1]);
+        int32_t lx = facet_other(m, f1, L), ly = facet_other(m, f2, L);
+        cw->fdead[f1] = 1;
+        pinched = true;
+        if (lx == ly) {
+            cw->fdead[f2] = 1;
+        } else {
+            pf[np] = f2;
+            pcell[np][0] = X;
+            pcell[np][1] = Y;
+            pl[np][0] = lx;
+            pl[np][1] = ly;
+            np++;
+        }
+        cw->reclass[ab[0]] = cw->reclass[ab[1]] = cw->reclass[w] = 1;
     }
     for (cog_index s = s0; s < s1; s++) {
         cog_index c = o->vs[s];
@@ -1813,8 +1910,21 @@ static void collapse_apply(opt3 *o, collapse_work *cw, cog_index u, cog_index w)
             if (t[i] == u)
                 t[i] = w;
     }
+    /* The pinched facets join the labels beyond, oriented out of the
+     * meshed one (the smaller if both are). */
+    for (int i = 0; i < np; i++) {
+        int k = pcell[i][0] == COG_NONE ? 1 : pcell[i][1] == COG_NONE ? 0 : pl[i][0] < pl[i][1] ? 0 : 1;
+        cog_index C = pcell[i][k];
+        const cog_index *t = m->facets + 3 * (size_t)pf[i];
+        int j = 0; /* C's vertex off the facet */
+        while (facet_has(t, o->cv[4 * (size_t)C + j]))
+            j++;
+        set_facet(o, pf[i], C, j, pl[i][k], pl[i][1 - k]);
+        m->facet_face[pf[i]] = pair_face(m, pl[i][0], pl[i][1]);
+    }
     o->vkind[u] = V_FIXED;
     cw->gone++;
+    return pinched;
 }
 
 /* Drops the facets that vanished; the vertex-facet lists anew. */
@@ -1885,7 +1995,8 @@ static cog_status collapse_pass(opt3 *o, int64_t *changed)
                 }
             }
         if (bu != COG_NONE) {
-            collapse_apply(o, &cw, bu, bw);
+            bool pinched = collapse_apply(o, &cw, bu, bw);
+            o->hair += across || pinched;
             /* Across its kinds' rules, w now has u's boundary too. */
             if (across)
                 cw.reclass[bw] = 1;
@@ -2345,6 +2456,7 @@ cog_status cog_optimize3(cog_context *ctx, const cog_geometry *g, const cog_mesh
     m->stats.slid = o.slid;
     m->stats.opt_inserted = o.inserted;
     m->stats.opt_collapsed = o.collapsed;
+    m->stats.opt_hair = o.hair;
     m->nvertex = o.nv;
     m->stats.opt_left = count_bad(&o);
     st = write_back(&o);

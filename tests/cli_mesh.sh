@@ -78,7 +78,7 @@ grep -q "approximation distance $dist: interfaces refined only where" "$dir/shel
 d0=$(sed -n 's/.*"distance": \([0-9.e+-]*\),.*/\1/p' "$dir/shells0.json"); c0=$(sed -n 's/.*"cells": \([0-9]*\),.*/\1/p' "$dir/shells0.json" | head -1)
 [ "$d0" = 0 ] && [ "$c0" -gt "$cells" ] && ok || bad "--distance 0: distance $d0, $c0 cells against $cells"
 grep -q "optimisation: off" "$dir/shells.txt" && ok || bad "report: optimisation line"
-grep -q '"optimize": {"mode": "fem", "flips": [0-9]*, "smoothed": [0-9]*, "slid": [0-9]*, "opt_inserted": [0-9]*, "opt_collapsed": [0-9]*, "opt_left": [0-9]*, "min_angle_raw": [0-9.]*, "max_angle_raw": [0-9.]*, "seconds_optimize": [0-9.]*}' \
+grep -q '"optimize": {"mode": "fem", "flips": [0-9]*, "smoothed": [0-9]*, "slid": [0-9]*, "opt_inserted": [0-9]*, "opt_collapsed": [0-9]*, "opt_hair": [0-9]*, "opt_left": [0-9]*, "min_angle_raw": [0-9.]*, "max_angle_raw": [0-9.]*, "seconds_optimize": [0-9.]*}' \
   "$dir/sphere.json" && ok || bad "stats: optimize object of a default run"
 
 # 2D profile with its palette.

@@ -16,7 +16,10 @@
  *    are what the optimiser reaches today with a margin, the targets of
  *    15 degrees everywhere are not all met yet: the phantom's triple lines
  *    and the anisotropic layers keep some);
- *  - determinism: two optimised runs are byte-identical.
+ *  - determinism: two optimised runs are byte-identical;
+ *  - a layer pinched to a hair (test_pinched_layer): hair edges contracted
+ *    across the boundary's rules, the mesh still conforming and each
+ *    label's components and volume kept.
  */
 #include "cogmesh.h"
 #include "synth.h"
@@ -513,6 +516,92 @@ static void test_phantom(void **state)
     assert_true(last_iface_flips > 0);
 }
 
+/* A layer thinner than a voxel pinched out at the rims of its holes: the
+ * abdomen's capsule at a feature size of 0.35 mm (0.61 mm thick) in
+ * 0.62 x 0.62 x 1.33 mm voxels, meshed at --size 6 --boundary-size 1.5.
+ * There the pipeline leaves points of two interfaces a hair apart, and the
+ * optimiser contracts such edges across the boundary's rules (opt_hair).
+ * What must still hold: positive cells, conformity (the boundary facets
+ * are exactly the faces between labels, with the labels of their sides:
+ * a pinched cell's facets joined the labels beyond it), each label's
+ * components and volume within its budget, no angle worse than the raw
+ * mesh's, far fewer cells under 10 degrees, and the vertices on other
+ * interfaces than before few and next to a contraction. */
+static void test_pinched_layer(void **state)
+{
+    (void)state;
+    static const double sp[3] = {0.62, 0.62, 1.33};
+    cog_synth_params p;
+    cog_synth_params_init(&p);
+    snprintf(p.shape, sizeof p.shape, "abdomen");
+    p.n[0] = 110;
+    p.n[1] = 88;
+    p.n[2] = 42;
+    for (int d = 0; d < 3; d++)
+        p.spacing[d] = sp[d];
+    p.feature = 0.35;
+    cog_context ctx;
+    cog_context_init(&ctx);
+    pair_run r;
+    memset(&r, 0, sizeof r);
+    if (cog_synth_generate(&ctx, &p, &r.grid, NULL) != COG_OK || cog_voxel_geometry_create(&ctx, r.grid, &r.geo) != COG_OK)
+        fail_msg("abdomen: %s", ctx.message);
+    r.voxel = 1.33;
+    cog_mesh *m[2] = {NULL, NULL};
+    for (int k = 0; k < 2; k++) {
+        cog_mesh_options o;
+        cog_mesh_options_init(&o);
+        o.boundary_size = 1.5;
+        o.size = 6;
+        o.face_table = r.grid;
+        o.optimize = k;
+        o.max_aspect = COG_OPTIMIZE_MAX_ASPECT;
+        if (cog_mesh_generate(&ctx, r.geo, &o, &m[k]) != COG_OK)
+            fail_msg("mesh: %s", ctx.message);
+    }
+    const cog_mesh *a = m[0];
+    cog_mesh *b = in_raw_order(a, m[1]);
+    assert_true(m[1]->stats.opt_hair > 0 && m[1]->stats.opt_hair <= m[1]->stats.opt_collapsed);
+    assert_int_equal(mesh_count_inverted(b), 0);
+    const char *problem = mesh_check_conforming(b);
+    if (problem)
+        fail_msg("pinched layer: optimised mesh not conforming: %s", problem);
+    assert_int_equal(a->nlabel, b->nlabel);
+    for (int32_t i = 0; i < a->nlabel; i++) {
+        int32_t L = a->label_value[i];
+        assert_int_equal(mesh_label_components(b, L), mesh_label_components(a, L));
+        double rel = fabs(b->label_volume[i] - a->label_volume[i]) / a->label_volume[i];
+        if (rel > 5e-4 + 1e-9)
+            fail_msg("pinched layer: label %d volume moved by %.4f %%", (int)L, 100 * rel);
+    }
+    /* Vertices on other label pairs than before: the contractions' ends
+     * and the far corners of their pinched cells only. */
+    int64_t *ka = vertex_pairs(a), *kb = vertex_pairs(b), changed = 0;
+    uint8_t *used = calloc((size_t)b->nvertex, 1);
+    assert_non_null(used);
+    for (cog_index i = 0; i < 4 * b->ncell; i++)
+        used[b->cells[i]] = 1;
+    for (cog_index v = 0; v < a->nvertex; v++)
+        changed += used[v] && ka[v] != kb[v];
+    free(used);
+    free(ka);
+    free(kb);
+    angle_stats sa = angles_of(a), sb = angles_of(b);
+    print_message("pinched layer: %lld -> %lld tets, dihedral %.2f-%.2f -> %.2f-%.2f deg, under 10: %lld -> %lld; "
+                  "%lld contractions, %lld of hair edges, %lld vertices on other interfaces\n",
+                  (long long)a->ncell, (long long)b->ncell, sa.amin, sa.amax, sb.amin, sb.amax, (long long)sa.under10,
+                  (long long)sb.under10, (long long)m[1]->stats.opt_collapsed, (long long)m[1]->stats.opt_hair,
+                  (long long)changed);
+    assert_true(changed > 0 && changed <= 8 * m[1]->stats.opt_hair);
+    assert_true(sb.worst_sine >= sa.worst_sine - 1e-12);
+    assert_true(sb.under10 * 20 <= sa.under10 + 20);
+    free_raw_order(b);
+    cog_mesh_free(m[0]);
+    cog_mesh_free(m[1]);
+    cog_geometry_free(r.geo);
+    cog_labelgrid_free(r.grid);
+}
+
 static void test_deterministic(void **state)
 {
     (void)state;
@@ -535,6 +624,7 @@ int main(void)
         cmocka_unit_test(test_touching_torus),
         cmocka_unit_test(test_layers_plate_blobs),
         cmocka_unit_test(test_phantom),
+        cmocka_unit_test(test_pinched_layer),
         cmocka_unit_test(test_deterministic),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);

@@ -660,9 +660,11 @@ static cog_status write_stats(cog_context *ctx, const char *path, const char *in
     /* The optimiser's counters; the angles before it only where it ran. */
     bool ran = o->optimize || o->delaunay;
     fprintf(f, "  \"optimize\": {\"mode\": \"%s\", \"flips\": %lld, \"smoothed\": %lld, \"slid\": %lld, "
-               "\"opt_inserted\": %lld, \"opt_collapsed\": %lld, \"opt_left\": %lld, \"min_angle_raw\": ",
+               "\"opt_inserted\": %lld, \"opt_collapsed\": %lld, \"opt_hair\": %lld, \"opt_left\": %lld, "
+               "\"min_angle_raw\": ",
             o->delaunay ? "delaunay" : o->optimize ? "fem" : "off", (long long)s->flips, (long long)s->smoothed,
-            (long long)s->slid, (long long)s->opt_inserted, (long long)s->opt_collapsed, (long long)s->opt_left);
+            (long long)s->slid, (long long)s->opt_inserted, (long long)s->opt_collapsed, (long long)s->opt_hair,
+            (long long)s->opt_left);
     json_number(f, false, ran ? s->min_angle_raw : NAN);
     fprintf(f, ", \"max_angle_raw\": ");
     json_number(f, false, ran ? s->max_angle_raw : NAN);
