@@ -188,6 +188,64 @@ cog_index cog_labelgrid_label_index(const cog_labelgrid *g, int32_t v);
 /* Face id of the pair {a, b}, or COG_NONE if they never meet. */
 cog_index cog_labelgrid_face_id(const cog_labelgrid *g, int32_t a, int32_t b);
 
+/* Connected components of the labels (islands.c). Two voxels of one label
+ * are connected when they share a face (COG_CONNECT_FACE: 6 neighbours in
+ * 3D, 4 in 2D, as 3D Slicer's Islands effect counts them) or also an edge
+ * or a corner (COG_CONNECT_FULL: 26, 8). Every label counts, background
+ * labels too. */
+typedef enum cog_connectivity {
+    COG_CONNECT_FACE = 0,
+    COG_CONNECT_FULL = 1
+} cog_connectivity;
+
+/* The components of one label. */
+typedef struct cog_label_components {
+    int32_t label;              /* label value */
+    int64_t components;         /* connected components */
+    int64_t largest, smallest;  /* voxels of the largest and the smallest */
+    int64_t under;              /* components of fewer than min_voxels voxels */
+    int64_t under_voxels;       /* their voxels */
+} cog_label_components;
+
+/* Fills out[g->nlabel] (caller's; in the order of label_value) with the
+ * components of each label. The grid must be analysed
+ * (cog_labelgrid_analyze; COG_ERR_ARG otherwise). O(voxels + runs) time,
+ * about 30 bytes of scratch memory per run of equal labels along x. */
+cog_status cog_labelgrid_components(cog_context *ctx, const cog_labelgrid *g, cog_connectivity conn,
+                                    int64_t min_voxels, cog_label_components *out);
+
+/* What cog_labelgrid_remove_islands changed. */
+typedef struct cog_island_stats {
+    int64_t components;         /* connected components before, all labels */
+    int64_t islands;            /* components of fewer than min_voxels voxels, relabelled */
+    int64_t voxels;             /* voxels relabelled */
+    int32_t labels_before;      /* labels present before */
+    int32_t labels_after;       /* and after: a label all of whose components were
+                                   islands is gone */
+} cog_island_stats;
+
+/* Removes the islands of an analysed grid: every connected component of
+ * fewer than min_voxels (>= 1) voxels takes the label it borders most,
+ * and the grid is analysed again. "Borders most": the label with which it
+ * shares the most voxel faces (6-neighbour pairs, 4 in 2D, whatever conn
+ * is), ties to the smallest label value. Islands next to islands are
+ * decided in rounds: the first round decides at once every island that
+ * touches a component of at least min_voxels, counting only those; each
+ * later round every island that touches one decided before, counting the
+ * kept components and the decided islands with their new labels. So an
+ * island inside an island inside a region ends as that region, and the
+ * result does not depend on any order of visiting. If no component has
+ * min_voxels voxels, the largest (the first in voxel order of those of
+ * that size) is kept. Background labels are labels like any other: a
+ * speck of background inside an organ becomes organ, a speck of organ in
+ * the background becomes background. A label whose components are all
+ * islands disappears (stats->labels_after < labels_before). stats may be
+ * NULL. COG_ERR_ARG for min_voxels < 1, an unknown conn or a grid not
+ * analysed. On failure the grid is unchanged, unless it is the final
+ * analysis that fails (its status is returned). O(voxels + runs). */
+cog_status cog_labelgrid_remove_islands(cog_context *ctx, cog_labelgrid *g, int64_t min_voxels,
+                                        cog_connectivity conn, cog_island_stats *stats);
+
 /* ------------------------------------------------------------------------ */
 /* Palettes: colour -> label maps for colour-coded images (geological
  * profiles, atlases). Pure computation; io/ reads palette files.            */
