@@ -224,6 +224,20 @@ bool cli_parse_ints(const char *opt, const char *s, int n, int32_t *v)
     return false;
 }
 
+bool cli_parse_min_island(const char *s, int64_t *out)
+{
+    char *end;
+    errno = 0;
+    long long x = strtoll(s, &end, 10);
+    /* Digits only: no sign, no blanks, no fraction. */
+    if (s[0] < '0' || s[0] > '9' || end == s || *end || errno || x < 1) {
+        cli_error("--min-island: expected a whole number of voxels of at least 1, found \"%s\"", s);
+        return false;
+    }
+    *out = (int64_t)x;
+    return true;
+}
+
 /* "--threshold T" or "--thresholds T1,T2,...": finite, strictly ascending. */
 static bool parse_thresholds(const char *opt, const char *s, bool many, cog_read_options *r)
 {
@@ -335,6 +349,9 @@ int cli_parse_input_option(cli_input_options *o, int argc, char **argv, int *i)
             cli_error("--world: expected ras or lps, found \"%s\"", v);
             return -1;
         }
+    } else if (strcmp(a, "--min-island") == 0) {
+        if (!(v = value_of(argc, argv, i)) || !cli_parse_min_island(v, &o->min_island))
+            return -1;
     } else if (strcmp(a, "--flatten-layers") == 0) {
         r->flatten_layers = 1;
     } else if (strcmp(a, "--max-memory") == 0) {

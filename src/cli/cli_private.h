@@ -26,6 +26,7 @@ typedef struct cli_input_options {
     const char *names_list;       /* --names L=NAME,..., or NULL */
     const char *world;            /* --world: "RAS" or "LPS", or NULL (the input's own frame) */
     cog_label_names given;        /* the names of --label-names, then --names over them */
+    int64_t min_island;           /* --min-island N: components under N voxels relabelled; 0 = not given */
 } cli_input_options;
 
 void cli_input_options_init(cli_input_options *o);
@@ -87,6 +88,10 @@ void cli_labels_notes(const char *input, const cli_labels *l);
 void cli_labels_json(FILE *f, const cli_labels *l);
 /* The box of voxel centres of g in the output's frame. */
 void cli_labels_box(const cli_labels *l, const cog_labelgrid *g, double lo[3], double hi[3]);
+
+/* Parses the value of --min-island: a whole number of voxels, at least 1.
+ * Prints the error naming the option. */
+bool cli_parse_min_island(const char *s, int64_t *out);
 
 int cli_info(int argc, char **argv);
 /* argv[0] is the first argument after the program name. */

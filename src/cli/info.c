@@ -3,9 +3,12 @@
  * is meshed: size, spacing, origin, sample type, every label with its voxel
  * count and physical volume (area in 2D), and the pairs of labels that touch
  * (the face table, with the ids every output uses), the names of the
- * labels (the input's own, --label-names, --names) and the world frame.
+ * labels (the input's own, --label-names, --names) and the world frame;
+ * per label its connected components (face neighbours, as --min-island
+ * counts them), and with --min-island N how many have fewer than N voxels.
  */
 #include "cli_private.h"
+#include "util_private.h"
 
 #include <stdlib.h>
 #include <string.h>
@@ -15,11 +18,16 @@ static void usage(FILE *f)
     fputs("usage: cogmesh info INPUT [--json] [--spacing SX,SY,SZ] [--origin X,Y,Z]\n"
           "                     [--palette FILE] [--palette-nearest] [--threshold T | --thresholds T1,T2,...]\n"
           "                     [--dims NX,NY,NZ --type T [--big-endian] [--header-bytes N]] [--max-memory SIZE]\n"
-          "                     [--label-names FILE] [--names L=NAME,...] [--world ras|lps] [--flatten-layers]\n",
+          "                     [--label-names FILE] [--names L=NAME,...] [--world ras|lps] [--flatten-layers]\n"
+          "                     [--min-island N]\n"
+          "Lists per label its connected components (voxels sharing a face: 6 neighbours in 3D,\n"
+          "4 in 2D) with the largest and smallest; with --min-island N also how many have fewer\n"
+          "than N voxels, which cogmesh --min-island N would give to the label they border most.\n",
           f);
 }
 
-static void print_json(const char *input, const cog_labelgrid *g, double cell, const cli_labels *l)
+static void print_json(const char *input, const cog_labelgrid *g, double cell, const cli_labels *l,
+                       const cog_label_components *comp, int64_t min_island)
 {
     printf("{\n  \"input\": ");
     cli_json_string(stdout, input);
@@ -35,10 +43,26 @@ static void print_json(const char *input, const cog_labelgrid *g, double cell, c
     printf("  \"box\": [[%.17g, %.17g, %.17g], [%.17g, %.17g, %.17g]],\n", lo[0], lo[1], lo[2], hi[0], hi[1], hi[2]);
     fflush(stdout);
     cli_labels_json(stdout, l);
+    int64_t total = 0, under = 0;
+    for (int32_t i = 0; i < g->nlabel; i++) {
+        total += comp[i].components;
+        under += comp[i].under;
+    }
+    printf("  \"components\": %lld,\n  \"min_island\": ", (long long)total);
+    if (min_island > 0)
+        printf("%lld,\n  \"islands\": %lld,\n", (long long)min_island, (long long)under);
+    else
+        printf("null,\n");
     printf("  \"labels\": [");
     for (int32_t i = 0; i < g->nlabel; i++) {
-        printf("%s\n    {\"label\": %d, \"voxels\": %lld, \"volume\": %.17g, \"name\": ", i ? "," : "",
-               (int)g->label_value[i], (long long)g->label_voxels[i], (double)g->label_voxels[i] * cell);
+        printf("%s\n    {\"label\": %d, \"voxels\": %lld, \"volume\": %.17g, \"components\": %lld, "
+               "\"largest\": %lld, \"smallest\": %lld, ", i ? "," : "", (int)g->label_value[i],
+               (long long)g->label_voxels[i], (double)g->label_voxels[i] * cell, (long long)comp[i].components,
+               (long long)comp[i].largest, (long long)comp[i].smallest);
+        if (min_island > 0)
+            printf("\"islands\": %lld, \"island_voxels\": %lld, ", (long long)comp[i].under,
+                   (long long)comp[i].under_voxels);
+        printf("\"name\": ");
         const char *name = cog_label_names_get(&l->names, g->label_value[i]);
         if (name)
             cli_json_string(stdout, name);
@@ -53,7 +77,8 @@ static void print_json(const char *input, const cog_labelgrid *g, double cell, c
     printf("\n  ]\n}\n");
 }
 
-static void print_text(const char *input, const cog_labelgrid *g, double cell, const cli_labels *l)
+static void print_text(const char *input, const cog_labelgrid *g, double cell, const cli_labels *l,
+                       const cog_label_components *comp, int64_t min_island)
 {
     const char *u = g->unit[0] ? g->unit : "(unit unknown)";
     printf("input     %s\n", input);
@@ -73,16 +98,34 @@ static void print_text(const char *input, const cog_labelgrid *g, double cell, c
     }
     printf("type      %s\n", cog_sample_type_name(g->type));
     printf("labels    %d\n", (int)g->nlabel);
-    printf("  %12s %14s %16s  %s\n", "label", g->nz == 1 ? "pixels" : "voxels", g->nz == 1 ? "area" : "volume",
+    char under_head[32] = "";
+    if (min_island > 0)
+        snprintf(under_head, sizeof under_head, "under %lld", (long long)min_island);
+    printf("  %12s %14s %16s %10s %12s %12s %12s  %s\n", "label", g->nz == 1 ? "pixels" : "voxels",
+           g->nz == 1 ? "area" : "volume", "components", "largest", "smallest", under_head,
            l->names.n ? "name" : "");
+    int64_t total = 0, under = 0, under_voxels = 0;
     for (int32_t i = 0; i < g->nlabel; i++) {
         const char *name = cog_label_names_get(&l->names, g->label_value[i]);
-        printf("  %12d %14lld %16.6g  %s\n", (int)g->label_value[i], (long long)g->label_voxels[i],
-               (double)g->label_voxels[i] * cell, name ? name : "");
+        char nunder[32] = "";
+        if (min_island > 0)
+            snprintf(nunder, sizeof nunder, "%lld", (long long)comp[i].under);
+        printf("  %12d %14lld %16.6g %10lld %12lld %12lld %12s  %s\n", (int)g->label_value[i],
+               (long long)g->label_voxels[i], (double)g->label_voxels[i] * cell, (long long)comp[i].components,
+               (long long)comp[i].largest, (long long)comp[i].smallest, nunder, name ? name : "");
+        total += comp[i].components;
+        under += comp[i].under;
+        under_voxels += comp[i].under_voxels;
     }
     for (int32_t i = 0; i < l->nabsent; i++)
         printf("  %12d %14s %16s  %s (named at %s, not in the image)\n", (int)l->absent[i]->label, "-", "-",
                l->absent[i]->name, l->absent[i]->where);
+    if (min_island > 0)
+        printf("islands   %lld of %lld components under %lld %s (%lld %s)\n", (long long)under, (long long)total,
+               (long long)min_island, g->nz == 1 ? "pixels" : "voxels", (long long)under_voxels,
+               g->nz == 1 ? "pixels" : "voxels");
+    else
+        printf("components %lld\n", (long long)total);
     printf("faces     %d\n", (int)g->nface);
     for (int32_t f = 0; f < g->nface; f++) {
         const char *a = cog_label_names_get(&l->names, g->face_label[2 * f]);
@@ -136,19 +179,32 @@ int cli_info(int argc, char **argv)
     ctx.memory_budget = cli_memory_budget(&in, 1);
     cog_labelgrid *g = NULL;
     cli_labels l;
+    int64_t min_island = in.min_island;
     cog_status st = cli_labels_read(&ctx, input, &in, &g, &l);
     cli_input_options_free(&in);
+    cog_label_components *comp = NULL;
+    if (st == COG_OK) {
+        comp = calloc((size_t)g->nlabel, sizeof *comp);
+        st = comp ? cog_labelgrid_components(&ctx, g, COG_CONNECT_FACE, min_island, comp)
+                  : cog_fail(&ctx, COG_ERR_NOMEM, "%s: out of memory for the components of %d labels", input,
+                             (int)g->nlabel);
+        if (st != COG_OK)
+            cli_labels_free(&l);
+    }
     if (st != COG_OK) {
         cli_error("%s", ctx.message);
+        free(comp);
+        cog_labelgrid_free(g);
         return COG_EXIT_FAILED;
     }
     if (l.meta.note[0])
         cli_error("note: %s: %s", input, l.meta.note);
     double cell = g->spacing[0] * g->spacing[1] * (g->nz == 1 ? 1.0 : g->spacing[2]);
     if (json)
-        print_json(input, g, cell, &l);
+        print_json(input, g, cell, &l, comp, min_island);
     else
-        print_text(input, g, cell, &l);
+        print_text(input, g, cell, &l, comp, min_island);
+    free(comp);
     cli_labels_free(&l);
     cog_labelgrid_free(g);
     return COG_EXIT_OK;

@@ -24,6 +24,15 @@
 #define MAX_SAMPLE 16
 #define SAMPLE_NAME_MAX 64
 
+/* What --min-island changed in one input. */
+typedef struct island_report {
+    int64_t min;                /* --min-island N; 0 = not given */
+    cog_island_stats s;
+    int32_t nremoved;           /* labels gone, all of whose components were islands */
+    int32_t removed[MAX_LIST];  /* the first MAX_LIST of them */
+    double seconds;
+} island_report;
+
 typedef struct mesh_args {
     cli_input_options in;
     cog_mesh_options mesh;
@@ -60,7 +69,13 @@ void cli_mesh_usage(FILE *f)
           "  --grading G            smoother size transitions: about G+1 layers per size (default 0)\n"
           "  --background L,...     labels not meshed (default 0)\n"
           "  --keep-background      mesh the background labels too\n"
-          "  --no-optimize          the raw Delaunay mesh: no sliver removal (default: optimised\n"
+          "  --min-island N         before meshing, every connected component of fewer than N\n"
+          "                         voxels (pixels; face neighbours: 6 in 3D, 4 in 2D) takes the\n"
+          "                         label it shares most faces with (ties: the smallest label);\n"
+          "                         background labels too (e.g. --palette-nearest --min-island 20\n"
+          "                         cleans the middle-colour specks of an anti-aliased profile)\n",
+          f);
+    fputs("  --no-optimize          the raw Delaunay mesh: no sliver removal (default: optimised\n"
           "                         for finite elements, angles kept away from 0 and 180 degrees)\n"
           "  --delaunay             finite volumes: exact Delaunay, every interface and boundary\n"
           "                         facet with an empty diametral sphere (no other optimisation)\n"
@@ -495,8 +510,25 @@ static int parse(int argc, char **argv, mesh_args *a)
     return COG_EXIT_OK;
 }
 
+static void print_islands(FILE *f, const island_report *ir, bool two_d)
+{
+    const char *unit = two_d ? "pixels" : "voxels";
+    fprintf(f, "  islands: %lld of %lld components under %lld %s given the label they border most (%lld %s, "
+               "%.3f s)",
+            (long long)ir->s.islands, (long long)ir->s.components, (long long)ir->min, unit, (long long)ir->s.voxels,
+            unit, ir->seconds);
+    if (ir->nremoved > 0) {
+        fprintf(f, "; label%s gone (every component under %lld):", ir->nremoved > 1 ? "s" : "", (long long)ir->min);
+        for (int32_t i = 0; i < ir->nremoved && i < MAX_LIST; i++)
+            fprintf(f, " %d", (int)ir->removed[i]);
+        if (ir->nremoved > MAX_LIST)
+            fprintf(f, " and %d more", (int)(ir->nremoved - MAX_LIST));
+    }
+    fputc('\n', f);
+}
+
 static void print_report(const char *input, const char *output, const cog_labelgrid *g, const cog_mesh *m,
-                         const cog_mesh_options *o, const cli_labels *l)
+                         const cog_mesh_options *o, const cli_labels *l, const island_report *ir)
 {
     const cog_mesh_stats *s = &m->stats;
     const char *cell = m->dim == 3 ? "tetrahedra" : "triangles";
@@ -509,6 +541,8 @@ static void print_report(const char *input, const char *output, const cog_labelg
         printf("  approximation distance %.3g: interfaces refined only where the mesh would lie farther\n",
                s->distance);
     printf("  world frame %s (%s)\n", l->frame[0] ? l->frame : "none", l->frame_source);
+    if (ir->min > 0)
+        print_islands(stdout, ir, m->dim == 2);
     printf("  %12s %12s %16s %16s  %s\n", "label", m->dim == 3 ? "tetrahedra" : "triangles",
            m->dim == 3 ? "volume" : "area", "image (voxels)", l->names.n ? "name" : "");
     for (int32_t i = 0; i < m->nlabel; i++) {
@@ -581,7 +615,7 @@ static void json_number(FILE *f, bool general, double x)
 
 static cog_status write_stats(cog_context *ctx, const char *path, const char *input, const char *output,
                               const cog_labelgrid *g, const cog_mesh *m, const cog_mesh_options *o, double read_s,
-                              double write_s, const cli_labels *l)
+                              double write_s, const cli_labels *l, const island_report *ir)
 {
     /* Composed in memory, then written like the mesh (cog_write_file): a
      * failed or killed run leaves the old file or the complete new one. */
@@ -601,6 +635,17 @@ static cog_status write_stats(cog_context *ctx, const char *path, const char *in
     fprintf(f, "  \"nodes\": %lld,\n  \"cells\": %lld,\n  \"facets\": %lld,\n  \"faces\": %d,\n",
             (long long)m->nvertex, (long long)m->ncell, (long long)m->nfacet, (int)m->nface);
     fprintf(f, "  \"distance\": %.17g,\n", s->distance);
+    if (ir->min > 0) {
+        fprintf(f, "  \"islands\": {\"min_island\": %lld, \"components\": %lld, \"relabelled\": %lld, "
+                   "\"voxels\": %lld, \"labels_before\": %d, \"labels_after\": %d, \"labels_removed\": [",
+                (long long)ir->min, (long long)ir->s.components, (long long)ir->s.islands, (long long)ir->s.voxels,
+                (int)ir->s.labels_before, (int)ir->s.labels_after);
+        for (int32_t i = 0; i < ir->nremoved && i < MAX_LIST; i++)
+            fprintf(f, "%s%d", i ? ", " : "", (int)ir->removed[i]);
+        fprintf(f, "], \"seconds\": %.6f},\n", ir->seconds);
+    } else {
+        fprintf(f, "  \"islands\": null,\n");
+    }
     cli_labels_json(f, l);
     fprintf(f, "  \"labels\": [");
     double voxel = g->spacing[0] * g->spacing[1] * (m->dim == 3 ? g->spacing[2] : 1.0);
@@ -796,6 +841,31 @@ static cog_status read_sample(cog_context *ctx, const mesh_args *a, int k, const
     return st;
 }
 
+/* --min-island: the islands of g relabelled, the labels that went with them listed. */
+static cog_status remove_islands(cog_context *ctx, const char *input, cog_labelgrid *g, island_report *ir)
+{
+    double t0 = cli_now();
+    int32_t n = g->nlabel;
+    int32_t *before = malloc((size_t)(n > 0 ? n : 1) * sizeof *before);
+    if (!before)
+        return cog_fail(ctx, COG_ERR_NOMEM, "%s: out of memory for the labels before --min-island", input);
+    memcpy(before, g->label_value, (size_t)n * sizeof *before);
+    cog_status st = cog_labelgrid_remove_islands(ctx, g, ir->min, COG_CONNECT_FACE, &ir->s);
+    /* Both lists are sorted; the grid's is a subset of the old one. */
+    for (int32_t i = 0, j = 0; st == COG_OK && i < n; i++) {
+        if (j < g->nlabel && g->label_value[j] == before[i]) {
+            j++;
+            continue;
+        }
+        if (ir->nremoved < MAX_LIST)
+            ir->removed[ir->nremoved] = before[i];
+        ir->nremoved++;
+    }
+    free(before);
+    ir->seconds = cli_now() - t0;
+    return st;
+}
+
 /* Reads, meshes, writes input to output (and stats). With report, the
  * report goes to stdout and progress to a terminal. */
 static void convert_one(const mesh_args *a, const char *input, const char *output, const char *stats,
@@ -842,6 +912,12 @@ static void convert_one(const mesh_args *a, const char *input, const char *outpu
         cli_labels_notes(input, &lab);
     if (st == COG_OK)
         st = check_dimension(&ctx, output, format, g->nz == 1 ? 2 : 3);
+    /* After the palette or thresholds made labels of the input, before anything is meshed. */
+    island_report ir;
+    memset(&ir, 0, sizeof ir);
+    ir.min = a->in.min_island;
+    if (st == COG_OK && ir.min > 0)
+        st = remove_islands(&ctx, input, g, &ir);
     cog_scalar_grid samples[MAX_SAMPLE];
     memset(samples, 0, sizeof samples);
     for (int k = 0; k < a->nsample && st == COG_OK; k++)
@@ -893,7 +969,7 @@ static void convert_one(const mesh_args *a, const char *input, const char *outpu
         st = write_output(&ctx, output, m, format, pal.n ? &pal : NULL, &lab, fields, a->nsample);
         double write_s = cli_now() - t1;
         if (st == COG_OK && stats &&
-            (st = write_stats(&ctx, stats, input, output, g, m, &mo, read_s, write_s, &lab)) != COG_OK)
+            (st = write_stats(&ctx, stats, input, output, g, m, &mo, read_s, write_s, &lab, &ir)) != COG_OK)
             remove(output);
     }
     if (st != COG_OK) {
@@ -906,7 +982,7 @@ static void convert_one(const mesh_args *a, const char *input, const char *outpu
         r->nodes = m->nvertex;
         r->cells = m->ncell;
         if (report && !a->quiet) {
-            print_report(input, output, g, m, &mo, &lab);
+            print_report(input, output, g, m, &mo, &lab, &ir);
             for (int k = 0; k < a->nsample; k++) {
                 const cog_sample_stats *ss = &sstats[k];
                 printf("  sample %s (%s): point data at %lld vertices", a->sample_name[k], a->sample_path[k],
