@@ -244,6 +244,11 @@ typedef struct cog_synth_write_options {
     int zero_pad;               /* slices: slice_0007 (1, default) or slice_7 (0) */
     int big_endian;             /* raw */
     int colour;                 /* png: -1 auto (profile only), 0 grey, 1 colour + palette */
+    int32_t antialias;          /* colour png: k >= 2 paints each pixel with the mean colour of
+                                 * the labels at k x k points spread evenly over it (as a drawing
+                                 * program's anti-aliasing does), so that boundary pixels get
+                                 * blended colours; 0 or 1 = the label of the pixel centre. The
+                                 * grid and the truth are those of the pixel centres either way. */
 } cog_synth_write_options;
 
 void cog_synth_write_options_init(cog_synth_write_options *o);

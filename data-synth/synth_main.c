@@ -24,7 +24,7 @@ static void usage(FILE *f)
           "         [--compression none|deflate|lzw|packbits]\n"
           "         [--tile N] [--rows-per-strip N] [--predictor] [--bigtiff] [--big-endian]\n"
           "         [--no-imagej] [--resolution] [--slice-ext tif|png|bmp] [--no-zero-pad]\n"
-          "         [--grey | --colour] [--seed S] [--feature F]\n"
+          "         [--grey | --colour] [--antialias] [--seed S] [--feature F]\n"
           "       cogmesh-synth --intensity -o PATH [--intensity-offset V] [--type T] [--size ...]\n"
           "         [--spacing ...] [--origin ...] [--format nifti|mha|nrrd|inr] [--gzip]\n"
           "       cogmesh-synth --list\n"
@@ -34,7 +34,9 @@ static void usage(FILE *f)
           "two concentric blurred balls at 1000 and 2000 (+ V) whose thresholds at 500 and 1500\n"
           "(+ V) give labels 0, 1, 2 with the analytic volumes of the sidecar.\n"
           "--feature F (abdomen): the length its vessel radii (1 to 4 F), capsule thickness (1.75 F)\n"
-          "and gaps (3 F) are measured in; default the larger in-plane spacing.\n",
+          "and gaps (3 F) are measured in; default the larger in-plane spacing.\n"
+          "--antialias (colour PNG): each pixel gets the mean colour of 4 x 4 points over it, as a\n"
+          "drawing program's anti-aliasing paints boundaries; the sidecar's truth is unchanged.\n",
           f);
 }
 
@@ -300,6 +302,8 @@ int main(int argc, char **argv)
             wo.colour = 0;
         } else if (strcmp(a, "--colour") == 0 || strcmp(a, "--color") == 0) {
             wo.colour = 1;
+        } else if (strcmp(a, "--antialias") == 0) {
+            wo.antialias = 4;
         } else if (a[0] == '-') {
             return bad("unknown option \"%s\" (cogmesh-synth --help lists the options)", a);
         } else if (!shape) {
@@ -337,6 +341,8 @@ int main(int argc, char **argv)
     if (wo.tiff.predictor && wo.tiff.compression != COG_TIFF_DEFLATE && wo.tiff.compression != COG_TIFF_LZW)
         return bad("--predictor: needs --compression deflate or lzw");
 
+    if (wo.antialias && vformat != COG_VOLUME_NONE)
+        return bad("--antialias: expected a colour PNG output (the profile, or --colour), found a volume");
     if (vformat != COG_VOLUME_NONE)
         return write_volume(out, &p, vformat, gzip, wo.big_endian, intensity, have_type, intensity_offset);
     cog_synth_format fmt = wo.format != COG_SYNTH_FORMAT_AUTO ? wo.format : cog_synth_format_from_path(out);
@@ -348,6 +354,9 @@ int main(int argc, char **argv)
     if (fmt == COG_SYNTH_FORMAT_PNG && wo.colour != 1 && strcmp(shape, "profile") != 0 &&
         p.type != COG_SAMPLE_U8 && p.type != COG_SAMPLE_U16)
         return bad("%s: a grey PNG holds uint8 or uint16 samples, not %s", out, cog_sample_type_name(p.type));
+    if (wo.antialias && (fmt != COG_SYNTH_FORMAT_PNG || wo.colour == 0 || (wo.colour < 0 && strcmp(shape, "profile") != 0)))
+        return bad("--antialias: expected a colour PNG output (the profile, or --colour), found %s",
+                   fmt == COG_SYNTH_FORMAT_PNG ? "a grey PNG" : "another format");
     if (fmt == COG_SYNTH_FORMAT_SLICES && strcmp(wo.slice_ext, "bmp") == 0 && p.type != COG_SAMPLE_U8)
         return bad("--slice-ext bmp: BMP holds uint8 samples only, not %s", cog_sample_type_name(p.type));
     if (fmt == COG_SYNTH_FORMAT_SLICES && strcmp(wo.slice_ext, "png") == 0 && p.type != COG_SAMPLE_U8 &&

@@ -193,27 +193,75 @@ static cog_status write_sidecar(cog_context *ctx, const char *json, const char *
     return close_temp_text(ctx, json, tmp, f);
 }
 
+static const cog_synth_label_truth *truth_of(const cog_synth_truth *t, int32_t v)
+{
+    for (int k = 0; k < t->nlabel; k++)
+        if (t->label[k].label == v)
+            return &t->label[k];
+    return NULL;
+}
+
+/* Pixel i painted with the mean colour of the shape's labels at k x k
+ * points, at the centres of a k x k split of the pixel (rounded to the
+ * nearest 8-bit value). */
+static bool blend_pixel(const cog_synth_shape *s, const cog_labelgrid *g, const cog_synth_truth *t, size_t i,
+                        int32_t k, uint8_t rgb[3])
+{
+    size_t ix = i % (size_t)g->nx, iy = i / (size_t)g->nx;
+    int64_t sum[3] = {0, 0, 0};
+    for (int32_t b = 0; b < k; b++) {
+        for (int32_t a = 0; a < k; a++) {
+            double x[3] = {g->origin[0] + ((double)ix + (a + 0.5) / k - 0.5) * g->spacing[0],
+                           g->origin[1] + ((double)iy + (b + 0.5) / k - 0.5) * g->spacing[1], g->origin[2]};
+            const cog_synth_label_truth *l = truth_of(t, cog_synth_shape_label(s, x));
+            if (!l)
+                return false;
+            for (int c = 0; c < 3; c++)
+                sum[c] += l->rgb[c];
+        }
+    }
+    int64_t m = (int64_t)k * k;
+    for (int c = 0; c < 3; c++)
+        rgb[c] = (uint8_t)((2 * sum[c] + m) / (2 * m));
+    return true;
+}
+
 static cog_status write_colour_png(cog_context *ctx, const char *path, const char *palette,
-                                   const cog_labelgrid *g, const cog_synth_truth *t)
+                                   const cog_synth_params *p, const cog_labelgrid *g, const cog_synth_truth *t,
+                                   int32_t antialias)
 {
     size_t n = (size_t)g->nx * (size_t)g->ny;
     cog_status st;
+    cog_synth_shape *shape = NULL;
+    if (antialias > 1) {
+        shape = cog_alloc_array(ctx, 1, sizeof *shape, false, "shape description", &st);
+        if (!shape)
+            return st;
+        if ((st = cog_synth_shape_init(ctx, p, shape)) != COG_OK) {
+            free(shape);
+            return st;
+        }
+    }
     uint8_t *px = cog_alloc_array(ctx, n, 3, false, "colour image", &st);
-    if (!px)
+    if (!px) {
+        free(shape);
         return st;
+    }
     for (size_t i = 0; i < n; i++) {
-        const cog_synth_label_truth *l = NULL;
         int32_t v = cog_labelgrid_get(g, i);
-        for (int k = 0; k < t->nlabel; k++)
-            if (t->label[k].label == v)
-                l = &t->label[k];
+        const cog_synth_label_truth *l = truth_of(t, v);
+        if (l && shape && !blend_pixel(shape, g, t, i, antialias, px + 3 * i))
+            l = NULL;
+        else if (l && !shape)
+            memcpy(px + 3 * i, l->rgb, 3);
         if (!l) {
             free(px);
-            return cog_fail(ctx, COG_ERR_INTERNAL, "%s: label %d at pixel %zu is not in the ground truth", path,
-                            (int)v, i);
+            free(shape);
+            return cog_fail(ctx, COG_ERR_INTERNAL, "%s: a label at or near pixel %zu is not in the ground truth",
+                            path, i);
         }
-        memcpy(px + 3 * i, l->rgb, 3);
     }
+    free(shape);
     st = cog_write_image_rgb(ctx, path, g->nx, g->ny, 3, px);
     free(px);
     if (st != COG_OK)
@@ -264,7 +312,8 @@ cog_status cog_synth_write(cog_context *ctx, const char *path, const cog_synth_p
         if (g->nz != 1)
             return cog_fail(ctx, COG_ERR_ARG, "%s: PNG holds a 2D image, but the grid has %d slices", path, (int)g->nz);
         colour = o->colour >= 0 ? o->colour : strcmp(p->shape, "profile") == 0;
-        st = colour ? write_colour_png(ctx, base, palette, g, truth) : cog_write_image_gray(ctx, base, g, g->type);
+        st = colour ? write_colour_png(ctx, base, palette, p, g, truth, o->antialias)
+                    : cog_write_image_gray(ctx, base, g, g->type);
         break;
     case COG_SYNTH_FORMAT_RAW:
         st = cog_write_raw(ctx, base, g, g->type, o->big_endian);
@@ -274,8 +323,11 @@ cog_status cog_synth_write(cog_context *ctx, const char *path, const cog_synth_p
     }
     if (st != COG_OK)
         return st;
+    char extra[64] = "";
+    if (colour && o->antialias > 1)
+        snprintf(extra, sizeof extra, "  \"antialias\": %d,\n", (int)o->antialias);
     return write_sidecar(ctx, json, base_name(base), p, g, truth, fmt, format_name(fmt), o,
-                         colour ? base_name(palette) : NULL, NULL);
+                         colour ? base_name(palette) : NULL, extra[0] ? extra : NULL);
 }
 
 cog_status cog_synth_write_volume(cog_context *ctx, const char *path, const cog_synth_params *p,
