@@ -522,6 +522,18 @@ typedef struct cog_mesh_options {
                                    get fine (the topology guard keeps every component and
                                    voxel-thick layer regardless); 0 = none: every interface
                                    down to its interface size. Not with delaunay (COG_ERR_ARG) */
+    const struct cog_scalar_grid *size_field; /* desired maximal edge lengths per point, or
+                                   NULL: a grid (caller's, in the geometry's coordinates) of
+                                   lengths > 0, trilinear between its samples; the maximal edge
+                                   length at x is the smallest of size, the label's size and
+                                   the field at x, where x lies within the box of the field's
+                                   samples (beyond it the field sets no constraint). An octree
+                                   cell is split until its edges are at most the smallest
+                                   sample of the interpolation cells it meets (a lower bound
+                                   of the field over the cell), down to the interface size at
+                                   most; cells deep inside the background stay coarse as with
+                                   size. Interface refinement is not changed: the field only
+                                   adds nodes. A sample <= 0 or not finite: COG_ERR_ARG */
     int32_t nlabel_size;        /* per-label maximal edge lengths: */
     const int32_t *label_size_label; /* [nlabel_size] label values (caller's) */
     const double *label_size;   /* [nlabel_size] lengths (caller's) */

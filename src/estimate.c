@@ -57,6 +57,18 @@ static double label_size_of(const cog_mesh_options *o, int32_t label, double siz
     return size;
 }
 
+/* The size field at x, or infinity beyond the box of its samples (no
+ * constraint there) and where a sample is not a length. */
+static double field_at(const cog_scalar_grid *f, const double x[3])
+{
+    const int32_t n[3] = {f->nx, f->ny, f->nz};
+    for (int d = 0; d < 3; d++)
+        if (n[d] > 1 && (x[d] < f->origin[d] || x[d] > f->origin[d] + (double)(n[d] - 1) * f->spacing[d]))
+            return INFINITY;
+    double v = cog_scalar_grid_at(f, x);
+    return v > 0 ? v : INFINITY;
+}
+
 cog_status cog_mesh_estimate(cog_context *ctx, const cog_geometry *g, const cog_mesh_options *opt,
                              cog_mesh_cost *e)
 {
@@ -78,7 +90,9 @@ cog_status cog_mesh_estimate(cog_context *ctx, const cog_geometry *g, const cog_
     if (!(volume > 0) || !isfinite(volume) || !(size > 0))
         return COG_OK;
     /* Along lines of axis d: per sample the maximal edge length of its
-     * region (the volume term) and the region changes (the interfaces). */
+     * region and of the size field there (the volume term) and the region
+     * changes (the interfaces). */
+    const cog_scalar_grid *field = opt->size_field;
     double inv_cells = 0, crossings = 0, length = 0;
     int64_t samples = 0;
     for (int d = 0; d < dim; d++) {
@@ -106,7 +120,8 @@ cog_status cog_mesh_estimate(cog_context *ctx, const cog_geometry *g, const cog_
                     int32_t r = cog_geometry_region(g, &n, s ? &prev : NULL);
                     if (s == 0 || r != last)
                         inv = 1 / pow(label_size_of(opt, r, size), dim);
-                    inv_cells += inv;
+                    inv_cells += field ? 1 / pow(fmin(label_size_of(opt, r, size), field_at(field, n.x)), dim)
+                                       : inv;
                     crossings += s > 0 && r != last;
                     last = r;
                     prev = n;
@@ -132,6 +147,9 @@ cog_status cog_mesh_estimate(cog_context *ctx, const cog_geometry *g, const cog_
     e->nodes = nodes_volume + nodes_interface;
     e->cells = e->nodes * (dim == 3 ? CELLS_PER_NODE_3D : CELLS_PER_NODE_2D);
     e->bytes = e->nodes * (dim == 3 ? BYTES_PER_NODE_3D : BYTES_PER_NODE_2D);
+    /* The size field's summary lives through the refinement, besides. */
+    if (field)
+        e->bytes += (double)cog_size_pyramid_bytes(field);
     return COG_OK;
 }
 

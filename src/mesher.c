@@ -1432,6 +1432,8 @@ cog_status cog_mesh_generate(cog_context *ctx, const cog_geometry *g, const cog_
     memset(&t, 0, sizeof t);
     dt_any dt = {.dim = g->dim, .K = g->dim + 1, .physical = opt->physical_delaunay != 0};
     int32_t *labels = NULL;
+    cog_size_pyramid field;
+    memset(&field, 0, sizeof field);
 
     double hb[3], size;
     cog_mesh_sizes(g, opt, hb, &size);
@@ -1458,7 +1460,10 @@ cog_status cog_mesh_generate(cog_context *ctx, const cog_geometry *g, const cog_
     if ((st = cog_octree_init(ctx, &t, &lat, g)) != COG_OK)
         goto done;
     ms->distance = distance;
+    if (opt->size_field && (st = cog_size_pyramid_build(ctx, &field, opt->size_field)) != COG_OK)
+        goto done;
     cog_refine_params rp = {.size = size,
+                            .size_field = opt->size_field ? &field : NULL,
                             .distance = distance,
                             .nlabel_size = opt->nlabel_size,
                             .label_size_label = opt->label_size_label,
@@ -1478,6 +1483,7 @@ cog_status cog_mesh_generate(cog_context *ctx, const cog_geometry *g, const cog_
     if ((st = cog_refine(ctx, &t, &rp)) != COG_OK)
         goto done;
     stage(opt, "refine", 1);
+    cog_size_pyramid_free(&field);
     t1 = now();
     ms->seconds_refine = t1 - t0;
     ms->octree_cells = t.ncell;
@@ -1598,6 +1604,7 @@ cog_status cog_mesh_generate(cog_context *ctx, const cog_geometry *g, const cog_
                       "sphere holds a vertex",
                       (long long)ms->conform_left);
 done:
+    cog_size_pyramid_free(&field);
     free(labels);
     free(es.links);
     cog_octree_free(&t);

@@ -121,8 +121,34 @@ static inline void cog_keep_planes(const cog_node *const *on, int n, double x[3]
 }
 
 /* Refinement parameters, already resolved to physical sizes. */
+/* The min-pyramid of a size field (size_field.c): level 0 is the field's
+ * own samples (not owned), level l the minimum over blocks of 2^l samples
+ * a side; the top level is one block. */
+#define COG_SIZE_LEVELS 33
+typedef struct cog_size_pyramid {
+    const cog_scalar_grid *grid;
+    int nlevel;
+    int32_t n[COG_SIZE_LEVELS][3];
+    double *level[COG_SIZE_LEVELS]; /* [0] is the grid's, not owned */
+    double vmin, vmax;        /* the field's smallest and largest sample */
+} cog_size_pyramid;
+
+/* Builds p over s (which must outlive it): COG_ERR_ARG with one sentence
+ * naming the voxel if a sample is not a finite length > 0 or the spacing
+ * is not positive. */
+cog_status cog_size_pyramid_build(cog_context *ctx, cog_size_pyramid *p, const cog_scalar_grid *s);
+void cog_size_pyramid_free(cog_size_pyramid *p);
+/* Bytes of the levels above the field (what the build allocates). */
+size_t cog_size_pyramid_bytes(const cog_scalar_grid *s);
+/* min(cap, the smallest sample of the interpolation cells that the
+ * physical box [lo, hi] meets): a lower bound of the field anywhere in
+ * the box. A box beyond the field's samples along an axis gets cap (no
+ * constraint); an axis of one sample is constant. */
+double cog_size_pyramid_min(const cog_size_pyramid *p, const double lo[3], const double hi[3], double cap);
+
 typedef struct cog_refine_params {
     double size;              /* maximal edge length */
+    const cog_size_pyramid *size_field; /* desired maximal edge lengths per point, or NULL */
     int32_t nlabel_size;
     const int32_t *label_size_label;
     const double *label_size;

@@ -5,7 +5,8 @@
  * it is edges that are refined: a cell next to a horizontal layer boundary
  * becomes fine in z and stays coarse in x and y. The criteria, evaluated per
  * leaf from its corner nodes and the geometry's "labels in box" query:
- *   - size: no edge longer than h(x) (global, per label);
+ *   - size: no edge longer than h(x) (global, per label, and a size field:
+ *     the field's lower bound over the cell, size_field.c);
  *   - interface (anisotropic): an edge whose ends lie in different regions
  *     is split across its own direction until it is as short as the
  *     interface size there; with the isotropic switch every direction of a
@@ -896,14 +897,11 @@ static cog_status decide(cog_context *ctx, refine_state *s, cog_index c, int *ax
     }
     const int8_t *ex = t->cell_ex + 3 * (size_t)c;
     /* Physical edge lengths (a cell at the far box faces is clamped). */
-    double e[3] = {0, 0, 0};
-    {
-        double x0[3], x1[3];
-        cog_lattice_point(L, t->node_ijk + 3 * (size_t)node[0], x0);
-        cog_lattice_point(L, t->node_ijk + 3 * (size_t)node[ncorner - 1], x1);
-        for (int d = 0; d < dim; d++)
-            e[d] = x1[d] - x0[d];
-    }
+    double e[3] = {0, 0, 0}, x0[3], x1[3];
+    cog_lattice_point(L, t->node_ijk + 3 * (size_t)node[0], x0);
+    cog_lattice_point(L, t->node_ijk + 3 * (size_t)node[ncorner - 1], x1);
+    for (int d = 0; d < dim; d++)
+        e[d] = x1[d] - x0[d];
     /* Axes that may still be split. */
     bool can[3] = {false, false, false};
     for (int d = 0; d < dim; d++)
@@ -931,12 +929,24 @@ static cog_status decide(cog_context *ctx, refine_state *s, cog_index c, int *ax
             return COG_OK;
         }
     }
+    /* The size here: the global one, or the size field's lower bound over
+     * the cell where that is smaller. Asked only up to the longest edge
+     * that may be split: a field coarser than that changes nothing. */
+    double hg = p->size;
+    if (p->size_field) {
+        double longest = 0;
+        for (int d = 0; d < dim; d++)
+            if (can[d])
+                longest = fmax(longest, e[d]);
+        if (longest > 0)
+            hg = fmin(hg, cog_size_pyramid_min(p->size_field, x0, x1, longest));
+    }
     /* Without per-label sizes, a cell longer than the size is split whatever
      * the labels in it; the box query is spared. */
     if (p->nlabel_size == 0) {
         int best = -1;
         for (int d = 0; d < dim; d++)
-            if (can[d] && e[d] > p->size * (1 + 1e-9) && (best < 0 || e[d] > e[best]))
+            if (can[d] && e[d] > hg * (1 + 1e-9) && (best < 0 || e[d] > e[best]))
                 best = d;
         if (best >= 0) {
             *axis_out = best;
@@ -951,8 +961,9 @@ static cog_status decide(cog_context *ctx, refine_state *s, cog_index c, int *ax
     }
     bool multi = differ || nl > 1;
 
-    /* Size: the local maximal edge length is the smallest of the labels met. */
-    double h = p->size;
+    /* Size: the local maximal edge length is the smallest of the labels met
+     * (and of the field's). */
+    double h = hg;
     if (p->nlabel_size > 0) {
         int32_t m = nl > 0 && nl <= 64 ? nl : 0;
         for (int32_t i = 0; i < m; i++) {

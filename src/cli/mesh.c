@@ -43,6 +43,7 @@ typedef struct mesh_args {
     const char *sample_path[MAX_SAMPLE];
     char sample_path_buf[MAX_SAMPLE][4096];
     char sample_name[MAX_SAMPLE][SAMPLE_NAME_MAX];
+    const char *size_field;     /* --size-field FILE */
 } mesh_args;
 
 void cli_mesh_usage(FILE *f)
@@ -55,6 +56,10 @@ void cli_mesh_usage(FILE *f)
           "                         from them (3D default: half the smallest spacing; 0: every\n"
           "                         interface down to the interface size)\n"
           "  --label-size L=H,...   maximal edge length inside label L\n"
+          "  --size-field FILE      a scalar image of desired maximal edge lengths (physical units,\n"
+          "                         > 0; e.g. a distance map, an error estimate): the edge length at\n"
+          "                         a point is at most the smallest of --size, --label-size and the\n"
+          "                         field there (placed as --sample; no constraint beyond its box)\n"
           "  --isotropic            refine interfaces in every direction\n"
           "  --max-aspect R         largest edge-length ratio of an octree cell (3D default: 3)\n"
           "  --grading G            smoother size transitions: about G+1 layers per size (default 0)\n"
@@ -73,8 +78,9 @@ void cli_mesh_usage(FILE *f)
           "                         cell data per region (only voxels of the cell's own label count),\n"
           "                         named NAME (default: the file's stem); may be repeated; placed by\n"
           "                         world coordinates, or voxel by voxel when either has no frame;\n"
-          "                         written to vtu, vtk and msh (other formats are refused)\n"
-          "  --format F             output format, else from the extension of OUT (vtu)\n"
+          "                         written to vtu, vtk and msh (other formats are refused)\n",
+          f);
+    fputs("  --format F             output format, else from the extension of OUT (vtu)\n"
           "  --stats FILE.json      write counts, per-stage seconds, volumes and quality\n"
           "                         (batch: --stats DIR/ writes DIR/NAME.json per input)\n"
           "  -q                     no report, no progress (failures are still reported on stderr)\n"
@@ -393,6 +399,14 @@ static int parse(int argc, char **argv, mesh_args *a)
         } else if (strcmp(o, "--sample") == 0) {
             if (!(v = value_of(argc, argv, &i)) || !add_sample(a, v))
                 return COG_EXIT_USAGE;
+        } else if (strcmp(o, "--size-field") == 0) {
+            if (!(v = value_of(argc, argv, &i)))
+                return COG_EXIT_USAGE;
+            if (a->size_field) {
+                cli_error("--size-field: expected one size field, found a second one, \"%s\"", v);
+                return COG_EXIT_USAGE;
+            }
+            a->size_field = v;
         } else if (strcmp(o, "--format") == 0) {
             if (!(v = value_of(argc, argv, &i)))
                 return COG_EXIT_USAGE;
@@ -495,6 +509,40 @@ static int parse(int argc, char **argv, mesh_args *a)
     return COG_EXIT_OK;
 }
 
+/* The smallest and largest value of a size field. */
+static void field_range(const cog_scalar_grid *s, double *lo, double *hi)
+{
+    size_t n = (size_t)s->nx * (size_t)s->ny * (size_t)s->nz;
+    *lo = INFINITY;
+    *hi = -INFINITY;
+    for (size_t i = 0; i < n; i++) {
+        *lo = fmin(*lo, s->value[i]);
+        *hi = fmax(*hi, s->value[i]);
+    }
+}
+
+/* A size field placed by world coordinates must overlap the labels' box
+ * (the box of voxel centres); beyond its own box it sets no constraint,
+ * so *covers says whether it spans the labels' box. */
+static cog_status check_field_box(cog_context *ctx, const char *path, const char *input, const cog_labelgrid *g,
+                                  const cog_scalar_grid *s, bool *covers)
+{
+    static const char axis[3] = {'x', 'y', 'z'};
+    const int32_t gn[3] = {g->nx, g->ny, g->nz}, sn[3] = {s->nx, s->ny, s->nz};
+    *covers = true;
+    for (int d = 0; d < 3; d++) {
+        if (gn[d] == 1 || sn[d] == 1)
+            continue;
+        double a0 = g->origin[d], a1 = a0 + (double)(gn[d] - 1) * g->spacing[d];
+        double b0 = s->origin[d], b1 = b0 + (double)(sn[d] - 1) * s->spacing[d];
+        if (b1 < a0 || b0 > a1)
+            return cog_fail(ctx, COG_ERR_FORMAT, "%s: expected a size field overlapping the labels of %s, found it "
+                            "from %g to %g along %c, theirs from %g to %g", path, input, b0, b1, axis[d], a0, a1);
+        *covers &= b0 <= a0 && b1 >= a1;
+    }
+    return COG_OK;
+}
+
 static void print_report(const char *input, const char *output, const cog_labelgrid *g, const cog_mesh *m,
                          const cog_mesh_options *o, const cli_labels *l)
 {
@@ -581,7 +629,7 @@ static void json_number(FILE *f, bool general, double x)
 
 static cog_status write_stats(cog_context *ctx, const char *path, const char *input, const char *output,
                               const cog_labelgrid *g, const cog_mesh *m, const cog_mesh_options *o, double read_s,
-                              double write_s, const cli_labels *l)
+                              double write_s, const cli_labels *l, const char *field_path)
 {
     /* Composed in memory, then written like the mesh (cog_write_file): a
      * failed or killed run leaves the old file or the complete new one. */
@@ -601,6 +649,16 @@ static cog_status write_stats(cog_context *ctx, const char *path, const char *in
     fprintf(f, "  \"nodes\": %lld,\n  \"cells\": %lld,\n  \"facets\": %lld,\n  \"faces\": %d,\n",
             (long long)m->nvertex, (long long)m->ncell, (long long)m->nfacet, (int)m->nface);
     fprintf(f, "  \"distance\": %.17g,\n", s->distance);
+    fprintf(f, "  \"size_field\": ");
+    if (o->size_field && field_path) {
+        double lo, hi;
+        field_range(o->size_field, &lo, &hi);
+        fprintf(f, "{\"file\": ");
+        cli_json_string(f, field_path);
+        fprintf(f, ", \"min\": %.17g, \"max\": %.17g},\n", lo, hi);
+    } else {
+        fprintf(f, "null,\n");
+    }
     cli_labels_json(f, l);
     fprintf(f, "  \"labels\": [");
     double voxel = g->spacing[0] * g->spacing[1] * (m->dim == 3 ? g->spacing[2] : 1.0);
@@ -744,14 +802,15 @@ static bool ends_with_raw(const char *path)
     return n >= 4 && strcasecmp(path + n - 4, ".raw") == 0;
 }
 
-/* Reads --sample k and puts it into the coordinates of the label grid g:
- * by world coordinates when both carry a frame (converted between
- * anatomical frames), voxel by voxel (dimensions must match) when either
- * has none or --spacing/--origin moved the labels. */
-static cog_status read_sample(cog_context *ctx, const mesh_args *a, int k, const char *input, const cog_labelgrid *g,
-                              const cli_labels *l, cog_scalar_grid *s)
+/* Reads the scalar image at path (--sample, --size-field) and puts it into
+ * the coordinates of the label grid g: by world coordinates when both
+ * carry a frame (converted between anatomical frames), voxel by voxel
+ * (dimensions must match) when either has none or --spacing/--origin
+ * moved the labels. With lengths, every value must be greater than 0 (a
+ * size field), checked in the file's own voxel order. */
+static cog_status read_sample(cog_context *ctx, const mesh_args *a, const char *path, bool lengths, const char *input,
+                              const cog_labelgrid *g, const cli_labels *l, cog_scalar_grid *s)
 {
-    const char *path = a->sample_path[k];
     cog_read_options ro;
     cog_read_options_init(&ro);
     ro.threads = a->in.read.threads;
@@ -764,6 +823,12 @@ static cog_status read_sample(cog_context *ctx, const mesh_args *a, int k, const
     }
     cog_image_meta sm;
     cog_status st = cog_read_values(ctx, path, &ro, s, &sm);
+    size_t nv = st == COG_OK ? (size_t)s->nx * (size_t)s->ny * (size_t)s->nz : 0;
+    for (size_t i = 0; lengths && i < nv && st == COG_OK; i++)
+        if (!(s->value[i] > 0))
+            st = cog_fail(ctx, COG_ERR_FORMAT, "%s: expected edge lengths greater than 0 in a size field, found %g at "
+                          "voxel (%zu, %zu, %zu)", path, s->value[i], i % (size_t)s->nx,
+                          i / (size_t)s->nx % (size_t)s->ny, i / ((size_t)s->nx * (size_t)s->ny));
     const char *lf = l->meta.frame, *sf = sm.frame;
     bool moved = a->in.read.have_spacing || a->in.read.have_origin;
     if (st == COG_OK && (g->nz == 1) != (s->nz == 1))
@@ -845,7 +910,7 @@ static void convert_one(const mesh_args *a, const char *input, const char *outpu
     cog_scalar_grid samples[MAX_SAMPLE];
     memset(samples, 0, sizeof samples);
     for (int k = 0; k < a->nsample && st == COG_OK; k++)
-        st = read_sample(&ctx, a, k, input, g, &lab, &samples[k]);
+        st = read_sample(&ctx, a, a->sample_path[k], false, input, g, &lab, &samples[k]);
     cog_palette pal = {0};
     if (st == COG_OK && a->in.read.palette_path && strcasecmp(format, "svg") == 0)
         st = cog_palette_read(&ctx, a->in.read.palette_path, &pal);
@@ -857,6 +922,23 @@ static void convert_one(const mesh_args *a, const char *input, const char *outpu
     if (st == COG_OK && budget) {
         size_t held = cog_labelgrid_bytes(g) + cog_voxel_geometry_bytes(geo);
         ctx.memory_budget = budget > held ? budget - held : 1;
+    }
+    /* The size field is read against what the labels leave of the budget
+     * (its reader refuses a file that cannot fit before reading it); its
+     * values are held through the meshing, and the mesher counts its
+     * summary in its own estimate. */
+    cog_scalar_grid field;
+    memset(&field, 0, sizeof field);
+    bool field_covers = true;
+    if (st == COG_OK && a->size_field)
+        st = read_sample(&ctx, a, a->size_field, true, input, g, &lab, &field);
+    if (st == COG_OK && a->size_field)
+        st = check_field_box(&ctx, a->size_field, input, g, &field, &field_covers);
+    if (st == COG_OK && a->size_field) {
+        size_t held = (size_t)field.nx * (size_t)field.ny * (size_t)field.nz * sizeof(double);
+        if (ctx.memory_budget)
+            ctx.memory_budget = ctx.memory_budget > held ? ctx.memory_budget - held : 1;
+        mo.size_field = &field;
     }
     if (st == COG_OK) {
         for (int d = 0; d < 3; d++)
@@ -893,7 +975,7 @@ static void convert_one(const mesh_args *a, const char *input, const char *outpu
         st = write_output(&ctx, output, m, format, pal.n ? &pal : NULL, &lab, fields, a->nsample);
         double write_s = cli_now() - t1;
         if (st == COG_OK && stats &&
-            (st = write_stats(&ctx, stats, input, output, g, m, &mo, read_s, write_s, &lab)) != COG_OK)
+            (st = write_stats(&ctx, stats, input, output, g, m, &mo, read_s, write_s, &lab, a->size_field)) != COG_OK)
             remove(output);
     }
     if (st != COG_OK) {
@@ -907,6 +989,12 @@ static void convert_one(const mesh_args *a, const char *input, const char *outpu
         r->cells = m->ncell;
         if (report && !a->quiet) {
             print_report(input, output, g, m, &mo, &lab);
+            if (a->size_field) {
+                double lo, hi;
+                field_range(&field, &lo, &hi);
+                printf("  size field %s: edge lengths %.4g to %.4g%s\n", a->size_field, lo, hi,
+                       field_covers ? "" : ", over part of the labels' box only (no constraint beyond it)");
+            }
             for (int k = 0; k < a->nsample; k++) {
                 const cog_sample_stats *ss = &sstats[k];
                 printf("  sample %s (%s): point data at %lld vertices", a->sample_name[k], a->sample_path[k],
@@ -923,6 +1011,7 @@ static void convert_one(const mesh_args *a, const char *input, const char *outpu
         free(fbuf[k]);
         cog_scalar_grid_free(&samples[k]);
     }
+    cog_scalar_grid_free(&field);
     r->seconds = cli_now() - t0;
     cli_labels_free(&lab);
     cog_palette_free(&pal);
