@@ -13,7 +13,8 @@
 #  - refused with one sentence, a non-zero exit and no output: a frameless
 #    field of other dimensions, one with values <= 0 (cogmesh-synth's
 #    intensity phantom with a negative offset), a colour image, a second
-#    --size-field.
+#    --size-field, a field that does not fit the memory budget beside the
+#    labels (from its header), and one whose values leave the mesh no room.
 set -u
 bin=${COG_BIN:?COG_BIN must point at the build folder}
 dir=${COG_SCRATCH:-$(mktemp -d)}
@@ -133,6 +134,17 @@ refused "$dir/lab.tif" --size-field "$dir/ct.mha" -- "ct.mha: expected edge leng
 import numpy as np, tifffile
 tifffile.imwrite('$dir/rgb.tif', np.zeros((20, 40, 48, 3), np.uint8), photometric='rgb')" || bad "writing rgb.tif"
 refused "$dir/lab.tif" --size-field "$dir/rgb.tif" -- "rgb.tif" "colour"
+# The memory budget: a field (2 million voxels, by world coordinates) that
+# cannot fit beside the labels is refused from its header; with room to
+# read it, its values still count, and the mesher's estimate no longer fits.
+field "$dir/big.mha" 160,160,80 0.2,0.2,0.4 0,0,0 "2.0"
+"$bin/cogmesh" "$dir/lab.mha" -o "$dir/m.vtu" --size 8 --max-memory 12 -q && ok || bad "--max-memory 12 without a field"
+refused "$dir/lab.mha" --size 8 --max-memory 12 --size-field "$dir/big.mha" -- "big.mha: 160 x 160 x 80" \
+  "more than the memory budget"
+refused "$dir/lab.mha" --size 8 --max-memory 16 --size-field "$dir/big.mha" -- "mesher: these sizes would make" \
+  "more than the memory budget"
+"$bin/cogmesh" "$dir/lab.mha" -o "$dir/m.vtu" --size 8 --max-memory 40 --size-field "$dir/big.mha" -q && ok \
+  || bad "--max-memory 40 with big.mha"
 err=$("$bin/cogmesh" "$dir/lab.tif" -o "$dir/r.vtu" --size-field "$dir/half.mha" --size-field "$dir/coarse.mha" 2>&1)
 [ $? = 2 ] && echo "$err" | grep -q -- "--size-field: expected one size field" && ok || bad "two fields: '$err'"
 

@@ -173,16 +173,24 @@ static double measure(const cog_mesh *m, double xmax, double xmin, int64_t *belo
     return longest;
 }
 
+/* The box of one label, NX x NY x NZ voxels of SPACING, its geometry, and
+ * the field fine in its half x <= MID. */
+static cog_scalar_grid one_label_box(cog_labelgrid **g, cog_geometry **geo)
+{
+    *g = tg_grid(NX, NY, NZ, one_label, NULL);
+    memcpy((*g)->spacing, SPACING, sizeof (*g)->spacing);
+    cog_context ctx;
+    cog_context_init(&ctx);
+    assert_int_equal(cog_voxel_geometry_create(&ctx, *g, geo), COG_OK);
+    return make_field(*g, halves, NULL);
+}
+
 static void test_halves(void **state)
 {
     (void)state;
-    cog_labelgrid *g = tg_grid(NX, NY, NZ, one_label, NULL);
-    memcpy(g->spacing, SPACING, sizeof g->spacing);
-    cog_context ctx;
-    cog_context_init(&ctx);
+    cog_labelgrid *g = NULL;
     cog_geometry *geo = NULL;
-    assert_int_equal(cog_voxel_geometry_create(&ctx, g, &geo), COG_OK);
-    cog_scalar_grid f = make_field(g, halves, NULL);
+    cog_scalar_grid f = one_label_box(&g, &geo);
     /* The middle of the fine half's last interpolation cell, and the
      * coarse half beyond the coarse cells that grade into the fine ones. */
     double xmax = MID * SPACING[0], xmin = (MID + 1) * SPACING[0] + COARSE / 2;
@@ -325,13 +333,9 @@ static void test_monotone(void **state)
 static void test_edges(void **state)
 {
     (void)state;
-    cog_labelgrid *g = tg_grid(NX, NY, NZ, one_label, NULL);
-    memcpy(g->spacing, SPACING, sizeof g->spacing);
-    cog_context ctx;
-    cog_context_init(&ctx);
+    cog_labelgrid *g = NULL;
     cog_geometry *geo = NULL;
-    assert_int_equal(cog_voxel_geometry_create(&ctx, g, &geo), COG_OK);
-    cog_scalar_grid f = make_field(g, halves, NULL);
+    cog_scalar_grid f = one_label_box(&g, &geo);
     run plain = {.size = COARSE}, with = {.size = COARSE, .field = &f};
     cog_mesh *m0 = mesh(geo, g, &plain, COG_OK);
     /* Deterministic. */
