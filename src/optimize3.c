@@ -1597,18 +1597,22 @@ static bool collapse_facets_ok(const opt3 *o, cog_index u, cog_index w)
     return true;
 }
 
-/* Cell c holds edge uw: the places of u and w in it, and its neighbours
- * across the face without w (X, holding u) and the face without u (Y). */
-static void edge_sides(const opt3 *o, cog_index c, cog_index u, cog_index w, int *iu, int *iw, cog_index *X,
-                       cog_index *Y)
+/* Cell c holds edge uw: the places of u and w in it, its other two
+ * vertices ab, and its neighbours across the face without w (X, holding
+ * u) and the face without u (Y). */
+static void edge_sides(const opt3 *o, cog_index c, cog_index u, cog_index w, int *iu, int *iw, cog_index ab[2],
+                       cog_index *X, cog_index *Y)
 {
     const cog_index *v = o->cv + 4 * (size_t)c;
     *iu = *iw = 0;
+    int k = 0;
     for (int i = 0; i < 4; i++) {
         if (v[i] == u)
             *iu = i;
         else if (v[i] == w)
             *iw = i;
+        else
+            ab[k++] = v[i];
     }
     *X = o->cn[4 * (size_t)c + *iw];
     *Y = o->cn[4 * (size_t)c + *iu];
@@ -1690,31 +1694,18 @@ static bool collapse_eval(opt3 *o, collapse_work *cw, cog_index u, cog_index w, 
         if (!has_vertex(v, w))
             continue;
         int iu, iw;
-        cog_index X, Y;
-        edge_sides(o, c, u, w, &iu, &iw, &X, &Y);
-        for (int i = 0; i < 4; i++)
-            if (i != iu && i != iw)
-                cw->amark[v[i]] = cw->token;
+        cog_index X, Y, ab[2];
+        edge_sides(o, c, u, w, &iu, &iw, ab, &X, &Y);
+        cw->amark[ab[0]] = cw->amark[ab[1]] = cw->token;
         int32_t L = o->lab[c];
         bool iu_face = X == COG_NONE || o->lab[X] != L, iw_face = Y == COG_NONE || o->lab[Y] != L;
         if (iu_face && iw_face) {
-            cog_index ab[2];
-            int k = 0;
-            for (int i = 0; i < 4; i++)
-                if (i != iu && i != iw)
-                    ab[k++] = v[i];
             if (!hair || !pinch_ok(o, c, u, w, ab, X, Y))
                 return false;
             reshaped = true;
-        } else if (iu_face) {
+        } else if (iu_face && facet_of(o, u, ab[0], ab[1]) == COG_NONE) {
             /* Face (u, a, b) must be a facet, to become (w, a, b). */
-            cog_index ab[2];
-            int k = 0;
-            for (int i = 0; i < 4; i++)
-                if (i != iu && i != iw)
-                    ab[k++] = v[i];
-            if (facet_of(o, u, ab[0], ab[1]) == COG_NONE)
-                return false;
+            return false;
         }
     }
     /* The link condition: a vertex next to u and to w (outside u's star)
@@ -1830,16 +1821,11 @@ static bool collapse_apply(opt3 *o, collapse_work *cw, cog_index u, cog_index w)
         if (!has_vertex(v, w))
             continue;
         int iu, iw;
-        cog_index X, Y;
-        edge_sides(o, c, u, w, &iu, &iw, &X, &Y);
+        cog_index X, Y, ab[2];
+        edge_sides(o, c, u, w, &iu, &iw, ab, &X, &Y);
         int32_t L = o->lab[c];
         if (!((X == COG_NONE || o->lab[X] != L) && (Y == COG_NONE || o->lab[Y] != L)))
             continue;
-        cog_index ab[2];
-        int k = 0;
-        for (int i = 0; i < 4; i++)
-            if (i != iu && i != iw)
-                ab[k++] = v[i];
         cog_index f1 = facet_of(o, u, ab[0], ab[1]), f2 = facet_of(o, w, ab[0], ab[1]);
         int32_t lx = facet_other(m, f1, L), ly = facet_other(m, f2, L);
         cw->fdead[f1] = 1;
@@ -1864,8 +1850,8 @@ static bool collapse_apply(opt3 *o, collapse_work *cw, cog_index u, cog_index w)
         if (!has_vertex(v, w))
             continue;
         int iu, iw;
-        cog_index X, Y;
-        edge_sides(o, c, u, w, &iu, &iw, &X, &Y);
+        cog_index X, Y, ab[2];
+        edge_sides(o, c, u, w, &iu, &iw, ab, &X, &Y);
         for (int j = 0; j < 4 && X != COG_NONE; j++)
             if (o->cn[4 * (size_t)X + j] == c)
                 o->cn[4 * (size_t)X + j] = Y;
