@@ -194,6 +194,55 @@ cog_status cog_scalar_grid_convert_frame(cog_context *ctx, cog_scalar_grid *s, c
  * are skipped. Colours must be distinct. Free with cog_palette_free. */
 cog_status cog_palette_read(cog_context *ctx, const char *path, cog_palette *pal);
 
+/* ---- meshes as inputs (mesh_read.c, msh_reader.c, vtk_reader.cpp) ------- */
+
+/* Point data of an input mesh: one value a point. */
+#define COG_MESH_INPUT_FIELDS 32
+typedef struct cog_mesh_input_field {
+    char name[64];
+    double *value;              /* [npoint] */
+} cog_mesh_input_field;
+
+/* A labelled mesh read from a file: the cells of its highest dimension
+ * (linear tetrahedra, or triangles in the plane z = constant for a 2D
+ * mesh; lower-dimensional elements such as cogmesh's boundary facets are
+ * skipped), with a label per cell and the single-component point data it
+ * carries (at most COG_MESH_INPUT_FIELDS). Zero-initialise; free with
+ * cog_mesh_input_free. */
+typedef struct cog_mesh_input {
+    int32_t dim;                /* 3: tetrahedra, 2: triangles */
+    cog_index npoint;
+    double *xyz;                /* [3*npoint] */
+    cog_index ncell;
+    cog_index *cells;           /* [(dim+1)*ncell] 0-based point indices */
+    int32_t *label;             /* [ncell] */
+    char label_source[96];      /* where the labels came from ("cell array label", "physical tags") */
+    int32_t nfield;
+    cog_mesh_input_field field[COG_MESH_INPUT_FIELDS];
+} cog_mesh_input;
+
+/* 1 if path names a mesh input by its extension (.vtu, .vtk, .msh, any
+ * case), else 0. */
+int cog_is_mesh_path(const char *path);
+
+/* Reads a mesh: .vtu (VTK XML) and .vtk (legacy VTK) unstructured grids
+ * through the VTK plugin, the label from the integer cell array
+ * label_array (NULL: "label", the one cogmesh writes); .msh (Gmsh 2.2 and
+ * 4.1, ASCII) by msh_reader.c, the label from the physical tag of each
+ * element (the physical group cogmesh names label_L gives L; without a
+ * physical tag the elementary tag), label_array must be NULL or "label".
+ * Point data: VTK point arrays of one component, Gmsh $NodeData of one
+ * component (the first of each name). A file that is not such a mesh fails
+ * with COG_ERR_FORMAT (COG_ERR_IO if it cannot be read) and one sentence:
+ * the file, what was expected, what was found; *out is then empty. */
+cog_status cog_read_mesh(cog_context *ctx, const char *path, const char *label_array, cog_mesh_input *out);
+void cog_mesh_input_free(cog_mesh_input *m);
+
+/* The Gmsh reader alone (msh_reader.c), on a file's bytes: data[size]
+ * must be followed by a NUL byte (data[size] == 0); what names the file
+ * in messages. */
+cog_status cog_msh_parse(cog_context *ctx, const char *what, const char *data, size_t size, cog_mesh_input *out);
+
 /* ---- mesh writers -------------------------------------------------------- */
 
 /* Writes m as a VTK XML unstructured grid (binary, zlib): the volume cells,

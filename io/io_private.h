@@ -147,6 +147,10 @@ typedef enum cog_medical_format {
     COG_MEDICAL_META,
     COG_MEDICAL_NRRD
 } cog_medical_format;
+/* A .vtu or .vtk unstructured grid as an input mesh (vtk_reader.cpp), with
+ * the contract of cog_read_mesh; out is zeroed first and its arrays are
+ * malloc'ed (released by cog_mesh_input_free). */
+cog_status cog_vtk_read_mesh(cog_context *ctx, const char *path, const char *label_array, cog_mesh_input *out);
 cog_status cog_vtk_read_volume(cog_context *ctx, const char *path, cog_medical_format fmt,
                                const cog_read_options *opt, cog_labelgrid **out);
 

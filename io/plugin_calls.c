@@ -1,6 +1,6 @@
 /*
  * plugin_calls.c: the library's functions that OpenImageIO and VTK
- * implement (cog_oiio_info, ..., cog_write_image_gray, cog_vtk_read_volume,
+ * implement (cog_oiio_info, ..., cog_write_image_gray, cog_vtk_read_volume, cog_vtk_read_mesh,
  * cog_write_vtu, cog_write_vtk_legacy), as callers have always called them:
  * each loads its plugin on first use and calls the plugin's function
  * through its table. When the plugin cannot be loaded the message says
@@ -100,6 +100,13 @@ cog_status cog_vtk_read_volume(cog_context *ctx, const char *path, cog_medical_f
                                                  : "reading NRRD volumes";
     const cog_vtk_calls *c = vtk(ctx, path, need);
     return c ? c->read_volume(ctx, path, fmt, opt, out) : COG_ERR_IO;
+}
+
+cog_status cog_vtk_read_mesh(cog_context *ctx, const char *path, const char *label_array, cog_mesh_input *out)
+{
+    memset(out, 0, sizeof *out);
+    const cog_vtk_calls *c = vtk(ctx, path, COG_NEED_VTK_READ);
+    return c ? c->read_mesh(ctx, path, label_array, out) : COG_ERR_IO;
 }
 
 cog_status cog_write_vtu_opt(cog_context *ctx, const char *path, const cog_mesh *m, const cog_mesh_write_options *o)

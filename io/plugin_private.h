@@ -12,7 +12,7 @@
  * Host and plugins are built from the same tree. COG_PLUGIN_ABI changes
  * whenever a table here or a structure that crosses the boundary
  * (cog_context, cog_read_options, cog_image_info, cog_volume_header,
- * cog_text_header, cog_labelgrid, cog_mesh, cog_out) changes; each side
+ * cog_text_header, cog_labelgrid, cog_mesh, cog_mesh_input, cog_out) changes; each side
  * checks the other's number and table size and refuses a mismatch.
  */
 #ifndef COG_PLUGIN_PRIVATE_H
@@ -31,7 +31,7 @@
 extern "C" {
 #endif
 
-#define COG_PLUGIN_ABI 2u
+#define COG_PLUGIN_ABI 3u
 
 /* The first member of every table: its ABI number and its size in bytes. */
 typedef struct cog_plugin_header {
@@ -96,6 +96,7 @@ typedef struct cog_vtk_calls {
     cog_status (*write_vtu)(cog_context *ctx, const char *path, const cog_mesh *m, const cog_mesh_write_options *o);
     cog_status (*write_vtk_legacy)(cog_context *ctx, const char *path, const cog_mesh *m,
                                    const cog_mesh_write_options *o);
+    cog_status (*read_mesh)(cog_context *ctx, const char *path, const char *label_array, cog_mesh_input *out);
 } cog_vtk_calls;
 
 /* The entry points, the only symbols a plugin exports. Each keeps host
@@ -113,6 +114,7 @@ bool cog_plugin_host_set(const cog_plugin_host *host);
 /* What needs the VTK plugin, in messages (plugin_calls.c, mesh_write.c). */
 #define COG_NEED_VTU "writing VTK XML (.vtu) meshes"
 #define COG_NEED_VTK "writing legacy VTK (.vtk) meshes"
+#define COG_NEED_VTK_READ "reading VTK (.vtu, .vtk) meshes"
 
 /* In the library (plugin_load.c): the table of plugin id, loading it on
  * first use; NULL with the message of cog_plugin_require otherwise. */

@@ -10,6 +10,7 @@ static const cog_vtk_calls calls = {
     .read_volume = cog_vtk_read_volume,
     .write_vtu = cog_write_vtu_opt,
     .write_vtk_legacy = cog_write_vtk_legacy_opt,
+    .read_mesh = cog_vtk_read_mesh,
 };
 
 const void *cog_vtk_plugin_entry(const cog_plugin_host *host)

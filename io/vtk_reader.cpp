@@ -1,6 +1,8 @@
 // vtk_reader.cpp: the extern "C" shim that reads NIfTI-1 (.nii, .nii.gz;
 // vtkNIFTIImageReader), MetaImage (.mha, .mhd; vtkMetaImageReader) and NRRD
-// (.nrrd, .nhdr; vtkNrrdReader) volumes through VTK. Every exception stops
+// (.nrrd, .nhdr; vtkNrrdReader) volumes, and unstructured grids (.vtu,
+// vtkXMLUnstructuredGridReader; .vtk, vtkUnstructuredGridReader) as input
+// meshes (cog_read_mesh), through VTK. Every exception stops
 // here and becomes a cog_status with one sentence.
 //
 // Headers come first: NIfTI's from VTK's header reader (RequestInformation
@@ -42,10 +44,18 @@
 #include <vtkPointData.h>
 #include <vtkSmartPointer.h>
 #include <vtkType.h>
+#include <vtkCell.h>
+#include <vtkCellData.h>
+#include <vtkCellType.h>
+#include <vtkCellTypes.h>
+#include <vtkUnstructuredGrid.h>
+#include <vtkUnstructuredGridReader.h>
+#include <vtkXMLUnstructuredGridReader.h>
 
 #include <cerrno>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <cstring>
 #include <new>
 #include <string>
@@ -355,7 +365,158 @@ cog_status read_text_format(cog_context *ctx, const char *path, cog_medical_form
     return cog_volume_to_grid(ctx, path, &th.vol, data, opt, out);
 }
 
+// An unstructured grid as an input mesh: its tetrahedra (else its
+// triangles, which must lie in one plane z = constant), the integer cell
+// array `label`, and the point arrays of one component. Lower-dimensional
+// cells (cogmesh's boundary facets) are skipped; other cells of the
+// cells' dimension are refused.
+cog_status read_mesh(cog_context *ctx, const char *path, const char *label, cog_mesh_input *out)
+{
+    bool xml = std::strlen(path) > 4 && (std::strcmp(path + std::strlen(path) - 4, ".vtu") == 0 ||
+                                         std::strcmp(path + std::strlen(path) - 4, ".VTU") == 0);
+    const char *what = xml ? "VTK XML unstructured grid (.vtu)" : "legacy VTK unstructured grid (.vtk)";
+    long long size = 0;
+    cog_status st = check_file(ctx, path, what, &size);
+    if (st != COG_OK)
+        return st;
+    vtkNew<Capture> cap;
+    vtkSmartPointer<vtkUnstructuredGrid> grid;
+    if (xml) {
+        vtkNew<vtkXMLUnstructuredGridReader> r;
+        watch(r, cap);
+        if (!r->CanReadFile(path))
+            return fail(ctx, COG_ERR_FORMAT, std::string(path) + ": expected a " + what + ", found another file");
+        r->SetFileName(path);
+        r->Update();
+        grid = r->GetOutput();
+    } else {
+        vtkNew<vtkUnstructuredGridReader> r;
+        watch(r, cap);
+        r->SetFileName(path);
+        if (!r->IsFileUnstructuredGrid())
+            return fail(ctx, COG_ERR_FORMAT, std::string(path) + ": expected a " + what +
+                        ", found another file (" + (cap->failed() ? cap->why() : "another dataset type") + ")");
+        r->Update();
+        grid = r->GetOutput();
+    }
+    if (cap->failed() || !grid)
+        return fail(ctx, COG_ERR_FORMAT, std::string(path) + ": expected a readable " + what + ", found " + cap->why());
+    vtkIdType np = grid->GetNumberOfPoints(), nc = grid->GetNumberOfCells();
+    if (np > (vtkIdType)COG_INDEX_MAX || nc > (vtkIdType)COG_INDEX_MAX)
+        return fail(ctx, COG_ERR_LIMIT, std::string(path) + ": expected at most " + std::to_string(COG_INDEX_MAX) +
+                    " points and cells, found " + std::to_string((long long)np) + " points and " +
+                    std::to_string((long long)nc) + " cells");
+    vtkIdType ntet = 0, ntri = 0;
+    for (vtkIdType c = 0; c < nc; c++) {
+        int t = grid->GetCellType(c);
+        ntet += t == VTK_TETRA;
+        ntri += t == VTK_TRIANGLE;
+    }
+    int dim = ntet > 0 ? 3 : 2;
+    int want = dim == 3 ? VTK_TETRA : VTK_TRIANGLE;
+    if (ntet == 0 && ntri == 0)
+        return fail(ctx, COG_ERR_FORMAT, std::string(path) + ": expected tetrahedra or triangles, found " +
+                    std::to_string((long long)nc) + " cells of neither kind");
+    for (vtkIdType c = 0; c < nc; c++) {
+        int t = grid->GetCellType(c);
+        if (t != want && t != VTK_EMPTY_CELL && grid->GetCell(c)->GetCellDimension() >= dim)
+            return fail(ctx, COG_ERR_FORMAT, std::string(path) + ": expected linear " +
+                        (dim == 3 ? "tetrahedra" : "triangles") + " as cells, found cell " +
+                        std::to_string((long long)c) + " of VTK type " + std::to_string(t) + " (" +
+                        vtkCellTypes::GetClassNameFromTypeId(t) + ")");
+    }
+    vtkDataArray *lab = grid->GetCellData()->GetArray(label);
+    if (!lab || lab->GetNumberOfComponents() != 1 || lab->GetNumberOfTuples() != nc) {
+        std::string names;
+        for (int a = 0; a < grid->GetCellData()->GetNumberOfArrays(); a++) {
+            const char *n = grid->GetCellData()->GetArrayName(a);
+            names += std::string(names.empty() ? "" : ", ") + "\"" + (n ? n : "") + "\"";
+        }
+        return fail(ctx, COG_ERR_FORMAT, std::string(path) + ": expected a cell array \"" + label +
+                    "\" of one value a cell with the labels, found " +
+                    (names.empty() ? std::string("no cell arrays") : "the cell arrays " + names));
+    }
+    vtkIdType ncell = dim == 3 ? ntet : ntri;
+    int K = dim + 1;
+    out->dim = dim;
+    out->npoint = (cog_index)np;
+    out->ncell = (cog_index)ncell;
+    out->xyz = static_cast<double *>(std::malloc(sizeof(double) * 3 * (size_t)(np > 0 ? np : 1)));
+    out->cells = static_cast<cog_index *>(std::malloc(sizeof(cog_index) * (size_t)K * (size_t)ncell));
+    out->label = static_cast<int32_t *>(std::malloc(sizeof(int32_t) * (size_t)ncell));
+    if (!out->xyz || !out->cells || !out->label)
+        throw std::bad_alloc();
+    for (vtkIdType i = 0; i < np; i++)
+        grid->GetPoint(i, out->xyz + 3 * (size_t)i);
+    for (vtkIdType i = 0; i < 3 * np; i++)
+        if (!std::isfinite(out->xyz[i]))
+            return fail(ctx, COG_ERR_FORMAT, std::string(path) + ": expected finite point coordinates, found " +
+                        std::to_string(out->xyz[i]) + " at point " + std::to_string((long long)(i / 3)));
+    if (dim == 2)
+        for (vtkIdType i = 0; i < np; i++)
+            if (out->xyz[3 * (size_t)i + 2] != out->xyz[2])
+                return fail(ctx, COG_ERR_FORMAT, std::string(path) + ": expected tetrahedra, or triangles in one "
+                            "plane z = constant (a 2D mesh), found triangles at z = " + std::to_string(out->xyz[2]) +
+                            " and z = " + std::to_string(out->xyz[3 * (size_t)i + 2]));
+    vtkIdType w = 0;
+    vtkNew<vtkIdList> ids;
+    for (vtkIdType c = 0; c < nc; c++) {
+        if (grid->GetCellType(c) != want)
+            continue;
+        grid->GetCellPoints(c, ids);
+        for (int k = 0; k < K; k++)
+            out->cells[(size_t)K * w + k] = (cog_index)ids->GetId(k);
+        double v = lab->GetComponent(c, 0);
+        if (!(v == std::floor(v)) || v < INT32_MIN || v > INT32_MAX)
+            return fail(ctx, COG_ERR_FORMAT, std::string(path) + ": expected integer labels in the cell array \"" +
+                        label + "\", found " + std::to_string(v) + " at cell " + std::to_string((long long)c));
+        out->label[w++] = (int32_t)v;
+    }
+    std::snprintf(out->label_source, sizeof out->label_source, "cell array %.60s", label);
+    vtkPointData *pd = grid->GetPointData();
+    for (int a = 0; a < pd->GetNumberOfArrays() && out->nfield < COG_MESH_INPUT_FIELDS; a++) {
+        vtkDataArray *d = pd->GetArray(a);
+        const char *n = pd->GetArrayName(a);
+        if (!d || !n || !n[0] || d->GetNumberOfComponents() != 1 || d->GetNumberOfTuples() != np)
+            continue;
+        double *v = static_cast<double *>(std::malloc(sizeof(double) * (size_t)(np > 0 ? np : 1)));
+        if (!v)
+            throw std::bad_alloc();
+        for (vtkIdType i = 0; i < np; i++)
+            v[i] = d->GetComponent(i, 0);
+        cog_mesh_input_field &f = out->field[out->nfield++];
+        std::snprintf(f.name, sizeof f.name, "%.63s", n);
+        f.value = v;
+    }
+    return COG_OK;
+}
+
 } // namespace
+
+extern "C" cog_status cog_vtk_read_mesh(cog_context *ctx, const char *path, const char *label_array,
+                                        cog_mesh_input *out)
+{
+    std::memset(out, 0, sizeof *out);
+    cog_status st;
+    try {
+        st = read_mesh(ctx, path, label_array ? label_array : "label", out);
+    } catch (const std::bad_alloc &) {
+        st = fail(ctx, COG_ERR_NOMEM, std::string(path) + ": out of memory while reading the mesh");
+    } catch (const std::exception &e) {
+        st = fail(ctx, COG_ERR_FORMAT, std::string(path) + ": cannot be read: " + e.what());
+    } catch (...) {
+        st = fail(ctx, COG_ERR_INTERNAL, std::string(path) + ": unexpected failure while reading");
+    }
+    if (st != COG_OK) {
+        std::free(out->xyz);
+        std::free(out->cells);
+        std::free(out->label);
+        for (int32_t f = 0; f < out->nfield; f++)
+            std::free(out->field[f].value);
+        std::memset(out, 0, sizeof *out);
+    }
+    return st;
+}
 
 extern "C" cog_status cog_vtk_read_volume(cog_context *ctx, const char *path, cog_medical_format fmt,
                                           const cog_read_options *opt, cog_labelgrid **out)

@@ -435,6 +435,63 @@ cog_status cog_pixmap_geometry_create(cog_context *ctx, const uint8_t *pixels, i
                                       int nearest, const double spacing[2],
                                       const double origin[2], cog_geometry **out);
 
+/* Mesh geometry (COG §2.6, "the grid of the previous time step"): a
+ * tetrahedral (dim 3) or triangle (dim 2) mesh with a label per cell as a
+ * geometry, to remesh it or to carry its data onto another mesh.
+ * xyz[3*npoint] are the points (2D: z ignored), cells[(dim+1)*ncell] the
+ * 0-based vertices of each cell in either orientation, labels[ncell] the
+ * label of each; everything is copied. Cells of zero volume (area) are
+ * dropped (counted in info.flat_cells).
+ *  - region: the label of the closed cell that holds x (exact orientation
+ *    tests through a uniform grid of bins over the box of the points,
+ *    about one bin a cell); on a facet, edge or vertex of several cells
+ *    the smallest of their labels; `outside` where no cell holds x.
+ *  - face: exact crossings of the segment with the interface facets (the
+ *    facets between cells of different labels, and the outer boundary
+ *    facets of cells whose label is not `outside`); the region beyond a
+ *    crossing is the region just after it, so segments through edges and
+ *    vertices are answered like point location. Face ids are
+ *    cog_default_face_id of the two regions; line, vertex and test are the
+ *    defaults.
+ *  - labels_in_box: the region at the box's centre and the two sides of
+ *    each interface facet whose bounding box meets the box (a superset).
+ * The box is the bounding box of the points. No function values
+ * (nvalue = 0). Fails with COG_ERR_FORMAT for a vertex index out of range,
+ * a non-finite coordinate, a facet shared by more than two cells or no
+ * cell of non-zero volume; COG_ERR_ARG for a bad dim or empty arrays. */
+cog_status cog_mesh_geometry_create(cog_context *ctx, int32_t dim, cog_index npoint, const double *xyz,
+                                    cog_index ncell, const cog_index *cells, const int32_t *labels,
+                                    int32_t outside, cog_geometry **out);
+
+/* What a mesh geometry was built from (arrays owned by the geometry). */
+typedef struct cog_mesh_geometry_info {
+    int32_t dim;
+    cog_index cells;            /* cells kept */
+    int64_t flat_cells;         /* cells of zero volume (area), dropped */
+    int32_t outside;
+    int32_t nlabel;             /* labels of the cells, ascending: */
+    const int32_t *label_value; /* [nlabel] */
+    const double *label_volume; /* [nlabel] volume (2D: area) of each label's cells */
+    const int64_t *label_cells; /* [nlabel] */
+    int64_t interface_facets;   /* facets between regions, outer boundary included */
+    double interface_edge;      /* mean edge length of those facets (0 if none) */
+    int32_t bins[3];            /* the point-location grid */
+} cog_mesh_geometry_info;
+
+/* The info of a mesh geometry, or NULL if g is not one. */
+const cog_mesh_geometry_info *cog_mesh_geometry_get_info(const cog_geometry *g);
+
+/* The cell of mesh geometry g that holds x (the tie rule of region; hint:
+ * a cell returned before, or COG_NONE), with its dim+1 vertices (the
+ * indices of the points given at creation) and barycentric weights (>= 0,
+ * sum 1; unused entries COG_NONE and 0); *inside (may be NULL) is 1. Where
+ * no cell holds x (*inside = 0): the cell of the nearest bins whose
+ * smallest barycentric weight at x is largest, its weights clamped to 0
+ * and renormalised (x's value continued from the nearest part of the
+ * mesh). COG_NONE only if g is not a mesh geometry. */
+cog_index cog_mesh_geometry_locate(const cog_geometry *g, const double x[3], cog_index hint, cog_index vertex[4],
+                                   double weight[4], int *inside);
+
 /* Implicit geometry: region `inside` where f(x) < 0, `outside` elsewhere,
  * in the box [lo, hi]. f is a user callback, pure and thread-safe; fuser is
  * passed to it and released by ffree (may be NULL) when the geometry is

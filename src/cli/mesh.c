@@ -5,6 +5,13 @@
  * mesher, write the mesh; a report (one file) or a summary table (batch).
  * In a batch a bad file is reported and skipped while the rest convert;
  * the exit status is 0 only if every file converted.
+ *
+ * An input mesh (.vtu, .vtk, .msh: tetrahedra or planar triangles with a
+ * label per cell) is the geometry itself (COG §2.6, the grid of the
+ * previous time step): it is remeshed through its mesh geometry, its
+ * interfaces giving the interface size, and --sample OLD.vtu:NAME carries
+ * the point data NAME of a mesh over (barycentric in the cell that holds
+ * each new vertex).
  */
 #include "cli_private.h"
 #include "plugins.h"
@@ -43,6 +50,8 @@ typedef struct mesh_args {
     const char *sample_path[MAX_SAMPLE];
     char sample_path_buf[MAX_SAMPLE][4096];
     char sample_name[MAX_SAMPLE][SAMPLE_NAME_MAX];
+    bool sample_named[MAX_SAMPLE]; /* NAME was given */
+    const char *label_array;    /* --label-array NAME for input meshes, or NULL ("label") */
 } mesh_args;
 
 void cli_mesh_usage(FILE *f)
@@ -74,6 +83,8 @@ void cli_mesh_usage(FILE *f)
           "                         named NAME (default: the file's stem); may be repeated; placed by\n"
           "                         world coordinates, or voxel by voxel when either has no frame;\n"
           "                         written to vtu, vtk and msh (other formats are refused)\n"
+          "                         a mesh FILE (.vtu, .vtk, .msh): its point data NAME (default: its\n"
+          "                         only point array), barycentric in the cell holding each vertex\n"
           "  --format F             output format, else from the extension of OUT (vtu)\n"
           "  --stats FILE.json      write counts, per-stage seconds, volumes and quality\n"
           "                         (batch: --stats DIR/ writes DIR/NAME.json per input)\n"
@@ -81,8 +92,9 @@ void cli_mesh_usage(FILE *f)
           "batch: --list FILE       inputs, one per line (# comments)\n"
           "       --jobs N          convert N files at once\n"
           "       --skip-existing   keep outputs that exist (outputs are complete or absent)\n"
-          "       --shard K/N       convert only inputs K, K+N, K+2N, ... (1 <= K <= N)\n"
-          "names and frames:\n"
+          "       --shard K/N       convert only inputs K, K+N, K+2N, ... (1 <= K <= N)\n",
+          f);
+    fputs("names and frames:\n"
           "  --label-names FILE     names of labels: an ITK-SNAP label description, a 3D Slicer\n"
           "                         colour table, a FreeSurfer LUT or a palette (over the input's\n"
           "                         own: 3D Slicer segment names, palette names)\n"
@@ -92,6 +104,12 @@ void cli_mesh_usage(FILE *f)
           "                         NIfTI is RAS, MetaImage and 3D Slicer's NRRD LPS)\n"
           "  --flatten-layers       a 3D Slicer segmentation whose segments overlap: the later\n"
           "                         segment covers the earlier (default: refused)\n"
+          "mesh inputs (.vtu, .vtk, .msh: tetrahedra, or triangles of a 2D mesh, a label per cell):\n"
+          "  remeshed as they are (COG's grid of the previous time step); labels from the cell array\n"
+          "  \"label\" (.vtu, .vtk) or the physical tags (.msh); outside the mesh the first\n"
+          "  --background label (default 0); the interface size defaults to the mean edge length\n"
+          "  of the input's interface facets\n"
+          "  --label-array NAME     the integer cell array with the labels of a .vtu or .vtk input\n"
           "  input options: --spacing SX,SY,SZ --origin X,Y,Z --palette FILE --palette-nearest\n"
           "                 --threshold T --thresholds T1,T2,... --dims NX,NY,NZ --type T\n"
           "                 --big-endian --header-bytes N\n",
@@ -122,6 +140,7 @@ static bool add_sample(mesh_args *a, const char *v)
         memcpy(a->sample_path_buf[k], v, n);
         a->sample_path_buf[k][n] = 0;
         snprintf(name, sizeof name, "%s", colon + 1);
+        a->sample_named[k] = true;
     } else {
         snprintf(a->sample_path_buf[k], sizeof a->sample_path_buf[k], "%s", v);
         input_stem(v, name, sizeof name);
@@ -393,6 +412,14 @@ static int parse(int argc, char **argv, mesh_args *a)
         } else if (strcmp(o, "--sample") == 0) {
             if (!(v = value_of(argc, argv, &i)) || !add_sample(a, v))
                 return COG_EXIT_USAGE;
+        } else if (strcmp(o, "--label-array") == 0) {
+            if (!(v = value_of(argc, argv, &i)))
+                return COG_EXIT_USAGE;
+            if (!v[0]) {
+                cli_error("--label-array: expected the name of a cell array, found an empty name");
+                return COG_EXIT_USAGE;
+            }
+            a->label_array = v;
         } else if (strcmp(o, "--format") == 0) {
             if (!(v = value_of(argc, argv, &i)))
                 return COG_EXIT_USAGE;
@@ -495,14 +522,39 @@ static int parse(int argc, char **argv, mesh_args *a)
     return COG_EXIT_OK;
 }
 
-static void print_report(const char *input, const char *output, const cog_labelgrid *g, const cog_mesh *m,
+/* What a mesh was made from, for reports: a label image or a mesh. */
+typedef struct source {
+    const cog_labelgrid *g;             /* an image input, else NULL */
+    const cog_mesh_geometry_info *mesh; /* a mesh input, else NULL */
+    const cog_mesh_input *input;        /* the mesh input's arrays */
+} source;
+
+/* The volume (2D: area) of label in the input: voxels times the voxel's
+ * volume, or the input mesh's cells. */
+static double source_volume(const source *src, int dim, int32_t label)
+{
+    if (src->mesh) {
+        int32_t i = cog_sorted_find(src->mesh->label_value, src->mesh->nlabel, label);
+        return i < 0 ? 0 : src->mesh->label_volume[i];
+    }
+    const cog_labelgrid *g = src->g;
+    double voxel = g->spacing[0] * g->spacing[1] * (dim == 3 ? g->spacing[2] : 1.0);
+    cog_index li = cog_labelgrid_label_index(g, label);
+    return li == COG_NONE ? 0 : (double)g->label_voxels[li] * voxel;
+}
+
+static void print_report(const char *input, const char *output, const source *src, const cog_mesh *m,
                          const cog_mesh_options *o, const cli_labels *l)
 {
     const cog_mesh_stats *s = &m->stats;
     const char *cell = m->dim == 3 ? "tetrahedra" : "triangles";
     const char *facet = m->dim == 3 ? "boundary triangles" : "boundary segments";
-    double voxel = g->spacing[0] * g->spacing[1] * (m->dim == 3 ? g->spacing[2] : 1.0);
     printf("%s -> %s\n", input, output);
+    if (src->mesh)
+        printf("  input mesh: %lld %s (%lld flat ones dropped), labels from the %s, %lld interface facets of mean "
+               "edge %.4g\n", (long long)src->mesh->cells, src->mesh->dim == 3 ? "tetrahedra" : "triangles",
+               (long long)src->mesh->flat_cells, src->input->label_source, (long long)src->mesh->interface_facets,
+               src->mesh->interface_edge);
     printf("  %lld nodes, %d %s, %d %s, %d faces\n", (long long)m->nvertex, (int)m->ncell, cell,
            (int)m->nfacet, facet, (int)m->nface);
     if (s->distance > 0)
@@ -510,10 +562,9 @@ static void print_report(const char *input, const char *output, const cog_labelg
                s->distance);
     printf("  world frame %s (%s)\n", l->frame[0] ? l->frame : "none", l->frame_source);
     printf("  %12s %12s %16s %16s  %s\n", "label", m->dim == 3 ? "tetrahedra" : "triangles",
-           m->dim == 3 ? "volume" : "area", "image (voxels)", l->names.n ? "name" : "");
+           m->dim == 3 ? "volume" : "area", src->mesh ? "input mesh" : "image (voxels)", l->names.n ? "name" : "");
     for (int32_t i = 0; i < m->nlabel; i++) {
-        cog_index li = cog_labelgrid_label_index(g, m->label_value[i]);
-        double img = li == COG_NONE ? 0 : (double)g->label_voxels[li] * voxel;
+        double img = source_volume(src, m->dim, m->label_value[i]);
         const char *name = cog_label_names_get(&l->names, m->label_value[i]);
         printf("  %12d %12lld %16.6g %16.6g  %s\n", (int)m->label_value[i], (long long)m->label_cells[i],
                m->label_volume[i], img, name ? name : "");
@@ -580,7 +631,7 @@ static void json_number(FILE *f, bool general, double x)
 }
 
 static cog_status write_stats(cog_context *ctx, const char *path, const char *input, const char *output,
-                              const cog_labelgrid *g, const cog_mesh *m, const cog_mesh_options *o, double read_s,
+                              const source *src, const cog_mesh *m, const cog_mesh_options *o, double read_s,
                               double write_s, const cli_labels *l)
 {
     /* Composed in memory, then written like the mesh (cog_write_file): a
@@ -596,19 +647,24 @@ static cog_status write_stats(cog_context *ctx, const char *path, const char *in
     fprintf(f, ",\n  \"output\": ");
     cli_json_string(f, output);
     fprintf(f, ",\n  \"dimension\": %d,\n", m->dim);
-    fprintf(f, "  \"dims\": [%d, %d, %d],\n  \"spacing\": [%.17g, %.17g, %.17g],\n", (int)g->nx, (int)g->ny,
-            (int)g->nz, g->spacing[0], g->spacing[1], g->spacing[2]);
+    const cog_labelgrid *g = src->g;
+    if (g)
+        fprintf(f, "  \"dims\": [%d, %d, %d],\n  \"spacing\": [%.17g, %.17g, %.17g],\n", (int)g->nx, (int)g->ny,
+                (int)g->nz, g->spacing[0], g->spacing[1], g->spacing[2]);
+    else
+        fprintf(f, "  \"input_mesh\": {\"cells\": %lld, \"flat_cells\": %lld, \"interface_facets\": %lld, "
+                "\"interface_edge\": %.17g, \"labels_from\": \"%s\"},\n", (long long)src->mesh->cells,
+                (long long)src->mesh->flat_cells, (long long)src->mesh->interface_facets, src->mesh->interface_edge,
+                src->input->label_source);
     fprintf(f, "  \"nodes\": %lld,\n  \"cells\": %lld,\n  \"facets\": %lld,\n  \"faces\": %d,\n",
             (long long)m->nvertex, (long long)m->ncell, (long long)m->nfacet, (int)m->nface);
     fprintf(f, "  \"distance\": %.17g,\n", s->distance);
     cli_labels_json(f, l);
     fprintf(f, "  \"labels\": [");
-    double voxel = g->spacing[0] * g->spacing[1] * (m->dim == 3 ? g->spacing[2] : 1.0);
     for (int32_t i = 0; i < m->nlabel; i++) {
-        cog_index li = cog_labelgrid_label_index(g, m->label_value[i]);
-        fprintf(f, "%s\n    {\"label\": %d, \"cells\": %lld, \"volume\": %.17g, \"image_volume\": %.17g, "
+        fprintf(f, "%s\n    {\"label\": %d, \"cells\": %lld, \"volume\": %.17g, \"%s\": %.17g, "
                 "\"name\": ", i ? "," : "", (int)m->label_value[i], (long long)m->label_cells[i], m->label_volume[i],
-                li == COG_NONE ? 0.0 : (double)g->label_voxels[li] * voxel);
+                g ? "image_volume" : "input_volume", source_volume(src, m->dim, m->label_value[i]));
         const char *name = cog_label_names_get(&l->names, m->label_value[i]);
         if (name)
             cli_json_string(f, name);
@@ -796,6 +852,89 @@ static cog_status read_sample(cog_context *ctx, const mesh_args *a, int k, const
     return st;
 }
 
+/* A mesh input's labels: the names of --label-names and --names; no world
+ * frame (--world is refused). */
+static cog_status mesh_input_labels(cog_context *ctx, const char *input, const cli_input_options *in,
+                                    cli_labels *l)
+{
+    memset(l, 0, sizeof *l);
+    snprintf(l->frame_source, sizeof l->frame_source, "an input mesh carries no world frame");
+    if (in->world)
+        return cog_fail(ctx, COG_ERR_ARG, "%s: expected an input with a world frame for --world %s, found a mesh, "
+                        "which carries none", input, in->world);
+    return cog_label_names_merge(ctx, &l->names, &in->given);
+}
+
+/* Reads an input mesh and makes its mesh geometry; outside it the first
+ * background label. */
+static cog_status read_mesh_input(cog_context *ctx, const mesh_args *a, const char *input, cog_mesh_input *mi,
+                                  cog_geometry **geo)
+{
+    cog_status st = cog_read_mesh(ctx, input, a->label_array, mi);
+    int32_t outside = a->mesh.nbackground > 0 ? a->mesh.background[0] : 0;
+    if (st == COG_OK)
+        st = cog_mesh_geometry_create(ctx, mi->dim, mi->npoint, mi->xyz, mi->ncell, mi->cells, mi->label, outside,
+                                      geo);
+    if (st != COG_OK && !strstr(ctx->message, input)) {
+        char msg[COG_MESSAGE_SIZE];
+        snprintf(msg, sizeof msg, "%.300s: %.700s", input, ctx->message);
+        memcpy(ctx->message, msg, sizeof msg);
+    }
+    return st;
+}
+
+/* A mesh sample: the point array NAME of the mesh in a->sample_path[k]
+ * (without NAME its only one) at each vertex of m, barycentric in the cell
+ * of the sample mesh that holds it; *outside counts the vertices no cell
+ * holds (valued from the nearest cell). */
+static cog_status sample_mesh(cog_context *ctx, const mesh_args *a, int k, int dim, const cog_mesh *m,
+                              double *point, int64_t *outside)
+{
+    const char *path = a->sample_path[k];
+    cog_mesh_input si;
+    cog_geometry *sg = NULL;
+    *outside = 0;
+    cog_status st = cog_read_mesh(ctx, path, a->label_array, &si);
+    int f = -1;
+    if (st == COG_OK && si.dim != dim)
+        st = cog_fail(ctx, COG_ERR_FORMAT, "%s: expected a %dD sample mesh like the input, found a %dD one", path, dim,
+                      (int)si.dim);
+    for (int i = 0; st == COG_OK && i < si.nfield; i++)
+        if (a->sample_named[k] ? strcmp(si.field[i].name, a->sample_name[k]) == 0 : si.nfield == 1)
+            f = i;
+    if (st == COG_OK && f < 0) {
+        char list[512] = "";
+        size_t n = 0;
+        for (int i = 0; i < si.nfield && n < sizeof list; i++) {
+            int w = snprintf(list + n, sizeof list - n, "%s\"%s\"", i ? ", " : "", si.field[i].name);
+            n += w > 0 ? (size_t)w : 0;
+        }
+        if (a->sample_named[k])
+            st = cog_fail(ctx, COG_ERR_FORMAT, "%s: expected point data \"%s\" of one value a point, found %s", path,
+                          a->sample_name[k], si.nfield ? list : "none");
+        else
+            st = cog_fail(ctx, COG_ERR_FORMAT, "%s: expected one point array (or --sample %s:NAME), found %s", path,
+                          path, si.nfield ? list : "none");
+    }
+    if (st == COG_OK)
+        st = cog_mesh_geometry_create(ctx, si.dim, si.npoint, si.xyz, si.ncell, si.cells, si.label, INT32_MIN, &sg);
+    cog_index hint = COG_NONE;
+    for (cog_index v = 0; st == COG_OK && v < m->nvertex; v++) {
+        cog_index vert[4];
+        double w[4];
+        int inside;
+        hint = cog_mesh_geometry_locate(sg, m->xyz + 3 * (size_t)v, hint, vert, w, &inside);
+        double x = 0;
+        for (int c = 0; c <= dim; c++)
+            x += w[c] * si.field[f].value[vert[c]];
+        point[v] = x;
+        *outside += !inside;
+    }
+    cog_geometry_free(sg);
+    cog_mesh_input_free(&si);
+    return st;
+}
+
 /* Reads, meshes, writes input to output (and stats). With report, the
  * report goes to stdout and progress to a terminal. */
 static void convert_one(const mesh_args *a, const char *input, const char *output, const char *stats,
@@ -821,6 +960,9 @@ static void convert_one(const mesh_args *a, const char *input, const char *outpu
     cog_labelgrid *g = NULL;
     cog_geometry *geo = NULL;
     cog_mesh *m = NULL;
+    cog_mesh_input mi;
+    memset(&mi, 0, sizeof mi);
+    bool mesh_in = cog_is_mesh_path(input);
     cog_mesh_options mo = a->mesh;
     progress_state ps = {NULL, -1};
     if (report && !a->quiet && isatty(STDERR_FILENO)) {
@@ -834,45 +976,67 @@ static void convert_one(const mesh_args *a, const char *input, const char *outpu
     double t_read = cli_now();
     cli_labels lab;
     memset(&lab, 0, sizeof lab);
-    if (st == COG_OK)
+    if (st == COG_OK && mesh_in) {
+        st = mesh_input_labels(&ctx, input, &a->in, &lab);
+        if (st == COG_OK)
+            st = read_mesh_input(&ctx, a, input, &mi, &geo);
+    } else if (st == COG_OK) {
         st = cli_labels_read(&ctx, input, &a->in, &g, &lab);
+    }
     double read_s = cli_now() - t_read;
     /* Notes (names of absent labels, layers combined) also in a batch, one line each. */
-    if (st == COG_OK && !a->quiet)
+    if (st == COG_OK && !a->quiet && !mesh_in)
         cli_labels_notes(input, &lab);
+    int dim = mesh_in ? mi.dim : g ? (g->nz == 1 ? 2 : 3) : 3;
     if (st == COG_OK)
-        st = check_dimension(&ctx, output, format, g->nz == 1 ? 2 : 3);
+        st = check_dimension(&ctx, output, format, dim);
     cog_scalar_grid samples[MAX_SAMPLE];
     memset(samples, 0, sizeof samples);
-    for (int k = 0; k < a->nsample && st == COG_OK; k++)
-        st = read_sample(&ctx, a, k, input, g, &lab, &samples[k]);
+    bool mesh_sample[MAX_SAMPLE];
+    for (int k = 0; k < a->nsample && st == COG_OK; k++) {
+        mesh_sample[k] = cog_is_mesh_path(a->sample_path[k]);
+        if (mesh_sample[k])
+            continue;
+        if (mesh_in)
+            st = cog_fail(&ctx, COG_ERR_ARG, "%s: expected a mesh (.vtu, .vtk, .msh) to sample onto the remeshed %s, "
+                          "found a scalar image, which a mesh input cannot place", a->sample_path[k], input);
+        else
+            st = read_sample(&ctx, a, k, input, g, &lab, &samples[k]);
+    }
     cog_palette pal = {0};
     if (st == COG_OK && a->in.read.palette_path && strcasecmp(format, "svg") == 0)
         st = cog_palette_read(&ctx, a->in.read.palette_path, &pal);
-    if (st == COG_OK && (g->nx < 2 || g->ny < 2))
+    if (st == COG_OK && !mesh_in && (g->nx < 2 || g->ny < 2))
         st = cog_fail(&ctx, COG_ERR_FORMAT, "%s: expected at least 2 voxels along x and y, found %d x %d", input,
                       (int)g->nx, (int)g->ny);
-    if (st == COG_OK)
+    if (st == COG_OK && !mesh_in)
         st = cog_voxel_geometry_create(&ctx, g, &geo);
+    const cog_mesh_geometry_info *info = mesh_in && geo ? cog_mesh_geometry_get_info(geo) : NULL;
     if (st == COG_OK && budget) {
-        size_t held = cog_labelgrid_bytes(g) + cog_voxel_geometry_bytes(geo);
+        size_t held = mesh_in ? 0 : cog_labelgrid_bytes(g) + cog_voxel_geometry_bytes(geo);
         ctx.memory_budget = budget > held ? budget - held : 1;
     }
     if (st == COG_OK) {
+        /* The interface size: the voxel spacing, or the input mesh's own
+         * interface edge length. */
+        double h = info ? info->interface_edge : 0;
         for (int d = 0; d < 3; d++)
-            mo.boundary_axis[d] = g->spacing[d];
-        /* The default approximation distance: half a voxel, for 3D images
-         * that are not made boundary conforming. */
-        if (!a->distance_given && g->nz > 1 && !mo.delaunay)
-            mo.distance = COG_DISTANCE_AUTO * fmin(g->spacing[0], fmin(g->spacing[1], g->spacing[2]));
+            mo.boundary_axis[d] = info ? h : g->spacing[d];
+        /* The default approximation distance: half a voxel (half an
+         * interface edge of an input mesh), for 3D inputs that are not
+         * made boundary conforming. */
+        double hmin = info ? h : fmin(g->spacing[0], fmin(g->spacing[1], g->spacing[2]));
+        if (!a->distance_given && dim == 3 && !mo.delaunay)
+            mo.distance = COG_DISTANCE_AUTO * hmin;
         mo.face_table = g;
         st = cog_mesh_generate(&ctx, geo, &mo, &m);
         if (st == COG_PARTIAL && !a->quiet)
             cli_error("%s: %s", input, ctx.message);
     }
-    /* Sampled in the coordinates of the label grid, before any change of frame. */
+    /* Sampled in the coordinates of the input, before any change of frame. */
     cog_mesh_field fields[MAX_SAMPLE];
     cog_sample_stats sstats[MAX_SAMPLE];
+    memset(sstats, 0, sizeof sstats);
     double *fbuf[MAX_SAMPLE];
     memset(fbuf, 0, sizeof fbuf);
     for (int k = 0; k < a->nsample && (st == COG_OK || st == COG_PARTIAL); k++) {
@@ -881,19 +1045,25 @@ static void convert_one(const mesh_args *a, const char *input, const char *outpu
                                   &st);
         if (!fbuf[k])
             break;
-        fields[k] = (cog_mesh_field){a->sample_name[k], fbuf[k], fbuf[k] + m->nvertex};
-        st = cog_mesh_sample(&ctx, m, g, &samples[k], fbuf[k], fbuf[k] + m->nvertex, &sstats[k]);
+        if (mesh_sample[k]) {
+            fields[k] = (cog_mesh_field){a->sample_name[k], fbuf[k], NULL};
+            st = sample_mesh(&ctx, a, k, dim, m, fbuf[k], &sstats[k].vertices_outside);
+        } else {
+            fields[k] = (cog_mesh_field){a->sample_name[k], fbuf[k], fbuf[k] + m->nvertex};
+            st = cog_mesh_sample(&ctx, m, g, &samples[k], fbuf[k], fbuf[k] + m->nvertex, &sstats[k]);
+        }
         if (st == COG_OK)
             st = was;
     }
     if (st == COG_OK || st == COG_PARTIAL)
         st = cli_labels_convert(&ctx, &lab, m);
+    source src = {g, info, &mi};
     if (st == COG_OK || st == COG_PARTIAL) {
         double t1 = cli_now();
         st = write_output(&ctx, output, m, format, pal.n ? &pal : NULL, &lab, fields, a->nsample);
         double write_s = cli_now() - t1;
         if (st == COG_OK && stats &&
-            (st = write_stats(&ctx, stats, input, output, g, m, &mo, read_s, write_s, &lab)) != COG_OK)
+            (st = write_stats(&ctx, stats, input, output, &src, m, &mo, read_s, write_s, &lab)) != COG_OK)
             remove(output);
     }
     if (st != COG_OK) {
@@ -906,16 +1076,20 @@ static void convert_one(const mesh_args *a, const char *input, const char *outpu
         r->nodes = m->nvertex;
         r->cells = m->ncell;
         if (report && !a->quiet) {
-            print_report(input, output, g, m, &mo, &lab);
+            print_report(input, output, &src, m, &mo, &lab);
             for (int k = 0; k < a->nsample; k++) {
                 const cog_sample_stats *ss = &sstats[k];
                 printf("  sample %s (%s): point data at %lld vertices", a->sample_name[k], a->sample_path[k],
                        (long long)m->nvertex);
                 if (ss->vertices_outside > 0)
-                    printf(" (%lld outside the image: border values)", (long long)ss->vertices_outside);
-                printf("; cell data per region: %lld cells from their own voxels, %lld from same-label corners, "
-                       "%lld from nearby same-label voxels, %lld unrestricted\n", (long long)ss->cells_mean,
-                       (long long)ss->cells_corner, (long long)ss->cells_near, (long long)ss->cells_free);
+                    printf(" (%lld outside the %s: %s values)", (long long)ss->vertices_outside,
+                           mesh_sample[k] ? "sample mesh" : "image", mesh_sample[k] ? "nearest-cell" : "border");
+                if (mesh_sample[k])
+                    printf(", barycentric in the sample mesh's cells\n");
+                else
+                    printf("; cell data per region: %lld cells from their own voxels, %lld from same-label corners, "
+                           "%lld from nearby same-label voxels, %lld unrestricted\n", (long long)ss->cells_mean,
+                           (long long)ss->cells_corner, (long long)ss->cells_near, (long long)ss->cells_free);
             }
         }
     }
@@ -928,6 +1102,7 @@ static void convert_one(const mesh_args *a, const char *input, const char *outpu
     cog_palette_free(&pal);
     cog_mesh_free(m);
     cog_geometry_free(geo);
+    cog_mesh_input_free(&mi);
     cog_labelgrid_free(g);
 }
 
