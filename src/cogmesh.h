@@ -484,11 +484,12 @@ const cog_mesh_geometry_info *cog_mesh_geometry_get_info(const cog_geometry *g);
 /* The cell of mesh geometry g that holds x (the tie rule of region; hint:
  * a cell returned before, or COG_NONE), with its dim+1 vertices (the
  * indices of the points given at creation) and barycentric weights (>= 0,
- * sum 1; unused entries COG_NONE and 0); *inside (may be NULL) is 1. Where
- * no cell holds x (*inside = 0): the cell of the nearest bins whose
- * smallest barycentric weight at x is largest, its weights clamped to 0
- * and renormalised (x's value continued from the nearest part of the
- * mesh). COG_NONE only if g is not a mesh geometry. */
+ * sum 1; unused entries COG_NONE and 0). Where no cell holds x: the cell
+ * of the nearest bins whose smallest barycentric weight at x is largest,
+ * its weights clamped to 0 and renormalised (x's value continued from the
+ * nearest part of the mesh). *inside (may be NULL) is 1 where a cell holds
+ * x or x is off that cell by at most 1e-6 in its barycentric weights (a
+ * rounding error), else 0. COG_NONE only if g is not a mesh geometry. */
 cog_index cog_mesh_geometry_locate(const cog_geometry *g, const double x[3], cog_index hint, cog_index vertex[4],
                                    double weight[4], int *inside);
 

@@ -46,6 +46,8 @@ typedef struct mesh_geom {
     cog_index nfacet;           /* interface facets */
     cog_index *facets;          /* [dim*nfacet] */
     int32_t *fside;             /* [2*nfacet] region indices of the two sides */
+    double *fbox;               /* [6*nfacet] bounding boxes of the facets: lo, hi */
+    double *cbox;               /* [6*ncell] bounding boxes of the cells */
     /* Bins. */
     int32_t n[3];
     double lo[3], hi[3], inv[3];
@@ -148,6 +150,10 @@ static cog_status bin_fill(cog_context *ctx, mesh_geom *m, const cog_index *v, i
 /* 1: x in the open cell, 0: on its boundary, -1: outside. */
 static int cell_contains(const mesh_geom *m, cog_index c, const double x[3])
 {
+    const double *b = m->cbox + 6 * (size_t)c;
+    for (int d = 0; d < m->dim; d++)
+        if (x[d] < b[d] || x[d] > b[3 + d])
+            return -1;
     const cog_index *v = m->cells + (size_t)m->nv * c;
     const double *p[4];
     for (int k = 0; k < m->nv; k++)
@@ -156,7 +162,7 @@ static int cell_contains(const mesh_geom *m, cog_index c, const double x[3])
     for (int k = 0; k < m->nv; k++) {
         const double *q[4] = {p[0], p[1], p[2], p[3]};
         q[k] = x;
-        int s = m->dim == 3 ? cog_orient3d(q[0], q[1], q[2], q[3]) : cog_orient2d(q[0], q[1], q[2]);
+        int s = m->dim == 3 ? cog_orient3d_inline(q[0], q[1], q[2], q[3]) : cog_orient2d_inline(q[0], q[1], q[2]);
         if (s < 0)
             return -1;
         zero |= s == 0;
@@ -247,13 +253,14 @@ static bool segment_meets(const mesh_geom *m, cog_index f, const double *p, cons
     int sp, sq;
     if (m->dim == 3) {
         const double *c = m->xyz + 3 * (size_t)v[2];
-        sp = cog_orient3d(a, b, c, p);
-        sq = cog_orient3d(a, b, c, q);
+        sp = cog_orient3d_inline(a, b, c, p);
+        sq = cog_orient3d_inline(a, b, c, q);
         if (sp == sq)
             return false; /* one side, or both in the plane */
         if (sp * sq > 0)
             return false;
-        int s1 = cog_orient3d(p, q, a, b), s2 = cog_orient3d(p, q, b, c), s3 = cog_orient3d(p, q, c, a);
+        int s1 = cog_orient3d_inline(p, q, a, b), s2 = cog_orient3d_inline(p, q, b, c),
+            s3 = cog_orient3d_inline(p, q, c, a);
         if (!((s1 >= 0 && s2 >= 0 && s3 >= 0) || (s1 <= 0 && s2 <= 0 && s3 <= 0)))
             return false;
         if (sp == 0)
@@ -332,8 +339,8 @@ static crossing *segment_crossings(const mesh_geom *m, const double *p, const do
                 int64_t b = bin_index(m, i, j, k);
                 for (int64_t it = m->facet_start[b]; it < m->facet_start[b + 1]; it++) {
                     cog_index f = m->facet_item[it];
-                    double flo[3], fhi[3], t;
-                    simplex_box(m, m->facets + (size_t)m->dim * f, m->dim, flo, fhi);
+                    const double *flo = m->fbox + 6 * (size_t)f, *fhi = flo + 3;
+                    double t;
                     if (!boxes_meet(lo, hi, flo, fhi, m->dim))
                         continue;
                     /* A facet in several bins is taken in the first of them the segment meets. */
@@ -448,8 +455,7 @@ static cog_status mesh_labels(void *user, const double lo[3], const double hi[3]
                         const int32_t *s = m->fside + 2 * (size_t)f;
                         if (mark[s[0]] && mark[s[1]])
                             continue;
-                        double flo[3], fhi[3];
-                        simplex_box(m, m->facets + (size_t)m->dim * f, m->dim, flo, fhi);
+                        const double *flo = m->fbox + 6 * (size_t)f, *fhi = flo + 3;
                         if (!boxes_meet(lo, hi, flo, fhi, m->dim))
                             continue;
                         for (int e = 0; e < 2; e++)
@@ -486,6 +492,8 @@ static void mesh_free(void *user)
     free(m->region_value);
     free(m->facets);
     free(m->fside);
+    free(m->fbox);
+    free(m->cbox);
     free(m->cell_start);
     free(m->cell_item);
     free(m->facet_start);
@@ -715,8 +723,31 @@ static cog_status build_facets(cog_context *ctx, mesh_geom *m)
     return COG_OK;
 }
 
-/* Bins about as many as cells, on the box of the points. */
-static void choose_bins(mesh_geom *m)
+/* Bounding boxes of n simplices of nv vertices, and the mean of their
+ * largest extents. */
+static cog_status boxes(cog_context *ctx, mesh_geom *m, const cog_index *v, int nv, cog_index n, double **out,
+                        double *mean)
+{
+    cog_status st;
+    *out = cog_alloc_array(ctx, (size_t)n + 1, 6 * sizeof **out, false, "mesh geometry boxes", &st);
+    if (!*out)
+        return st;
+    double sum = 0;
+    for (cog_index s = 0; s < n; s++) {
+        double *b = *out + 6 * (size_t)s, e = 0;
+        simplex_box(m, v + (size_t)nv * s, nv, b, b + 3);
+        for (int d = 0; d < m->dim; d++)
+            e = b[3 + d] - b[d] > e ? b[3 + d] - b[d] : e;
+        sum += e;
+    }
+    if (mean)
+        *mean = n ? sum / (double)n : 0;
+    return COG_OK;
+}
+
+/* Bins about the size of a cell (the mean of the cells' largest extents),
+ * at most 8 a cell and 1024 along an axis, on the box of the points. */
+static void choose_bins(mesh_geom *m, double cell_size)
 {
     double ext[3], vol = 1;
     int dims = 0;
@@ -727,8 +758,10 @@ static void choose_bins(mesh_geom *m)
             dims++;
         }
     }
-    double target = m->ncell > 1 ? (double)m->ncell : 1;
-    double h = dims ? pow(vol / target, 1.0 / dims) : 1;
+    double cap = 8.0 * (double)(m->ncell > 1 ? m->ncell : 1);
+    double h = dims ? pow(vol / cap, 1.0 / dims) : 1;
+    if (cell_size > h)
+        h = cell_size;
     for (int d = 0; d < 3; d++) {
         double n = ext[d] > 0 && h > 0 ? ceil(ext[d] / h) : 1;
         if (n > 1024)
@@ -793,7 +826,13 @@ cog_status cog_mesh_geometry_create(cog_context *ctx, int32_t dim, cog_index npo
         mesh_free(m);
         return st;
     }
-    choose_bins(m);
+    double cell_size = 0;
+    if ((st = boxes(ctx, m, m->cells, m->nv, m->ncell, &m->cbox, &cell_size)) != COG_OK ||
+        (st = boxes(ctx, m, m->facets, m->dim, m->nfacet, &m->fbox, NULL)) != COG_OK) {
+        mesh_free(m);
+        return st;
+    }
+    choose_bins(m, cell_size);
     if ((st = bin_fill(ctx, m, m->cells, m->nv, m->ncell, &m->cell_start, &m->cell_item)) != COG_OK ||
         (st = bin_fill(ctx, m, m->facets, m->dim, m->nfacet, &m->facet_start, &m->facet_item)) != COG_OK ||
         (st = cog_geometry_alloc(ctx, &g)) != COG_OK) {
@@ -901,6 +940,14 @@ cog_index cog_mesh_geometry_locate(const cog_geometry *g, const double x[3], cog
     const cog_index *v = m->cells + (size_t)m->nv * c;
     double sum = 0;
     weights(m, c, y, weight);
+    /* A point a rounding error off the mesh (a boundary vertex of a mesh
+     * made from this one) counts as inside. */
+    if (inside && !*inside) {
+        double mw = HUGE_VAL;
+        for (int k = 0; k < m->nv; k++)
+            mw = weight[k] < mw ? weight[k] : mw;
+        *inside = mw >= -1e-6;
+    }
     for (int k = 0; k < m->nv; k++) {
         weight[k] = weight[k] > 0 ? weight[k] : 0;
         sum += weight[k];
