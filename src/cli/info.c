@@ -4,6 +4,9 @@
  * count and physical volume (area in 2D), and the pairs of labels that touch
  * (the face table, with the ids every output uses), the names of the
  * labels (the input's own, --label-names, --names) and the world frame.
+ * For an input mesh (.vtu, .vtk, .msh): its cells, every label with its
+ * cell count and volume (area) summed from the cells as read, its box, its
+ * interface facets and its point data.
  */
 #include "cli_private.h"
 
@@ -15,7 +18,8 @@ static void usage(FILE *f)
     fputs("usage: cogmesh info INPUT [--json] [--spacing SX,SY,SZ] [--origin X,Y,Z]\n"
           "                     [--palette FILE] [--palette-nearest] [--threshold T | --thresholds T1,T2,...]\n"
           "                     [--dims NX,NY,NZ --type T [--big-endian] [--header-bytes N]] [--max-memory SIZE]\n"
-          "                     [--label-names FILE] [--names L=NAME,...] [--world ras|lps] [--flatten-layers]\n",
+          "                     [--label-names FILE] [--names L=NAME,...] [--world ras|lps] [--flatten-layers]\n"
+          "       cogmesh info MESH.vtu|.vtk|.msh [--json] [--label-array NAME]\n",
           f);
 }
 
@@ -94,12 +98,85 @@ static void print_text(const char *input, const cog_labelgrid *g, double cell, c
     }
 }
 
+/* An input mesh: read, its summary from its mesh geometry (every
+ * boundary facet counted as an interface). */
+static int mesh_info(const char *input, const char *label_array, bool json, const cog_label_names *names)
+{
+    cog_context ctx;
+    cog_context_init(&ctx);
+    cog_mesh_input mi;
+    cog_geometry *g = NULL;
+    cog_status st = cog_read_mesh(&ctx, input, label_array, &mi);
+    if (st == COG_OK)
+        st = cog_mesh_geometry_create(&ctx, mi.dim, mi.npoint, mi.xyz, mi.ncell, mi.cells, mi.label, INT32_MIN, &g);
+    if (st != COG_OK) {
+        if (strstr(ctx.message, input))
+            cli_error("%s", ctx.message);
+        else
+            cli_error("%s: %s", input, ctx.message);
+        cog_mesh_input_free(&mi);
+        return COG_EXIT_FAILED;
+    }
+    const cog_mesh_geometry_info *info = cog_mesh_geometry_get_info(g);
+    const char *cells = mi.dim == 3 ? "tetrahedra" : "triangles";
+    if (json) {
+        printf("{\n  \"input\": ");
+        cli_json_string(stdout, input);
+        printf(",\n  \"dimension\": %d,\n  \"points\": %lld,\n  \"cells\": %lld,\n  \"flat_cells\": %lld,\n",
+               (int)mi.dim, (long long)mi.npoint, (long long)info->cells, (long long)info->flat_cells);
+        printf("  \"labels_from\": ");
+        cli_json_string(stdout, mi.label_source);
+        printf(",\n  \"box\": [[%.17g, %.17g, %.17g], [%.17g, %.17g, %.17g]],\n", g->lo[0], g->lo[1], g->lo[2],
+               g->hi[0], g->hi[1], g->hi[2]);
+        printf("  \"interface_facets\": %lld,\n  \"interface_edge\": %.17g,\n  \"labels\": [",
+               (long long)info->interface_facets, info->interface_edge);
+        for (int32_t i = 0; i < info->nlabel; i++) {
+            printf("%s\n    {\"label\": %d, \"cells\": %lld, \"volume\": %.17g, \"name\": ", i ? "," : "",
+                   (int)info->label_value[i], (long long)info->label_cells[i], info->label_volume[i]);
+            const char *name = cog_label_names_get(names, info->label_value[i]);
+            if (name)
+                cli_json_string(stdout, name);
+            else
+                fputs("null", stdout);
+            putchar('}');
+        }
+        printf("\n  ],\n  \"point_data\": [");
+        for (int32_t f = 0; f < mi.nfield; f++) {
+            printf("%s", f ? ", " : "");
+            cli_json_string(stdout, mi.field[f].name);
+        }
+        printf("]\n}\n");
+    } else {
+        printf("input     %s\n", input);
+        printf("mesh      %dD, %lld %s (%lld flat ones dropped), %lld points\n", (int)mi.dim, (long long)info->cells,
+               cells, (long long)info->flat_cells, (long long)mi.npoint);
+        printf("labels    %d, from the %s\n", (int)info->nlabel, mi.label_source);
+        printf("box       %g %g %g to %g %g %g\n", g->lo[0], g->lo[1], g->lo[2], g->hi[0], g->hi[1], g->hi[2]);
+        printf("  %12s %14s %16s  %s\n", "label", cells, mi.dim == 3 ? "volume" : "area", names->n ? "name" : "");
+        for (int32_t i = 0; i < info->nlabel; i++) {
+            const char *name = cog_label_names_get(names, info->label_value[i]);
+            printf("  %12d %14lld %16.9g  %s\n", (int)info->label_value[i], (long long)info->label_cells[i],
+                   info->label_volume[i], name ? name : "");
+        }
+        printf("interfaces %lld facets (outer boundary included), mean edge %g\n", (long long)info->interface_facets,
+               info->interface_edge);
+        printf("point data");
+        for (int32_t f = 0; f < mi.nfield; f++)
+            printf(" %s", mi.field[f].name);
+        printf("%s\n", mi.nfield ? "" : " none");
+    }
+    cog_geometry_free(g);
+    cog_mesh_input_free(&mi);
+    return COG_EXIT_OK;
+}
+
 int cli_info(int argc, char **argv)
 {
     cli_input_options in;
     cli_input_options_init(&in);
     const char *input = NULL;
     bool json = false;
+    const char *label_array = NULL;
     for (int i = 1; i < argc; i++) {
         int r = cli_parse_input_option(&in, argc, argv, &i);
         if (r < 0)
@@ -108,6 +185,8 @@ int cli_info(int argc, char **argv)
             continue;
         if (strcmp(argv[i], "--json") == 0) {
             json = true;
+        } else if (strcmp(argv[i], "--label-array") == 0 && i + 1 < argc) {
+            label_array = argv[++i];
         } else if (strcmp(argv[i], "-h") == 0 || strcmp(argv[i], "--help") == 0) {
             usage(stdout);
             return COG_EXIT_OK;
@@ -127,6 +206,11 @@ int cli_info(int argc, char **argv)
     }
     int code = cli_input_options_load(&in);
     if (code != COG_EXIT_OK) {
+        cli_input_options_free(&in);
+        return code;
+    }
+    if (cog_is_mesh_path(input)) {
+        code = mesh_info(input, label_array, json, &in.given);
         cli_input_options_free(&in);
         return code;
     }
