@@ -508,7 +508,6 @@ static void mesh_free(void *user)
 typedef struct side_rec {
     cog_index v[3];
     cog_index cell;
-    int32_t local;              /* the cell's vertex opposite the facet */
 } side_rec;
 
 static int side_cmp(const void *a, const void *b)
@@ -656,7 +655,6 @@ static cog_status build_facets(cog_context *ctx, mesh_geom *m)
             r->v[1] = v[1];
             r->v[2] = F == 3 ? v[2] : -1;
             r->cell = c;
-            r->local = o;
         }
     qsort(s, ns, sizeof *s, side_cmp);
     size_t nf = 0, cap = 0;
@@ -695,13 +693,9 @@ static cog_status build_facets(cog_context *ctx, mesh_geom *m)
                 }
                 cap = nc;
             }
-            /* Kept in the cell's own orientation (outward from the cell of ra). */
-            const side_rec *r = &s[i];
-            const cog_index *cv = m->cells + (size_t)m->nv * r->cell;
-            cog_index v[3];
-            for (int k = 0, w = 0; k < m->nv; k++)
-                if (k != r->local)
-                    v[w++] = cv[k];
+            /* Vertices ascending: the crossings' rounding then depends on
+             * the points alone, not on the order of the cells in the file. */
+            const cog_index *v = s[i].v;
             memcpy(m->facets + (size_t)F * nf, v, (size_t)F * sizeof *v);
             m->fside[2 * nf] = ra;
             m->fside[2 * nf + 1] = rb;
