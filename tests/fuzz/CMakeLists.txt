@@ -19,7 +19,8 @@ set(COG_FUZZ_TARGETS
   "read_raw|fuzz_raw.c|"
   "palette|fuzz_palette.c|"
   "mesher|fuzz_mesher.c|"
-  "mesh_io|fuzz_mesh_io.c|")
+  "mesh_io|fuzz_mesh_io.c|"
+  "read_msh|fuzz_read_msh.c|")
 
 add_library(cogmesh-fuzzlib STATIC fuzz_common.c ../testlib_mesh.c ../testlib_vtk.cpp)
 target_include_directories(cogmesh-fuzzlib PUBLIC ${CMAKE_CURRENT_SOURCE_DIR} ${CMAKE_SOURCE_DIR}/tests
