@@ -8,6 +8,7 @@
 
 int bench_load(int argc, char **argv);
 int bench_geometry(int argc, char **argv);
+int bench_mesh_geometry(int argc, char **argv);
 int bench_delaunay(int argc, char **argv);
 int bench_delaunay2(int argc, char **argv);
 int bench_delaunay_gen(int argc, char **argv);
@@ -24,6 +25,7 @@ typedef struct subcommand {
 static const subcommand commands[] = {
     {"load", bench_load, "load FILE [--threads N]: read a label stack (seconds, voxels/s)"},
     {"geometry", bench_geometry, "geometry [...]: region and face calls per second"},
+    {"mesh-geometry", bench_mesh_geometry, "mesh-geometry MESH [--points N]: a mesh as the geometry: region and face per second"},
     {"delaunay", bench_delaunay, "delaunay FILE: 3D Delaunay of float64 xyz triples"},
     {"delaunay2", bench_delaunay2, "delaunay2 FILE: 2D Delaunay of float64 xy pairs"},
     {"delaunay-gen", bench_delaunay_gen, "delaunay-gen KIND N FILE: write a point file"},

@@ -444,7 +444,7 @@ cog_status cog_pixmap_geometry_create(cog_context *ctx, const uint8_t *pixels, i
  * dropped (counted in info.flat_cells).
  *  - region: the label of the closed cell that holds x (exact orientation
  *    tests through a uniform grid of bins over the box of the points,
- *    about one bin a cell); on a facet, edge or vertex of several cells
+ *    bins half a mean cell wide); on a facet, edge or vertex of several cells
  *    the smallest of their labels; `outside` where no cell holds x.
  *  - face: exact crossings of the segment with the interface facets (the
  *    facets between cells of different labels, and the outer boundary

@@ -316,9 +316,10 @@ static void set_hit(const mesh_geom *m, cog_node *nint, const double x[3], int32
 }
 
 /* Crossings of interface facets with pq, sorted along it; *n their number.
- * Returns a malloc'ed array (NULL with n = 0 when there are none, or when
- * memory runs out: *nomem is then set). */
-static crossing *segment_crossings(const mesh_geom *m, const double *p, const double *q, size_t *n, bool *nomem)
+ * Returns local[nlocal] while they fit, else a malloc'ed array; NULL with
+ * *nomem set when memory runs out. */
+static crossing *segment_crossings(const mesh_geom *m, const double *p, const double *q, crossing *local,
+                                   size_t nlocal, size_t *n, bool *nomem)
 {
     *n = 0;
     *nomem = false;
@@ -331,8 +332,8 @@ static crossing *segment_crossings(const mesh_geom *m, const double *p, const do
         return NULL;
     int32_t b0[3], b1[3];
     bin_range(m, lo, hi, b0, b1);
-    crossing *list = NULL;
-    size_t cap = 0;
+    crossing *list = local;
+    size_t cap = nlocal;
     for (int32_t k = b0[2]; k <= b1[2]; k++)
         for (int32_t j = b0[1]; j <= b1[1]; j++)
             for (int32_t i = b0[0]; i <= b1[0]; i++) {
@@ -352,10 +353,13 @@ static crossing *segment_crossings(const mesh_geom *m, const double *p, const do
                     if (!segment_meets(m, f, p, q, &t))
                         continue;
                     if (*n == cap) {
-                        size_t nc = cap ? 2 * cap : 16;
-                        crossing *g = realloc(list, nc * sizeof *g);
+                        size_t nc = 2 * cap;
+                        crossing *g = list == local ? malloc(nc * sizeof *g) : realloc(list, nc * sizeof *g);
+                        if (g && list == local)
+                            memcpy(g, local, cap * sizeof *g);
                         if (!g) {
-                            free(list);
+                            if (list != local)
+                                free(list);
                             *n = 0;
                             *nomem = true;
                             return NULL;
@@ -379,7 +383,8 @@ static int mesh_face(void *user, cog_node *nint, const cog_node *n1, const cog_n
     int32_t r0 = region_of(m, p, n1->hint, &cell);
     size_t n;
     bool nomem;
-    crossing *list = segment_crossings(m, p, q, &n, &nomem);
+    crossing local[32];
+    crossing *list = segment_crossings(m, p, q, local, sizeof local / sizeof local[0], &n, &nomem);
     if (nomem)
         return cog_default_face(m->self, nint, n1, n2);
     /* Crossings closer than this (in the parameter) are one point: facets
@@ -410,7 +415,8 @@ static int mesh_face(void *user, cog_node *nint, const cog_node *n1, const cog_n
         }
         k = e;
     }
-    free(list);
+    if (list != local)
+        free(list);
     if (hit)
         return 1;
     /* §3.6: different regions at the ends always give a crossing. The
@@ -739,7 +745,7 @@ static cog_status boxes(cog_context *ctx, mesh_geom *m, const cog_index *v, int 
     return COG_OK;
 }
 
-/* Bins about the size of a cell (the mean of the cells' largest extents),
+/* Bins about half the size of a cell (the mean of the cells' largest extents),
  * at most 8 a cell and 1024 along an axis, on the box of the points. */
 static void choose_bins(mesh_geom *m, double cell_size)
 {
@@ -754,8 +760,8 @@ static void choose_bins(mesh_geom *m, double cell_size)
     }
     double cap = 8.0 * (double)(m->ncell > 1 ? m->ncell : 1);
     double h = dims ? pow(vol / cap, 1.0 / dims) : 1;
-    if (cell_size > h)
-        h = cell_size;
+    if (0.5 * cell_size > h)
+        h = 0.5 * cell_size;
     for (int d = 0; d < 3; d++) {
         double n = ext[d] > 0 && h > 0 ? ceil(ext[d] / h) : 1;
         if (n > 1024)
