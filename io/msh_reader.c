@@ -93,27 +93,56 @@ static bool at_token_end(const parser *s, const char *e)
     return e >= s->end || *e == ' ' || *e == '\t' || *e == '\r' || *e == '\n';
 }
 
+/* Integers by hand and doubles through a copy of the token: strtoll and
+ * strtod on the file's buffer would scan all of it (sanitizers' string
+ * checks do), making a large file quadratic. */
+static size_t token_length(const parser *s)
+{
+    size_t k = 0;
+    while (!at_token_end(s, s->p + k))
+        k++;
+    return k;
+}
+
 static cog_status get_int(parser *s, const char *what, int64_t lo, int64_t hi, int64_t *v)
 {
     skip_space(s);
-    char *e;
-    errno = 0;
-    long long x = s->p < s->end ? strtoll(s->p, &e, 10) : 0;
-    if (s->p >= s->end || e == s->p || errno || !at_token_end(s, e) || x < lo || x > hi)
+    size_t n = s->p < s->end ? token_length(s) : 0, i = 0;
+    bool neg = n > 0 && (s->p[0] == '-' || s->p[0] == '+');
+    if (neg)
+        neg = s->p[i++] == '-';
+    uint64_t x = 0;
+    bool ok = i < n;
+    for (; ok && i < n; i++) {
+        unsigned d = (unsigned)(s->p[i] - '0');
+        if (d > 9 || x > (UINT64_MAX - d) / 10)
+            ok = false;
+        else
+            x = 10 * x + d;
+    }
+    ok = ok && x <= (uint64_t)INT64_MAX + (neg ? 1u : 0u);
+    int64_t y = !ok ? 0 : neg ? (x == (uint64_t)INT64_MAX + 1u ? INT64_MIN : -(int64_t)x) : (int64_t)x;
+    if (!ok || y < lo || y > hi)
         return bad(s, what);
-    s->p = e;
-    *v = x;
+    s->p += n;
+    *v = y;
     return COG_OK;
 }
 
 static cog_status get_double(parser *s, const char *what, double *v)
 {
     skip_space(s);
-    char *e;
-    double x = s->p < s->end ? strtod(s->p, &e) : 0;
-    if (s->p >= s->end || e == s->p || !at_token_end(s, e))
+    size_t n = s->p < s->end ? token_length(s) : 0;
+    char buf[80];
+    if (n == 0 || n >= sizeof buf)
         return bad(s, what);
-    s->p = e;
+    memcpy(buf, s->p, n);
+    buf[n] = 0;
+    char *e;
+    double x = strtod(buf, &e);
+    if (e != buf + n)
+        return bad(s, what);
+    s->p += n;
     *v = x;
     return COG_OK;
 }
@@ -298,6 +327,9 @@ static cog_status read_names(parser *s)
     cog_status st = get_count(s, "physical names", 6, &n);
     if (st != COG_OK)
         return st;
+    /* A later section replaces an earlier one. */
+    free(s->name);
+    s->nname = 0;
     s->name = cog_alloc_array(s->ctx, (size_t)n + 1, sizeof *s->name, false, "msh physical names", &st);
     if (!s->name)
         return st;
@@ -329,6 +361,8 @@ static cog_status read_entities(parser *s)
         if ((st = get_count(s, "entities", 8, &n[d])) != COG_OK)
             return st;
     int64_t total = n[0] + n[1] + n[2] + n[3];
+    free(s->ent);
+    s->nent = 0;
     s->ent = cog_alloc_array(s->ctx, (size_t)total + 1, sizeof *s->ent, false, "msh entities", &st);
     if (!s->ent)
         return st;

@@ -457,8 +457,9 @@ cog_status cog_pixmap_geometry_create(cog_context *ctx, const uint8_t *pixels, i
  *    each interface facet whose bounding box meets the box (a superset).
  * The box is the bounding box of the points. No function values
  * (nvalue = 0). Fails with COG_ERR_FORMAT for a vertex index out of range,
- * a non-finite coordinate, a facet shared by more than two cells or no
- * cell of non-zero volume; COG_ERR_ARG for a bad dim or empty arrays. */
+ * a non-finite coordinate, a cell label COG_LABEL_OUTSIDE, a facet shared
+ * by more than two cells or no cell of non-zero volume; COG_ERR_ARG for a
+ * bad dim or empty arrays. outside may be COG_LABEL_OUTSIDE. */
 cog_status cog_mesh_geometry_create(cog_context *ctx, int32_t dim, cog_index npoint, const double *xyz,
                                     cog_index ncell, const cog_index *cells, const int32_t *labels,
                                     int32_t outside, cog_geometry **out);

@@ -560,6 +560,11 @@ static cog_status copy_cells(cog_context *ctx, mesh_geom *m, const cog_index *ce
                                 "found %lld", (long long)m->npoint - 1, (long long)c, (long long)v[k]);
             }
         }
+        if (labels[c] == COG_LABEL_OUTSIDE) {
+            free(lab);
+            return cog_fail(ctx, COG_ERR_FORMAT, "mesh geometry: expected cell labels other than %d (the label that "
+                            "marks the domain boundary), found it at cell %lld", (int)COG_LABEL_OUTSIDE, (long long)c);
+        }
         const double *p[4];
         for (size_t k = 0; k < nv; k++)
             p[k] = m->xyz + 3 * (size_t)v[k];

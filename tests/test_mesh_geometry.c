@@ -367,6 +367,9 @@ static void test_bad_meshes(void **state)
     double nan_xyz[] = {0, 0, 0, 1, 0, 0, 0, 1, 0, 0, 0, NAN};
     assert_int_equal(cog_mesh_geometry_create(&ctx, 3, 4, nan_xyz, 1, three, lab, 0, &g), COG_ERR_FORMAT);
     assert_int_equal(cog_mesh_geometry_create(&ctx, 4, 4, xyz, 1, three, lab, 0, &g), COG_ERR_ARG);
+    int32_t outside_label[] = {COG_LABEL_OUTSIDE};
+    assert_int_equal(cog_mesh_geometry_create(&ctx, 3, 7, xyz, 1, three, outside_label, 0, &g), COG_ERR_FORMAT);
+    assert_non_null(strstr(ctx.message, "domain boundary"));
     assert_null(cog_mesh_geometry_get_info(NULL));
 }
 
