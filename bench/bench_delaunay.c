@@ -12,6 +12,7 @@
  * shared machine C is the steadier of the two. bench/delaunay.sh runs CGAL
  * on the same files beside it.
  */
+#include "bench_util.h"
 #include "delaunay_private.h"
 
 #include <math.h>
@@ -24,13 +25,6 @@
 int bench_delaunay(int argc, char **argv);
 int bench_delaunay2(int argc, char **argv);
 int bench_delaunay_gen(int argc, char **argv);
-
-static double now(void)
-{
-    struct timespec ts;
-    clock_gettime(CLOCK_MONOTONIC, &ts);
-    return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
-}
 
 static double cpu_now(void)
 {
@@ -82,11 +76,11 @@ int bench_delaunay(int argc, char **argv)
     cog_context ctx;
     cog_context_init(&ctx);
     cog_dt3 *dt = NULL;
-    double t0 = now(), c0 = cpu_now();
+    double t0 = bench_wall_s(), c0 = cpu_now();
     cog_status st = cog_dt3_create(&ctx, &dt);
     if (st == COG_OK)
         st = cog_dt3_insert(&ctx, dt, n, p, NULL, NULL);
-    double t1 = now(), c1 = cpu_now();
+    double t1 = bench_wall_s(), c1 = cpu_now();
     if (st != COG_OK) {
         fprintf(stderr, "%s: %s\n", argv[1], ctx.message);
         cog_dt3_destroy(dt);
@@ -114,11 +108,11 @@ int bench_delaunay2(int argc, char **argv)
     cog_context ctx;
     cog_context_init(&ctx);
     cog_dt2 *dt = NULL;
-    double t0 = now(), c0 = cpu_now();
+    double t0 = bench_wall_s(), c0 = cpu_now();
     cog_status st = cog_dt2_create(&ctx, &dt);
     if (st == COG_OK)
         st = cog_dt2_insert(&ctx, dt, n, p, NULL, NULL);
-    double t1 = now(), c1 = cpu_now();
+    double t1 = bench_wall_s(), c1 = cpu_now();
     if (st != COG_OK) {
         fprintf(stderr, "%s: %s\n", argv[1], ctx.message);
         cog_dt2_destroy(dt);

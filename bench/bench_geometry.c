@@ -16,6 +16,7 @@
  */
 #define _POSIX_C_SOURCE 199309L /* clock_gettime */
 
+#include "bench_util.h"
 #include "cogmesh.h"
 #include "synth.h"
 
@@ -27,26 +28,6 @@
 #include <time.h>
 
 int bench_geometry(int argc, char **argv);
-
-static double now(void)
-{
-    struct timespec ts;
-    clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
-    return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
-}
-
-static uint64_t next(uint64_t *s)
-{
-    uint64_t z = (*s += 0x9E3779B97F4A7C15ULL);
-    z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ULL;
-    z = (z ^ (z >> 27)) * 0x94D049BB133111EBULL;
-    return z ^ (z >> 31);
-}
-
-static double uniform(uint64_t *s)
-{
-    return (double)(next(s) >> 11) * (1.0 / 9007199254740992.0);
-}
 
 /* Interleaved bits of the voxel cell of a segment's start: segments sorted
  * by it come in the spatial order in which the mesher walks its octree. */
@@ -82,7 +63,7 @@ static void time_faces_once(cog_geometry *g, const double *seg, long nseg, const
 {
     int32_t steps = g->accuracy.face_steps;
     *found_exact = *found_bisect = 0;
-    double t0 = now();
+    double t0 = bench_cpu_s();
     for (long k = 0; k < nseg; k++) {
         long i = idx ? idx[k] : k;
         cog_node n1, n2, ni;
@@ -93,7 +74,7 @@ static void time_faces_once(cog_geometry *g, const double *seg, long nseg, const
         if (hit)
             memcpy(hit + 3 * i, ni.x, sizeof ni.x);
     }
-    double t1 = now();
+    double t1 = bench_cpu_s();
     g->accuracy.face_steps = 30;
     for (long k = 0; k < nseg; k++) {
         long i = idx ? idx[k] : k;
@@ -103,7 +84,7 @@ static void time_faces_once(cog_geometry *g, const double *seg, long nseg, const
         cog_node_init(&ni, 0, 0, 0);
         *found_bisect += cog_default_face(g, &ni, &n1, &n2);
     }
-    double t2 = now();
+    double t2 = bench_cpu_s();
     g->accuracy.face_steps = steps;
     *t_exact = t1 - t0;
     *t_bisect = t2 - t1;
@@ -169,13 +150,13 @@ int bench_geometry(int argc, char **argv)
     p.n[0] = p.n[1] = p.n[2] = n;
     p.type = COG_SAMPLE_U16;
     cog_labelgrid *grid = NULL;
-    double t0 = now();
+    double t0 = bench_cpu_s();
     cog_status st = cog_synth_generate(&ctx, &p, &grid, NULL);
     if (st) {
         fprintf(stderr, "cogmesh-bench geometry: %s\n", ctx.message);
         return 1;
     }
-    double t1 = now();
+    double t1 = bench_cpu_s();
     cog_geometry *g = NULL;
     st = cog_voxel_geometry_create(&ctx, grid, &g);
     if (st) {
@@ -183,7 +164,7 @@ int bench_geometry(int argc, char **argv)
         cog_labelgrid_free(grid);
         return 1;
     }
-    double t2 = now();
+    double t2 = bench_cpu_s();
     printf("volume: %s %d^3, %d labels, %d faces, %d lines, %d vertices\n", shape, (int)n,
            (int)grid->nlabel, (int)grid->nface, (int)cog_voxel_geometry_nline(g),
            (int)cog_voxel_geometry_nvertex(g));
@@ -203,18 +184,18 @@ int bench_geometry(int argc, char **argv)
     }
     for (long i = 0; i < npoints; i++)
         for (int d = 0; d < 3; d++)
-            pts[3 * i + d] = g->lo[d] + uniform(&seed) * ext[d];
+            pts[3 * i + d] = g->lo[d] + bench_uniform(&seed) * ext[d];
     int64_t checksum = 0;
     double t_region = 0;
     for (int r = 0; r < repeat; r++) {
         checksum = 0;
-        double ta = now();
+        double ta = bench_cpu_s();
         for (long i = 0; i < npoints; i++) {
             cog_node nd;
             cog_node_init(&nd, pts[3 * i], pts[3 * i + 1], pts[3 * i + 2]);
             checksum += cog_geometry_region(g, &nd, NULL);
         }
-        double tb = now();
+        double tb = bench_cpu_s();
         t_region = r == 0 || tb - ta < t_region ? tb - ta : t_region;
     }
     double region_rate = (double)npoints / t_region;
@@ -231,10 +212,10 @@ int bench_geometry(int argc, char **argv)
     long have = 0, tries = 0;
     while (have < nseg && tries < 2000 * nseg) {
         tries++;
-        double a[3], b[3], dir[3], nn = 0, len = 2 + 4 * uniform(&seed);
+        double a[3], b[3], dir[3], nn = 0, len = 2 + 4 * bench_uniform(&seed);
         for (int d = 0; d < 3; d++) {
-            a[d] = g->lo[d] + uniform(&seed) * ext[d];
-            dir[d] = 2 * uniform(&seed) - 1;
+            a[d] = g->lo[d] + bench_uniform(&seed) * ext[d];
+            dir[d] = 2 * bench_uniform(&seed) - 1;
             nn += dir[d] * dir[d];
         }
         if (nn < 1e-3)
@@ -336,8 +317,8 @@ int bench_geometry(int argc, char **argv)
     }
     for (long i = 0; i < nbox; i++)
         for (int d = 0; d < 3; d++) {
-            double w = (1 + 15 * uniform(&seed)) * grid->spacing[d];
-            box[6 * i + d] = g->lo[d] + uniform(&seed) * (ext[d] - w);
+            double w = (1 + 15 * bench_uniform(&seed)) * grid->spacing[d];
+            box[6 * i + d] = g->lo[d] + bench_uniform(&seed) * (ext[d] - w);
             box[6 * i + 3 + d] = box[6 * i + d] + w;
         }
     int32_t out[64], count;
@@ -345,12 +326,12 @@ int bench_geometry(int argc, char **argv)
     double t_box = 0;
     for (int r = 0; r < repeat; r++) {
         labsum = 0;
-        double tg = now();
+        double tg = bench_cpu_s();
         for (long i = 0; i < nbox; i++) {
             cog_geometry_labels_in_box(g, box + 6 * i, box + 6 * i + 3, out, 64, &count);
             labsum += count;
         }
-        double th = now();
+        double th = bench_cpu_s();
         t_box = r == 0 || th - tg < t_box ? th - tg : t_box;
     }
     free(box);

@@ -4,6 +4,7 @@
  * the label analysis) and, separately, cog_labelgrid_analyze. The best of R
  * runs is reported.
  */
+#include "bench_util.h"
 #include "cogmesh.h"
 #include "cogmesh_io.h"
 
@@ -13,13 +14,6 @@
 #include <time.h>
 
 int bench_load(int argc, char **argv);
-
-static double now(void)
-{
-    struct timespec ts;
-    clock_gettime(CLOCK_MONOTONIC, &ts);
-    return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
-}
 
 int bench_load(int argc, char **argv)
 {
@@ -48,18 +42,18 @@ int bench_load(int argc, char **argv)
         o.threads = threads;
         o.skip_analysis = 1;
         cog_labelgrid *g = NULL;
-        double t0 = now();
+        double t0 = bench_wall_s();
         if (cog_read_labels(&ctx, path, &o, &g) != COG_OK) {
             fprintf(stderr, "cogmesh-bench: %s\n", ctx.message);
             return 1;
         }
-        double t1 = now();
+        double t1 = bench_wall_s();
         if (cog_labelgrid_analyze(&ctx, g) != COG_OK) {
             fprintf(stderr, "cogmesh-bench: %s\n", ctx.message);
             cog_labelgrid_free(g);
             return 1;
         }
-        double t2 = now();
+        double t2 = bench_wall_s();
         voxels = cog_labelgrid_voxels(g);
         nlabel = g->nlabel;
         cog_labelgrid_free(g);

@@ -18,6 +18,7 @@
  * (points outside every cell count as background), the smallest dihedral
  * angle.
  */
+#include "bench_util.h"
 #include "cogmesh.h"
 #include "synth.h"
 
@@ -26,25 +27,10 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
-#include <sys/resource.h>
 #include <time.h>
 
 int bench_mesh(int argc, char **argv);
 int bench_meshstats(int argc, char **argv);
-
-static double now(void)
-{
-    struct timespec ts;
-    clock_gettime(CLOCK_MONOTONIC, &ts);
-    return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
-}
-
-static double peak_mb(void)
-{
-    struct rusage ru;
-    getrusage(RUSAGE_SELF, &ru);
-    return (double)ru.ru_maxrss / 1024.0;
-}
 
 typedef struct bench_args {
     cog_synth_params p;
@@ -369,27 +355,27 @@ int bench_mesh(int argc, char **argv)
         cog_geometry_free(geo);
         m = NULL;
         geo = NULL;
-        double mb0 = peak_mb();
-        double t0 = now();
+        double mb0 = (bench_peak_bytes() / 1048576.0);
+        double t0 = bench_wall_s();
         if (cog_labelgrid_analyze(&ctx, g) != COG_OK) {
             fprintf(stderr, "cogmesh-bench: %s\n", ctx.message);
             return 1;
         }
-        double t1 = now();
+        double t1 = bench_wall_s();
         if (cog_voxel_geometry_create(&ctx, g, &geo) != COG_OK) {
             fprintf(stderr, "cogmesh-bench: %s\n", ctx.message);
             return 1;
         }
-        double t2 = now(), mb1 = peak_mb();
+        double t2 = bench_wall_s(), mb1 = (bench_peak_bytes() / 1048576.0);
         cog_status st = mesh_once(&ctx, g, geo, &a, &m);
-        double t3 = now();
+        double t3 = bench_wall_s();
         if (st != COG_OK && st != COG_PARTIAL) {
             fprintf(stderr, "cogmesh-bench: %s\n", ctx.message);
             return 1;
         }
         if (rep == 0) {
             geo_mb = mb1 - mb0;
-            mb = peak_mb() - mb1;
+            mb = (bench_peak_bytes() / 1048576.0) - mb1;
         }
         if (t3 - t0 < best) {
             best = t3 - t0;

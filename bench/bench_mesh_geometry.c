@@ -11,6 +11,7 @@
  */
 #define _POSIX_C_SOURCE 199309L /* clock_gettime */
 
+#include "bench_util.h"
 #include "cogmesh.h"
 #include "cogmesh_io.h"
 
@@ -22,22 +23,6 @@
 #include <time.h>
 
 int bench_mesh_geometry(int argc, char **argv);
-
-static double now(void)
-{
-    struct timespec ts;
-    clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
-    return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
-}
-
-static double uniform(uint64_t *s)
-{
-    uint64_t z = (*s += 0x9E3779B97F4A7C15ULL);
-    z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ULL;
-    z = (z ^ (z >> 27)) * 0x94D049BB133111EBULL;
-    z ^= z >> 31;
-    return (double)(z >> 11) * (1.0 / 9007199254740992.0);
-}
 
 int bench_mesh_geometry(int argc, char **argv)
 {
@@ -62,14 +47,14 @@ int bench_mesh_geometry(int argc, char **argv)
         fprintf(stderr, "cogmesh-bench: %s\n", ctx.message);
         return 1;
     }
-    double t0 = now();
+    double t0 = bench_cpu_s();
     cog_geometry *g = NULL;
     if (cog_mesh_geometry_create(&ctx, mi.dim, mi.npoint, mi.xyz, mi.ncell, mi.cells, mi.label, 0, &g) != COG_OK) {
         fprintf(stderr, "cogmesh-bench: %s\n", ctx.message);
         cog_mesh_input_free(&mi);
         return 1;
     }
-    double build = now() - t0;
+    double build = bench_cpu_s() - t0;
     const cog_mesh_geometry_info *info = cog_mesh_geometry_get_info(g);
     double h = info->interface_edge > 0 ? info->interface_edge : 1;
     int dim = mi.dim;
@@ -86,26 +71,26 @@ int bench_mesh_geometry(int argc, char **argv)
     for (long i = 0; i < n; i++)
         for (int d = 0; d < 3; d++) {
             double lo = g->lo[d], hi = g->hi[d];
-            pts[3 * i + d] = d < dim ? lo + uniform(&s) * (hi - lo) : 0;
+            pts[3 * i + d] = d < dim ? lo + bench_uniform(&s) * (hi - lo) : 0;
             if (d < dim) {
-                x[d] += (2 * uniform(&s) - 1) * h;
+                x[d] += (2 * bench_uniform(&s) - 1) * h;
                 x[d] = x[d] < lo ? lo : x[d] > hi ? hi : x[d];
             }
             walk[3 * i + d] = x[d];
             seg[6 * i + d] = pts[3 * i + d];
-            seg[6 * i + 3 + d] = d < dim ? pts[3 * i + d] + (2 * uniform(&s) - 1) * 2 * h : 0;
+            seg[6 * i + 3 + d] = d < dim ? pts[3 * i + d] + (2 * bench_uniform(&s) - 1) * 2 * h : 0;
         }
     double best[3] = {HUGE_VAL, HUGE_VAL, HUGE_VAL};
     int64_t sum = 0, hits = 0;
     for (long r = 0; r < repeat; r++) {
-        double t = now();
+        double t = bench_cpu_s();
         for (long i = 0; i < n; i++) {
             cog_node a;
             cog_node_init(&a, pts[3 * i], pts[3 * i + 1], pts[3 * i + 2]);
             sum += cog_geometry_region(g, &a, NULL);
         }
-        best[0] = fmin(best[0], now() - t);
-        t = now();
+        best[0] = fmin(best[0], bench_cpu_s() - t);
+        t = bench_cpu_s();
         cog_node prev;
         cog_node_init(&prev, walk[0], walk[1], walk[2]);
         for (long i = 0; i < n; i++) {
@@ -114,8 +99,8 @@ int bench_mesh_geometry(int argc, char **argv)
             sum += cog_geometry_region(g, &a, &prev);
             prev = a;
         }
-        best[1] = fmin(best[1], now() - t);
-        t = now();
+        best[1] = fmin(best[1], bench_cpu_s() - t);
+        t = bench_cpu_s();
         for (long i = 0; i < n; i++) {
             cog_node a, b, c;
             cog_node_init(&a, seg[6 * i], seg[6 * i + 1], seg[6 * i + 2]);
@@ -123,7 +108,7 @@ int bench_mesh_geometry(int argc, char **argv)
             cog_node_init(&c, 0, 0, 0);
             hits += cog_geometry_face(g, &c, &a, &b);
         }
-        best[2] = fmin(best[2], now() - t);
+        best[2] = fmin(best[2], bench_cpu_s() - t);
     }
     printf("%s: %lld cells, %lld interface facets, bins %d x %d x %d\n", path, (long long)info->cells,
            (long long)info->interface_facets, (int)info->bins[0], (int)info->bins[1], (int)info->bins[2]);

@@ -7,11 +7,11 @@
  * The last line is
  *   voxels=N code_bytes=W grid_bytes=G geometry_bytes=S held_per_voxel=H peak_bytes=P peak_per_voxel=Q
  */
+#include "bench_util.h"
 #include "cogmesh.h"
 #include "cogmesh_io.h"
 
 #include <stdio.h>
-#include <sys/resource.h>
 
 int bench_voxels(int argc, char **argv);
 
@@ -30,9 +30,7 @@ int bench_voxels(int argc, char **argv)
         cog_labelgrid_free(g);
         return 1;
     }
-    struct rusage ru;
-    getrusage(RUSAGE_SELF, &ru);
-    double n = (double)cog_labelgrid_voxels(g), peak = (double)ru.ru_maxrss * 1024;
+    double n = (double)cog_labelgrid_voxels(g), peak = bench_peak_bytes();
     size_t grid = cog_labelgrid_bytes(g), summ = cog_voxel_geometry_bytes(geo);
     printf("%d x %d x %d voxels, %d labels in %d-byte codes\n", (int)g->nx, (int)g->ny, (int)g->nz, (int)g->nlabel,
            (int)g->code_bytes);
