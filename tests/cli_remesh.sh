@@ -262,7 +262,10 @@ printf '$MeshFormat\n4.1 1 8\n$EndMeshFormat\n' > "$dir/bin.msh"
 refused "binary msh" "binary" "$dir/x7.vtu" "$dir/bin.msh" -o "$dir/x7.vtu"
 refused "world frame of a mesh" "carries none" "$dir/x8.vtu" "$dir/a.msh" -o "$dir/x8.vtu" --world ras
 refused "islands of a mesh" "expected a label image for --min-island" "$dir/x9.vtu" "$dir/a.vtu" -o "$dir/x9.vtu" --min-island 5
+refused "threshold of a mesh" "expected a label image for --threshold" "$dir/x11.vtu" "$dir/a.vtu" -o "$dir/x11.vtu" --threshold 2
 refused "size field on a mesh" "expected a label image to place the size field" "$dir/x10.vtu" "$dir/a.msh" -o "$dir/x10.vtu" --size-field "$dir/ct.nii"
+"$bin/cogmesh" info "$dir/a.vtu" --min-island 5 > /dev/null 2> "$dir/err.txt"
+[ $? -eq 1 ] && grep -q "expected a label image for --min-island" "$dir/err.txt" && ok || bad "info of a mesh with --min-island: $(cat "$dir/err.txt")"
 "$bin/cogmesh" info "$dir/cut.msh" > /dev/null 2> "$dir/err.txt"
 [ $? -eq 1 ] && grep -q "cut.msh: expected" "$dir/err.txt" && ok || bad "info of a truncated msh: $(cat "$dir/err.txt")"
 

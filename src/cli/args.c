@@ -367,3 +367,25 @@ int cli_parse_input_option(cli_input_options *o, int argc, char **argv, int *i)
     }
     return 1;
 }
+
+const char *cli_image_only_option(const cli_input_options *o)
+{
+    const cog_read_options *r = &o->read;
+    if (r->have_spacing)
+        return "--spacing";
+    if (r->have_origin)
+        return "--origin";
+    if (r->palette_path)
+        return "--palette";
+    if (r->palette_nearest)
+        return "--palette-nearest";
+    if (r->nthreshold > 0)
+        return r->nthreshold == 1 ? "--threshold" : "--thresholds";
+    if (r->raw_dims[0] > 0 || r->raw_dims[1] > 0 || r->raw_dims[2] > 0)
+        return "--dims";
+    if (r->flatten_layers)
+        return "--flatten-layers";
+    if (o->min_island > 0)
+        return "--min-island";
+    return NULL;
+}

@@ -46,6 +46,12 @@ int cli_parse_input_option(cli_input_options *o, int argc, char **argv, int *i);
  * jobs; 0 if neither is known. */
 size_t cli_memory_budget(const cli_input_options *o, int jobs);
 
+/* The first option of o that only a label image takes (its voxels'
+ * spacing and origin, a palette, thresholds, a raw layout, flattened
+ * layers, --min-island), as written on the command line, or NULL: an
+ * input mesh refuses them. */
+const char *cli_image_only_option(const cli_input_options *o);
+
 /* Prints "cogmesh: <sentence>" on stderr. */
 void cli_error(const char *fmt, ...) __attribute__((format(printf, 1, 2)));
 

@@ -252,6 +252,12 @@ int cli_info(int argc, char **argv)
         cli_input_options_free(&in);
         return code;
     }
+    if (cog_is_mesh_path(input) && cli_image_only_option(&in)) {
+        cli_error("%s: expected a label image for %s, found a mesh, whose regions are its cells' labels", input,
+                  cli_image_only_option(&in));
+        cli_input_options_free(&in);
+        return COG_EXIT_FAILED;
+    }
     if (cog_is_mesh_path(input)) {
         code = mesh_info(input, label_array, json, &in.given);
         cli_input_options_free(&in);

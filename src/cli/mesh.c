@@ -1001,6 +1001,10 @@ static cog_status mesh_input_labels(cog_context *ctx, const char *input, const c
     if (in->world)
         return cog_fail(ctx, COG_ERR_ARG, "%s: expected an input with a world frame for --world %s, found a mesh, "
                         "which carries none", input, in->world);
+    const char *image_only = cli_image_only_option(in);
+    if (image_only)
+        return cog_fail(ctx, COG_ERR_ARG, "%s: expected a label image for %s, found a mesh, whose regions are its "
+                        "cells' labels", input, image_only);
     return cog_label_names_merge(ctx, &l->names, &in->given);
 }
 
@@ -1133,10 +1137,7 @@ static void convert_one(const mesh_args *a, const char *input, const char *outpu
     island_report ir;
     memset(&ir, 0, sizeof ir);
     ir.min = a->in.min_island;
-    if (st == COG_OK && ir.min > 0 && mesh_in)
-        st = cog_fail(&ctx, COG_ERR_ARG, "%s: expected a label image for --min-island, found a mesh, whose "
-                      "regions are its cells' labels", input);
-    else if (st == COG_OK && ir.min > 0)
+    if (st == COG_OK && ir.min > 0 && !mesh_in)
         st = remove_islands(&ctx, input, g, &ir);
     cog_scalar_grid samples[MAX_SAMPLE];
     memset(samples, 0, sizeof samples);
