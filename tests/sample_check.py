@@ -20,6 +20,7 @@ Fixtures, written here with nibabel, tifffile and by hand (MetaImage):
 And a 2D profile (PNG labels, float TIFF values): the same properties on
 triangles.
 """
+import json
 import os
 import subprocess
 import sys
@@ -141,11 +142,19 @@ out = os.path.join(D, "m.vtu")
 p = run([os.path.join(D, "lab.nii"), "--background", "0", "-o", out,
          "--sample", os.path.join(D, "lin.nii"), "--sample", os.path.join(D, "const.nii"),
          "--sample", os.path.join(D, "lin.tif") + ":tif", "--sample", os.path.join(D, "fine.nii.gz"),
-         "--sample", os.path.join(D, "lps.mha")])
+         "--sample", os.path.join(D, "lps.mha"), "--stats", os.path.join(D, "m.json")])
 check(p.returncode == 0, "vtu: cogmesh with five --sample succeeded")
 if p.returncode == 0:
     pts, pd, cd, conn = read_vtk(out)
     ncell = int(np.sum(cd["dimension"] == 3))
+    # The stats list the samples in order, each cell counted by one rule.
+    with open(os.path.join(D, "m.json")) as f:
+        sm = json.load(f)["samples"]
+    check([x["name"] for x in sm] == ["lin", "const", "tif", "fine", "lps"] and
+          all(x["from"] == "image" for x in sm), "stats: the five samples by name, from images")
+    check(all(x["cells_mean"] + x["cells_corner"] + x["cells_near"] + x["cells_free"] == ncell and
+              x["vertices_outside"] >= 0 for x in sm),
+          "stats: each sample's cells counted once by the per-region rules (%d cells)" % ncell)
     vol = cd["dimension"] == 3
     for name in ["lin", "const", "tif", "fine", "lps"]:
         check(name in pd and pd[name].dtype == np.float64, "vtu: Float64 point array %s" % name)

@@ -716,7 +716,8 @@ static void json_number(FILE *f, bool general, double x)
 static cog_status write_stats(cog_context *ctx, const char *path, const char *input, const char *output,
                               const source *src, const cog_mesh *m, const cog_mesh_options *o, double read_s,
                               double write_s, const cli_labels *l, const island_report *ir,
-                              const char *field_path)
+                              const char *field_path, const mesh_args *a, const bool *mesh_sample,
+                              const cog_sample_stats *ss)
 {
     /* Composed in memory, then written like the mesh (cog_write_file): a
      * failed or killed run leaves the old file or the complete new one. */
@@ -754,6 +755,22 @@ static cog_status write_stats(cog_context *ctx, const char *path, const char *in
     } else {
         fprintf(f, "  \"islands\": null,\n");
     }
+    /* --sample: where each came from and how its values were found. */
+    fprintf(f, "  \"samples\": [");
+    for (int k = 0; k < a->nsample; k++) {
+        fprintf(f, "%s\n    {\"name\": ", k ? "," : "");
+        cli_json_string(f, a->sample_name[k]);
+        fprintf(f, ", \"file\": ");
+        cli_json_string(f, a->sample_path[k]);
+        fprintf(f, ", \"from\": \"%s\", \"vertices_outside\": %lld", mesh_sample[k] ? "mesh" : "image",
+                (long long)ss[k].vertices_outside);
+        if (!mesh_sample[k])
+            fprintf(f, ", \"cells_mean\": %lld, \"cells_corner\": %lld, \"cells_near\": %lld, \"cells_free\": %lld",
+                    (long long)ss[k].cells_mean, (long long)ss[k].cells_corner, (long long)ss[k].cells_near,
+                    (long long)ss[k].cells_free);
+        fputc('}', f);
+    }
+    fprintf(f, "%s],\n", a->nsample ? "\n  " : "");
     fprintf(f, "  \"size_field\": ");
     if (o->size_field && field_path) {
         double lo, hi;
@@ -1232,8 +1249,8 @@ static void convert_one(const mesh_args *a, const char *input, const char *outpu
         st = write_output(&ctx, output, m, format, pal.n ? &pal : NULL, &lab, fields, a->nsample);
         double write_s = cli_now() - t1;
         if (st == COG_OK && stats &&
-            (st = write_stats(&ctx, stats, input, output, &src, m, &mo, read_s, write_s, &lab, &ir, a->size_field)) !=
-                COG_OK)
+            (st = write_stats(&ctx, stats, input, output, &src, m, &mo, read_s, write_s, &lab, &ir, a->size_field, a,
+                              mesh_sample, sstats)) != COG_OK)
             remove(output);
     }
     if (st != COG_OK) {
