@@ -257,8 +257,6 @@ static bool segment_meets(const mesh_geom *m, cog_index f, const double *p, cons
         sq = cog_orient3d_inline(a, b, c, q);
         if (sp == sq)
             return false; /* one side, or both in the plane */
-        if (sp * sq > 0)
-            return false;
         int s1 = cog_orient3d_inline(p, q, a, b), s2 = cog_orient3d_inline(p, q, b, c),
             s3 = cog_orient3d_inline(p, q, c, a);
         if (!((s1 >= 0 && s2 >= 0 && s3 >= 0) || (s1 <= 0 && s2 <= 0 && s3 <= 0)))
@@ -274,7 +272,7 @@ static bool segment_meets(const mesh_geom *m, cog_index f, const double *p, cons
     } else {
         sp = cog_orient2d(a, b, p);
         sq = cog_orient2d(a, b, q);
-        if (sp == sq || sp * sq > 0)
+        if (sp == sq)
             return false;
         int sa = cog_orient2d(p, q, a), sb = cog_orient2d(p, q, b);
         if (sa * sb > 0)

@@ -703,18 +703,6 @@ static cog_status remove_edge(opt3 *o, cog_index c, cog_index a, cog_index b, bo
     for (int i = 0; i < n; i++)
         qold = min2(qold, cached(o, cells[i]));
     qold += FLIP_GAIN * fabs(qold);
-    /* The triangle of the ring's edge r0 r1 is (r0, r1, rk) for some k:
-     * without one whose two cells beat qold the programme below fails too
-     * (the same cells, computed alike), at a fraction of its cost. */
-    bool any = false;
-    for (int k = 2; k < n && !any; k++)
-        any = tet_quality(P(o, a), P(o, r[0]), P(o, r[1]), P(o, r[k])) > qold &&
-              tet_quality(P(o, b), P(o, r[0]), P(o, r[k]), P(o, r[1])) > qold;
-    if (!any) {
-        for (int i = 0; i < n; i++)
-            o->efail[6 * (size_t)cells[i] + edge_index(o, cells[i], a, b)] = (uint8_t)(o->pass + 1);
-        return COG_OK;
-    }
     double Q[MAX_RING][MAX_RING];
     int K[MAX_RING][MAX_RING];
     for (int i = 0; i + 1 < n; i++)
@@ -1508,6 +1496,7 @@ typedef struct collapse_work {
     uint8_t *locked; /* [nv] a vertex whose star changed in this pass */
     uint8_t *fdead;  /* [nfacet] facets that vanished in this pass */
     uint8_t *reclass; /* [nv] a vertex whose boundary changed kind: classified anew */
+    int64_t nreclass; /* contractions that set some */
     int64_t gone;
 } collapse_work;
 
@@ -1809,39 +1798,13 @@ static bool collapse_apply(opt3 *o, collapse_work *cw, cog_index u, cog_index w)
         if (idx >= 0)
             o->drift[idx] -= cell_volume(o, c);
     }
-    /* Pinched cells (pinch_ok): their facet (u, a, b) goes; (w, a, b)
+    /* The cells around the edge go, their neighbours X and Y joined. A
+     * pinched one (pinch_ok) takes its facet (u, a, b) along; (w, a, b)
      * goes too or becomes the facet between the labels beyond. */
     cog_index pf[MAX_STAR], pcell[MAX_STAR][2];
     int32_t pl[MAX_STAR][2];
     int np = 0;
     bool pinched = false;
-    for (cog_index s = s0; s < s1; s++) {
-        cog_index c = o->vs[s];
-        const cog_index *v = o->cv + 4 * (size_t)c;
-        if (!has_vertex(v, w))
-            continue;
-        int iu, iw;
-        cog_index X, Y, ab[2];
-        edge_sides(o, c, u, w, &iu, &iw, ab, &X, &Y);
-        int32_t L = o->lab[c];
-        if (!((X == COG_NONE || o->lab[X] != L) && (Y == COG_NONE || o->lab[Y] != L)))
-            continue;
-        cog_index f1 = facet_of(o, u, ab[0], ab[1]), f2 = facet_of(o, w, ab[0], ab[1]);
-        int32_t lx = facet_other(m, f1, L), ly = facet_other(m, f2, L);
-        cw->fdead[f1] = 1;
-        pinched = true;
-        if (lx == ly) {
-            cw->fdead[f2] = 1;
-        } else {
-            pf[np] = f2;
-            pcell[np][0] = X;
-            pcell[np][1] = Y;
-            pl[np][0] = lx;
-            pl[np][1] = ly;
-            np++;
-        }
-        cw->reclass[ab[0]] = cw->reclass[ab[1]] = cw->reclass[w] = 1;
-    }
     for (cog_index s = s0; s < s1; s++) {
         cog_index c = o->vs[s];
         cog_index *v = o->cv + 4 * (size_t)c;
@@ -1852,6 +1815,25 @@ static bool collapse_apply(opt3 *o, collapse_work *cw, cog_index u, cog_index w)
         int iu, iw;
         cog_index X, Y, ab[2];
         edge_sides(o, c, u, w, &iu, &iw, ab, &X, &Y);
+        int32_t L = o->lab[c];
+        if ((X == COG_NONE || o->lab[X] != L) && (Y == COG_NONE || o->lab[Y] != L)) {
+            cog_index f1 = facet_of(o, u, ab[0], ab[1]), f2 = facet_of(o, w, ab[0], ab[1]);
+            int32_t lx = facet_other(m, f1, L), ly = facet_other(m, f2, L);
+            cw->fdead[f1] = 1;
+            pinched = true;
+            if (lx == ly) {
+                cw->fdead[f2] = 1;
+            } else {
+                pf[np] = f2;
+                pcell[np][0] = X;
+                pcell[np][1] = Y;
+                pl[np][0] = lx;
+                pl[np][1] = ly;
+                np++;
+            }
+            cw->reclass[ab[0]] = cw->reclass[ab[1]] = cw->reclass[w] = 1;
+        }
+        cw->nreclass += pinched;
         for (int j = 0; j < 4 && X != COG_NONE; j++)
             if (o->cn[4 * (size_t)X + j] == c)
                 o->cn[4 * (size_t)X + j] = Y;
@@ -1986,12 +1968,13 @@ static cog_status collapse_pass(opt3 *o, int64_t *changed)
             /* Across its kinds' rules, w now has u's boundary too. */
             if (across)
                 cw.reclass[bw] = 1;
+            cw.nreclass += across;
             (*changed)++;
         }
     }
     if (cw.gone > 0)
         st = compact_facets(o, cw.fdead);
-    for (cog_index v = 0; v < o->nv && st == COG_OK; v++)
+    for (cog_index v = 0; v < o->nv && st == COG_OK && cw.nreclass > 0; v++)
         if (cw.reclass[v] && o->vkind[v] != V_FIXED)
             classify_vertex(o, v);
     o->collapsed += cw.gone;
